@@ -1,0 +1,502 @@
+"""Fused element-wise kernels behind :mod:`workbench.screw`.
+
+These are the single implementation of the closed forms: each kernel walks a flat batch
+once, reads its inputs, checks them for finiteness on the way and writes the four fields of
+a :class:`~workbench.screw.ScrewAxis` (direction, point, pitch, magnitude). They are compiled
+with numba (``cache=True``) because the plain-numpy equivalent makes ~20 temporary passes
+over memory and reaches only a few percent of the memory-bandwidth limit.
+
+All kernels return ``-1`` on success or ``8 * index + argument`` of the first sample whose
+input is not finite (``argument`` numbers the input arrays in call order), so the Python
+wrapper can name the offending argument without another pass over the data.
+
+Conventions (see ``docs/conventions.md``): a twist is (omega, v_P), the angular velocity and
+the velocity of the body point located at P. Pitch is length per radian. For a rotation the
+stored point is the point of the axis closest to the origin; for a pure translation and for
+rest it is the reference point of the input.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_NJIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
+
+# Classification codes used internally.
+_ROTATION = 0
+_TRANSLATION = 1
+_REST = 2
+
+
+@numba.njit(inline="always", **_NJIT)
+def _axis(
+    wx: float, wy: float, wz: float,
+    vx: float, vy: float, vz: float,
+    px: float, py: float, pz: float,
+    wtol: float, vtol: float,
+) -> tuple[float, float, float, float, float, float, float, float]:  # pragma: no cover
+    """ISA of the twist (w, v at p): (direction, point, pitch, magnitude) as 8 floats.
+
+    |w| <= wtol: no rotation (translation, or rest when also |v| <= vtol). Returning scalars
+    instead of writing into arrays keeps the call free of array reference counting.
+    """
+    s = wx * wx + wy * wy + wz * wz
+    mag = math.sqrt(s)
+    if mag > wtol and s > 0.0:
+        # velocity of the body point at the origin: v_O = v_P - w x p
+        ox = vx - (wy * pz - wz * py)
+        oy = vy - (wz * px - wx * pz)
+        oz = vz - (wx * py - wy * px)
+        inv = 1.0 / s
+        xx = (wy * oz - wz * oy) * inv
+        xy = (wz * ox - wx * oz) * inv
+        xz = (wx * oy - wy * ox) * inv
+        h = (wx * vx + wy * vy + wz * vz) * inv
+        if math.isfinite(xx + xy + xz + h):
+            im = 1.0 / mag
+            return wx * im, wy * im, wz * im, xx, xy, xz, h, mag
+    # no (representable) rotation: pure translation with the velocity at p, or rest
+    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+    if speed > vtol and speed > 0.0:
+        iv = 1.0 / speed
+        return vx * iv, vy * iv, vz * iv, px, py, pz, np.inf, speed
+    return 0.0, 0.0, 0.0, px, py, pz, 0.0, 0.0
+
+
+@numba.njit(inline="always", **_NJIT)
+def _finite3(a: np.ndarray, k: int) -> bool:  # pragma: no cover - compiled
+    return math.isfinite(a[k, 0] + a[k, 1] + a[k, 2])
+
+
+@numba.njit(**_NJIT)
+def axis_from_twist_kernel(
+    omega: np.ndarray, velocity: np.ndarray, point_in: np.ndarray, atol: float,
+    direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    n = direction.shape[0]
+    sw = omega.shape[0] > 1
+    sv = velocity.shape[0] > 1
+    sp = point_in.shape[0] > 1
+    for k in range(n):
+        iw = k if sw else 0
+        iv = k if sv else 0
+        ip = k if sp else 0
+        if not _finite3(omega, iw):
+            return 8 * k
+        if not _finite3(velocity, iv):
+            return 8 * k + 1
+        if not _finite3(point_in, ip):
+            return 8 * k + 2
+        r = _axis(
+            omega[iw, 0], omega[iw, 1], omega[iw, 2],
+            velocity[iv, 0], velocity[iv, 1], velocity[iv, 2],
+            point_in[ip, 0], point_in[ip, 1], point_in[ip, 2],
+            atol, 0.0,
+        )
+        direction[k, 0] = r[0]
+        direction[k, 1] = r[1]
+        direction[k, 2] = r[2]
+        point[k, 0] = r[3]
+        point[k, 1] = r[4]
+        point[k, 2] = r[5]
+        pitch[k] = r[6]
+        magnitude[k] = r[7]
+    return -1
+
+
+@numba.njit(**_NJIT)
+def relative_twist_kernel(
+    omega_i: np.ndarray, velocity_i: np.ndarray, omega_j: np.ndarray, velocity_j: np.ndarray,
+    point_in: np.ndarray, rtol: float,
+    direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """Direct relative twist (omega_j - omega_i, v_j - v_i at a common point) as an axis."""
+    n = direction.shape[0]
+    s0 = omega_i.shape[0] > 1
+    s1 = velocity_i.shape[0] > 1
+    s2 = omega_j.shape[0] > 1
+    s3 = velocity_j.shape[0] > 1
+    s4 = point_in.shape[0] > 1
+    for k in range(n):
+        a = k if s0 else 0
+        b = k if s1 else 0
+        c = k if s2 else 0
+        d = k if s3 else 0
+        e = k if s4 else 0
+        if not _finite3(omega_i, a):
+            return 8 * k
+        if not _finite3(velocity_i, b):
+            return 8 * k + 1
+        if not _finite3(omega_j, c):
+            return 8 * k + 2
+        if not _finite3(velocity_j, d):
+            return 8 * k + 3
+        if not _finite3(point_in, e):
+            return 8 * k + 4
+        wi = math.sqrt(omega_i[a, 0] ** 2 + omega_i[a, 1] ** 2 + omega_i[a, 2] ** 2)
+        wj = math.sqrt(omega_j[c, 0] ** 2 + omega_j[c, 1] ** 2 + omega_j[c, 2] ** 2)
+        vi = math.sqrt(velocity_i[b, 0] ** 2 + velocity_i[b, 1] ** 2 + velocity_i[b, 2] ** 2)
+        vj = math.sqrt(velocity_j[d, 0] ** 2 + velocity_j[d, 1] ** 2 + velocity_j[d, 2] ** 2)
+        r = _axis(
+            omega_j[c, 0] - omega_i[a, 0],
+            omega_j[c, 1] - omega_i[a, 1],
+            omega_j[c, 2] - omega_i[a, 2],
+            velocity_j[d, 0] - velocity_i[b, 0],
+            velocity_j[d, 1] - velocity_i[b, 1],
+            velocity_j[d, 2] - velocity_i[b, 2],
+            point_in[e, 0], point_in[e, 1], point_in[e, 2],
+            rtol * (wi + wj), rtol * (vi + vj),
+        )
+        direction[k, 0] = r[0]
+        direction[k, 1] = r[1]
+        direction[k, 2] = r[2]
+        point[k, 0] = r[3]
+        point[k, 1] = r[4]
+        point[k, 2] = r[5]
+        pitch[k] = r[6]
+        magnitude[k] = r[7]
+    return -1
+
+
+@numba.njit(**_NJIT)
+def point_velocities_kernel(
+    points: np.ndarray, velocities: np.ndarray, rtol: float, collinear_tol: float,
+    direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """Paper eq. 3 in the simplified form psi = M^-1 (a x (u2 - u1) + b x (u3 - u1)).
+
+    Returns -1, 8k (points not finite), 8k+1 (velocities not finite) or 8k+2 (collinear).
+    """
+    n = direction.shape[0]
+    sp = points.shape[0] > 1
+    su = velocities.shape[0] > 1
+    for k in range(n):
+        ip = k if sp else 0
+        iu = k if su else 0
+        okp = True
+        oku = True
+        for r in range(3):
+            okp = okp and math.isfinite(points[ip, r, 0] + points[ip, r, 1] + points[ip, r, 2])
+            oku = oku and math.isfinite(
+                velocities[iu, r, 0] + velocities[iu, r, 1] + velocities[iu, r, 2]
+            )
+        if not okp:
+            return 8 * k
+        if not oku:
+            return 8 * k + 1
+        x1 = points[ip, 0, 0]
+        y1 = points[ip, 0, 1]
+        z1 = points[ip, 0, 2]
+        ax = points[ip, 1, 0] - x1
+        ay = points[ip, 1, 1] - y1
+        az = points[ip, 1, 2] - z1
+        bx = points[ip, 2, 0] - x1
+        by = points[ip, 2, 1] - y1
+        bz = points[ip, 2, 2] - z1
+        aa = ax * ax + ay * ay + az * az
+        bb = bx * bx + by * by + bz * bz
+        cx = ay * bz - az * by
+        cy = az * bx - ax * bz
+        cz = ax * by - ay * bx
+        cc = cx * cx + cy * cy + cz * cz
+        if not (cc > collinear_tol * collinear_tol * aa * bb) or aa == 0.0 or bb == 0.0:
+            return 8 * k + 2
+        u1x = velocities[iu, 0, 0]
+        u1y = velocities[iu, 0, 1]
+        u1z = velocities[iu, 0, 2]
+        dax = velocities[iu, 1, 0] - u1x
+        day = velocities[iu, 1, 1] - u1y
+        daz = velocities[iu, 1, 2] - u1z
+        dbx = velocities[iu, 2, 0] - u1x
+        dby = velocities[iu, 2, 1] - u1y
+        dbz = velocities[iu, 2, 2] - u1z
+        # right-hand side a x du_a + b x du_b
+        rx = (ay * daz - az * day) + (by * dbz - bz * dby)
+        ry = (az * dax - ax * daz) + (bz * dbx - bx * dbz)
+        rz = (ax * day - ay * dax) + (bx * dby - by * dbx)
+        # M = (|a|^2 + |b|^2) I - a a^T - b b^T (symmetric positive definite)
+        t = aa + bb
+        m00 = t - ax * ax - bx * bx
+        m11 = t - ay * ay - by * by
+        m22 = t - az * az - bz * bz
+        m01 = -ax * ay - bx * by
+        m02 = -ax * az - bx * bz
+        m12 = -ay * az - by * bz
+        c00 = m11 * m22 - m12 * m12
+        c01 = m02 * m12 - m01 * m22
+        c02 = m01 * m12 - m02 * m11
+        c11 = m00 * m22 - m02 * m02
+        c12 = m01 * m02 - m00 * m12
+        c22 = m00 * m11 - m01 * m01
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        idet = 1.0 / det
+        wx = (c00 * rx + c01 * ry + c02 * rz) * idet
+        wy = (c01 * rx + c11 * ry + c12 * rz) * idet
+        wz = (c02 * rx + c12 * ry + c22 * rz) * idet
+        # scale-aware zero tests: |psi| L against the largest point velocity
+        umax = 0.0
+        for r in range(3):
+            ur = math.sqrt(
+                velocities[iu, r, 0] ** 2 + velocities[iu, r, 1] ** 2 + velocities[iu, r, 2] ** 2
+            )
+            umax = max(umax, ur)
+        length = math.sqrt(max(aa, bb))
+        r = _axis(
+            wx, wy, wz, u1x, u1y, u1z, x1, y1, z1,
+            rtol * umax / length, rtol * umax,
+        )
+        direction[k, 0] = r[0]
+        direction[k, 1] = r[1]
+        direction[k, 2] = r[2]
+        point[k, 0] = r[3]
+        point[k, 1] = r[4]
+        point[k, 2] = r[5]
+        pitch[k] = r[6]
+        magnitude[k] = r[7]
+    return -1
+
+
+@numba.njit(inline="always", **_NJIT)
+def _kind(pitch: float, magnitude: float) -> int:  # pragma: no cover - compiled
+    if magnitude == 0.0:
+        return _REST
+    if math.isinf(pitch):
+        return _TRANSLATION
+    return _ROTATION
+
+
+@numba.njit(**_NJIT)
+def relative_axis_kernel(
+    di: np.ndarray, pi: np.ndarray, hi: np.ndarray, mi: np.ndarray,
+    dj: np.ndarray, pj: np.ndarray, hj: np.ndarray, mj: np.ndarray,
+    rtol: float, near_parallel: float,
+    direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray,
+    branch: np.ndarray,
+) -> int:  # pragma: no cover - compiled
+    """Relative ISA of body j w.r.t. body i from their ISAs (paper eqs. 4-10, corrected).
+
+    ``branch`` receives the branch taken per sample (see ``RelativeBranch`` in screw.py).
+    """
+    n = direction.shape[0]
+    s0 = di.shape[0] > 1
+    s1 = pi.shape[0] > 1
+    s2 = hi.shape[0] > 1
+    s3 = mi.shape[0] > 1
+    s4 = dj.shape[0] > 1
+    s5 = pj.shape[0] > 1
+    s6 = hj.shape[0] > 1
+    s7 = mj.shape[0] > 1
+    for k in range(n):
+        a0 = k if s0 else 0
+        a1 = k if s1 else 0
+        a2 = k if s2 else 0
+        a3 = k if s3 else 0
+        b0 = k if s4 else 0
+        b1 = k if s5 else 0
+        b2 = k if s6 else 0
+        b3 = k if s7 else 0
+        nix = di[a0, 0]
+        niy = di[a0, 1]
+        niz = di[a0, 2]
+        njx = dj[b0, 0]
+        njy = dj[b0, 1]
+        njz = dj[b0, 2]
+        xix = pi[a1, 0]
+        xiy = pi[a1, 1]
+        xiz = pi[a1, 2]
+        xjx = pj[b1, 0]
+        xjy = pj[b1, 1]
+        xjz = pj[b1, 2]
+        h_i = hi[a2]
+        h_j = hj[b2]
+        m_i = mi[a3]
+        m_j = mj[b3]
+        ki = _kind(h_i, m_i)
+        kj = _kind(h_j, m_j)
+        if ki == _REST:
+            # body i at rest: the relative axis is body j's own axis
+            direction[k, 0] = njx
+            direction[k, 1] = njy
+            direction[k, 2] = njz
+            point[k, 0] = xjx
+            point[k, 1] = xjy
+            point[k, 2] = xjz
+            pitch[k] = h_j
+            magnitude[k] = m_j
+            branch[k] = 1
+            continue
+        if kj == _REST:
+            # body j at rest: the reversed motion of body i
+            direction[k, 0] = -nix
+            direction[k, 1] = -niy
+            direction[k, 2] = -niz
+            point[k, 0] = xix
+            point[k, 1] = xiy
+            point[k, 2] = xiz
+            pitch[k] = h_i
+            magnitude[k] = m_i
+            branch[k] = 1
+            continue
+        if ki == _TRANSLATION and kj == _TRANSLATION:
+            tx = m_j * njx - m_i * nix
+            ty = m_j * njy - m_i * niy
+            tz = m_j * njz - m_i * niz
+            r = _axis(
+                0.0, 0.0, 0.0, tx, ty, tz, xjx, xjy, xjz,
+                0.0, rtol * (m_i + m_j),
+            )
+            direction[k, 0] = r[0]
+            direction[k, 1] = r[1]
+            direction[k, 2] = r[2]
+            point[k, 0] = r[3]
+            point[k, 1] = r[4]
+            point[k, 2] = r[5]
+            pitch[k] = r[6]
+            magnitude[k] = r[7]
+            branch[k] = 2
+            continue
+        if ki == _TRANSLATION or kj == _TRANSLATION:
+            # one body translates with t, the other rotates (axis n, point X, pitch h, rate m):
+            # j rotates: psi = psi_j, v_rel = v_j - t_i -> X = X_j - n_j x t_i / m_j,
+            #            h = h_j - n_j . t_i / m_j
+            # i rotates: psi = -psi_i, v_rel = t_j - v_i -> X = X_i - n_i x t_j / m_i,
+            #            h = h_i - n_i . t_j / m_i, direction -n_i
+            if ki == _TRANSLATION:
+                sgn = 1.0
+                nx, ny, nz, xx, xy, xz, h, m = njx, njy, njz, xjx, xjy, xjz, h_j, m_j
+                tx, ty, tz = m_i * nix, m_i * niy, m_i * niz
+            else:
+                sgn = -1.0
+                nx, ny, nz, xx, xy, xz, h, m = nix, niy, niz, xix, xiy, xiz, h_i, m_i
+                tx, ty, tz = m_j * njx, m_j * njy, m_j * njz
+            im = 1.0 / m
+            qx = xx - (ny * tz - nz * ty) * im
+            qy = xy - (nz * tx - nx * tz) * im
+            qz = xz - (nx * ty - ny * tx) * im
+            dq = qx * nx + qy * ny + qz * nz
+            direction[k, 0] = sgn * nx
+            direction[k, 1] = sgn * ny
+            direction[k, 2] = sgn * nz
+            point[k, 0] = qx - dq * nx
+            point[k, 1] = qy - dq * ny
+            point[k, 2] = qz - dq * nz
+            pitch[k] = h - (nx * tx + ny * ty + nz * tz) * im
+            magnitude[k] = m
+            branch[k] = 3
+            continue
+        # both rotate ---------------------------------------------------------------
+        # eq. 4: psi_ij = psi_j - psi_i
+        wx = m_j * njx - m_i * nix
+        wy = m_j * njy - m_i * niy
+        wz = m_j * njz - m_i * niz
+        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+        cxx = niy * njz - niz * njy
+        cxy = niz * njx - nix * njz
+        cxz = nix * njy - niy * njx
+        sin_g = math.sqrt(cxx * cxx + cxy * cxy + cxz * cxz)  # sin(gamma) = |n_i x n_j|
+        if wn <= rtol * (m_i + m_j) or sin_g <= near_parallel:
+            # identical rates (relative translation or rest), parallel or near-parallel
+            # axes: the relative twist itself, taken at the origin, is exact here.
+            # v_O = m (h n - n x X) for each body
+            vix = m_i * (h_i * nix - (niy * xiz - niz * xiy))
+            viy = m_i * (h_i * niy - (niz * xix - nix * xiz))
+            viz = m_i * (h_i * niz - (nix * xiy - niy * xix))
+            vjx = m_j * (h_j * njx - (njy * xjz - njz * xjy))
+            vjy = m_j * (h_j * njy - (njz * xjx - njx * xjz))
+            vjz = m_j * (h_j * njz - (njx * xjy - njy * xjx))
+            if wn <= rtol * (m_i + m_j):
+                # relative translation, reported at body j's axis point
+                ux = vjx - vix - (wy * xjz - wz * xjy)
+                uy = vjy - viy - (wz * xjx - wx * xjz)
+                uz = vjz - viz - (wx * xjy - wy * xjx)
+                scale = m_i * (abs(h_i) + math.sqrt(xix * xix + xiy * xiy + xiz * xiz)) + m_j * (
+                    abs(h_j) + math.sqrt(xjx * xjx + xjy * xjy + xjz * xjz)
+                )
+                r = _axis(
+                    0.0, 0.0, 0.0, ux, uy, uz, xjx, xjy, xjz,
+                    0.0, rtol * scale,
+                )
+                direction[k, 0] = r[0]
+                direction[k, 1] = r[1]
+                direction[k, 2] = r[2]
+                point[k, 0] = r[3]
+                point[k, 1] = r[4]
+                point[k, 2] = r[5]
+                pitch[k] = r[6]
+                magnitude[k] = r[7]
+                branch[k] = 4
+            elif sin_g == 0.0:
+                # exactly parallel: planar relative centre with signed rates a = psi . n_i
+                aj = m_j * (njx * nix + njy * niy + njz * niz)
+                ai = m_i
+                da = aj - ai
+                inv = 1.0 / da
+                sg = 1.0 if da > 0.0 else -1.0
+                direction[k, 0] = sg * nix
+                direction[k, 1] = sg * niy
+                direction[k, 2] = sg * niz
+                point[k, 0] = (aj * xjx - ai * xix) * inv
+                point[k, 1] = (aj * xjy - ai * xiy) * inv
+                point[k, 2] = (aj * xjz - ai * xiz) * inv
+                pitch[k] = (aj * h_j - ai * h_i) * inv
+                magnitude[k] = abs(da)
+                branch[k] = 5
+            else:
+                r = _axis(
+                    wx, wy, wz, vjx - vix, vjy - viy, vjz - viz, 0.0, 0.0, 0.0,
+                    0.0, 0.0,
+                )
+                direction[k, 0] = r[0]
+                direction[k, 1] = r[1]
+                direction[k, 2] = r[2]
+                point[k, 0] = r[3]
+                point[k, 1] = r[4]
+                point[k, 2] = r[5]
+                pitch[k] = r[6]
+                magnitude[k] = r[7]
+                branch[k] = 6
+            continue
+        # general case, eqs. 5-10 with the corrected eq. 7 (see docs/conventions.md)
+        cos_g = -(nix * njx + niy * njy + niz * njz)  # eq. 5: gamma = arccos(-n_i . n_j)
+        cot_g = cos_g / sin_g
+        delta = math.atan2(m_j * sin_g, m_i + m_j * cos_g)  # eq. 6
+        sd = math.sin(delta)
+        cd = math.cos(delta)
+        ex = -cxx / sin_g  # e = n_j x n_i / |n_i x n_j|
+        ey = -cxy / sin_g
+        ez = -cxz / sin_g
+        # eq. 7 (corrected): [n_i n_j e] [alpha, beta, Delta]^T = X_j - X_i
+        rx = xjx - xix
+        ry = xjy - xiy
+        rz = xjz - xiz
+        dist = rx * ex + ry * ey + rz * ez
+        c = -cos_g  # n_i . n_j
+        pi_ = rx * nix + ry * niy + rz * niz
+        pj_ = rx * njx + ry * njy + rz * njz
+        alpha = (pi_ - c * pj_) / (sin_g * sin_g)
+        big_h = h_i - h_j
+        p1 = dist * cot_g - big_h
+        p2 = dist + big_h * cot_g
+        z = p1 * sd * cd + p2 * sd * sd  # eq. 8
+        h = h_i + p1 * sd * sd - p2 * sd * cd  # eq. 9
+        qx = xix + alpha * nix + z * ex  # eq. 10
+        qy = xiy + alpha * niy + z * ey
+        qz = xiz + alpha * niz + z * ez
+        iw = 1.0 / wn
+        ux = wx * iw
+        uy = wy * iw
+        uz = wz * iw
+        dq = qx * ux + qy * uy + qz * uz
+        direction[k, 0] = ux
+        direction[k, 1] = uy
+        direction[k, 2] = uz
+        point[k, 0] = qx - dq * ux
+        point[k, 1] = qy - dq * uy
+        point[k, 2] = qz - dq * uz
+        pitch[k] = h
+        magnitude[k] = wn
+        branch[k] = 0
+    return -1

@@ -1,0 +1,25 @@
+"""Exception types of the workbench.
+
+Every error raised for bad input at a public boundary is a :class:`ValueError`
+subclass whose message names the offending argument, body or joint.
+"""
+
+from __future__ import annotations
+
+__all__ = ["WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError"]
+
+
+class WorkbenchError(ValueError):
+    """Base class of all input errors raised by the workbench."""
+
+
+class ScrewInputError(WorkbenchError):
+    """Invalid input to :mod:`workbench.screw` (shape, non-finite value, collinear points)."""
+
+
+class MechanismError(WorkbenchError):
+    """Invalid mechanism description or impossible geometry (names the body or joint)."""
+
+
+class SimulationError(RuntimeError):
+    """The Exudyn solver failed; the message says at which time and why."""
