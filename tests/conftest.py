@@ -2,13 +2,10 @@
 
 from __future__ import annotations
 
-import os
-
 import matplotlib
 from hypothesis import HealthCheck, settings
 
 matplotlib.use("Agg")
-os.environ.setdefault("EXUDYN_SUPPRESS_UI_WINDOW_OPEN", "1")
 
 # Deterministic property tests: fixed seed (derandomize), no example database in the tree.
 settings.register_profile(

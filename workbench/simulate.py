@@ -1,0 +1,565 @@
+"""Exudyn time integration of a :class:`~workbench.mechanism.Mechanism`.
+
+The only module that speaks Exudyn. :func:`build_model` turns a mechanism into an Exudyn
+rigid-body model (one rigid body per body, each joint a generic joint locking the
+components listed in :mod:`workbench.joint_constraints`), with the redundant constraints of
+closed loops released so that Exudyn's default sparse solver works; :func:`simulate` runs it
+with a fixed step and returns a :class:`~workbench.trajectory.Trajectory`.
+
+Bodies: the node sits at the centre of mass with the global axes of the assembled
+configuration (the body's *reference frame*); the input body of a revolute input joint to
+the ground uses a Tait–Bryan (Rxyz) node whose local z is the joint axis, so that the drive
+is a coordinate constraint on its last rotation coordinate (valid with index-2 constraints).
+All other bodies use Euler parameters (no singular orientation).
+
+Redundancy: the locked components of all joints are written as rows of the twist Jacobian
+at the assembled configuration; rows are kept greedily in joint order (the drive first), so
+the joints listed last (the loop-closing ones) give up their dependent components. This
+removes exactly the physical excess (planar four-bar: 3 components of its last joint).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import MechanismError, SimulationError, WorkbenchError
+from workbench.joint_constraints import (
+    DRIVEN_COMPONENT,
+    HELIX,
+    LOCKED,
+    ConstraintRow,
+    constraint_rows,
+    independent_rows,
+    joint_frame,
+    twist_jacobian,
+)
+from workbench.mechanism import GROUND, Mechanism
+from workbench.trajectory import Trajectory
+
+__all__ = [
+    "SmoothStroke",
+    "FreeMotion",
+    "ExudynModel",
+    "build_model",
+    "simulate",
+    "default_stroke",
+]
+
+
+# --------------------------------------------------------------------------- drives
+@dataclass(frozen=True)
+class SmoothStroke:
+    """Prescribed input: ``q(t) = start + (stop − start)(1 − cos(π t / duration))/2``.
+
+    Relative to the assembled input coordinate (``start = 0`` begins where the mechanism was
+    assembled); constant after ``duration``. Zero rate at both ends.
+
+    Parameters
+    ----------
+    start, stop : float
+        Input coordinate change at t = 0 and at t = duration [rad or m].
+    duration : float
+        Length of the stroke [s].
+    """
+
+    start: float
+    stop: float
+    duration: float
+
+    def value(self, t: float) -> float:
+        """q(t)."""
+        tau = min(max(t / self.duration, 0.0), 1.0)
+        return self.start + (self.stop - self.start) * 0.5 * (1.0 - math.cos(math.pi * tau))
+
+    def rate(self, t: float) -> float:
+        """dq/dt."""
+        if t < 0.0 or t > self.duration:
+            return 0.0
+        w = math.pi / self.duration
+        return (self.stop - self.start) * 0.5 * w * math.sin(w * t)
+
+
+@dataclass(frozen=True)
+class FreeMotion:
+    """Free motion from the kinematic mode with the input moving at ``input_rate``.
+
+    Parameters
+    ----------
+    input_rate : float
+        Initial rate of the designated input [rad/s or m/s]; the initial body velocities are
+        the least-norm combination of the kinematic modes with this input rate, so they
+        satisfy the velocity constraints.
+    """
+
+    input_rate: float
+
+
+Drive = SmoothStroke | FreeMotion
+
+
+def default_stroke(mechanism: Mechanism) -> tuple[float, float]:
+    """Default input stroke relative to the assembled input coordinate.
+
+    Uses ``mechanism.input_range`` (absolute range of the input coordinate, as builders
+    declare it) and ``mechanism.input_value`` (the assembled value) when present: the stroke
+    runs from the assembled value to the farther end, kept ``5 %`` of the range away from
+    it (dead points live at the ends). Otherwise a quarter turn.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+
+    Returns
+    -------
+    stroke : tuple of float
+        (start, stop), start = 0.
+    """
+    rng = getattr(mechanism, "input_range", None)
+    value = getattr(mechanism, "input_value", None)
+    if rng is None or value is None:
+        return (0.0, 0.5 * math.pi)
+    lo, hi = float(rng[0]), float(rng[1])
+    margin = 0.05 * (hi - lo)
+    target = hi - margin if (hi - value) >= (value - lo) else lo + margin
+    return (0.0, target - float(value))
+
+
+# --------------------------------------------------------------------------- model
+@dataclass
+class ExudynModel:
+    """An Exudyn model built from a mechanism (kept for inspection and reuse)."""
+
+    mechanism: Mechanism
+    system_container: Any
+    mbs: Any
+    nodes: list[int]
+    reference_rotations: np.ndarray  # (B, 3, 3) global_from_node at assembly
+    kept_rows: list[ConstraintRow]
+    released_rows: list[ConstraintRow]
+    drive_kind: str  # "coordinate", "joint-offset" or "none"
+    sensors: dict[str, list[int]] = field(default_factory=dict)
+
+
+def _exudyn():
+    import exudyn as exu
+    import exudyn.itemInterface as items
+    import exudyn.utilities as eu
+
+    for name in ("NodePointGround", "MarkerNodeCoordinate", "ObjectConnectorCoordinate",
+                 "VObjectConnectorCoordinate", "SensorNode"):
+        eu.__dict__.setdefault(name, getattr(items, name))
+    return exu, eu
+
+
+def build_model(
+    mechanism: Mechanism,
+    *,
+    drive: Drive | None = None,
+    gravity: Any = None,
+    forces: Mapping[str, Any] | None = None,
+    initial_twists: np.ndarray | None = None,
+) -> ExudynModel:
+    """Build the Exudyn model of a mechanism.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    drive : SmoothStroke, FreeMotion or None
+        ``SmoothStroke``: the input is prescribed; otherwise no drive constraint.
+    gravity : array-like, shape (3,), optional
+        Gravitational acceleration [m/s²] (e.g. ``(0, -9.81, 0)`` for y up).
+    forces : mapping of str to array-like (3,) or callable, optional
+        Force at a body's centre of mass [N], constant or ``f(t) -> (3,)``.
+    initial_twists : ndarray, shape (B, 6), optional
+        Initial ``[ω, v_com]`` per body (global).
+
+    Returns
+    -------
+    model : ExudynModel
+
+    Raises
+    ------
+    MechanismError
+        A joint the Exudyn layer cannot represent (helical joint between two moving
+        bodies or about an axis that is not a global coordinate axis).
+    """
+    exu, eu = _exudyn()
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    bodies = mechanism.bodies
+    nb = len(bodies)
+    prescribed = isinstance(drive, SmoothStroke)
+
+    # which rows Exudyn gets: drive first, then joints in order; dependent ones released
+    rows = constraint_rows(mechanism, drive_input=prescribed)
+    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
+    com = np.array([b.center_of_mass for b in bodies])[None]
+    jac = twist_jacobian(mechanism, com, eye, rows)[0]
+    keep = set(independent_rows(jac).tolist())
+    if prescribed and 0 not in keep:
+        raise SimulationError(
+            f"input joint {mechanism.input!r} cannot drive {mechanism.name!r} in the assembled "
+            "configuration (input-singular)"
+        )
+    kept = [r for i, r in enumerate(rows) if i in keep]
+    released = [r for i, r in enumerate(rows) if i not in keep]
+
+    # reference rotation per node; the driven body of a ground revolute gets local z = axis
+    ref_rot = np.broadcast_to(np.eye(3), (nb, 3, 3)).copy()
+    drive_kind = "none"
+    driven_body = None
+    driven_sign = 1.0
+    if prescribed:
+        joint = mechanism.joint(mechanism.input)
+        if joint.kind == "revolute" and GROUND in (joint.parent, joint.child):
+            driven_body = joint.child if joint.parent == GROUND else joint.parent
+            driven_sign = 1.0 if joint.parent == GROUND else -1.0
+            ref_rot[mechanism.body_index(driven_body)] = joint_frame(joint)
+            drive_kind = "coordinate"
+        else:
+            drive_kind = "joint-offset"
+
+    grav = [0.0, 0.0, 0.0] if gravity is None else [float(g) for g in np.asarray(gravity)]
+    twists = np.zeros((nb, 6)) if initial_twists is None else np.asarray(initial_twists)
+    body_numbers, nodes = [], []
+    for b, body in enumerate(bodies):
+        rot = ref_rot[b]
+        inertia_local = rot.T @ np.asarray(body.inertia) @ rot
+        node_type = (
+            exu.NodeType.RotationRxyz if body.name == driven_body
+            else exu.NodeType.RotationEulerParameters
+        )
+        item = mbs.CreateRigidBody(
+            name=body.name,
+            referencePosition=list(map(float, body.center_of_mass)),
+            referenceRotationMatrix=rot.tolist(),
+            inertia=eu.RigidBodyInertia(mass=body.mass, inertiaTensor=inertia_local),
+            initialAngularVelocity=list(map(float, twists[b, :3])),
+            initialVelocity=list(map(float, twists[b, 3:])),
+            nodeType=node_type,
+            gravity=grav,
+            returnDict=True,
+        )
+        body_numbers.append(item["bodyNumber"])
+        nodes.append(int(item["nodeNumber"]))
+
+    ground = mbs.CreateGround(referencePosition=[0.0, 0.0, 0.0])
+
+    def item_of(name: str):
+        return ground if name == GROUND else body_numbers[mechanism.body_index(name)]
+
+    kept_by_joint: dict[str, set[int]] = {}
+    for r in kept:
+        kept_by_joint.setdefault(r.joint, set()).add(r.component)
+    for joint in mechanism.joints:
+        comps = kept_by_joint.get(joint.name, set())
+        axes = [1 if c in comps else 0 for c in range(6)]
+        offset_fn = 0
+        if prescribed and drive_kind == "joint-offset" and joint.name == mechanism.input:
+            comp = DRIVEN_COMPONENT[joint.kind]
+            stroke = drive
+
+            def offset_fn(mbs_, t, item_number, offset, _c=comp, _s=stroke):  # noqa: ARG001
+                out = [0.0] * 6
+                out[_c] = _s.value(t)
+                return out
+        elif prescribed and drive_kind == "coordinate" and joint.name == mechanism.input:
+            axes[5] = 0  # the coordinate constraint below drives it
+        if joint.kind == "helical" and HELIX in comps:
+            _helical_constraint(mbs, mechanism, joint, nodes, exu)
+        if not any(axes):
+            continue
+        mbs.CreateGenericJoint(
+            name=joint.name,
+            itemNumbers=[item_of(joint.parent), item_of(joint.child)],
+            position=list(map(float, joint.point)),
+            rotationMatrixAxes=joint_frame(joint).tolist(),
+            constrainedAxes=axes,
+            useGlobalFrame=True,
+            offsetUserFunction=offset_fn,
+            show=False,
+        )
+
+    if drive_kind == "coordinate":
+        _coordinate_drive(mbs, nodes[mechanism.body_index(driven_body)], drive, driven_sign, eu)
+
+    for name, force in (forces or {}).items():
+        b = mechanism.body_index(name) if name in mechanism.body_names else None
+        if b is None:
+            raise MechanismError(f"forces: unknown body {name!r}")
+        if callable(force):
+            mbs.CreateForce(
+                bodyNumber=body_numbers[b],
+                loadVectorUserFunction=lambda mbs_, t, load, _f=force: list(
+                    map(float, _f(t))
+                ),
+            )
+        else:
+            mbs.CreateForce(bodyNumber=body_numbers[b], loadVector=list(map(float, force)))
+
+    sensors: dict[str, list[int]] = {}
+    for key, ovt in (
+        ("position", exu.OutputVariableType.Position),
+        ("velocity", exu.OutputVariableType.Velocity),
+        ("angular_velocity", exu.OutputVariableType.AngularVelocity),
+        ("rotation", exu.OutputVariableType.RotationMatrix),
+    ):
+        sensors[key] = [
+            mbs.AddSensor(
+                eu.SensorNode(nodeNumber=n, storeInternal=True, writeToFile=False,
+                               outputVariableType=ovt)
+            )
+            for n in nodes
+        ]
+    mbs.Assemble()
+    return ExudynModel(
+        mechanism=mechanism,
+        system_container=sc,
+        mbs=mbs,
+        nodes=nodes,
+        reference_rotations=ref_rot,
+        kept_rows=kept,
+        released_rows=released,
+        drive_kind=drive_kind,
+        sensors=sensors,
+    )
+
+
+def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> None:
+    """Prescribe the last Rxyz coordinate of ``node`` (rotation about the input axis)."""
+    ground_node = mbs.AddNode(eu.NodePointGround())
+    m0 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
+    m1 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=node, coordinate=5))
+
+    def offset(mbs_, t, item_number, value):  # noqa: ARG001
+        return sign * stroke.value(t)
+
+    def offset_t(mbs_, t, item_number, value):  # noqa: ARG001
+        return sign * stroke.rate(t)
+
+    mbs.AddObject(
+        eu.ObjectConnectorCoordinate(
+            markerNumbers=[m0, m1],
+            offsetUserFunction=offset,
+            offsetUserFunction_t=offset_t,
+            visualization=eu.VObjectConnectorCoordinate(show=False),
+        )
+    )
+
+
+def _helical_constraint(mbs, mechanism: Mechanism, joint, nodes: list[int], exu) -> None:
+    """z = pitch·φ between a body's translation and rotation coordinates (ground joint)."""
+    raise MechanismError(
+        f"joint {joint.name!r}: helical joints are not supported by the Exudyn layer yet"
+    )
+
+
+# --------------------------------------------------------------------------- simulate
+def simulate(
+    mechanism: Mechanism,
+    t_end: float = 1.0,
+    step: float = 1e-3,
+    drive: Drive | None = None,
+    *,
+    stroke: tuple[float, float] | None = None,
+    gravity: Any = None,
+    forces: Mapping[str, Any] | None = None,
+    index2: bool = True,
+    spectral_radius: float = 0.9,
+    newton_tolerance: float = 1e-10,
+    verbose: bool = False,
+    save_to: str | os.PathLike | None = None,
+) -> Trajectory:
+    """Integrate the motion of a mechanism with Exudyn, fixed step, every step recorded.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        Starts from its assembled configuration.
+    t_end : float, default 1
+        End time [s].
+    step : float, default 1e-3
+        Fixed time step [s] (no adaptive step changes).
+    drive : SmoothStroke, FreeMotion or None
+        None: the input moves smoothly over ``stroke`` (default :func:`default_stroke`)
+        within ``t_end``. ``FreeMotion(rate)``: no drive, initial velocities from the
+        kinematic modes.
+    stroke : tuple of float, optional
+        (start, stop) of the default drive, relative to the assembled input coordinate.
+    gravity : array-like, shape (3,), optional
+        Gravitational acceleration [m/s²].
+    forces : mapping of str to array-like (3,) or callable, optional
+        Forces at bodies' centres of mass [N].
+    index2 : bool, default True
+        Index-2 (velocity-level) constraints with Newmark: velocities satisfy the velocity
+        constraints to solver tolerance (the screw axes are computed from velocities).
+        False: Exudyn's default index-3 generalized-α (positions exact, velocities not).
+    spectral_radius : float, default 0.9
+        Generalized-α / Newmark numerical damping parameter.
+    newton_tolerance : float, default 1e-10
+        Relative Newton tolerance.
+    verbose : bool, default False
+        Let Exudyn print its solver output.
+    save_to : path-like, optional
+        Also save the trajectory there (NPZ). Nothing is written otherwise.
+
+    Returns
+    -------
+    trajectory : Trajectory
+
+    Raises
+    ------
+    WorkbenchError
+        Bad arguments (the message names them).
+    SimulationError
+        The solver failed (the message says when and why).
+    """
+    exu, _ = _exudyn()
+    if not isinstance(mechanism, Mechanism):
+        raise WorkbenchError(f"mechanism: expected a Mechanism, got {type(mechanism).__name__}")
+    for name, value in (("t_end", t_end), ("step", step)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise WorkbenchError(f"{name}: expected a finite positive number, got {value!r}")
+    n_steps = int(round(t_end / step))
+    if n_steps < 2 or abs(n_steps * step - t_end) > 1e-9 * t_end:
+        raise WorkbenchError(f"t_end / step must be an integer >= 2, got {t_end}/{step}")
+
+    twists = None
+    if drive is None:
+        if mechanism.input is None:
+            raise WorkbenchError(
+                f"mechanism {mechanism.name!r} has no input joint: give drive=FreeMotion(...)"
+            )
+        s0, s1 = default_stroke(mechanism) if stroke is None else stroke
+        drive = SmoothStroke(float(s0), float(s1), float(t_end))
+    if isinstance(drive, FreeMotion):
+        twists = _mode_twists(mechanism, drive.input_rate)
+    elif not isinstance(drive, SmoothStroke):
+        raise WorkbenchError(f"drive: expected SmoothStroke or FreeMotion, got {drive!r}")
+
+    model = build_model(
+        mechanism, drive=drive, gravity=gravity, forces=forces, initial_twists=twists
+    )
+    use_index2 = bool(index2) and model.drive_kind != "joint-offset"
+    settings = exu.SimulationSettings()
+    ti = settings.timeIntegration
+    ti.endTime = float(t_end)
+    ti.numberOfSteps = n_steps
+    ti.adaptiveStep = False
+    ti.verboseMode = 1 if verbose else 0
+    ti.newton.relativeTolerance = newton_tolerance
+    ti.newton.absoluteTolerance = newton_tolerance * 1e-2
+    ti.generalizedAlpha.spectralRadius = spectral_radius
+    ti.generalizedAlpha.useIndex2Constraints = use_index2
+    ti.generalizedAlpha.useNewmark = use_index2
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = float(step)
+    settings.solution.sensors.active = True
+
+    previous = exu.config.printToConsole
+    exu.config.printToConsole = bool(verbose)
+    try:
+        ok = model.mbs.SolveDynamic(settings)
+    except Exception as exc:  # Exudyn raises its own error types
+        raise SimulationError(f"Exudyn solver failed for {mechanism.name!r}: {exc}") from None
+    finally:
+        exu.config.printToConsole = previous
+    if not ok:
+        t_fail = model.mbs.systemData.GetTime()
+        raise SimulationError(
+            f"Exudyn solver failed for {mechanism.name!r} at t = {t_fail:.6g} s "
+            "(Newton did not converge; try a smaller step)"
+        )
+
+    traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
+    if save_to is not None:
+        traj.save(save_to)
+    return traj
+
+
+def _read_trajectory(model: ExudynModel, settings, exu, *, index2: bool, drive) -> Trajectory:
+    mbs = model.mbs
+    data = {k: [mbs.GetSensorStoredData(s) for s in v] for k, v in model.sensors.items()}
+    time = data["position"][0][:, 0].copy()
+    positions = np.stack([d[:, 1:4] for d in data["position"]], axis=1)
+    velocities = np.stack([d[:, 1:4] for d in data["velocity"]], axis=1)
+    omegas = np.stack([d[:, 1:4] for d in data["angular_velocity"]], axis=1)
+    node_rot = np.stack([d[:, 1:10].reshape(-1, 3, 3) for d in data["rotation"]], axis=1)
+    # body reference frame = global axes at assembly: R = A A_ref^T
+    rotations = node_rot @ np.swapaxes(model.reference_rotations, -1, -2)[None]
+    meta = {
+        "solver": {
+            "integrator": "generalized-alpha",
+            "index2": index2,
+            "newmark": index2,
+            "step": settings.timeIntegration.endTime / settings.timeIntegration.numberOfSteps,
+            "t_end": settings.timeIntegration.endTime,
+            "spectral_radius": settings.timeIntegration.generalizedAlpha.spectralRadius,
+            "newton_relative_tolerance": settings.timeIntegration.newton.relativeTolerance,
+            "adaptive_step": False,
+        },
+        "drive": _drive_meta(drive),
+        "released_constraints": [r.label for r in model.released_rows],
+        "exudyn_version": exu.config.Version(),
+    }
+    return Trajectory(
+        model.mechanism,
+        time=time,
+        positions=positions,
+        rotations=rotations,
+        velocities=velocities,
+        angular_velocities=omegas,
+        metadata=meta,
+    )
+
+
+def _drive_meta(drive) -> dict[str, Any]:
+    if isinstance(drive, SmoothStroke):
+        return {"kind": "smooth_stroke", "start": drive.start, "stop": drive.stop,
+                "duration": drive.duration}
+    return {"kind": "free", "input_rate": drive.input_rate}
+
+
+def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
+    """Initial body twists [ω, v_com] (B, 6) from the kinematic modes, input at ``input_rate``.
+
+    The least-norm combination of the modes (null space of the twist Jacobian at the
+    assembled configuration) whose input-joint rate is ``input_rate``.
+    """
+    bodies = mechanism.bodies
+    nb = len(bodies)
+    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
+    com = np.array([b.center_of_mass for b in bodies])[None]
+    jac = twist_jacobian(mechanism, com, eye)[0]
+    _, s, vt = np.linalg.svd(jac)
+    tol = 1e-9 * (s[0] if s.size else 1.0)
+    rank = int(np.sum(s > tol))
+    modes = vt[rank:].T  # (6B, mobility)
+    if modes.shape[1] == 0:
+        raise SimulationError(f"{mechanism.name!r} has mobility 0: nothing can move")
+    if mechanism.input is None:
+        raise WorkbenchError("FreeMotion needs a mechanism with a designated input joint")
+    joint = mechanism.joint(mechanism.input)
+    comp = DRIVEN_COMPONENT.get(joint.kind)
+    if comp is None:
+        raise WorkbenchError(f"input joint {joint.name!r} ({joint.kind}) has no rate")
+    drive_row = twist_jacobian(mechanism, com, eye, [ConstraintRow(joint.name, comp)])[0, 0]
+    rates = drive_row @ modes  # input rate of each mode
+    norm2 = float(rates @ rates)
+    if norm2 <= 1e-18 * max(1.0, float(np.abs(drive_row).max()) ** 2):
+        raise SimulationError(
+            f"input joint {joint.name!r} has zero rate in every mode (input-singular)"
+        )
+    coeff = rates * (float(input_rate) / norm2)
+    x = modes @ coeff
+    return x.reshape(nb, 6)
+
+
+_ = LOCKED  # re-exported layout (documented in joint_constraints)

@@ -1,0 +1,617 @@
+"""A recorded motion and its screw axes: closed form, numerical twists, kinematic modes.
+
+:class:`Trajectory` holds the state of every moving body at every step (no Exudyn types),
+so it can be saved, loaded and analysed anywhere. Its screw-analysis layer:
+
+* :meth:`Trajectory.body_axes` — closed form, paper eq. 3 from the velocities of each body's
+  three characteristic points computed from the node state;
+* :meth:`Trajectory.relative_axes` — closed form, eqs. 4–10;
+* :meth:`Trajectory.numerical_axes` — twists differentiated numerically from the stored
+  poses (central differences on SE(3), second order; first order for comparison);
+* :meth:`Trajectory.mode_axes` — the velocity projected onto the mode space (null space of
+  the constraint Jacobian) at each stored configuration, then eq. 3;
+* :meth:`Trajectory.validate` — the report comparing them.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from workbench import screw
+from workbench.errors import WorkbenchError
+from workbench.joint_constraints import (
+    joint_frame,
+    position_residual_parts,
+    twist_jacobian,
+)
+from workbench.mechanism import GROUND, Mechanism
+from workbench.serialize import mechanism_from_dict, mechanism_to_dict
+
+__all__ = ["Trajectory", "ValidationReport", "se3_log", "so3_log"]
+
+FORMAT_VERSION = 1
+
+
+# --------------------------------------------------------------------------- Lie group
+def so3_log(rot: np.ndarray) -> np.ndarray:
+    """Rotation vector of rotation matrices.
+
+    Parameters
+    ----------
+    rot : ndarray, shape (..., 3, 3)
+
+    Returns
+    -------
+    phi : ndarray, shape (..., 3)
+        Accurate for small angles (series), valid up to π (not beyond).
+    """
+    w = 0.5 * np.stack(
+        [rot[..., 2, 1] - rot[..., 1, 2], rot[..., 0, 2] - rot[..., 2, 0],
+         rot[..., 1, 0] - rot[..., 0, 1]], axis=-1
+    )
+    s = np.linalg.norm(w, axis=-1)
+    c = 0.5 * (np.trace(rot, axis1=-2, axis2=-1) - 1.0)
+    ang = np.arctan2(s, c)
+    small = s < 1e-8
+    scale = np.where(small, 1.0 + ang**2 / 6.0, ang / np.where(small, 1.0, s))
+    return w * scale[..., None]
+
+
+def se3_log(rot: np.ndarray, trans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exponential coordinates (φ, ρ) of rigid transformations ``(R, t)``.
+
+    Parameters
+    ----------
+    rot : ndarray, shape (..., 3, 3)
+    trans : ndarray, shape (..., 3)
+
+    Returns
+    -------
+    phi : ndarray, shape (..., 3)
+        Rotation vector.
+    rho : ndarray, shape (..., 3)
+        Translational part: ``t = V(φ) ρ`` with ``V = I + (1−cos θ)/θ² [φ]× +
+        (θ − sin θ)/θ³ [φ]×²``.
+    """
+    phi = so3_log(rot)
+    th = np.linalg.norm(phi, axis=-1)
+    small = th < 1e-5
+    ths = np.where(small, 1.0, th)
+    # V^{-1} = I − ½[φ]× + k [φ]×², k = (1 − θ sin θ / (2(1 − cos θ)))/θ²
+    k = np.where(
+        small,
+        1.0 / 12.0 + th**2 / 720.0,
+        (1.0 - ths * np.sin(ths) / (2.0 * (1.0 - np.cos(ths)))) / ths**2,
+    )
+    c1 = np.cross(phi, trans)
+    c2 = np.cross(phi, c1)
+    rho = trans - 0.5 * c1 + k[..., None] * c2
+    return phi, rho
+
+
+# --------------------------------------------------------------------------- report
+@dataclass
+class ValidationReport:
+    """Closed form vs numerical twists vs kinematic modes, per body.
+
+    Attributes
+    ----------
+    bodies : dict of str to dict
+        Per body: ``numerical`` and ``modes``, each a dict with ``angle`` (largest axis
+        direction angle [rad]), ``distance`` (largest axis distance [m]), ``pitch`` (largest
+        pitch difference [m/rad]), ``compared`` and ``excluded`` (step counts).
+    position_residual : float
+        Largest joint position violation over the run [m] (translations).
+    rotation_residual : float
+        Largest joint orientation violation [rad].
+    velocity_residual : float
+        Largest velocity-constraint violation ‖J(q)·twist‖∞ [m/s or rad/s].
+    energy : dict
+        ``kinetic`` (M,) and ``potential`` (M,) energies [J] and ``relative_drift`` (largest
+        change of the total over its initial value), for conservative (free) runs.
+    settings : dict
+        Thresholds used to exclude steps.
+    """
+
+    bodies: dict[str, dict[str, dict[str, float]]]
+    position_residual: float
+    rotation_residual: float
+    velocity_residual: float
+    energy: dict[str, Any] = field(default_factory=dict)
+    settings: dict[str, float] = field(default_factory=dict)
+
+    def worst(self, against: str = "numerical") -> dict[str, float]:
+        """Largest angle, distance and pitch difference over all bodies."""
+        keys = ("angle", "distance", "pitch")
+        vals = {k: 0.0 for k in keys}
+        for rec in self.bodies.values():
+            for k in keys:
+                vals[k] = max(vals[k], rec[against][k])
+        return vals
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (energy arrays summarised)."""
+        energy = {k: v for k, v in self.energy.items() if not isinstance(v, np.ndarray)}
+        return {
+            "bodies": self.bodies,
+            "position_residual": self.position_residual,
+            "rotation_residual": self.rotation_residual,
+            "velocity_residual": self.velocity_residual,
+            "energy": energy,
+            "settings": self.settings,
+        }
+
+    def __str__(self) -> str:
+        lines = [f"{'body':<10}{'vs':<11}{'angle':>11}{'distance':>11}{'pitch':>11}"
+                 f"{'steps':>7}{'excl.':>7}"]
+        for name, rec in self.bodies.items():
+            for against in ("numerical", "modes"):
+                r = rec[against]
+                lines.append(
+                    f"{name:<10}{against:<11}{r['angle']:>11.2e}{r['distance']:>11.2e}"
+                    f"{r['pitch']:>11.2e}{r['compared']:>7d}{r['excluded']:>7d}"
+                )
+        lines.append(
+            f"constraint residuals: position {self.position_residual:.2e} m, rotation "
+            f"{self.rotation_residual:.2e} rad, velocity {self.velocity_residual:.2e}"
+        )
+        if "relative_drift" in self.energy:
+            lines.append(f"energy drift (free run): {self.energy['relative_drift']:.2e}")
+        return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- Trajectory
+class Trajectory:
+    """The recorded motion of a mechanism.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    time : ndarray, shape (M,)
+    positions : ndarray, shape (M, B, 3)
+        Centre-of-mass position of each moving body (its reference point) [m].
+    rotations : ndarray, shape (M, B, 3, 3)
+        Rotation of each body's reference frame (global axes at the assembled
+        configuration) relative to that configuration: global_from_body.
+    velocities : ndarray, shape (M, B, 3)
+        Velocity of the reference point [m/s].
+    angular_velocities : ndarray, shape (M, B, 3)
+        Angular velocity, global frame [rad/s].
+    metadata : dict, optional
+        Solver settings, drive, versions (JSON-serialisable).
+    """
+
+    def __init__(
+        self,
+        mechanism: Mechanism,
+        *,
+        time: np.ndarray,
+        positions: np.ndarray,
+        rotations: np.ndarray,
+        velocities: np.ndarray,
+        angular_velocities: np.ndarray,
+        metadata: dict[str, Any] | None = None,
+    ) -> None:
+        self.mechanism = mechanism
+        self.time = np.asarray(time, dtype=float)
+        m, nb = self.time.shape[0], len(mechanism.bodies)
+        for name, arr, shape in (
+            ("positions", positions, (m, nb, 3)),
+            ("rotations", rotations, (m, nb, 3, 3)),
+            ("velocities", velocities, (m, nb, 3)),
+            ("angular_velocities", angular_velocities, (m, nb, 3)),
+        ):
+            a = np.asarray(arr, dtype=float)
+            if a.shape != shape:
+                raise WorkbenchError(f"{name}: expected shape {shape}, got {a.shape}")
+            if not np.all(np.isfinite(a)):
+                raise WorkbenchError(f"{name}: non-finite values")
+            setattr(self, name, a)
+        self.metadata = dict(metadata or {})
+        self._cache: dict[Any, Any] = {}
+
+    # ----------------------------------------------------------------- basic views
+    @property
+    def body_names(self) -> tuple[str, ...]:
+        """Names of the B moving bodies, in array order."""
+        return self.mechanism.body_names
+
+    @property
+    def n_steps(self) -> int:
+        """M."""
+        return int(self.time.shape[0])
+
+    def _index(self, body: str) -> int:
+        if body not in self.body_names:
+            raise WorkbenchError(f"unknown body {body!r}; bodies are {self.body_names}")
+        return self.body_names.index(body)
+
+    def characteristic_points(self) -> np.ndarray:
+        """Positions of each body's first three characteristic points, shape (M, B, 3, 3)."""
+        if "points" not in self._cache:
+            x0 = np.array([b.points[:3] for b in self.mechanism.bodies])  # (B, 3, 3)
+            c0 = np.array([b.center_of_mass for b in self.mechanism.bodies])  # (B, 3)
+            arm = x0 - c0[:, None, :]
+            pts = self.positions[:, :, None, :] + np.einsum(
+                "mbij,bkj->mbki", self.rotations, arm
+            )
+            self._cache["points"] = pts
+        return self._cache["points"]
+
+    def point_velocities(self, twists: tuple[np.ndarray, np.ndarray] | None = None):
+        """Velocities of the characteristic points, shape (M, B, 3, 3)."""
+        w, v = (self.angular_velocities, self.velocities) if twists is None else twists
+        pts = self.characteristic_points()
+        return v[:, :, None, :] + np.cross(w[:, :, None, :], pts - self.positions[:, :, None])
+
+    def joint_coordinates(self) -> dict[str, np.ndarray]:
+        """Relative coordinate of each 1-DOF joint along the motion, relative to assembly.
+
+        Returns
+        -------
+        coordinates : dict of str to ndarray, shape (M,)
+            Revolute/helical: rotation angle of the child relative to the parent about the
+            joint axis [rad]; prismatic: slide [m]. Other kinds are omitted.
+        """
+        out = {}
+        eye = np.broadcast_to(np.eye(3), (self.n_steps, 3, 3))
+        for joint in self.mechanism.joints:
+            if joint.kind not in ("revolute", "helical", "prismatic"):
+                continue
+            frame = joint_frame(joint)
+
+            def pose(name: str):
+                if name == GROUND:
+                    return eye, np.zeros((self.n_steps, 3)), np.zeros(3)
+                b = self._index(name)
+                return (self.rotations[:, b], self.positions[:, b],
+                        np.asarray(self.mechanism.bodies[b].center_of_mass))
+
+            rp, xp, cp = pose(joint.parent)
+            rc, xc, cc = pose(joint.child)
+            if joint.kind == "prismatic":
+                p0 = np.asarray(joint.point)
+                pp = xp + np.einsum("mij,j->mi", rp, p0 - cp)
+                pc = xc + np.einsum("mij,j->mi", rc, p0 - cc)
+                out[joint.name] = np.einsum("mi,mi->m", rp @ frame[:, 2], pc - pp)
+            else:
+                rel = np.einsum("mji,mjk->mik", rp @ frame, rc @ frame)
+                ang = np.arctan2(rel[:, 1, 0] - rel[:, 0, 1], rel[:, 0, 0] + rel[:, 1, 1])
+                out[joint.name] = np.unwrap(ang)
+        return out
+
+    # ----------------------------------------------------------------- screw axes
+    def body_axes(self) -> dict[str, screw.ScrewAxis]:
+        """Closed-form ISA of every body at every step (eq. 3 from point velocities).
+
+        Returns
+        -------
+        axes : dict of str to ScrewAxis, each of batch shape (M,)
+        """
+        if "body_axes" not in self._cache:
+            axes = screw.axis_from_point_velocities(
+                self.characteristic_points(), self.point_velocities()
+            )
+            self._cache["body_axes"] = axes
+        axes = self._cache["body_axes"]
+        return {name: axes[:, b] for b, name in enumerate(self.body_names)}
+
+    def _pairs(self, pairs) -> list[tuple[str, str]]:
+        if pairs is None:
+            names = self.body_names
+            return [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
+        out = []
+        for pair in pairs:
+            if len(pair) != 2:
+                raise WorkbenchError(f"pairs: expected (body_i, body_j), got {pair!r}")
+            for name in pair:
+                if name != GROUND:
+                    self._index(name)
+            out.append((pair[0], pair[1]))
+        return out
+
+    def joined_pairs(self) -> list[tuple[str, str]]:
+        """(parent, child) of every joint."""
+        return [(j.parent, j.child) for j in self.mechanism.joints]
+
+    def relative_axes(self, pairs=None) -> dict[tuple[str, str], screw.ScrewAxis]:
+        """Closed-form relative ISA (eqs. 4–10) of body j w.r.t. body i at every step.
+
+        Parameters
+        ----------
+        pairs : iterable of (str, str), optional
+            Default: all pairs of moving bodies. ``"ground"`` is allowed.
+
+        Returns
+        -------
+        axes : dict of (str, str) to ScrewAxis, each of batch shape (M,)
+        """
+        body = self.body_axes()
+        rest = screw.ScrewAxis._trusted(
+            np.zeros((self.n_steps, 3)), np.zeros((self.n_steps, 3)),
+            np.zeros(self.n_steps), np.zeros(self.n_steps),
+        )
+        plist = self._pairs(pairs)
+        if not plist:
+            return {}
+        ai = screw.ScrewAxis.stack([rest if a == GROUND else body[a] for a, _ in plist], axis=1)
+        aj = screw.ScrewAxis.stack([rest if b == GROUND else body[b] for _, b in plist], axis=1)
+        rel = screw.relative_axis(ai, aj)
+        return {pair: rel[:, k] for k, pair in enumerate(plist)}
+
+    def numerical_twists(self, order: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Twists differentiated from the stored poses on SE(3).
+
+        Parameters
+        ----------
+        order : {2, 1}
+            2: central ``log(H(t−h)⁻¹ H(t+h)) / 2h`` (second order; one-sided at the ends);
+            1: forward ``log(H(t)⁻¹ H(t+h)) / h``.
+
+        Returns
+        -------
+        omega : ndarray, shape (M, B, 3)
+            Angular velocity, global frame.
+        velocity : ndarray, shape (M, B, 3)
+            Velocity of the reference point, global frame.
+        valid : ndarray of bool, shape (M,)
+            Steps where the stencil has the requested order (interior steps).
+        """
+        if order not in (1, 2):
+            raise WorkbenchError(f"order: expected 1 or 2, got {order!r}")
+        r, x, t = self.rotations, self.positions, self.time
+        m = self.n_steps
+        if m < 3:
+            raise WorkbenchError("numerical twists need at least 3 steps")
+        k = np.arange(m)
+        lo = np.clip(k - (1 if order == 2 else 0), 0, m - 2)
+        hi = np.clip(k + 1, 1, m - 1)
+        valid = np.ones(m, dtype=bool)
+        if order == 2:
+            valid[[0, -1]] = False
+        else:
+            valid[-1] = False
+        # relative motion in the frame at t_lo: H_lo^{-1} H_hi
+        rl = r[lo]
+        rel_r = np.swapaxes(rl, -1, -2) @ r[hi]
+        rel_t = np.einsum("mbji,mbj->mbi", rl, x[hi] - x[lo])
+        phi, rho = se3_log(rel_r, rel_t)
+        dt = (t[hi] - t[lo])[:, None, None]
+        wb, vb = phi / dt, rho / dt
+        # H(t±h) = H(t) exp(±hξ + h²ξ'/2 + …) gives H_lo⁻¹ H_hi = exp(2hξ + O(h³)) by BCH:
+        # the body twist at t itself. Map it to the global frame with R(t).
+        frame = r
+        omega = np.einsum("mbij,mbj->mbi", frame, wb)
+        velocity = np.einsum("mbij,mbj->mbi", frame, vb)
+        return omega, velocity, valid
+
+    def numerical_axes(self, order: int = 2) -> dict[str, screw.ScrewAxis]:
+        """ISAs of the numerically differentiated twists (see :meth:`numerical_twists`).
+
+        Returns
+        -------
+        axes : dict of str to ScrewAxis, each of batch shape (M,)
+        """
+        key = ("numerical_axes", order)
+        if key not in self._cache:
+            w, v, _ = self.numerical_twists(order)
+            self._cache[key] = screw.axis_from_twist(w, v, self.positions)
+        axes = self._cache[key]
+        return {name: axes[:, b] for b, name in enumerate(self.body_names)}
+
+    def projected_twists(self) -> tuple[np.ndarray, np.ndarray]:
+        """Velocities projected onto the mode space at each stored configuration.
+
+        Returns
+        -------
+        omega, velocity : ndarray, shape (M, B, 3)
+            The orthogonal projection of the integrated twist onto the null space of the
+            constraint Jacobian ``J(q)`` (all joint constraints, redundant ones included).
+        """
+        if "projected" not in self._cache:
+            jac = twist_jacobian(self.mechanism, self.positions, self.rotations)
+            x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
+            x = x.reshape(self.n_steps, -1)
+            proj = _project_null(jac, x)
+            proj = proj.reshape(self.n_steps, -1, 6)
+            self._cache["projected"] = (proj[..., :3], proj[..., 3:])
+        return self._cache["projected"]
+
+    def mode_axes(self) -> dict[str, screw.ScrewAxis]:
+        """Kinematic-mode ISAs at each stored configuration (projected velocity, eq. 3).
+
+        Returns
+        -------
+        axes : dict of str to ScrewAxis, each of batch shape (M,)
+        """
+        if "mode_axes" not in self._cache:
+            w, v = self.projected_twists()
+            self._cache["mode_axes"] = screw.axis_from_point_velocities(
+                self.characteristic_points(), self.point_velocities((w, v))
+            )
+        axes = self._cache["mode_axes"]
+        return {name: axes[:, b] for b, name in enumerate(self.body_names)}
+
+    # ----------------------------------------------------------------- validation
+    def velocity_residual(self) -> np.ndarray:
+        """‖J(q)·twist‖∞ per step, shape (M,)."""
+        jac = twist_jacobian(self.mechanism, self.positions, self.rotations)
+        x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
+        return np.abs(np.einsum("mrn,mn->mr", jac, x.reshape(self.n_steps, -1))).max(
+            axis=1, initial=0.0
+        )
+
+    def energies(self, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Kinetic and potential energy per step [J], shape (M,) each."""
+        ke = np.zeros(self.n_steps)
+        pe = np.zeros(self.n_steps)
+        g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
+        for b, body in enumerate(self.mechanism.bodies):
+            inertia = np.einsum(
+                "mij,jk,mlk->mil", self.rotations[:, b], np.asarray(body.inertia),
+                self.rotations[:, b],
+            )
+            w = self.angular_velocities[:, b]
+            ke += 0.5 * body.mass * np.sum(self.velocities[:, b] ** 2, axis=-1)
+            ke += 0.5 * np.einsum("mi,mij,mj->m", w, inertia, w)
+            pe -= body.mass * self.positions[:, b] @ g
+        return ke, pe
+
+    def validate(
+        self, *, min_rate: float = 1e-3, order: int = 2, gravity: Any = None
+    ) -> ValidationReport:
+        """Compare closed-form axes with numerical twists and with the kinematic modes.
+
+        Parameters
+        ----------
+        min_rate : float, default 1e-3
+            Steps where a body's |ω| is below ``min_rate`` times its largest |ω| over the run
+            (it barely turns: no meaningful axis point) are excluded and counted, as are the
+            first and last steps (no central stencil) for the numerical comparison.
+        order : {2, 1}
+            Order of the numerical differentiation.
+        gravity : array-like, shape (3,), optional
+            For the energy balance; default: the gravity recorded in the metadata.
+
+        Returns
+        -------
+        report : ValidationReport
+        """
+        closed = self.body_axes()
+        numerical = self.numerical_axes(order)
+        modes = self.mode_axes()
+        _, _, valid = self.numerical_twists(order)
+        bodies = {}
+        for name in self.body_names:
+            c = closed[name]
+            w = np.where(c.is_rotation, c.magnitude, 0.0)
+            turning = w > min_rate * max(float(w.max(initial=0.0)), 1e-300)
+            rec = {}
+            for label, other, mask in (
+                ("numerical", numerical[name], turning & valid),
+                ("modes", modes[name], turning),
+            ):
+                ok = mask & other.is_rotation
+                rec[label] = {
+                    "angle": float(np.max(screw.axis_angle(c[ok], other[ok]), initial=0.0)),
+                    "distance": float(np.max(screw.axis_distance(c[ok], other[ok]),
+                                             initial=0.0)),
+                    "pitch": float(np.max(np.abs(c.pitch[ok] - other.pitch[ok]), initial=0.0)),
+                    "compared": int(ok.sum()),
+                    "excluded": int(self.n_steps - ok.sum()),
+                }
+            bodies[name] = rec
+        parts = position_residual_parts(self.mechanism, self.positions, self.rotations)
+        pos = max((float(dx.max(initial=0.0)) for dx, _ in parts.values()), default=0.0)
+        rot = max((float(dp.max(initial=0.0)) for _, dp in parts.values()), default=0.0)
+        energy: dict[str, Any] = {}
+        if gravity is None:
+            gravity = self.metadata.get("gravity")
+        ke, pe = self.energies(gravity)
+        total = ke + pe
+        energy.update(kinetic=ke, potential=pe)
+        if self.metadata.get("drive", {}).get("kind") == "free":
+            scale = max(abs(float(total[0])), 1e-300)
+            energy["relative_drift"] = float(np.max(np.abs(total - total[0])) / scale)
+        return ValidationReport(
+            bodies=bodies,
+            position_residual=pos,
+            rotation_residual=rot,
+            velocity_residual=float(self.velocity_residual().max(initial=0.0)),
+            energy=energy,
+            settings={"min_rate": min_rate, "order": order},
+        )
+
+    # ----------------------------------------------------------------- I/O
+    def save(self, path: str | os.PathLike) -> None:
+        """Save as NPZ with a JSON metadata block (mechanism description included)."""
+        meta = {
+            "format_version": FORMAT_VERSION,
+            "mechanism": mechanism_to_dict(self.mechanism),
+            "metadata": self.metadata,
+            "versions": _versions(),
+        }
+        np.savez_compressed(
+            os.fspath(path),
+            time=self.time,
+            positions=self.positions,
+            rotations=self.rotations,
+            velocities=self.velocities,
+            angular_velocities=self.angular_velocities,
+            metadata=np.array(json.dumps(meta)),
+        )
+
+    @classmethod
+    def load(cls, path: str | os.PathLike) -> Trajectory:
+        """Load a trajectory written by :meth:`save`."""
+        try:
+            with np.load(os.fspath(path), allow_pickle=False) as data:
+                meta = json.loads(str(data["metadata"]))
+                arrays = {k: data[k] for k in (
+                    "time", "positions", "rotations", "velocities", "angular_velocities")}
+        except (OSError, KeyError, ValueError) as exc:
+            raise WorkbenchError(f"{os.fspath(path)}: not a workbench trajectory ({exc})") from None
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise WorkbenchError(f"{os.fspath(path)}: unsupported format version")
+        mech = mechanism_from_dict(meta["mechanism"])
+        return cls(mech, metadata=meta.get("metadata", {}), **arrays)
+
+    def axes_csv(self, path: str | os.PathLike | None = None, *, relative: bool = True) -> str:
+        """Per-step axes as CSV (one row per step and axis); returns the text.
+
+        Columns: ``time, kind, body_i, body_j, dx, dy, dz, px, py, pz, pitch, magnitude``;
+        ``kind`` is ``body`` or ``relative`` (body_i = ``ground`` for body axes).
+        """
+        buf = io.StringIO()
+        writer = csv.writer(buf, lineterminator="\n")
+        writer.writerow(["time", "kind", "body_i", "body_j", "dx", "dy", "dz",
+                         "px", "py", "pz", "pitch", "magnitude"])
+        groups = [("body", (GROUND, n), a) for n, a in self.body_axes().items()]
+        if relative:
+            groups += [("relative", p, a) for p, a in self.relative_axes().items()]
+        for k in range(self.n_steps):
+            for kind, (bi, bj), ax in groups:
+                writer.writerow([f"{self.time[k]:.9g}", kind, bi, bj,
+                                 *(f"{x:.12g}" for x in ax.direction[k]),
+                                 *(f"{x:.12g}" for x in ax.point[k]),
+                                 f"{ax.pitch[k]:.12g}", f"{ax.magnitude[k]:.12g}"])
+        text = buf.getvalue()
+        if path is not None:
+            with open(path, "w", encoding="utf-8") as fh:
+                fh.write(text)
+        return text
+
+
+def _project_null(jac: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Orthogonal projection of x (M, N) onto the null space of jac (M, R, N), batched."""
+    _, s, vt = np.linalg.svd(jac, full_matrices=False)
+    tol = 1e-9 * np.maximum(s[:, :1], 1e-300)
+    mask = (s > tol)[..., None]
+    row = vt * mask  # row-space basis (rank-revealed)
+    comp = np.einsum("mkn,mn->mk", row, x)
+    return x - np.einsum("mkn,mk->mn", row, comp)
+
+
+def _versions() -> dict[str, str]:
+    import platform
+
+    import scipy
+
+    from workbench import __version__
+
+    out = {"workbench": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
+           "python": platform.python_version()}
+    try:
+        import exudyn
+
+        out["exudyn"] = exudyn.config.Version()
+    except Exception:  # pragma: no cover - exudyn is a dependency
+        pass
+    return out
