@@ -321,9 +321,10 @@ def relative_axis_kernel(
             direction[k, 0] = njx
             direction[k, 1] = njy
             direction[k, 2] = njz
-            point[k, 0] = xjx
-            point[k, 1] = xjy
-            point[k, 2] = xjz
+            dq = (xjx * njx + xjy * njy + xjz * njz) if kj == _ROTATION else 0.0
+            point[k, 0] = xjx - dq * njx
+            point[k, 1] = xjy - dq * njy
+            point[k, 2] = xjz - dq * njz
             pitch[k] = h_j
             magnitude[k] = m_j
             branch[k] = 1
@@ -333,9 +334,10 @@ def relative_axis_kernel(
             direction[k, 0] = -nix
             direction[k, 1] = -niy
             direction[k, 2] = -niz
-            point[k, 0] = xix
-            point[k, 1] = xiy
-            point[k, 2] = xiz
+            dq = (xix * nix + xiy * niy + xiz * niz) if ki == _ROTATION else 0.0
+            point[k, 0] = xix - dq * nix
+            point[k, 1] = xiy - dq * niy
+            point[k, 2] = xiz - dq * niz
             pitch[k] = h_i
             magnitude[k] = m_i
             branch[k] = 1
@@ -438,9 +440,13 @@ def relative_axis_kernel(
                 direction[k, 0] = sg * nix
                 direction[k, 1] = sg * niy
                 direction[k, 2] = sg * niz
-                point[k, 0] = (aj * xjx - ai * xix) * inv
-                point[k, 1] = (aj * xjy - ai * xiy) * inv
-                point[k, 2] = (aj * xjz - ai * xiz) * inv
+                qx = (aj * xjx - ai * xix) * inv
+                qy = (aj * xjy - ai * xiy) * inv
+                qz = (aj * xjz - ai * xiz) * inv
+                dq = qx * nix + qy * niy + qz * niz
+                point[k, 0] = qx - dq * nix
+                point[k, 1] = qy - dq * niy
+                point[k, 2] = qz - dq * niz
                 pitch[k] = (aj * h_j - ai * h_i) * inv
                 magnitude[k] = abs(da)
                 branch[k] = 5

@@ -339,6 +339,12 @@ class ScrewAxis:
             v_Q = ψ × (Q − X) + h ψ; the translation velocity for a pure translation.
         """
         q = check_vectors(point, "point")
+        try:
+            np.broadcast_shapes(q.shape[:-1], self.shape)
+        except ValueError:
+            raise ScrewInputError(
+                f"point: batch shape {q.shape[:-1]} does not broadcast with {self.shape}"
+            ) from None
         omega = self.angular_velocity
         rot = self.is_rotation
         h = np.where(rot, self.pitch, 0.0)[..., None]
@@ -372,6 +378,13 @@ class ScrewAxis:
         ):
             raise ScrewInputError("rotation: not a proper rotation matrix")
         t = check_vectors(translation, "translation")
+        for name, shp in (("rotation", rot.shape[:-2]), ("translation", t.shape[:-1])):
+            try:
+                np.broadcast_shapes(shp, self.shape)
+            except ValueError:
+                raise ScrewInputError(
+                    f"{name}: batch shape {shp} does not broadcast with {self.shape}"
+                ) from None
         d = np.einsum("...ij,...j->...i", rot, self.direction)
         p = np.einsum("...ij,...j->...i", rot, self.point) + t
         rotating = self.is_rotation[..., None]
@@ -546,6 +559,7 @@ def angular_velocity_from_point_velocities(points: Any, velocities: Any) -> np.n
     t, r = helper_matrices(points)
     u = check_point_triples(velocities, "velocities")
     _check_finite(u, "velocities")
+    _batch_shape([("points", t, 2), ("velocities", u, 2)])
     flat_u = u.reshape((*u.shape[:-2], 9))
     return np.einsum("...ij,jk,...k->...i", t, r, flat_u)
 

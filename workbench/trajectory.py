@@ -217,6 +217,13 @@ class Trajectory:
         self.metadata = dict(metadata or {})
         self._cache: dict[Any, Any] = {}
 
+    @property
+    def mobility(self) -> int:
+        """Mobility of the mechanism at its assembled configuration."""
+        if "mobility" not in self._cache:
+            self._cache["mobility"] = twist_mobility(self.mechanism)
+        return self._cache["mobility"]
+
     # ----------------------------------------------------------------- basic views
     @property
     def body_names(self) -> tuple[str, ...]:
@@ -419,7 +426,7 @@ class Trajectory:
             jac = twist_jacobian(self.mechanism, self.positions, self.rotations)
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
             x = x.reshape(self.n_steps, -1)
-            proj = _project_null(jac, x)
+            proj = _project_null(jac, x, self.mobility)
             proj = proj.reshape(self.n_steps, -1, 6)
             self._cache["projected"] = (proj[..., :3], proj[..., 3:])
         return self._cache["projected"]
@@ -589,14 +596,29 @@ class Trajectory:
         return text
 
 
-def _project_null(jac: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """Orthogonal projection of x (M, N) onto the null space of jac (M, R, N), batched."""
-    _, s, vt = np.linalg.svd(jac, full_matrices=False)
-    tol = 1e-9 * np.maximum(s[:, :1], 1e-300)
-    mask = (s > tol)[..., None]
-    row = vt * mask  # row-space basis (rank-revealed)
-    comp = np.einsum("mkn,mn->mk", row, x)
-    return x - np.einsum("mkn,mk->mn", row, comp)
+def _project_null(jac: np.ndarray, x: np.ndarray, mobility: int) -> np.ndarray:
+    """Orthogonal projection of x (M, N) onto the null space of jac (M, R, N), batched.
+
+    The null space is taken as the ``mobility`` smallest right singular vectors: a drifted
+    configuration of an overconstrained loop has no exact null space of the redundant
+    constraints, but their near-null directions are still the mode space.
+    """
+    _, _, vt = np.linalg.svd(jac, full_matrices=True)
+    n = jac.shape[-1]
+    null = vt[:, n - mobility :, :]  # (M, mobility, N)
+    comp = np.einsum("mkn,mn->mk", null, x)
+    return np.einsum("mkn,mk->mn", null, comp)
+
+
+def twist_mobility(mechanism: Mechanism, *, rtol: float = 1e-9) -> int:
+    """Mobility from the twist Jacobian at the assembled configuration (SVD rank)."""
+    nb = len(mechanism.bodies)
+    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
+    com = np.array([b.center_of_mass for b in mechanism.bodies])[None]
+    jac = twist_jacobian(mechanism, com, eye)[0]
+    s = np.linalg.svd(jac, compute_uv=False)
+    rank = int(np.sum(s > rtol * (s[0] if s.size else 1.0)))
+    return 6 * nb - rank
 
 
 def _versions() -> dict[str, str]:

@@ -1,0 +1,219 @@
+"""Exudyn time integration and the per-step screw analysis (issue 5).
+
+Reference values: Exudyn's own DOF count, the door's closure relation
+(evolution-door.md), energy conservation, measured convergence orders.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+
+import mechanisms
+from workbench.errors import SimulationError, WorkbenchError
+from workbench.kinematics import analyze
+from workbench.simulate import FreeMotion, SmoothStroke, build_model, simulate
+from workbench.trajectory import Trajectory, se3_log, so3_log
+
+DOOR_OPENING = 0.08  # away from the closed dead point
+DOOR_STROKE = (0.0, 0.5)
+
+
+def _door():
+    return mechanisms.build("evolution_door", opening=DOOR_OPENING)
+
+
+# --------------------------------------------------------------------------- model
+@pytest.mark.parametrize("name", [n for n in mechanisms.names() if n != "helical"])
+def test_exudyn_dof_equals_kinematic_mobility(name):
+    mech = mechanisms.build(name)
+    model = build_model(mech)
+    dof = model.mbs.ComputeSystemDegreeOfFreedom()
+    assert int(dof["redundantConstraints"]) == 0
+    assert int(dof["degreeOfFreedom"]) == analyze(mech).mobility
+
+
+def test_released_constraints_are_the_physical_excess():
+    for name in ("four_bar", "bennett", "spherical_four_bar", "sarrus", "evolution_door"):
+        mech = mechanisms.build(name)
+        model = build_model(mech)
+        assert len(model.released_rows) == analyze(mech).redundant, name
+    # planar four-bar: the closing joint keeps only its in-plane translations
+    model = build_model(mechanisms.build("four_bar"))
+    assert sorted(r.label for r in model.released_rows) == ["D.rx", "D.ry", "D.tz"]
+
+
+def test_helical_joint_unsupported_by_exudyn_layer_is_a_clear_error():
+    with pytest.raises(WorkbenchError, match="helical"):
+        build_model(mechanisms.build("helical"))
+
+
+# --------------------------------------------------------------------------- SE(3) helpers
+def test_so3_se3_log_against_closed_forms():
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        ang = rng.uniform(1e-9, 3.0)
+        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+        rot = np.eye(3) + math.sin(ang) * k + (1 - math.cos(ang)) * k @ k  # Rodrigues
+        np.testing.assert_allclose(so3_log(rot), ang * axis, atol=1e-12)
+        # screw motion: rotate about the axis through q, advance h·ang along it
+        q, h = rng.normal(size=3), rng.normal()
+        trans = (np.eye(3) - rot) @ q + h * ang * axis
+        phi, rho = se3_log(rot, trans)
+        np.testing.assert_allclose(phi, ang * axis, atol=1e-12)
+        # ρ = velocity of the origin for a unit-time screw: −ω × q + h ω
+        np.testing.assert_allclose(rho, -np.cross(ang * axis, q) + h * ang * axis, atol=1e-9)
+
+
+# --------------------------------------------------------------------------- accuracy
+def _twist_error(traj: Trajectory) -> float:
+    w, v, valid = traj.numerical_twists(2)
+    err_w = np.abs(w - traj.angular_velocities)[valid].max()
+    err_v = np.abs(v - traj.velocities)[valid].max()
+    return max(err_w, err_v)
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "stroke"),
+    [
+        ("four_bar", {}, (0.0, 1.0)),
+        ("bennett", {}, (0.0, 0.6)),
+        ("evolution_door", {"opening": DOOR_OPENING}, DOOR_STROKE),
+    ],
+)
+def test_numerical_twists_converge_with_order_two(name, params, stroke):
+    mech = mechanisms.build(name, **params)
+    errors, angles = [], []
+    for h in (2e-3, 1e-3, 5e-4):
+        traj = simulate(mech, t_end=1.0, step=h, stroke=stroke)
+        errors.append(_twist_error(traj))
+        angles.append(traj.validate().worst("numerical")["angle"])
+    ratios = [errors[i] / errors[i + 1] for i in range(2)]
+    orders = [math.log2(r) for r in ratios]
+    assert all(1.7 < p < 2.3 for p in orders), (errors, orders)
+    # axis directions follow (where they are not degenerate)
+    if angles[0] > 1e-12:
+        assert 2.5 < angles[0] / angles[1] < 5.5, angles
+    # first order differences really are first order
+    traj = simulate(mech, t_end=1.0, step=1e-3, stroke=stroke)
+    w1, _, valid = traj.numerical_twists(1)
+    err1 = np.abs(w1 - traj.angular_velocities)[valid].max()
+    assert err1 > 10 * _twist_error(traj)
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "stroke", "step"),
+    [
+        ("four_bar", {}, (0.0, 1.0), 1e-3),
+        ("bennett", {}, (0.0, 0.6), 2e-4),
+        ("evolution_door", {"opening": DOOR_OPENING}, DOOR_STROKE, 2.5e-4),
+    ],
+)
+def test_closed_form_matches_kinematic_modes(name, params, stroke, step):
+    mech = mechanisms.build(name, **params)
+    traj = simulate(mech, t_end=1.0, step=step, stroke=stroke)
+    report = traj.validate()
+    worst = report.worst("modes")
+    assert worst["angle"] <= 1e-8 and worst["distance"] <= 1e-8 and worst["pitch"] <= 1e-8, (
+        worst
+    )
+    assert report.velocity_residual < 1e-6
+    # every stored velocity state is a multiple of the mode (mobility 1)
+    assert traj.mobility == 1
+
+
+def test_mode_axes_equal_nodal_method_at_the_start():
+    # at t = 0 the configuration is the assembled one: compare with workbench.kinematics
+    mech = _door()
+    traj = simulate(mech, t_end=0.2, step=1e-3, drive=FreeMotion(0.7))
+    modal = traj.mode_axes()
+    nodal = analyze(mech).body_axes(0)
+    for name in traj.body_names:
+        a, b = modal[name][0], nodal[name]
+        cos = float(np.dot(a.direction, b.direction))
+        assert abs(abs(cos) - 1.0) < 1e-10
+        assert np.linalg.norm(np.cross(a.point - b.point, b.direction)) < 1e-10
+        assert abs(float(a.pitch - b.pitch)) < 1e-10
+
+
+# --------------------------------------------------------------------------- door physics
+def test_door_integrated_motion_reproduces_the_closure_relation():
+    a = 1.0
+    mech = _door()
+    traj = simulate(mech, t_end=1.0, step=5e-4, stroke=DOOR_STROKE)
+    theta = DOOR_OPENING + traj.joint_coordinates()["J1"]
+    assert theta[-1] == pytest.approx(DOOR_OPENING + DOOR_STROKE[1], abs=1e-6)
+    psi = math.pi / 4 - theta
+    beta = np.arccos(math.sqrt(2) / np.cos(psi) - 1.0)
+    expected = np.stack(
+        [a * (1 - np.tan(psi)), np.full_like(psi, a), a / math.sqrt(2) * np.sin(beta)], axis=1
+    )
+    # the handle corner M is the third characteristic point of U2 and of L2
+    pts = traj.characteristic_points()
+    for body in ("U2", "L2"):
+        b = traj.body_names.index(body)
+        np.testing.assert_allclose(pts[:, b, 2], expected, atol=5e-6)
+    # the pivots counter-rotate
+    np.testing.assert_allclose(traj.joint_coordinates()["J5"], -traj.joint_coordinates()["J1"],
+                               atol=1e-6)
+
+
+def test_free_door_run_conserves_energy_and_is_gravity_neutral():
+    mech = _door()
+    g = (0.0, -9.81, 0.0)
+    traj = simulate(mech, t_end=1.0, step=1e-3, drive=FreeMotion(0.5), gravity=g)
+    ke, pe = traj.energies(g)
+    assert np.ptp(pe) < 1e-9 * mech.bodies[0].mass * 9.81  # sum of panel heights constant
+    assert np.ptp(ke) / ke[0] < 1e-4
+    report = traj.validate(gravity=g)
+    assert report.energy["relative_drift"] < 1e-4
+    # the input really moved, at the requested initial rate
+    rate0 = np.gradient(traj.joint_coordinates()["J1"], traj.time)[0]
+    assert rate0 == pytest.approx(0.5, rel=1e-2)
+
+
+# --------------------------------------------------------------------------- errors, I/O
+def test_solver_failure_gives_a_clear_error():
+    # driving the door far past its open dead point is impossible
+    with pytest.raises(SimulationError, match="evolution_door"):
+        simulate(_door(), t_end=0.5, step=1e-3, stroke=(0.0, 2.5))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"t_end": -1.0}, "t_end"),
+        ({"step": 0.0}, "step"),
+        ({"t_end": 1.0, "step": 0.3}, "integer"),
+        ({"drive": "fast"}, "drive"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(WorkbenchError, match=match):
+        simulate(_door(), **kwargs)
+
+
+def test_no_files_written_and_save_load_roundtrip(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    traj = simulate(mechanisms.build("four_bar"), t_end=0.1, step=1e-3,
+                    drive=SmoothStroke(0.0, 0.2, 0.1))
+    assert os.listdir(tmp_path) == []
+    path = tmp_path / "run.npz"
+    traj.save(path)
+    back = Trajectory.load(path)
+    np.testing.assert_array_equal(back.positions, traj.positions)
+    assert back.body_names == traj.body_names
+    assert back.metadata["solver"]["step"] == pytest.approx(1e-3)
+    a, b = traj.body_axes()["coupler"], back.body_axes()["coupler"]
+    np.testing.assert_array_equal(a.point, b.point)
+    text = traj.axes_csv(tmp_path / "axes.csv")
+    lines = text.splitlines()
+    assert lines[0].startswith("time,kind,body_i,body_j")
+    assert len(lines) == 1 + traj.n_steps * (3 + 3)  # 3 body axes + 3 pairs per step
+    with pytest.raises(WorkbenchError, match="not a workbench trajectory"):
+        Trajectory.load(tmp_path / "axes.csv")
