@@ -43,26 +43,43 @@ def _axis(
     |w| <= wtol: no rotation (translation, or rest when also |v| <= vtol). Returning scalars
     instead of writing into arrays keeps the call free of array reference counting.
     """
-    s = wx * wx + wy * wy + wz * wz
-    mag = math.sqrt(s)
-    if mag > wtol and s > 0.0:
-        # velocity of the body point at the origin: v_O = v_P - w x p
-        ox = vx - (wy * pz - wz * py)
-        oy = vy - (wz * px - wx * pz)
-        oz = vz - (wx * py - wy * px)
-        inv = 1.0 / s
-        xx = (wy * oz - wz * oy) * inv
-        xy = (wz * ox - wx * oz) * inv
-        xz = (wx * oy - wy * ox) * inv
-        h = (wx * vx + wy * vy + wz * vz) * inv
-        if math.isfinite(xx + xy + xz + h):
-            im = 1.0 / mag
-            return wx * im, wy * im, wz * im, xx, xy, xz, h, mag
+    # scale by the largest component so that |w|^2 neither overflows nor underflows
+    sc = max(abs(wx), abs(wy), abs(wz))
+    if sc > 0.0:
+        isc = 1.0 / sc
+        ux = wx * isc
+        uy = wy * isc
+        uz = wz * isc
+        s2 = ux * ux + uy * uy + uz * uz  # in [1, 3]
+        mag = sc * math.sqrt(s2)
+        if mag > wtol:
+            # X = w x v_O / |w|^2 = u x v / (sc s2) - u x (u x p) / s2, h = u . v / (sc s2)
+            inv = isc / s2
+            ax_ = uy * vz - uz * vy
+            ay_ = uz * vx - ux * vz
+            az_ = ux * vy - uy * vx
+            cx = uy * pz - uz * py
+            cy = uz * px - ux * pz
+            cz = ux * py - uy * px
+            is2 = 1.0 / s2
+            xx = ax_ * inv - (uy * cz - uz * cy) * is2
+            xy = ay_ * inv - (uz * cx - ux * cz) * is2
+            xz = az_ * inv - (ux * cy - uy * cx) * is2
+            h = (ux * vx + uy * vy + uz * vz) * inv
+            if math.isfinite(xx + xy + xz + h + mag):
+                im = 1.0 / math.sqrt(s2)
+                return ux * im, uy * im, uz * im, xx, xy, xz, h, mag
     # no (representable) rotation: pure translation with the velocity at p, or rest
-    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-    if speed > vtol and speed > 0.0:
-        iv = 1.0 / speed
-        return vx * iv, vy * iv, vz * iv, px, py, pz, np.inf, speed
+    sv = max(abs(vx), abs(vy), abs(vz))
+    if sv > 0.0:
+        isv = 1.0 / sv
+        tx = vx * isv
+        ty = vy * isv
+        tz = vz * isv
+        nt = math.sqrt(tx * tx + ty * ty + tz * tz)
+        speed = sv * nt
+        if speed > vtol:
+            return tx / nt, ty / nt, tz / nt, px, py, pz, np.inf, speed
     return 0.0, 0.0, 0.0, px, py, pz, 0.0, 0.0
 
 

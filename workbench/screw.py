@@ -378,13 +378,13 @@ class ScrewAxis:
         ):
             raise ScrewInputError("rotation: not a proper rotation matrix")
         t = check_vectors(translation, "translation")
-        for name, shp in (("rotation", rot.shape[:-2]), ("translation", t.shape[:-1])):
-            try:
-                np.broadcast_shapes(shp, self.shape)
-            except ValueError:
-                raise ScrewInputError(
-                    f"{name}: batch shape {shp} does not broadcast with {self.shape}"
-                ) from None
+        try:
+            np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], self.shape)
+        except ValueError:
+            raise ScrewInputError(
+                f"rotation {rot.shape[:-2]} and translation {t.shape[:-1]}: batch shapes do "
+                f"not broadcast with the axes {self.shape}"
+            ) from None
         d = np.einsum("...ij,...j->...i", rot, self.direction)
         p = np.einsum("...ij,...j->...i", rot, self.point) + t
         rotating = self.is_rotation[..., None]
