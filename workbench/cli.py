@@ -14,7 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from workbench import __version__
-from workbench.errors import WorkbenchError
+from workbench.errors import SimulationError, WorkbenchError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -67,13 +67,196 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_params(items: Sequence[str] | None) -> dict[str, object]:
+    """``key=value`` strings to a dict; values parsed as Python literals when possible."""
+    import ast
+
+    out: dict[str, object] = {}
+    for item in items or []:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key.isidentifier():
+            raise WorkbenchError(f"--param {item!r}: expected key=value")
+        try:
+            value = ast.literal_eval(text.strip())
+        except (ValueError, SyntaxError):
+            value = text.strip()
+        out[key] = value
+    return out
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    import mechanisms
+
+    for name in mechanisms.names():
+        info = mechanisms.describe(name)
+        print(f"{name:<20} {info['description']}")
+        for key, (default, doc) in info["parameters"].items():
+            print(f"    {key:<16} = {default!r:<22} {doc}")
+    return 0
+
+
+def _axis_json(axis) -> dict[str, object]:
+    def num(x: float) -> object:
+        return float(x) if np.isfinite(x) else "inf"
+
+    return {
+        "kind": "rest" if bool(axis.is_rest) else
+        "translation" if bool(axis.is_translation) else "rotation",
+        "direction": [float(x) for x in axis.direction],
+        "point": [float(x) for x in axis.point],
+        "pitch": num(float(axis.pitch)),
+        "magnitude": float(axis.magnitude),
+    }
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    import json
+
+    import mechanisms
+    from workbench.kinematics import analyze
+
+    mech = mechanisms.build(args.name, **_parse_params(args.param))
+    ana = analyze(mech)
+    has_input = mech.input is not None
+    result = {
+        "mechanism": args.name,
+        "mobility": int(ana.mobility),
+        "redundant": int(ana.redundant),
+        "singular": bool(ana.singular),
+        "input_singular": bool(ana.input_singular) if has_input else None,
+        "bodies": {n: _axis_json(a) for n, a in ana.body_axes(0).items()} if ana.mobility else {},
+        "relative": {f"{i}/{j}": _axis_json(a)
+                     for (i, j), a in ana.relative_axes(0).items()} if ana.mobility else {},
+    }
+    if args.json:
+        print(json.dumps(result, indent=2))
+        return 0
+    print(f"{args.name}: mobility {result['mobility']}, redundant constraints "
+          f"{result['redundant']}, singular {result['singular']}, input-singular "
+          f"{result['input_singular']}")
+    if ana.mobility:
+        print("body axes (mode 0):")
+        for name, axis in ana.body_axes(0).items():
+            print("  " + _describe_axis(name, axis))
+        print("relative axes (mode 0):")
+        for (i, j), axis in ana.relative_axes(0).items():
+            print("  " + _describe_axis(f"{j}/{i}", axis))
+    return 0
+
+
+def _sim_kwargs(args: argparse.Namespace) -> dict[str, object]:
+    kw: dict[str, object] = {}
+    if args.t_end is not None:
+        kw["t_end"] = args.t_end
+    if args.step is not None:
+        kw["step"] = args.step
+    return kw
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    import mechanisms
+    from workbench.simulate import simulate
+
+    mech = mechanisms.build(args.name, **_parse_params(args.param))
+    traj = simulate(mech, **_sim_kwargs(args))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    traj.save(out / "trajectory.npz")
+    traj.axes_csv(out / "axes.csv")
+    report = traj.validate()
+    (out / "validation.json").write_text(json.dumps(report.to_dict(), indent=2))
+    print(report)
+    print(f"wrote {out / 'trajectory.npz'}, {out / 'axes.csv'}, {out / 'validation.json'}")
+    return 0
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from workbench.mainjob import run
+
+    files = run(args.name, out=args.out, params=_parse_params(args.param),
+                progress=not args.quiet, **_sim_kwargs(args))
+    print(f"results of {args.name} in {files['summary'].parent}/:")
+    for kind, path in files.items():
+        print(f"  {kind:<11} {path}")
+    return 0
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from workbench.mainjob import write_figures
+    from workbench.trajectory import Trajectory
+
+    traj = Trajectory.load(args.result)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    files = write_figures(traj, traj.validate(), out)
+    for kind, path in files.items():
+        print(f"  {kind:<11} {path}")
+    return 0
+
+
+def _cmd_study(args: argparse.Namespace) -> int:
+    from workbench.study import run_study
+
+    path = run_study(args.file, workers=args.workers, mpi=args.mpi, out=args.out,
+                     progress=not args.quiet)
+    print(f"results in {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``workbench`` command."""
     parser = _Parser(prog="workbench", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"workbench {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    demo = sub.add_parser("demo", help="screw axes of two bodies with known twists")
-    demo.set_defaults(func=_cmd_demo)
+
+    def add(name: str, func, help_: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.set_defaults(func=func)
+        return p
+
+    def mech_args(p: argparse.ArgumentParser, optional: bool = False) -> None:
+        if optional:
+            p.add_argument("name", nargs="?", default="evolution_door",
+                           help="library mechanism (default: evolution_door)")
+        else:
+            p.add_argument("name", help="library mechanism (see `workbench list`)")
+        p.add_argument("--param", action="append", metavar="KEY=VALUE",
+                       help="builder parameter (repeatable)")
+
+    def sim_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--t-end", type=float, help="end time [s]")
+        p.add_argument("--step", type=float, help="fixed time step [s]")
+
+    add("demo", _cmd_demo, "screw axes of two bodies with known twists")
+    add("list", _cmd_list, "list the library mechanisms and their parameters")
+    p = add("analyze", _cmd_analyze, "kinematic analysis at the assembled configuration")
+    mech_args(p)
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p = add("simulate", _cmd_simulate, "simulate with Exudyn and save the trajectory")
+    mech_args(p)
+    sim_args(p)
+    p.add_argument("--out", required=True, help="output folder")
+    p = add("run", _cmd_run, "the main job: simulate, analyse, validate, plot")
+    mech_args(p, optional=True)
+    sim_args(p)
+    p.add_argument("--out", help="output folder (default results/NAME)")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
+    p = add("plot", _cmd_plot, "figures of a saved trajectory")
+    p.add_argument("result", help="trajectory.npz written by run or simulate")
+    p.add_argument("--out", required=True, help="output folder")
+    p = add("study", _cmd_study, "run a parameter study file")
+    p.add_argument("file", help="study file defining `parameters` and `evaluate`")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--workers", type=int, default=1, help="local worker processes")
+    g.add_argument("--mpi", action="store_true", help="run under MPI (mpi4py.futures)")
+    p.add_argument("--out", help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress messages")
     return parser
 
 
@@ -86,9 +269,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args))
-    except WorkbenchError as exc:
-        sys.stderr.write(f"workbench: error: {exc}\n")
+    except (WorkbenchError, SimulationError) as exc:
+        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        sys.stderr.write(f"workbench: error: {message}\n")
         return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("workbench: interrupted\n")
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

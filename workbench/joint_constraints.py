@@ -39,6 +39,11 @@ __all__ = [
     "joint_frame",
     "constraint_rows",
     "twist_jacobian",
+    "JacobianBlocks",
+    "jacobian_blocks",
+    "assembled_jacobian",
+    "mode_rows",
+    "project_onto_modes",
     "position_residuals",
     "independent_rows",
 ]
@@ -144,13 +149,73 @@ def _body_pose(
     return rotations[:, b], positions[:, b], np.asarray(mechanism.bodies[b].center_of_mass)
 
 
-def twist_jacobian(
+@dataclass(frozen=True)
+class JacobianBlocks:
+    """Sparse constraint Jacobian on body twists along a motion.
+
+    Row ``r`` is ``Σ_s coeffs[:, r, s] · [ω_b, v_b]`` over its two sides s (child, parent)
+    with ``b = bodies[r, s]`` (−1: the ground, no columns).
+
+    Attributes
+    ----------
+    bodies : ndarray of int, shape (R, 2)
+    coeffs : ndarray, shape (M, R, 2, 6)
+    n_bodies : int
+    """
+
+    bodies: np.ndarray
+    coeffs: np.ndarray
+    n_bodies: int
+
+    def dense(self) -> np.ndarray:
+        """The Jacobian as a dense array, shape (M, R, 6 B)."""
+        m, nr = self.coeffs.shape[:2]
+        jac = np.zeros((m, nr, 6 * self.n_bodies))
+        for side in range(2):
+            for r in range(nr):
+                b = self.bodies[r, side]
+                if b >= 0:
+                    jac[:, r, 6 * b : 6 * b + 6] += self.coeffs[:, r, side]
+        return jac
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """J·x for twists x of shape (M, B, 6); returns (M, R)."""
+        out = np.zeros(self.coeffs.shape[:2])
+        for side in range(2):
+            b = self.bodies[:, side]
+            ok = b >= 0
+            out[:, ok] += np.einsum("mrk,mrk->mr", self.coeffs[:, ok, side], x[:, b[ok]])
+        return out
+
+    def sparse(self):
+        """Block-diagonal scipy CSR matrix of all steps, shape (M R, M 6 B)."""
+        import scipy.sparse as sp
+
+        m, nr = self.coeffs.shape[:2]
+        ncol = 6 * self.n_bodies
+        rows, cols, vals = [], [], []
+        step = np.arange(m)[:, None, None]
+        for side in range(2):
+            b = self.bodies[:, side]
+            ok = np.nonzero(b >= 0)[0]
+            r_idx = step * nr + ok[None, :, None]  # (M, R', 1)
+            c_idx = step * ncol + 6 * b[ok][None, :, None] + np.arange(6)[None, None, :]
+            rows.append(np.broadcast_to(r_idx, c_idx.shape).ravel())
+            cols.append(c_idx.ravel())
+            vals.append(self.coeffs[:, ok, side].ravel())
+        return sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+            shape=(m * nr, m * ncol),
+        )
+
+
+def jacobian_blocks(
     mechanism: Mechanism,
     positions: np.ndarray,
     rotations: np.ndarray,
     rows: list[ConstraintRow] | None = None,
-) -> np.ndarray:
-    """Constraint Jacobian on body twists along a motion: ``J(q) · [ω_b, v_b]_b = 0``.
+) -> JacobianBlocks:
+    """Constraint Jacobian on body twists along a motion, in sparse blocks.
 
     Parameters
     ----------
@@ -164,43 +229,122 @@ def twist_jacobian(
 
     Returns
     -------
-    jacobian : ndarray, shape (M, len(rows), 6 B)
-        Columns ``6b:6b+3`` multiply ω_b, ``6b+3:6b+6`` multiply v_b.
+    blocks : JacobianBlocks
+        ``J(q)·[ω_b, v_b]_b = 0`` with twist coordinates ordered (ω, v) per body.
     """
     rows = constraint_rows(mechanism) if rows is None else rows
     m, nb = positions.shape[:2]
-    jac = np.zeros((m, len(rows), 6 * nb))
+    bodies = np.full((len(rows), 2), -1, dtype=int)
+    coeffs = np.zeros((m, len(rows), 2, 6))
     for i, row in enumerate(rows):
         joint = mechanism.joint(row.joint)
-        rp, xp, cp = _body_pose(mechanism, joint.parent, positions, rotations)
-        rc, xc, cc = _body_pose(mechanism, joint.child, positions, rotations)
+        rp, _, cp = _body_pose(mechanism, joint.parent, positions, rotations)
+        rc, _, cc = _body_pose(mechanism, joint.child, positions, rotations)
         frame = joint_frame(joint)
         p0 = np.asarray(joint.point, dtype=float)
-        arm_p = np.einsum("mij,j->mi", rp, p0 - cp)  # joint point minus COM, parent
-        arm_c = np.einsum("mij,j->mi", rc, p0 - cc)
         comp = row.component
         if joint.kind == "universal" and comp == 5:
             e = np.cross(rp @ frame[:, 0], rc @ frame[:, 1])
             e /= np.linalg.norm(e, axis=-1, keepdims=True)
         else:
             e = rp @ frame[:, 2 if comp == HELIX else comp % 3]
-        coeffs = []
         if comp < 3 or comp == HELIX:
             # e · (v_c + ω_c × arm_c − v_p − ω_p × arm_p); e·(ω × a) = ω·(a × e)
+            arm_p = np.einsum("mij,j->mi", rp, p0 - cp)
+            arm_c = np.einsum("mij,j->mi", rc, p0 - cc)
             w_c, v_c, w_p, v_p = np.cross(arm_c, e), e, -np.cross(arm_p, e), -e
             if comp == HELIX:
                 w_c = w_c - joint.pitch * e
                 w_p = w_p + joint.pitch * e
-            coeffs = [(joint.child, w_c, v_c), (joint.parent, w_p, v_p)]
         else:
-            coeffs = [(joint.child, e, 0.0 * e), (joint.parent, -e, 0.0 * e)]
-        for name, w, v in coeffs:
+            w_c, v_c, w_p, v_p = e, 0.0 * e, -e, 0.0 * e
+        for side, (name, w, v) in enumerate(((joint.child, w_c, v_c), (joint.parent, w_p, v_p))):
             if name == GROUND:
                 continue
-            b = mechanism.body_index(name)
-            jac[:, i, 6 * b : 6 * b + 3] += w
-            jac[:, i, 6 * b + 3 : 6 * b + 6] += v
-    return jac
+            bodies[i, side] = mechanism.body_index(name)
+            coeffs[:, i, side, :3] = w
+            coeffs[:, i, side, 3:] = v
+    return JacobianBlocks(bodies=bodies, coeffs=coeffs, n_bodies=nb)
+
+
+def twist_jacobian(
+    mechanism: Mechanism,
+    positions: np.ndarray,
+    rotations: np.ndarray,
+    rows: list[ConstraintRow] | None = None,
+) -> np.ndarray:
+    """Dense constraint Jacobian on body twists, shape (M, len(rows), 6 B).
+
+    See :func:`jacobian_blocks` (the same rows; columns ``6b:6b+3`` multiply ω_b and
+    ``6b+3:6b+6`` multiply v_b).
+    """
+    return jacobian_blocks(mechanism, positions, rotations, rows).dense()
+
+
+def assembled_jacobian(mechanism: Mechanism, rows: list[ConstraintRow] | None = None):
+    """Dense twist Jacobian at the assembled configuration, shape (len(rows), 6 B)."""
+    nb = len(mechanism.bodies)
+    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
+    com = np.array([b.center_of_mass for b in mechanism.bodies]).reshape(1, nb, 3)
+    return twist_jacobian(mechanism, com, eye, rows)[0]
+
+
+def mode_rows(mechanism: Mechanism) -> list[ConstraintRow]:
+    """The independent constraint rows at the assembled configuration (redundant ones out).
+
+    Kept greedily in joint order, as :mod:`workbench.simulate` hands them to Exudyn.
+    """
+    rows = constraint_rows(mechanism)
+    keep = independent_rows(assembled_jacobian(mechanism, rows))
+    return [rows[i] for i in keep]
+
+
+#: Up to this many independent rows per step the projection uses dense batched algebra.
+DENSE_PROJECTION_ROWS = 64
+
+
+def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
+    """Orthogonal projection of twists onto the null space of independent constraints.
+
+    Parameters
+    ----------
+    blocks : JacobianBlocks
+        Independent rows (see :func:`mode_rows`) along the motion, M steps.
+    x : ndarray, shape (M, B, 6)
+        Twists ``[ω, v]`` per body.
+
+    Returns
+    -------
+    projected : ndarray, shape (M, B, 6)
+        ``x − Jᵀ (J Jᵀ)⁻¹ J x`` per step, solved for all steps at once with one sparse
+        factorisation of the block-diagonal ``J Jᵀ`` (a tiny Tikhonov term keeps singular
+        configurations finite).
+    """
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    m, nb = x.shape[:2]
+    nr = blocks.coeffs.shape[1]
+    if nr == 0:
+        return x.copy()
+    if nr <= DENSE_PROJECTION_ROWS:
+        # small blocks: batched dense normal equations are fastest
+        jac = blocks.dense()
+        flat = x.reshape(m, -1)
+        jjt = jac @ np.swapaxes(jac, -1, -2)
+        scale = np.abs(np.diagonal(jjt, axis1=-2, axis2=-1)).max(axis=-1, initial=1.0)
+        jjt = jjt + (1e-15 * scale)[:, None, None] * np.eye(nr)
+        rhs = np.einsum("mrn,mn->mr", jac, flat)
+        lam = np.linalg.solve(jjt, rhs[..., None])[..., 0]
+        return (flat - np.einsum("mrn,mr->mn", jac, lam)).reshape(m, nb, 6)
+    jac = blocks.sparse()
+    flat = x.reshape(-1)
+    rhs = jac @ flat
+    jjt = (jac @ jac.T).tocsc()
+    scale = float(np.abs(jjt.diagonal()).max(initial=1.0))
+    jjt = jjt + sp.identity(jjt.shape[0], format="csc") * (1e-15 * scale)
+    lam = spla.splu(jjt, permc_spec="MMD_AT_PLUS_A").solve(rhs)
+    return (flat - jac.T @ lam).reshape(m, nb, 6)
 
 
 def _rotation_vector(rot: np.ndarray) -> np.ndarray:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,10 +34,10 @@ from workbench.joint_constraints import (
     HELIX,
     LOCKED,
     ConstraintRow,
+    assembled_jacobian,
     constraint_rows,
     independent_rows,
     joint_frame,
-    twist_jacobian,
 )
 from workbench.mechanism import GROUND, Mechanism
 from workbench.trajectory import Trajectory
@@ -87,17 +87,26 @@ class SmoothStroke:
 
 @dataclass(frozen=True)
 class FreeMotion:
-    """Free motion from the kinematic mode with the input moving at ``input_rate``.
+    """Free motion (no drive) from initial velocities consistent with the constraints.
 
     Parameters
     ----------
-    input_rate : float
+    input_rate : float, optional
         Initial rate of the designated input [rad/s or m/s]; the initial body velocities are
-        the least-norm combination of the kinematic modes with this input rate, so they
-        satisfy the velocity constraints.
+        the least-norm combination of the kinematic modes with this input rate.
+    initial_twists : array-like, shape (B, 6), optional
+        Instead: initial ``[ω, v_com]`` of every body (global frame); they are projected
+        onto the mode space, so that they satisfy the velocity constraints.
     """
 
-    input_rate: float
+    input_rate: float | None = None
+    initial_twists: Any = None
+
+    def __post_init__(self) -> None:
+        if (self.input_rate is None) == (self.initial_twists is None):
+            raise WorkbenchError("FreeMotion: give exactly one of input_rate, initial_twists")
+        if self.input_rate is not None and not math.isfinite(float(self.input_rate)):
+            raise WorkbenchError(f"FreeMotion: input_rate must be finite, got {self.input_rate}")
 
 
 Drive = SmoothStroke | FreeMotion
@@ -198,9 +207,7 @@ def build_model(
 
     # which rows Exudyn gets: drive first, then joints in order; dependent ones released
     rows = constraint_rows(mechanism, drive_input=prescribed)
-    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
-    com = np.array([b.center_of_mass for b in bodies])[None]
-    jac = twist_jacobian(mechanism, com, eye, rows)[0]
+    jac = assembled_jacobian(mechanism, rows)
     keep = set(independent_rows(jac).tolist())
     if prescribed and 0 not in keep:
         raise SimulationError(
@@ -439,7 +446,10 @@ def simulate(
         s0, s1 = default_stroke(mechanism) if stroke is None else stroke
         drive = SmoothStroke(float(s0), float(s1), float(t_end))
     if isinstance(drive, FreeMotion):
-        twists = _mode_twists(mechanism, drive.input_rate)
+        if drive.initial_twists is not None:
+            twists = _project_twists(mechanism, drive.initial_twists)
+        else:
+            twists = _mode_twists(mechanism, drive.input_rate)
     elif not isinstance(drive, SmoothStroke):
         raise WorkbenchError(f"drive: expected SmoothStroke or FreeMotion, got {drive!r}")
 
@@ -524,7 +534,26 @@ def _drive_meta(drive) -> dict[str, Any]:
     if isinstance(drive, SmoothStroke):
         return {"kind": "smooth_stroke", "start": drive.start, "stop": drive.stop,
                 "duration": drive.duration}
-    return {"kind": "free", "input_rate": drive.input_rate}
+    twists = None if drive.initial_twists is None else np.asarray(drive.initial_twists).tolist()
+    return {"kind": "free", "input_rate": drive.input_rate, "initial_twists": twists}
+
+
+def _project_twists(mechanism: Mechanism, twists: Any) -> np.ndarray:
+    """Initial twists (B, 6) projected onto the mode space at the assembled configuration."""
+    nb = len(mechanism.bodies)
+    x = np.asarray(twists, dtype=float)
+    if x.shape != (nb, 6) or not np.all(np.isfinite(x)):
+        raise WorkbenchError(
+            f"FreeMotion.initial_twists: expected finite shape ({nb}, 6), got {x.shape}"
+        )
+    if not mechanism.joints:
+        return x.copy()
+    jac = assembled_jacobian(mechanism)
+    _, s, vt = np.linalg.svd(jac)
+    rank = int(np.sum(s > 1e-9 * (s[0] if s.size else 1.0)))
+    row = vt[:rank]
+    flat = x.reshape(-1)
+    return (flat - row.T @ (row @ flat)).reshape(nb, 6)
 
 
 def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
@@ -533,11 +562,8 @@ def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
     The least-norm combination of the modes (null space of the twist Jacobian at the
     assembled configuration) whose input-joint rate is ``input_rate``.
     """
-    bodies = mechanism.bodies
-    nb = len(bodies)
-    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
-    com = np.array([b.center_of_mass for b in bodies])[None]
-    jac = twist_jacobian(mechanism, com, eye)[0]
+    nb = len(mechanism.bodies)
+    jac = assembled_jacobian(mechanism)
     _, s, vt = np.linalg.svd(jac)
     tol = 1e-9 * (s[0] if s.size else 1.0)
     rank = int(np.sum(s > tol))
@@ -550,7 +576,7 @@ def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
     comp = DRIVEN_COMPONENT.get(joint.kind)
     if comp is None:
         raise WorkbenchError(f"input joint {joint.name!r} ({joint.kind}) has no rate")
-    drive_row = twist_jacobian(mechanism, com, eye, [ConstraintRow(joint.name, comp)])[0, 0]
+    drive_row = assembled_jacobian(mechanism, [ConstraintRow(joint.name, comp)])[0]
     rates = drive_row @ modes  # input rate of each mode
     norm2 = float(rates @ rates)
     if norm2 <= 1e-18 * max(1.0, float(np.abs(drive_row).max()) ** 2):

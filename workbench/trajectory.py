@@ -27,9 +27,12 @@ import numpy as np
 from workbench import screw
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import (
+    assembled_jacobian,
+    jacobian_blocks,
     joint_frame,
+    mode_rows,
     position_residual_parts,
-    twist_jacobian,
+    project_onto_modes,
 )
 from workbench.mechanism import GROUND, Mechanism
 from workbench.serialize import mechanism_from_dict, mechanism_to_dict
@@ -423,11 +426,11 @@ class Trajectory:
             constraint Jacobian ``J(q)`` (all joint constraints, redundant ones included).
         """
         if "projected" not in self._cache:
-            jac = twist_jacobian(self.mechanism, self.positions, self.rotations)
+            blocks = jacobian_blocks(
+                self.mechanism, self.positions, self.rotations, mode_rows(self.mechanism)
+            )
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-            x = x.reshape(self.n_steps, -1)
-            proj = _project_null(jac, x, self.mobility)
-            proj = proj.reshape(self.n_steps, -1, 6)
+            proj = project_onto_modes(blocks, x)
             self._cache["projected"] = (proj[..., :3], proj[..., 3:])
         return self._cache["projected"]
 
@@ -448,12 +451,10 @@ class Trajectory:
 
     # ----------------------------------------------------------------- validation
     def velocity_residual(self) -> np.ndarray:
-        """‖J(q)·twist‖∞ per step, shape (M,)."""
-        jac = twist_jacobian(self.mechanism, self.positions, self.rotations)
+        """‖J(q)·twist‖∞ per step over all joint constraints, shape (M,)."""
+        blocks = jacobian_blocks(self.mechanism, self.positions, self.rotations)
         x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-        return np.abs(np.einsum("mrn,mn->mr", jac, x.reshape(self.n_steps, -1))).max(
-            axis=1, initial=0.0
-        )
+        return np.abs(blocks.apply(x)).max(axis=1, initial=0.0)
 
     def energies(self, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Kinetic and potential energy per step [J], shape (M,) each."""
@@ -596,29 +597,12 @@ class Trajectory:
         return text
 
 
-def _project_null(jac: np.ndarray, x: np.ndarray, mobility: int) -> np.ndarray:
-    """Orthogonal projection of x (M, N) onto the null space of jac (M, R, N), batched.
-
-    The null space is taken as the ``mobility`` smallest right singular vectors: a drifted
-    configuration of an overconstrained loop has no exact null space of the redundant
-    constraints, but their near-null directions are still the mode space.
-    """
-    _, _, vt = np.linalg.svd(jac, full_matrices=True)
-    n = jac.shape[-1]
-    null = vt[:, n - mobility :, :]  # (M, mobility, N)
-    comp = np.einsum("mkn,mn->mk", null, x)
-    return np.einsum("mkn,mk->mn", null, comp)
-
-
 def twist_mobility(mechanism: Mechanism, *, rtol: float = 1e-9) -> int:
     """Mobility from the twist Jacobian at the assembled configuration (SVD rank)."""
-    nb = len(mechanism.bodies)
-    eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
-    com = np.array([b.center_of_mass for b in mechanism.bodies])[None]
-    jac = twist_jacobian(mechanism, com, eye)[0]
+    jac = assembled_jacobian(mechanism)
     s = np.linalg.svd(jac, compute_uv=False)
     rank = int(np.sum(s > rtol * (s[0] if s.size else 1.0)))
-    return 6 * nb - rank
+    return 6 * len(mechanism.bodies) - rank
 
 
 def _versions() -> dict[str, str]:

@@ -1,0 +1,74 @@
+"""Cost of the per-step screw analysis relative to the Exudyn solve that produced it.
+
+For the Evolution Door (10⁴ steps) and a 50-link chain (2000 steps), measured in the same
+run: the Exudyn solve (``simulate``), then on the trajectory ``body_axes``, ``relative_axes``
+of all joined pairs, ``mode_axes`` (projection onto the mode space at every step) and
+``validate`` (numerical twists, residuals, energy, comparisons). Each analysis runs on a
+fresh copy of the trajectory (no cached intermediate results). Prints each time as a
+fraction of the solve time; goal: <= 10 % together.
+
+Run: ``python studies/benchmarks/analysis_overhead.py``.
+"""
+
+from __future__ import annotations
+
+import time
+
+import mechanisms
+from workbench.simulate import simulate
+from workbench.trajectory import Trajectory
+
+
+def fresh(traj: Trajectory) -> Trajectory:
+    """A copy without cached analysis results."""
+    return Trajectory(
+        traj.mechanism, time=traj.time, positions=traj.positions, rotations=traj.rotations,
+        velocities=traj.velocities, angular_velocities=traj.angular_velocities,
+        metadata=traj.metadata,
+    )
+
+
+def timed(fn) -> float:
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
+def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float]) -> None:
+    t0 = time.perf_counter()
+    traj = simulate(mech, t_end=t_end, step=step, stroke=stroke)
+    solve = time.perf_counter() - t0
+    pairs = traj.joined_pairs()
+    parts = {
+        "body_axes": timed(lambda: fresh(traj).body_axes()),
+        "relative_axes (joined)": timed(lambda: fresh(traj).relative_axes(pairs)),
+        "mode_axes": timed(lambda: fresh(traj).mode_axes()),
+        "validate": timed(lambda: fresh(traj).validate()),
+    }
+    # validate includes body and mode axes; together = one pass of everything
+    def together() -> None:
+        t = fresh(traj)
+        t.body_axes()
+        t.relative_axes(pairs)
+        t.mode_axes()
+        t.validate()
+
+    total = timed(together)
+    print(f"\n{label}: {traj.n_steps} steps, {len(traj.body_names)} bodies, "
+          f"solve {solve:.3f} s")
+    for name, t in parts.items():
+        print(f"  {name:<24}{t:>9.3f} s {t / solve:>8.1%} of solve")
+    print(f"  {'all (one pass)':<24}{total:>9.3f} s {total / solve:>8.1%} of solve  (goal <= 10%)")
+
+
+def main() -> None:
+    door = mechanisms.build("evolution_door", opening=0.08)
+    # warm up: load the compiled kernels once (numba caches them on disk)
+    fresh(simulate(door, t_end=0.01, step=1e-3, stroke=(0.0, 0.01))).validate()
+    case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3))
+    chain = mechanisms.build("chain", links=50)
+    case("chain, 50 links", chain, t_end=2.0, step=1e-3, stroke=(0.0, 0.5))
+
+
+if __name__ == "__main__":
+    main()

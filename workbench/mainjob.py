@@ -1,0 +1,222 @@
+"""The main job: simulate a mechanism's default stroke and analyse its screw axes.
+
+``workbench run [NAME]`` (default: the Evolution Door) runs :func:`run`: the kinematic
+analysis at the assembled configuration, the Exudyn simulation of the default stroke, body
+and relative screw axes per step, the validation against numerical twists and kinematic
+modes, and writes into the output folder (default ``results/NAME/``):
+
+* ``scene.png`` — the paper's Fig. 1: configurations of the motion with the body axes (blue)
+  and the relative axes of joined bodies (red), triangles sized by the pitch;
+* ``animation.gif`` — the motion with its axes;
+* ``axodes.png`` — fixed and moving axodes of the most spatial body;
+* ``validation.png`` — pitch, axis position and validation errors over the run;
+* ``trajectory.npz`` and ``axes.csv`` — the per-step results;
+* ``summary.json`` — mobility, redundancy, singular points met, pitch range per body,
+  validation errors, versions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import mechanisms
+from workbench.kinematics import analyze
+from workbench.simulate import simulate
+from workbench.trajectory import Trajectory
+
+__all__ = ["run", "DEFAULTS", "summarize"]
+
+#: Per-mechanism defaults of the main job: builder parameters and run length.
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 1e-3},
+}
+
+
+def _progress(enabled: bool) -> Callable[[str], None]:
+    start = time.perf_counter()
+
+    def say(message: str) -> None:
+        if enabled:
+            sys.stderr.write(f"[{time.perf_counter() - start:6.1f} s] {message}\n")
+            sys.stderr.flush()
+
+    return say
+
+
+def singular_points_met(traj: Trajectory, samples: int = 41) -> list[dict[str, Any]]:
+    """Configurations along the run that the kinematic analysis reports singular.
+
+    Parameters
+    ----------
+    traj : Trajectory
+    samples : int, default 41
+        Number of evenly spaced steps analysed.
+
+    Returns
+    -------
+    points : list of dict
+        ``{"time", "step", "singular", "input_singular"}`` for each flagged sample.
+    """
+    from workbench.kinematics import analyze_configuration
+
+    pts = traj.mechanism
+    out = []
+    x0 = [b.points for b in pts.bodies]
+    c0 = [b.center_of_mass for b in pts.bodies]
+    for k in np.unique(np.linspace(0, traj.n_steps - 1, samples).astype(int)):
+        nodes = np.concatenate([
+            traj.positions[k, b] + (x0[b] - c0[b]) @ traj.rotations[k, b].T
+            for b in range(len(pts.bodies))
+        ])
+        ana = analyze_configuration(pts, nodes)
+        sing = bool(ana.singular)
+        insing = bool(ana.input_singular) if pts.input is not None else False
+        if sing or insing:
+            out.append({"time": float(traj.time[k]), "step": int(k), "singular": sing,
+                        "input_singular": insing})
+    return out
+
+
+def summarize(traj: Trajectory, report, analysis) -> dict[str, Any]:
+    """The summary JSON content of a run."""
+    axes = traj.body_axes()
+    pitch = {}
+    for name, ax in axes.items():
+        finite = ax.pitch[ax.is_rotation]
+        pitch[name] = (
+            {"min": float(finite.min()), "max": float(finite.max())} if finite.size
+            else {"min": None, "max": None}
+        )
+    from workbench.trajectory import _versions
+
+    return {
+        "mechanism": traj.mechanism.name,
+        "parameters": {k: v for k, v in traj.mechanism.parameters.items()
+                       if isinstance(v, (int, float, str, bool))},
+        "mobility": int(analysis.mobility),
+        "redundant": int(analysis.redundant),
+        "singular_at_start": bool(analysis.singular),
+        "input_singular_at_start": bool(analysis.input_singular)
+        if traj.mechanism.input is not None else False,
+        "steps": traj.n_steps,
+        "time": [float(traj.time[0]), float(traj.time[-1])],
+        "pitch_range": pitch,
+        "validation": report.to_dict(),
+        "solver": traj.metadata.get("solver", {}),
+        "released_constraints": traj.metadata.get("released_constraints", []),
+        "versions": _versions(),
+    }
+
+
+def run(
+    name: str = "evolution_door",
+    *,
+    out: str | os.PathLike | None = None,
+    params: dict[str, Any] | None = None,
+    t_end: float | None = None,
+    step: float | None = None,
+    frames: int = 48,
+    progress: bool = True,
+) -> dict[str, Path]:
+    """Run the main job for mechanism ``name`` and write its results.
+
+    Parameters
+    ----------
+    name : str, default "evolution_door"
+        A library mechanism (``mechanisms.names()``).
+    out : path-like, optional
+        Output folder (default ``results/NAME``).
+    params : dict, optional
+        Builder parameters (override the job's defaults).
+    t_end, step : float, optional
+        Run length and fixed step [s].
+    frames : int, default 48
+        Frames of the animation.
+    progress : bool, default True
+        Report progress on stderr.
+
+    Returns
+    -------
+    files : dict of str to Path
+        What was written, by kind.
+    """
+    say = _progress(progress)
+    defaults = DEFAULTS.get(name, {})
+    merged = {**defaults.get("params", {}), **(params or {})}
+    mech = mechanisms.build(name, **merged)
+    t_end = float(t_end if t_end is not None else defaults.get("t_end", 2.0))
+    step = float(step if step is not None else defaults.get("step", 1e-3))
+    folder = Path(out) if out is not None else Path("results") / name
+    folder.mkdir(parents=True, exist_ok=True)
+
+    say(f"{name}: kinematic analysis")
+    analysis = analyze(mech)
+    say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
+        f"{int(round(t_end / step))} steps")
+    traj = simulate(mech, t_end=t_end, step=step)
+    say("screw axes and validation")
+    report = traj.validate()
+    files: dict[str, Path] = {}
+    files["npz"] = folder / "trajectory.npz"
+    traj.save(files["npz"])
+    files["csv"] = folder / "axes.csv"
+    traj.axes_csv(files["csv"])
+    summary = summarize(traj, report, analysis)
+    summary["singular_points_met"] = singular_points_met(traj)
+
+    say("figures")
+    files.update(write_figures(traj, report, folder, frames=frames, say=say))
+    files["summary"] = folder / "summary.json"
+    summary["files"] = {k: str(v) for k, v in files.items()}
+    files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
+    say("done")
+    return files
+
+
+def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
+                  say: Callable[[str], None] | None = None) -> dict[str, Path]:
+    """Write the scene, animation, axodes and validation figures of a run."""
+    from workbench import plot
+
+    say = say or (lambda _m: None)
+    files = {}
+    files["scene"] = folder / "scene.png"
+    plot.save_figure(plot.plot_scene(traj), files["scene"])
+    files["axodes"] = folder / "axodes.png"
+    plot.save_figure(plot.plot_axodes(traj, most_spatial_body(traj)), files["axodes"])
+    files["validation"] = folder / "validation.png"
+    plot.save_figure(plot.plot_time_series(traj, report), files["validation"])
+    say("animation")
+    files["animation"] = folder / "animation.gif"
+    plot.animate(traj, files["animation"], frames=frames)
+    return files
+
+
+def most_spatial_body(traj: Trajectory) -> str:
+    """The body whose axis has the largest pitch range (ties: the first)."""
+    best, best_val = traj.body_names[0], -1.0
+    for name, ax in traj.body_axes().items():
+        p = ax.pitch[ax.is_rotation]
+        val = float(np.ptp(p)) if p.size else -1.0
+        if val > best_val + 1e-12:
+            best, best_val = name, val
+    return best
+
+
+def _json_default(value: Any) -> Any:
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return str(value)
