@@ -1,5 +1,10 @@
-"""``python -m workbench``: the command line (also the entry point under MPI)."""
+"""``python -m workbench``: the command line (also the entry point under MPI).
+
+Guarded, because ``mpi4py.futures`` workers import the main module under another name
+(``__mp_main__``) to resolve pickled functions; they must not run the command line.
+"""
 
 from workbench.cli import main
 
-raise SystemExit(main())
+if __name__ == "__main__":
+    raise SystemExit(main())

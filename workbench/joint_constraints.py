@@ -188,25 +188,23 @@ class JacobianBlocks:
         return out
 
     def sparse(self):
-        """Block-diagonal scipy CSR matrix of all steps, shape (M R, M 6 B)."""
+        """Block-diagonal scipy CSR matrix of all steps, shape (M R, M 6 B).
+
+        Built directly in CSR form: every row has 12 stored entries (its two sides; a
+        ground side is stored as explicit zeros on the other side's columns).
+        """
         import scipy.sparse as sp
 
         m, nr = self.coeffs.shape[:2]
         ncol = 6 * self.n_bodies
-        rows, cols, vals = [], [], []
-        step = np.arange(m)[:, None, None]
-        for side in range(2):
-            b = self.bodies[:, side]
-            ok = np.nonzero(b >= 0)[0]
-            r_idx = step * nr + ok[None, :, None]  # (M, R', 1)
-            c_idx = step * ncol + 6 * b[ok][None, :, None] + np.arange(6)[None, None, :]
-            rows.append(np.broadcast_to(r_idx, c_idx.shape).ravel())
-            cols.append(c_idx.ravel())
-            vals.append(self.coeffs[:, ok, side].ravel())
-        return sp.csr_matrix(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-            shape=(m * nr, m * ncol),
-        )
+        b = self.bodies.copy()
+        b[:, 0] = np.where(b[:, 0] < 0, b[:, 1], b[:, 0])
+        b[:, 1] = np.where(b[:, 1] < 0, b[:, 0], b[:, 1])
+        local = (6 * b[:, :, None] + np.arange(6)).reshape(nr, 12)  # (R, 12)
+        cols = (np.arange(m)[:, None, None] * ncol + local[None]).reshape(-1)
+        data = self.coeffs.reshape(-1)
+        indptr = np.arange(0, 12 * m * nr + 1, 12)
+        return sp.csr_matrix((data, cols, indptr), shape=(m * nr, m * ncol))
 
 
 def jacobian_blocks(

@@ -307,11 +307,24 @@ class Trajectory:
         """
         if "body_axes" not in self._cache:
             axes = screw.axis_from_point_velocities(
-                self.characteristic_points(), self.point_velocities()
+                self.characteristic_points(), self._at_rest_to_zero(self.point_velocities())
             )
             self._cache["body_axes"] = axes
         axes = self._cache["body_axes"]
         return {name: axes[:, b] for b, name in enumerate(self.body_names)}
+
+    #: A body whose point speeds are below this fraction of the largest point speed of the
+    #: whole run is at rest (its velocities are round-off, e.g. at the ends of a stroke).
+    REST_RTOL = 1e-10
+
+    def _at_rest_to_zero(self, u: np.ndarray) -> np.ndarray:
+        """Zero the point velocities (M, B, 3, 3) of bodies at rest relative to the run."""
+        speed = np.linalg.norm(u, axis=-1).max(axis=-1)  # (M, B)
+        scale = float(speed.max(initial=0.0))
+        rest = speed <= self.REST_RTOL * scale
+        if not rest.any():
+            return u
+        return np.where(rest[..., None, None], 0.0, u)
 
     def _pairs(self, pairs) -> list[tuple[str, str]]:
         if pairs is None:
@@ -412,6 +425,11 @@ class Trajectory:
         key = ("numerical_axes", order)
         if key not in self._cache:
             w, v, _ = self.numerical_twists(order)
+            # differentiated rotations of a translating body are round-off, not rotation:
+            # |ω|·size below 1e-9 |v| counts as ω = 0 (as eq. 3 does with its rtol)
+            size = self.size()
+            still = np.linalg.norm(w, axis=-1) * size <= 1e-9 * np.linalg.norm(v, axis=-1)
+            w = np.where(still[..., None], 0.0, w)
             self._cache[key] = screw.axis_from_twist(w, v, self.positions)
         axes = self._cache[key]
         return {name: axes[:, b] for b, name in enumerate(self.body_names)}
@@ -444,7 +462,7 @@ class Trajectory:
         if "mode_axes" not in self._cache:
             w, v = self.projected_twists()
             self._cache["mode_axes"] = screw.axis_from_point_velocities(
-                self.characteristic_points(), self.point_velocities((w, v))
+                self.characteristic_points(), self._at_rest_to_zero(self.point_velocities((w, v)))
             )
         axes = self._cache["mode_axes"]
         return {name: axes[:, b] for b, name in enumerate(self.body_names)}
@@ -472,8 +490,13 @@ class Trajectory:
             pe -= body.mass * self.positions[:, b] @ g
         return ke, pe
 
+    def size(self) -> float:
+        """Size of the mechanism: diagonal of the box around all characteristic points [m]."""
+        pts = np.concatenate([b.points for b in self.mechanism.bodies])
+        return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))) or 1.0
+
     def validate(
-        self, *, min_rate: float = 1e-3, order: int = 2, gravity: Any = None
+        self, *, min_rate: float = 1e-3, far: float = 10.0, order: int = 2, gravity: Any = None
     ) -> ValidationReport:
         """Compare closed-form axes with numerical twists and with the kinematic modes.
 
@@ -483,6 +506,10 @@ class Trajectory:
             Steps where a body's |ω| is below ``min_rate`` times its largest |ω| over the run
             (it barely turns: no meaningful axis point) are excluded and counted, as are the
             first and last steps (no central stencil) for the numerical comparison.
+        far : float, default 10
+            Steps where the closed-form axis lies farther than ``far`` times the mechanism
+            size (:meth:`size`) from the body's centre of mass (a near-translation, whose axis
+            position is ill-conditioned) are excluded and counted too.
         order : {2, 1}
             Order of the numerical differentiation.
         gravity : array-like, shape (3,), optional
@@ -493,6 +520,7 @@ class Trajectory:
         report : ValidationReport
         """
         closed = self.body_axes()
+        size = self.size()
         numerical = self.numerical_axes(order)
         modes = self.mode_axes()
         _, _, valid = self.numerical_twists(order)
@@ -501,19 +529,29 @@ class Trajectory:
             c = closed[name]
             w = np.where(c.is_rotation, c.magnitude, 0.0)
             turning = w > min_rate * max(float(w.max(initial=0.0)), 1e-300)
+            # an axis far from the body (a near-translation) has an ill-conditioned position
+            b = self._index(name)
+            off = np.linalg.norm(c.point - self.positions[:, b], axis=-1)
+            turning &= off <= far * size
+            # pure translations are compared by their direction
+            speed = np.where(c.is_translation, c.magnitude, 0.0)
+            sliding = c.is_translation & (speed > min_rate * max(float(speed.max(initial=0.0)),
+                                                                  1e-300))
             rec = {}
             for label, other, mask in (
-                ("numerical", numerical[name], turning & valid),
-                ("modes", modes[name], turning),
+                ("numerical", numerical[name], valid),
+                ("modes", modes[name], np.ones(self.n_steps, dtype=bool)),
             ):
-                ok = mask & other.is_rotation
+                rot = mask & turning & other.is_rotation
+                both = rot | (mask & sliding & other.is_translation)
                 rec[label] = {
-                    "angle": float(np.max(screw.axis_angle(c[ok], other[ok]), initial=0.0)),
-                    "distance": float(np.max(screw.axis_distance(c[ok], other[ok]),
+                    "angle": float(np.max(screw.axis_angle(c[both], other[both]), initial=0.0)),
+                    "distance": float(np.max(screw.axis_distance(c[rot], other[rot]),
                                              initial=0.0)),
-                    "pitch": float(np.max(np.abs(c.pitch[ok] - other.pitch[ok]), initial=0.0)),
-                    "compared": int(ok.sum()),
-                    "excluded": int(self.n_steps - ok.sum()),
+                    "pitch": float(np.max(np.abs(c.pitch[rot] - other.pitch[rot]),
+                                          initial=0.0)),
+                    "compared": int(both.sum()),
+                    "excluded": int(self.n_steps - both.sum()),
                 }
             bodies[name] = rec
         parts = position_residual_parts(self.mechanism, self.positions, self.rotations)
@@ -534,7 +572,7 @@ class Trajectory:
             rotation_residual=rot,
             velocity_residual=float(self.velocity_residual().max(initial=0.0)),
             energy=energy,
-            settings={"min_rate": min_rate, "order": order},
+            settings={"min_rate": min_rate, "far": far, "size": size, "order": order},
         )
 
     # ----------------------------------------------------------------- I/O

@@ -1,0 +1,31 @@
+"""Figures of a recorded motion: the paper's Fig. 1 scene, animation, axodes, time plots.
+
+matplotlib only, headless: figures are created without pyplot (no window is ever opened)
+and work with the Agg backend. Every function reads a
+:class:`~workbench.trajectory.Trajectory` (and optionally its
+:class:`~workbench.trajectory.ValidationReport`); none builds or simulates a model.
+
+========================  ==============================================================
+:func:`plot_scene`        several configurations with body (blue) and relative (red) ISAs
+                          and the pitch triangles (the paper's Fig. 1)
+:func:`animate`           GIF (Pillow) or MP4 (ffmpeg) of the run with the axes moving
+:func:`plot_axodes`       fixed and moving axode of one body as ruled surfaces
+:func:`plot_time_series`  pitch, axis position and validation errors over time
+:func:`save_figure`       write a figure and close it
+========================  ==============================================================
+
+Pitch encoding: the triangle linking an axis to its body has its base on the axis, of
+length ``k·|h|`` (k in m per m/rad, stated in the legend); filled for h > 0, hatched
+for h < 0, a line with a dot for h = 0. Bad arguments raise :class:`PlotError` (a
+:class:`~workbench.errors.WorkbenchError`, hence a ``ValueError``) naming the argument.
+"""
+
+from __future__ import annotations
+
+from workbench.plot_common import PlotError, save_figure
+from workbench.plot_ruled import plot_axodes
+from workbench.plot_scene3d import animate, plot_scene
+from workbench.plot_series import plot_time_series
+
+__all__ = ["PlotError", "plot_scene", "animate", "plot_axodes", "plot_time_series",
+           "save_figure"]
