@@ -1,7 +1,7 @@
 """``python -m workbench``: the command line (also the entry point under MPI).
 
 Guarded, because ``mpi4py.futures`` workers import the main module under another name
-(``__mp_main__``) to resolve pickled functions; they must not run the command line.
+(``__worker__``) to resolve pickled functions; they must not run the command line.
 """
 
 from workbench.cli import main

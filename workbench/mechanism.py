@@ -122,21 +122,37 @@ def _input_range(value: Any) -> tuple[float, float]:
     return (lo, hi)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of vectors (..., 3) (faster than np.cross for small arrays)."""
+    if a.ndim == 1 and b.ndim == 1:
+        a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+        b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    return np.stack(
+        [
+            a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+            a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+            a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0],
+        ],
+        axis=-1,
+    )
+
+
 def _polygon_frame(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (origin (3,), frame (3,3) with rows e1, e2, n) of a planar polygon."""
     origin = vertices.mean(axis=0)
     centred = vertices - origin
     # Newell's method: robust normal of a (possibly non-convex) planar polygon.
-    rolled = np.roll(centred, -1, axis=0)
-    normal = np.cross(centred, rolled).sum(axis=0)
-    norm = float(np.linalg.norm(normal))
+    rolled = np.concatenate([centred[1:], centred[:1]])
+    normal = _cross(centred, rolled).sum(axis=0)
+    norm = math.sqrt(float(normal @ normal))
     if norm < 1e-14 * max(1.0, float(np.abs(centred).max()) ** 2):
         raise MechanismError("polygon shape has zero area (collinear vertices)")
     normal = normal / norm
-    e1 = centred[np.argmax(np.linalg.norm(centred, axis=1))]
+    e1 = centred[np.argmax(np.einsum("ij,ij->i", centred, centred))]
     e1 = e1 - normal * (e1 @ normal)
-    e1 = e1 / np.linalg.norm(e1)
-    e2 = np.cross(normal, e1)
+    e1 = e1 / math.sqrt(float(e1 @ e1))
+    e2 = _cross(normal, e1)
     return origin, np.array([e1, e2, normal])
 
 
@@ -210,7 +226,9 @@ class Shape:
         offplane = np.abs((verts - origin) @ frame[2]).max()
         if offplane > 1e-9 * max(1.0, float(np.ptp(verts, axis=0).max())):
             raise MechanismError(f"polygon vertices are not planar (off by {offplane:.3g} m)")
-        return cls("polygon", vertices=_readonly(verts), thickness=float(thickness))
+        shape = cls("polygon", vertices=_readonly(verts), thickness=float(thickness))
+        object.__setattr__(shape, "_moments", shape._compute_polygon_moments(origin, frame))
+        return shape
 
     @classmethod
     def box(cls, centre: Any, size: Any, rotation: Any = None) -> Shape:
@@ -416,10 +434,20 @@ class Shape:
 
     def _polygon_moments(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         """Area, centroid (3,), second moments (2,2) about the centroid, frame (3,3)."""
-        origin, frame = _polygon_frame(self.vertices)
+        cached = self.__dict__.get("_moments")
+        if cached is None:
+            cached = self._compute_polygon_moments()
+            object.__setattr__(self, "_moments", cached)
+        return cached
+
+    def _compute_polygon_moments(
+        self, origin: np.ndarray | None = None, frame: np.ndarray | None = None
+    ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        if origin is None or frame is None:
+            origin, frame = _polygon_frame(self.vertices)
         xy = (self.vertices - origin) @ frame[:2].T
         x, y = xy[:, 0], xy[:, 1]
-        xn, yn = np.roll(x, -1), np.roll(y, -1)
+        xn, yn = np.concatenate([x[1:], x[:1]]), np.concatenate([y[1:], y[:1]])
         cross = x * yn - xn * y
         area = 0.5 * cross.sum()
         sign = 1.0 if area > 0 else -1.0
@@ -500,7 +528,7 @@ class Body:
             raise MechanismError(f"body {name!r}: points must be finite")
         a, b = pts[1] - pts[0], pts[2] - pts[0]
         spread = max(float(np.linalg.norm(a)), float(np.linalg.norm(b)))
-        if spread == 0 or np.linalg.norm(np.cross(a, b)) <= _COLLINEAR_RTOL * spread**2:
+        if spread == 0 or np.linalg.norm(_cross(a, b)) <= _COLLINEAR_RTOL * spread**2:
             raise MechanismError(
                 f"body {name!r}: the first three characteristic points are collinear"
             )
@@ -529,7 +557,7 @@ class Body:
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
             raise MechanismError(f"body {name!r}: inertia must be a finite (3, 3) matrix")
         scale = max(float(np.abs(inertia).max()), 1e-300)
-        if not np.allclose(inertia, inertia.T, atol=1e-10 * scale):
+        if float(np.abs(inertia - inertia.T).max()) > 1e-10 * scale:
             raise MechanismError(f"body {name!r}: inertia must be symmetric")
         inertia = 0.5 * (inertia + inertia.T)
         if np.linalg.eigvalsh(inertia).min() <= 1e-12 * scale:
@@ -807,35 +835,100 @@ class Mechanism:
         return self._allow_free
 
     def body(self, name: str) -> Body:
-        """The moving body called ``name`` (MechanismError if there is none)."""
+        """The moving body called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Body name (not ``"ground"``: the ground is no Body).
+
+        Returns
+        -------
+        Body
+            The body.
+
+        Raises
+        ------
+        MechanismError
+            No such body (names it).
+        """
         try:
             return self._bodies[self._body_index[name]]
         except KeyError:
             raise MechanismError(f"no body named {name!r}") from None
 
     def joint(self, name: str) -> Joint:
-        """The joint called ``name`` (MechanismError if there is none)."""
+        """The joint called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Joint name.
+
+        Returns
+        -------
+        Joint
+            The joint.
+
+        Raises
+        ------
+        MechanismError
+            No such joint (names it).
+        """
         try:
             return self._joints[self._joint_index[name]]
         except KeyError:
             raise MechanismError(f"no joint named {name!r}") from None
 
     def body_index(self, name: str) -> int:
-        """Position of the moving body ``name`` in :attr:`bodies` (MechanismError if none)."""
+        """Position of the moving body ``name`` in :attr:`bodies`.
+
+        Parameters
+        ----------
+        name : str
+            Body name.
+
+        Returns
+        -------
+        int
+            Index into :attr:`bodies` (MechanismError if there is no such body).
+        """
         try:
             return self._body_index[name]
         except KeyError:
             raise MechanismError(f"no body named {name!r}") from None
 
     def joint_index(self, name: str) -> int:
-        """Position of the joint ``name`` in :attr:`joints` (MechanismError if none)."""
+        """Position of the joint ``name`` in :attr:`joints`.
+
+        Parameters
+        ----------
+        name : str
+            Joint name.
+
+        Returns
+        -------
+        int
+            Index into :attr:`joints` (MechanismError if there is no such joint).
+        """
         try:
             return self._joint_index[name]
         except KeyError:
             raise MechanismError(f"no joint named {name!r}") from None
 
     def joints_of(self, body: str) -> tuple[Joint, ...]:
-        """The joints that have ``body`` (a moving body or ``"ground"``) as parent or child."""
+        """The joints that have ``body`` as parent or child.
+
+        Parameters
+        ----------
+        body : str
+            A moving body's name or ``"ground"``.
+
+        Returns
+        -------
+        tuple of Joint
+            In joint order.
+        """
         return tuple(j for j in self._joints if body in (j.parent, j.child))
 
     @property

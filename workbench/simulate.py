@@ -410,7 +410,8 @@ def simulate(
     spectral_radius : float, default 0.9
         Generalized-α / Newmark numerical damping parameter.
     newton_tolerance : float, default 1e-10
-        Relative Newton tolerance.
+        Relative Newton tolerance (at least 1e-8 for index-3 runs, which stagnate near 1e-9
+        on larger closed loops).
     verbose : bool, default False
         Let Exudyn print its solver output.
     save_to : path-like, optional
@@ -441,7 +442,8 @@ def simulate(
     if drive is None:
         if mechanism.input is None:
             raise WorkbenchError(
-                f"mechanism {mechanism.name!r} has no input joint: give drive=FreeMotion(...)"
+                f"mechanism {mechanism.name!r} has no input joint: give "
+                "drive=FreeMotion(initial_twists=...)"
             )
         s0, s1 = default_stroke(mechanism) if stroke is None else stroke
         drive = SmoothStroke(float(s0), float(s1), float(t_end))
@@ -463,8 +465,10 @@ def simulate(
     ti.numberOfSteps = n_steps
     ti.adaptiveStep = False
     ti.verboseMode = 1 if verbose else 0
-    ti.newton.relativeTolerance = newton_tolerance
-    ti.newton.absoluteTolerance = newton_tolerance * 1e-2
+    # index-3 runs (drive through a joint offset) stagnate near 1e-9 on larger loops
+    tol = newton_tolerance if use_index2 else max(newton_tolerance, 1e-8)
+    ti.newton.relativeTolerance = tol
+    ti.newton.absoluteTolerance = tol * 1e-2
     ti.generalizedAlpha.spectralRadius = spectral_radius
     ti.generalizedAlpha.useIndex2Constraints = use_index2
     ti.generalizedAlpha.useNewmark = use_index2
@@ -478,20 +482,36 @@ def simulate(
     try:
         ok = model.mbs.SolveDynamic(settings)
     except Exception as exc:  # Exudyn raises its own error types
-        raise SimulationError(f"Exudyn solver failed for {mechanism.name!r}: {exc}") from None
+        t_fail = _solver_time(model)
+        raise SimulationError(
+            f"Exudyn solver failed for {mechanism.name!r} at t = {t_fail} s of {t_end:g} s "
+            f"({str(exc).strip() or type(exc).__name__}): Newton did not converge; the drive "
+            "may push the mechanism through a dead point or out of its range (check the "
+            "stroke), or the step is too large"
+        ) from None
     finally:
         exu.config.printToConsole = previous
     if not ok:
-        t_fail = model.mbs.systemData.GetTime()
         raise SimulationError(
-            f"Exudyn solver failed for {mechanism.name!r} at t = {t_fail:.6g} s "
-            "(Newton did not converge; try a smaller step)"
+            f"Exudyn solver failed for {mechanism.name!r} at t = {_solver_time(model)} s "
+            f"of {t_end:g} s (Newton did not converge; check the stroke or use a smaller step)"
         )
 
     traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
+    traj.metadata["gravity"] = None if gravity is None else [float(g) for g in gravity]
+    traj.metadata["forces"] = sorted(forces) if forces else []
     if save_to is not None:
         traj.save(save_to)
     return traj
+
+
+def _solver_time(model: ExudynModel) -> str:
+    """Time the solver reached, from the stored sensor data (formatted)."""
+    try:
+        data = model.mbs.GetSensorStoredData(model.sensors["position"][0])
+        return f"{float(data[-1, 0]):.6g}" if len(data) else "0"
+    except Exception:  # pragma: no cover - best effort for the message
+        return "?"
 
 
 def _read_trajectory(model: ExudynModel, settings, exu, *, index2: bool, drive) -> Trajectory:

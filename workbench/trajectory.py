@@ -521,6 +521,8 @@ class Trajectory:
         """
         closed = self.body_axes()
         size = self.size()
+        rates = [np.where(a.is_rotation, a.magnitude, 0.0) for a in closed.values()]
+        run_rate = max((float(r.max(initial=0.0)) for r in rates), default=0.0)
         numerical = self.numerical_axes(order)
         modes = self.mode_axes()
         _, _, valid = self.numerical_twists(order)
@@ -528,7 +530,10 @@ class Trajectory:
         for name in self.body_names:
             c = closed[name]
             w = np.where(c.is_rotation, c.magnitude, 0.0)
-            turning = w > min_rate * max(float(w.max(initial=0.0)), 1e-300)
+            # turning: above min_rate of its own peak and not negligible against the run
+            turning = (w > min_rate * max(float(w.max(initial=0.0)), 1e-300)) & (
+                w > self.REST_RTOL * run_rate
+            )
             # an axis far from the body (a near-translation) has an ill-conditioned position
             b = self._index(name)
             off = np.linalg.norm(c.point - self.positions[:, b], axis=-1)

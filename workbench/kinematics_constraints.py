@@ -1,0 +1,531 @@
+"""Assembly of the constraint matrices of the nodal-displacement method (no Exudyn).
+
+Two coordinate sets are used (batch dimensions first, as everywhere):
+
+* **nodal displacements** ``u`` (3 per node; the nodes of a body are its characteristic
+  points, the ground's are fixed and eliminated): the paper's ``C · u = 0``
+  (:func:`constraint_matrix`), with the rigidity rows of every body and the joint rows;
+* **body twists** ``t_b = (u_1, psi)`` (6 per moving body: the displacement of the body's
+  node 1 and its rotation ``psi = T·R·u`` of eq. 3): every rigid nodal field is
+  ``u = G · t`` (:func:`twist_to_nodes`), and the joint rows become ``J · t = 0``
+  (:func:`joint_matrix`), ``J = C_joint · G``. The rigidity rows are eliminated exactly this
+  way, body by body: ``rank C = sum(3 K_b - 6) + rank J`` and ``null C = G · null J``.
+
+Joint rows are written in the joint frame ``(w1, w2, a)`` (:func:`joint_frame`): for each
+kind, translations ``tx, ty, tz`` of the child's point relative to the parent's point at
+the joint point along ``w1, w2, a``, rotations ``rx, ry, rz`` of the relative rotation
+about those axes, and the helical row ``helix = tz - pitch * rz``. The rows of a joint are
+contiguous and in the order of :data:`ROW_KINDS`, so they map 1:1 onto the constrained
+axes of an Exudyn generic joint whose ``rotationMatrixAxes`` is the joint frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from workbench.errors import MechanismError
+from workbench.mechanism import CONSTRAINT_COUNT, GROUND, Joint, Mechanism
+
+__all__ = [
+    "ROW_KINDS",
+    "Layout",
+    "layout",
+    "joint_frame",
+    "body_poses",
+    "joint_geometry",
+    "joint_matrix",
+    "twist_to_nodes",
+    "rigidity_matrix",
+    "constraint_matrix",
+    "row_labels",
+]
+
+ROW_KINDS: dict[str, tuple[str, ...]] = {
+    "revolute": ("tx", "ty", "tz", "rx", "ry"),
+    "prismatic": ("tx", "ty", "rx", "ry", "rz"),
+    "cylindrical": ("tx", "ty", "rx", "ry"),
+    "spherical": ("tx", "ty", "tz"),
+    "universal": ("tx", "ty", "tz", "ry"),
+    "helical": ("tx", "ty", "rx", "ry", "helix"),
+    "planar": ("tz", "rx", "ry"),
+    "fixed": ("tx", "ty", "tz", "rx", "ry", "rz"),
+}
+"""Constraint rows of each joint kind, in order (see the module docstring)."""
+
+assert all(len(v) == CONSTRAINT_COUNT[k] for k, v in ROW_KINDS.items())
+
+_AXIS_OF = {"tx": 0, "ty": 1, "tz": 2, "rx": 0, "ry": 1, "rz": 2, "helix": 2}
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Index bookkeeping of a mechanism's unknowns.
+
+    Attributes
+    ----------
+    body_names : tuple of str
+        Moving bodies in order.
+    node_start : ndarray of int, shape (B + 1,)
+        Body b owns nodes ``node_start[b]:node_start[b + 1]``.
+    n_nodes : int
+        Total number of nodes.
+    joint_rows : ndarray of int, shape (J + 1,)
+        Joint j owns rows ``joint_rows[j]:joint_rows[j + 1]`` of the joint matrices.
+    parent, child : ndarray of int, shape (J,)
+        Body index of each joint's parent and child, -1 for the ground.
+    """
+
+    body_names: tuple[str, ...]
+    node_start: np.ndarray
+    n_nodes: int
+    joint_rows: np.ndarray
+    parent: np.ndarray
+    child: np.ndarray
+
+    @property
+    def n_bodies(self) -> int:
+        """Number B of moving bodies."""
+        return len(self.body_names)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of joint constraint rows."""
+        return int(self.joint_rows[-1])
+
+    def node_slice(self, body: int) -> slice:
+        """Slice of body ``body``'s nodes in the node list."""
+        return slice(int(self.node_start[body]), int(self.node_start[body + 1]))
+
+    def dof_slice(self, body: int) -> slice:
+        """Slice of body ``body``'s nodal displacement unknowns (3 per node)."""
+        return slice(3 * int(self.node_start[body]), 3 * int(self.node_start[body + 1]))
+
+
+def layout(mechanism: Mechanism) -> Layout:
+    """Index bookkeeping of ``mechanism`` (see :class:`Layout`).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+
+    Returns
+    -------
+    Layout
+        Node and row offsets.
+    """
+    counts = np.array([b.n_points for b in mechanism.bodies], dtype=np.int64)
+    node_start = np.concatenate([[0], np.cumsum(counts)])
+    rows = np.array([j.n_constraints for j in mechanism.joints], dtype=np.int64)
+    index = {name: i for i, name in enumerate(mechanism.body_names)}
+    index[GROUND] = -1
+    parent = np.array([index[j.parent] for j in mechanism.joints], dtype=np.int64)
+    child = np.array([index[j.child] for j in mechanism.joints], dtype=np.int64)
+    return Layout(
+        mechanism.body_names,
+        node_start,
+        int(node_start[-1]),
+        np.concatenate([[0], np.cumsum(rows)]),
+        parent,
+        child,
+    )
+
+
+def joint_frame(joint: Joint) -> np.ndarray:
+    """The joint frame: columns ``w1, w2, a`` (right-handed, ``a`` = the joint axis).
+
+    ``w1`` is ``axis2`` when given (universal: the child's axis), else the global x-axis
+    (y-axis if ``a`` is close to x) made perpendicular to ``a``; ``w2 = a x w1``.
+
+    Parameters
+    ----------
+    joint : Joint
+        The joint.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        global_from_joint rotation matrix.
+    """
+    return _frames(joint.axis[None], None if joint.axis2 is None else joint.axis2[None])[0]
+
+
+def _frames(axes: np.ndarray, axis2: np.ndarray | None) -> np.ndarray:
+    """Joint frames (J, 3, 3) for axes (J, 3) and optional preferred w1 (J, 3)."""
+    a = axes
+    guess = np.zeros_like(a)
+    near_x = np.abs(a[:, 0]) > 0.9
+    guess[~near_x, 0] = 1.0
+    guess[near_x, 1] = 1.0
+    if axis2 is not None:
+        use = np.isfinite(axis2[:, 0])
+        guess[use] = axis2[use]
+    w1 = guess - a * np.sum(guess * a, axis=1, keepdims=True)
+    w1 /= np.linalg.norm(w1, axis=1, keepdims=True)
+    w2 = np.cross(a, w1)
+    return np.stack([w1, w2, a], axis=2)
+
+
+def body_poses(
+    mechanism: Mechanism, node_positions: np.ndarray | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rigid pose of each body from reference to current nodes (least squares, Kabsch).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism (reference = assembled configuration).
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Current node positions in node order; None: the reference configuration.
+
+    Returns
+    -------
+    rotation : ndarray, shape (B, 3, 3)
+        current_from_reference rotation of each body.
+    translation : ndarray, shape (B, 3)
+        Such that ``x_current = rotation @ x_reference + translation``.
+    """
+    n_b = len(mechanism.bodies)
+    if node_positions is None:
+        return np.broadcast_to(np.eye(3), (n_b, 3, 3)).copy(), np.zeros((n_b, 3))
+    lay = layout(mechanism)
+    x = np.asarray(node_positions, dtype=float)
+    if x.shape != (lay.n_nodes, 3):
+        raise MechanismError(f"node_positions must have shape ({lay.n_nodes}, 3), got {x.shape}")
+    rot = np.empty((n_b, 3, 3))
+    trans = np.empty((n_b, 3))
+    for b, body in enumerate(mechanism.bodies):
+        ref = body.points
+        cur = x[lay.node_slice(b)]
+        rc, cc = ref.mean(axis=0), cur.mean(axis=0)
+        h = (ref - rc).T @ (cur - cc)
+        u, _, vt = np.linalg.svd(h)
+        d = np.sign(np.linalg.det(vt.T @ u.T))
+        r = vt.T @ np.diag([1.0, 1.0, d]) @ u.T
+        rot[b] = r
+        trans[b] = cc - r @ rc
+    return rot, trans
+
+
+@dataclass(frozen=True)
+class JointGeometry:
+    """Joint data in the current configuration, as arrays (J joints).
+
+    Attributes
+    ----------
+    point : ndarray, shape (J, 3)
+        Joint points (moved with the parent body).
+    frame : ndarray, shape (J, 3, 3)
+        Joint frames (columns w1, w2, a; moved with the parent; ``axis2`` with the child).
+    pitch : ndarray, shape (J,)
+        Helical pitch per radian (0 for other kinds).
+    """
+
+    point: np.ndarray
+    frame: np.ndarray
+    pitch: np.ndarray
+
+
+def joint_geometry(
+    mechanism: Mechanism, rotation: np.ndarray | None = None, translation: np.ndarray | None = None
+) -> JointGeometry:
+    """Joint points and frames, moved with the bodies' poses.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    rotation, translation : ndarray, shape (B, 3, 3) and (B, 3), or None
+        Body poses from :func:`body_poses` (None: the assembled configuration).
+
+    Returns
+    -------
+    JointGeometry
+        Points, frames and pitches.
+    """
+    joints = mechanism.joints
+    lay = layout(mechanism)
+    points = np.array([j.point for j in joints]).reshape(-1, 3)
+    axes = np.array([j.axis for j in joints]).reshape(-1, 3)
+    axis2 = np.array(
+        [j.axis2 if j.axis2 is not None else (np.nan, np.nan, np.nan) for j in joints]
+    ).reshape(-1, 3)
+    pitch = np.array([j.pitch for j in joints], dtype=float)
+    if rotation is not None:
+        p = lay.parent
+        moving = p >= 0
+        points = points.copy()
+        axes = axes.copy()
+        points[moving] = (
+            np.einsum("jab,jb->ja", rotation[p[moving]], points[moving]) + (translation[p[moving]])
+        )
+        axes[moving] = np.einsum("jab,jb->ja", rotation[p[moving]], axes[moving])
+        c = lay.child
+        has2 = np.isfinite(axis2[:, 0]) & (c >= 0)
+        axis2[has2] = np.einsum("jab,jb->ja", rotation[c[has2]], axis2[has2])
+        # axis2 of a universal joint stays perpendicular to the axis for consistent data;
+        # re-orthogonalise against small inconsistencies.
+    frames = _frames(axes, axis2)
+    return JointGeometry(points, frames, pitch)
+
+
+def _row_table(mechanism: Mechanism, geometry: JointGeometry) -> tuple[np.ndarray, ...]:
+    """Per row: joint index, translation direction (3,), rotation direction (3,)."""
+    lay = layout(mechanism)
+    n_rows = lay.n_rows
+    joint_of = np.repeat(np.arange(len(mechanism.joints)), np.diff(lay.joint_rows))
+    trans_dir = np.zeros((n_rows, 3))
+    rot_dir = np.zeros((n_rows, 3))
+    row = 0
+    for j, joint in enumerate(mechanism.joints):
+        frame = geometry.frame[j]
+        for label in ROW_KINDS[joint.kind]:
+            axis = frame[:, _AXIS_OF[label]]
+            if label[0] == "t":
+                trans_dir[row] = axis
+            elif label[0] == "r":
+                rot_dir[row] = axis
+            else:  # helix: tz - pitch * rz
+                trans_dir[row] = axis
+                rot_dir[row] = -geometry.pitch[j] * axis
+            row += 1
+    return joint_of, trans_dir, rot_dir
+
+
+def row_labels(mechanism: Mechanism) -> list[tuple[str, str]]:
+    """(joint name, row kind) of every joint row, in row order.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+
+    Returns
+    -------
+    list of (str, str)
+        E.g. ``("D", "tz")``.
+    """
+    return [(j.name, label) for j in mechanism.joints for label in ROW_KINDS[j.kind]]
+
+
+def joint_matrix(
+    mechanism: Mechanism, node_positions: np.ndarray | None = None
+) -> tuple[sp.csr_matrix, Layout]:
+    """Joint constraint rows in body twist coordinates, ``J · t = 0``.
+
+    Column ``6 b + (0, 1, 2)`` is the displacement of body b's node 1, ``6 b + (3, 4, 5)``
+    its rotation psi. A row ``n · v_r + m · omega_r`` of a joint at P puts
+    ``+-[n, (P - X_1) x n + m]`` on the child (+) and parent (-) columns.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Current node positions (None: the assembled configuration).
+
+    Returns
+    -------
+    J : scipy.sparse.csr_matrix, shape (n_rows, 6 B)
+        The joint rows (unscaled, SI units).
+    layout : Layout
+        Index bookkeeping.
+    """
+    lay = layout(mechanism)
+    rot, trans = body_poses(mechanism, node_positions)
+    geometry = joint_geometry(
+        mechanism,
+        None if node_positions is None else rot,
+        None if node_positions is None else trans,
+    )
+    joint_of, n, m = _row_table(mechanism, geometry)
+    node1 = _node1_positions(mechanism, lay, node_positions)
+    p_row = geometry.point[joint_of]
+    blocks = []
+    rows_idx = []
+    cols_idx = []
+    for side, sign in ((lay.child, 1.0), (lay.parent, -1.0)):
+        body = side[joint_of]
+        moving = body >= 0
+        r = p_row[moving] - node1[body[moving]]
+        coef = np.concatenate([n[moving], np.cross(r, n[moving]) + m[moving]], axis=1) * sign
+        blocks.append(coef.ravel())
+        rows_idx.append(np.repeat(np.nonzero(moving)[0], 6))
+        cols_idx.append((6 * body[moving][:, None] + np.arange(6)).ravel())
+    matrix = sp.csr_matrix(
+        (np.concatenate(blocks), (np.concatenate(rows_idx), np.concatenate(cols_idx))),
+        shape=(lay.n_rows, 6 * lay.n_bodies),
+    )
+    matrix.sum_duplicates()
+    return matrix, lay
+
+
+def _node1_positions(
+    mechanism: Mechanism, lay: Layout, node_positions: np.ndarray | None
+) -> np.ndarray:
+    if node_positions is None:
+        return np.array([b.points[0] for b in mechanism.bodies]).reshape(-1, 3)
+    return np.asarray(node_positions, dtype=float)[lay.node_start[:-1]]
+
+
+def _all_nodes(mechanism: Mechanism, node_positions: np.ndarray | None) -> np.ndarray:
+    if node_positions is None:
+        return np.concatenate([b.points for b in mechanism.bodies]).reshape(-1, 3)
+    return np.asarray(node_positions, dtype=float)
+
+
+def twist_to_nodes(mechanism: Mechanism, node_positions: np.ndarray | None = None) -> sp.csr_matrix:
+    """The matrix G with ``u = G · t``: nodal displacements of rigid body motions.
+
+    Node p of body b moves by ``u_1 + psi x (X_p - X_1)``.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Node positions (None: the assembled configuration).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (3 n_nodes, 6 B)
+        G.
+    """
+    lay = layout(mechanism)
+    x = _all_nodes(mechanism, node_positions)
+    body_of = np.repeat(np.arange(lay.n_bodies), np.diff(lay.node_start))
+    r = x - x[lay.node_start[:-1]][body_of]
+    # rows of node p: [I, -[r]x]
+    skew = np.zeros((lay.n_nodes, 3, 3))
+    skew[:, 0, 1], skew[:, 0, 2] = -r[:, 2], r[:, 1]
+    skew[:, 1, 0], skew[:, 1, 2] = r[:, 2], -r[:, 0]
+    skew[:, 2, 0], skew[:, 2, 1] = -r[:, 1], r[:, 0]
+    block = np.concatenate([np.broadcast_to(np.eye(3), skew.shape), -skew], axis=2)  # (N,3,6)
+    rows = np.repeat(np.arange(3 * lay.n_nodes), 6)
+    cols = (6 * body_of[:, None, None] + np.arange(6)[None, None, :]).repeat(3, axis=1).ravel()
+    return sp.csr_matrix((block.ravel(), (rows, cols)), shape=(3 * lay.n_nodes, 6 * lay.n_bodies))
+
+
+def _psi_operators(points3: np.ndarray) -> np.ndarray:
+    """psi = TR u_123 for each body: (B, 3, 9) from the first three nodes (B, 3, 3)."""
+    a = points3[:, 1] - points3[:, 0]
+    b = points3[:, 2] - points3[:, 0]
+    eye = np.eye(3)
+    m = (np.sum(a * a, 1) + np.sum(b * b, 1))[:, None, None] * eye
+    m = m - a[:, :, None] * a[:, None, :] - b[:, :, None] * b[:, None, :]
+    minv = np.linalg.inv(m)
+
+    def skew(v: np.ndarray) -> np.ndarray:
+        s = np.zeros((len(v), 3, 3))
+        s[:, 0, 1], s[:, 0, 2] = -v[:, 2], v[:, 1]
+        s[:, 1, 0], s[:, 1, 2] = v[:, 2], -v[:, 0]
+        s[:, 2, 0], s[:, 2, 1] = -v[:, 1], v[:, 0]
+        return s
+
+    sa, sb = skew(a), skew(b)
+    # psi = M^-1 (a x (u2 - u1) + b x (u3 - u1))
+    op = np.concatenate([-(sa + sb), sa, sb], axis=2)  # (B, 3, 9)
+    return minv @ op
+
+
+def rigidity_matrix(
+    mechanism: Mechanism, node_positions: np.ndarray | None = None
+) -> sp.csr_matrix:
+    """Rigidity rows of every body's node set: ``3 K - 6`` independent rows per body.
+
+    Nodes 1-3: the three distance rows ``(X_a - X_b) · (u_a - u_b) = 0``; every further node
+    p: ``u_p - u_1 - psi x (X_p - X_1) = 0`` with ``psi = T·R·u_123`` (eq. 3), 3 rows.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Node positions (None: the assembled configuration).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (sum(3 K - 6), 3 n_nodes)
+        The rigidity rows.
+    """
+    lay = layout(mechanism)
+    x = _all_nodes(mechanism, node_positions)
+    first = lay.node_start[:-1]
+    data, rows, cols = [], [], []
+    row = 0
+    n_b = lay.n_bodies
+    # distance rows of nodes 1-3, vectorised: 3 rows per body, 6 non-zeros each
+    pairs = ((0, 1), (0, 2), (1, 2))
+    for k, (ia, ib) in enumerate(pairs):
+        d = x[first + ia] - x[first + ib]
+        r_idx = row + 3 * np.arange(n_b) + k
+        for node, sign in ((ia, 1.0), (ib, -1.0)):
+            data.append((sign * d).ravel())
+            rows.append(np.repeat(r_idx, 3))
+            cols.append((3 * (first + node)[:, None] + np.arange(3)).ravel())
+    row += 3 * n_b
+    counts = np.diff(lay.node_start)
+    extra_bodies = np.nonzero(counts > 3)[0]
+    if len(extra_bodies):
+        p3 = np.stack([x[first[extra_bodies] + i] for i in range(3)], axis=1)
+        ops = _psi_operators(p3)
+        for e, b in enumerate(extra_bodies):
+            n0 = int(first[b])
+            for p in range(3, int(counts[b])):
+                r = x[n0 + p] - x[n0]
+                # u_p - u_1 + [r]x psi  (since -psi x r = r x psi = [r]x psi)
+                skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+                block = skew @ ops[e]  # (3, 9) on u_123
+                block[:, 0:3] -= np.eye(3)
+                full = np.concatenate([block, np.eye(3)], axis=1)  # (3, 12)
+                node_cols = np.concatenate([3 * (n0 + i) + np.arange(3) for i in (0, 1, 2, p)])
+                data.append(full.ravel())
+                rows.append(np.repeat(row + np.arange(3), 12))
+                cols.append(np.tile(node_cols, 3))
+                row += 3
+    return sp.csr_matrix(
+        (np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(row, 3 * lay.n_nodes),
+    )
+
+
+def constraint_matrix(
+    mechanism: Mechanism, node_positions: np.ndarray | None = None
+) -> sp.csr_matrix:
+    """The paper's constraint matrix C of ``C · u = 0`` (eq. 2) in nodal displacements.
+
+    Rows: the rigidity rows of every body (:func:`rigidity_matrix`), then the joint rows
+    (:func:`joint_matrix`, in joint order) with ``u_1`` and ``psi = T·R·u_123`` of each body
+    written in its nodal displacements. Ground nodes are eliminated (the ground has none).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Node positions (None: the assembled configuration).
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix, shape (n_rigid + n_joint_rows, 3 n_nodes)
+        C.
+    """
+    lay = layout(mechanism)
+    jm, _ = joint_matrix(mechanism, node_positions)
+    x = _all_nodes(mechanism, node_positions)
+    first = lay.node_start[:-1]
+    p3 = np.stack([x[first + i] for i in range(3)], axis=1)
+    ops = _psi_operators(p3)  # (B, 3, 9)
+    # twist_from_nodes: t_b = [u_1; psi] = S_b u_123, (6, 9)
+    s_blocks = np.zeros((lay.n_bodies, 6, 9))
+    s_blocks[:, 0:3, 0:3] = np.eye(3)
+    s_blocks[:, 3:6, :] = ops
+    rows = np.repeat(np.arange(6 * lay.n_bodies), 9)
+    cols = (3 * first[:, None, None] + np.arange(9)[None, None, :]).repeat(6, axis=1).ravel()
+    twist_from_nodes = sp.csr_matrix(
+        (s_blocks.ravel(), (rows, cols)), shape=(6 * lay.n_bodies, 3 * lay.n_nodes)
+    )
+    return sp.vstack([rigidity_matrix(mechanism, node_positions), jm @ twist_from_nodes]).tocsr()

@@ -1,0 +1,126 @@
+"""Joint-level quantities of the kinematic analysis: free relative rates and idle spins.
+
+Used by :mod:`workbench.kinematics` for the input singularity (the input joint's rates on
+the modes) and the idle freedoms (a body spinning about the line through its joints).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workbench.kinematics_constraints import (
+    _node1_positions,
+    body_poses,
+    joint_geometry,
+    layout,
+)
+from workbench.mechanism import Mechanism
+
+__all__ = ["joint_rate_rows", "spin_candidates"]
+
+
+def joint_rate_rows(
+    mechanism: Mechanism, joint: str, node_positions: np.ndarray | None = None
+) -> tuple[np.ndarray, int]:
+    """Linear functionals (rows on the body twists) of a joint's free relative rates.
+
+    Revolute, helical: ``a · omega_r``; prismatic: ``a · v_r``; cylindrical: both;
+    spherical: ``omega_r`` (3); universal: ``a · omega_r, axis2 · omega_r``; planar:
+    ``a · omega_r, w1 · v_r, w2 · v_r``; fixed: none (``v_r`` at the joint point).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    joint : str
+        Joint name.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Configuration (None: the assembled one).
+
+    Returns
+    -------
+    rows : ndarray, shape (k, 6 B)
+        The functionals, rotation rates first.
+    n_rotation : int
+        How many of the rows are rotation rates (the rest are translation rates).
+    """
+    lay = layout(mechanism)
+    j = mechanism.joint_index(joint)
+    kind = mechanism.joints[j].kind
+    if node_positions is None:
+        geo = joint_geometry(mechanism)
+    else:
+        geo = joint_geometry(mechanism, *body_poses(mechanism, node_positions))
+    w1, w2, a = geo.frame[j, :, 0], geo.frame[j, :, 1], geo.frame[j, :, 2]
+    rot_dirs: list[np.ndarray] = []
+    trans_dirs: list[np.ndarray] = []
+    if kind in ("revolute", "helical", "cylindrical", "planar"):
+        rot_dirs.append(a)
+    if kind in ("prismatic", "cylindrical"):
+        trans_dirs.append(a)
+    if kind == "spherical":
+        rot_dirs += list(np.eye(3))
+    if kind == "universal":
+        rot_dirs += [a, w1]  # w1 = axis2
+    if kind == "planar":
+        trans_dirs += [w1, w2]
+    node1 = _node1_positions(mechanism, lay, node_positions)
+    rows = np.zeros((len(rot_dirs) + len(trans_dirs), 6 * lay.n_bodies))
+    for body, sign in ((lay.child[j], 1.0), (lay.parent[j], -1.0)):
+        if body < 0:
+            continue
+        cols = slice(6 * body, 6 * body + 6)
+        for k, d in enumerate(rot_dirs):
+            rows[k, cols] += sign * np.r_[0.0, 0.0, 0.0, d]
+        r = geo.point[j] - node1[body]
+        for k, d in enumerate(trans_dirs, start=len(rot_dirs)):
+            rows[k, cols] += sign * np.r_[d, np.cross(r, d)]
+    return rows, len(rot_dirs)
+
+
+def spin_candidates(
+    mechanism: Mechanism, node_positions: np.ndarray | None = None
+) -> list[tuple[int, np.ndarray]]:
+    """Bodies whose joint points are collinear, with the twist of a spin about that line.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Configuration (None: the assembled one).
+
+    Returns
+    -------
+    list of (int, ndarray of shape (6,))
+        Body index and the body twist ``(u_1, psi)`` of a unit-rate spin about the line
+        through its (at least two, distinct, collinear) joint points.
+    """
+    lay = layout(mechanism)
+    if node_positions is None:
+        geo = joint_geometry(mechanism)
+    else:
+        geo = joint_geometry(mechanism, *body_poses(mechanism, node_positions))
+    node1 = _node1_positions(mechanism, lay, node_positions)
+    joints_of: dict[int, list[int]] = {}
+    for j in range(len(mechanism.joints)):
+        for b in (lay.parent[j], lay.child[j]):
+            if b >= 0:
+                joints_of.setdefault(int(b), []).append(j)
+    out = []
+    for b, js in joints_of.items():
+        if len(js) < 2:
+            continue
+        pts = geo.point[js]
+        p = pts[0]
+        q = pts[int(np.argmax(np.linalg.norm(pts - p, axis=1)))]
+        length = float(np.linalg.norm(q - p))
+        size = float(np.ptp(mechanism.bodies[b].points, axis=0).max())
+        if length <= 1e-9 * size:
+            continue
+        e = (q - p) / length
+        off = pts - p - np.outer((pts - p) @ e, e)
+        if np.abs(off).max() > 1e-9 * length:
+            continue
+        out.append((b, np.r_[np.cross(e, node1[b] - p), e]))
+    return out

@@ -1,0 +1,533 @@
+"""Rank-revealing factorizations of the joint matrix ``J · t = 0`` (body twist coordinates).
+
+Two interchangeable paths produce a :class:`NullSpace` (rank, the independent coordinates
+chosen by pivoting, and the kinematic modes of eq. 2 on demand):
+
+* :func:`dense_null_space` -- SVD (rank, and the cokernel for the singularity test) and a
+  column-pivoted QR that picks the independent coordinates; the oracle for small systems.
+* :func:`sparse_null_space` -- a multifrontal QR with bodies as super-variables. Bodies are
+  eliminated in a minimum-degree order of the body graph (SuperLU's MMD); eliminating body
+  b gathers every pending row block that involves b (the front), together with every
+  other front body whose pending rows are all in the front (a supernode). Their columns are
+  triangularised by a Householder QR with column pivoting (LAPACK ``geqp3``; tall fronts
+  first by a blocked ``geqrf`` whose R is accepted without pivoting only when ``trcon``
+  proves it well conditioned): the pivoting decides which coordinates are independent, and
+  a diagonal ``|R_ii| <= tol`` ends the front's rank. The reflectors are applied to the
+  front's other columns (``ormqr``) and the rows below the pivots are passed on as a new
+  block over the remaining front bodies (compressed to at most its column count by a QR).
+  Every step is an orthogonal row transformation, so each rank decision is backward stable
+  with a perturbation of size ``tol`` in the scaled matrix (rows of unit norm,
+  translations per body size): the guarantee of SuiteSparseQR's rank detection. Work and
+  memory ~ those of a sparse Cholesky of JᵀJ: O(N) for chains, ~N^1.5 flops for planar
+  lattices (measured time ~N^1.2-1.4 up to 10^4 bodies, where per-front overhead still
+  dominates).
+
+Both return modes in the eq. 2 form ``t^(k) = [-C̄1⁻¹ C̄2 e_k; e_k]``: coordinate k of the
+independent set is 1, the other independent ones 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as la
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
+
+__all__ = [
+    "NullSpace",
+    "Step",
+    "dense_null_space",
+    "greedy_dependent_rows",
+    "joint_blocks",
+    "sparse_null_space",
+]
+
+
+@dataclass(frozen=True)
+class Step:
+    """One elimination step: ``R11 t[pivot] + R12 t[free] + B1 t[other] = 0``.
+
+    Attributes
+    ----------
+    pivot : ndarray of int, shape (rho,)
+        Columns determined by this step (the pivots of the front's own columns).
+    free : ndarray of int, shape (f,)
+        Own columns that stay independent (coordinates of the modes).
+    slots : ndarray of int, shape (f,)
+        Position of each ``free`` column among all independent coordinates.
+    r11 : ndarray, shape (rho, rho)
+        Upper triangular (entries below the diagonal are ignored).
+    r12 : ndarray, shape (rho, f)
+        Coupling to the own free columns.
+    b1 : ndarray, shape (rho, len(other))
+        Coupling to columns eliminated later.
+    other : ndarray of int
+        Those later columns.
+    """
+
+    pivot: np.ndarray
+    free: np.ndarray
+    slots: np.ndarray
+    r11: np.ndarray
+    r12: np.ndarray
+    b1: np.ndarray
+    other: np.ndarray
+
+
+@dataclass
+class NullSpace:
+    """The null space of the (scaled) joint matrix.
+
+    Attributes
+    ----------
+    n : int
+        Number of coordinates (columns).
+    rank : int
+        Numerical rank.
+    free : ndarray of int, shape (mobility,)
+        Independent coordinates chosen by pivoting (column indices), in mode order.
+    dense_basis : ndarray, shape (n, mobility), or None
+        The modes (dense path), identity on ``free``.
+    cokernel : ndarray, shape (m, m - rank), or None
+        Orthonormal basis of the left null space (dense path only).
+    singular_values : ndarray or None
+        Singular values (dense path only).
+    """
+
+    n: int
+    rank: int
+    free: np.ndarray
+    dense_basis: np.ndarray | None = None
+    cokernel: np.ndarray | None = None
+    singular_values: np.ndarray | None = None
+    steps: list[Step] = field(default_factory=list)
+
+    @property
+    def mobility(self) -> int:
+        """Dimension of the null space."""
+        return int(len(self.free))
+
+    def modes(self, coefficients: np.ndarray) -> np.ndarray:
+        """Null-space vectors for coefficients on the independent coordinates.
+
+        Parameters
+        ----------
+        coefficients : ndarray, shape (mobility, k)
+            Values of the independent coordinates (identity: the eq. 2 modes).
+
+        Returns
+        -------
+        ndarray, shape (n, k)
+            The null-space vectors (in the scaled coordinates).
+        """
+        s = np.asarray(coefficients, dtype=float)
+        if self.dense_basis is not None:
+            return self.dense_basis @ s
+        k = s.shape[1]
+        t = np.zeros((self.n, k))
+        for step in reversed(self.steps):
+            if len(step.free):
+                t[step.free] = s[step.slots]
+            if len(step.pivot):
+                rhs = np.zeros((len(step.pivot), k))
+                if len(step.free):
+                    rhs += step.r12 @ t[step.free]
+                if len(step.other):
+                    rhs += step.b1 @ t[step.other]
+                t[step.pivot] = -la.solve_triangular(step.r11, rhs, check_finite=False)
+        return t
+
+    def range_residual(self, matrix: sp.spmatrix | np.ndarray, rhs: np.ndarray) -> np.ndarray:
+        """Residual of the least-squares problem ``min |matrix x - rhs|``.
+
+        Its norm is the distance of ``rhs`` from the range of the factorized matrix (the
+        projection onto the cokernel). Dense path: through the cokernel basis; sparse path:
+        corrected semi-normal equations with the R factor of the elimination (two sweeps,
+        one refinement step).
+
+        Parameters
+        ----------
+        matrix : sparse or dense matrix, shape (m, n)
+            The matrix that was factorized.
+        rhs : ndarray, shape (m,)
+            Right-hand side.
+
+        Returns
+        -------
+        ndarray, shape (m,)
+            ``rhs - matrix x`` at the least-squares solution.
+        """
+        b = np.asarray(rhs, dtype=float)
+        if self.cokernel is not None:
+            y = self.cokernel
+            return y @ (y.T @ b)
+        residual = b.copy()
+        for _ in range(2):
+            x = self._seminormal_solve(np.asarray(matrix.T @ residual).ravel())
+            residual = residual - np.asarray(matrix @ x).ravel()
+        return residual
+
+    def _seminormal_solve(self, d: np.ndarray) -> np.ndarray:
+        """Solve ``R_pᵀ R_p x = d`` on the pivot columns (free columns of x are 0)."""
+        acc = np.zeros(self.n)
+        zs = []
+        for step in self.steps:
+            if len(step.pivot):
+                z = la.solve_triangular(
+                    step.r11, d[step.pivot] - acc[step.pivot], trans="T", check_finite=False
+                )
+                if len(step.other):
+                    acc[step.other] += step.b1.T @ z
+                zs.append(z)
+            else:
+                zs.append(None)
+        x = np.zeros(self.n)
+        for step, z in zip(reversed(self.steps), reversed(zs), strict=True):
+            if z is None:
+                continue
+            rhs = z - step.b1 @ x[step.other] if len(step.other) else z
+            x[step.pivot] = la.solve_triangular(step.r11, rhs, check_finite=False)
+        return x
+
+    def left_apply(self, rows: np.ndarray) -> np.ndarray:
+        """``rows @ modes`` without forming the modes (one forward sweep).
+
+        Parameters
+        ----------
+        rows : ndarray, shape (k, n)
+            Linear functionals of the coordinates.
+
+        Returns
+        -------
+        ndarray, shape (k, mobility)
+            Their values on each mode.
+        """
+        g = np.asarray(rows, dtype=float)
+        if self.dense_basis is not None:
+            return g @ self.dense_basis
+        tbar = g.T.copy()  # (n, k)
+        out = np.zeros((self.mobility, g.shape[0]))
+        for step in self.steps:
+            if len(step.pivot):
+                y = la.solve_triangular(step.r11, tbar[step.pivot], trans="T", check_finite=False)
+                if len(step.free):
+                    tbar[step.free] -= step.r12.T @ y
+                if len(step.other):
+                    tbar[step.other] -= step.b1.T @ y
+            if len(step.free):
+                out[step.slots] += tbar[step.free]
+        return out.T
+
+
+def dense_null_space(matrix: np.ndarray, tol: float) -> NullSpace:
+    """Null space by SVD; independent coordinates by a column-pivoted QR of the basis.
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (m, n)
+        The (scaled) joint matrix.
+    tol : float
+        Singular values ``<= tol * max(1, s_max)`` count as zero.
+
+    Returns
+    -------
+    NullSpace
+        With ``dense_basis``, ``cokernel`` and ``singular_values``.
+    """
+    m, n = matrix.shape
+    if m == 0:
+        return NullSpace(n, 0, np.arange(n), np.eye(n), np.zeros((0, 0)), np.zeros(0))
+    u, s, vt = la.svd(matrix, full_matrices=True, lapack_driver="gesvd")
+    rank = int(np.sum(s > tol * max(1.0, float(s[0]) if len(s) else 1.0)))
+    basis = vt[rank:].T  # (n, mobility)
+    if basis.shape[1]:
+        _, _, piv = la.qr(basis.T, mode="economic", pivoting=True)
+        free = np.sort(piv[: basis.shape[1]])
+        modes = basis @ np.linalg.inv(basis[free])
+        modes[free] = np.eye(len(free))
+    else:
+        free = np.zeros(0, dtype=np.int64)
+        modes = basis
+    return NullSpace(n, rank, free, modes, u[:, rank:], s)
+
+
+def greedy_dependent_rows(matrix: np.ndarray, threshold: float) -> np.ndarray:
+    """Rows that depend on the rows before them (Gram-Schmidt in row order, done twice).
+
+    Parameters
+    ----------
+    matrix : ndarray, shape (m, n)
+        Rows of comparable (unit) norm.
+    threshold : float
+        A row whose component orthogonal to the kept rows has norm ``<= threshold`` is
+        dependent.
+
+    Returns
+    -------
+    ndarray of int, shape (k,)
+        Indices of the dependent rows; removing them leaves full row rank.
+    """
+    m, n = matrix.shape
+    basis = np.zeros((n, min(n, m)))
+    kept = 0
+    dropped = []
+    for i, row in enumerate(matrix):
+        q = basis[:, :kept]
+        res = row - q @ (q.T @ row)
+        res = res - q @ (q.T @ res)
+        norm = float(np.linalg.norm(res))
+        if norm > threshold and kept < basis.shape[1]:
+            basis[:, kept] = res / norm
+            kept += 1
+        else:
+            dropped.append(i)
+    return np.array(dropped, dtype=np.int64)
+
+
+# ------------------------------------------------------------------------ sparse path
+def _eliminate(
+    own: np.ndarray, rest: np.ndarray, tol: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """Rank-revealing QR of a front's own columns, applied to the rest of the front.
+
+    Returns ``(R, QᵀW, piv, rank)``: ``R`` (min(rows, own), own) upper triangular with the
+    columns in pivot order ``piv``, ``QᵀW`` the other columns transformed by the same
+    orthogonal Q. Tall fronts are first reduced by a blocked unpivoted QR (``geqrf``); if
+    its R is verified well conditioned (``trcon`` reciprocal condition > 1e3 tol and every
+    ``|R_ii| > tol``) the front has full column rank; otherwise (and for small fronts) a
+    column-pivoted QR (``geqp3``) decides: the rank is the number of leading pivots with
+    ``|R_ii| > tol``.
+    """
+    n_rows, n_own = own.shape
+    n_rest = rest.shape[1]
+
+    def apply(qr: np.ndarray, tau: np.ndarray, target: np.ndarray) -> np.ndarray:
+        if target.shape[1] == 0 or len(tau) == 0:
+            return target
+        out, _, _ = lapack.dormqr("L", "T", qr, tau, target, max(1, 64 * target.shape[1]))
+        return out
+
+    if n_rows >= n_own > 12:
+        qr, tau, _, _ = lapack.dgeqrf(own)
+        transformed = apply(qr, tau, np.asfortranarray(rest))
+        r = np.triu(qr[:n_own])
+        diag = np.abs(np.diagonal(r))
+        if diag.min() > tol:
+            rcond, _ = lapack.dtrcon(r, norm="1", uplo="U", diag="N")
+            if rcond > 1e3 * tol:
+                return r, transformed, np.arange(n_own), n_own
+        qr2, jpvt, tau2, _, _ = lapack.dgeqp3(r)
+        if n_rest:
+            transformed[:n_own] = apply(qr2, tau2, np.asfortranarray(transformed[:n_own]))
+        r2 = np.triu(qr2)
+        piv = jpvt - 1
+    else:
+        qr2, jpvt, tau2, _, _ = lapack.dgeqp3(np.asfortranarray(own))
+        k = min(n_rows, n_own)
+        transformed = apply(qr2[:, :k], tau2[:k], np.asfortranarray(rest))
+        r2 = np.triu(qr2[:k])
+        piv = jpvt - 1
+    diag = np.abs(np.diagonal(r2))
+    small = np.nonzero(diag <= tol)[0]
+    rho = int(small[0]) if len(small) else len(diag)
+    return r2, transformed, piv, rho
+
+
+def joint_blocks(
+    matrix: sp.csr_matrix, row_start: np.ndarray, bodies: np.ndarray, group: int = 6
+) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Dense row blocks of a joint matrix, one per joint.
+
+    Parameters
+    ----------
+    matrix : scipy.sparse matrix, shape (m, group * B)
+        The joint matrix.
+    row_start : ndarray of int, shape (J + 1,)
+        Joint j owns rows ``row_start[j]:row_start[j + 1]``.
+    bodies : ndarray of int, shape (J, 2)
+        The two bodies of each joint (-1: the ground, no columns).
+
+    Returns
+    -------
+    list of (ndarray of int, ndarray)
+        Per joint: its moving bodies (k,) and the block (rows, group * k).
+    """
+    csr = sp.csr_matrix(matrix)
+    if csr.shape[0] == 0:
+        return []
+    counts = np.diff(row_start)
+    joint_of = np.repeat(np.arange(len(counts)), counts)
+    out_cols = []
+    for side in range(bodies.shape[1]):
+        body = bodies[joint_of, side]
+        cols = np.where(body[:, None] >= 0, body[:, None] * group + np.arange(group), 0)
+        rows = np.repeat(np.arange(csr.shape[0]), group).reshape(-1, group)
+        values = np.asarray(csr[rows.ravel(), cols.ravel()]).reshape(-1, group)
+        values[body < 0] = 0.0
+        out_cols.append(values)
+    blocks = []
+    for j in range(len(counts)):
+        r0, r1 = int(row_start[j]), int(row_start[j + 1])
+        sides = [k for k in range(bodies.shape[1]) if bodies[j, k] >= 0]
+        if not sides or r1 == r0:
+            continue
+        block = np.concatenate([out_cols[k][r0:r1] for k in sides], axis=1)
+        blocks.append((bodies[j, sides].astype(np.int64), block))
+    return blocks
+
+
+def _superlu_order(n_bodies: int, pairs: np.ndarray) -> np.ndarray:
+    """Minimum-degree order (SuperLU's MMD on the body graph's Laplacian + I)."""
+    if len(pairs) == 0 or n_bodies < 3:
+        return np.arange(n_bodies, dtype=np.int64)
+    adj = sp.coo_matrix(
+        (np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n_bodies, n_bodies)
+    )
+    adj = (adj + adj.T).tocsr()
+    adj.data[:] = 1.0
+    degree = np.asarray(adj.sum(axis=1)).ravel()
+    laplacian = (sp.diags(degree + 1.0) - adj).tocsc()
+    lu = spla.splu(
+        laplacian,
+        permc_spec="MMD_AT_PLUS_A",
+        diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    return np.argsort(lu.perm_c).astype(np.int64)
+
+
+def sparse_null_space(
+    matrix: sp.csr_matrix,
+    tol: float,
+    group: int = 6,
+    blocks: list[tuple[np.ndarray, np.ndarray]] | None = None,
+) -> NullSpace:
+    """Null space by multifrontal QR with bodies (``group`` columns each) as super-variables.
+
+    Parameters
+    ----------
+    matrix : scipy.sparse matrix, shape (m, group * B)
+        The (scaled) joint matrix; rows touch at most a few bodies.
+    tol : float
+        A pivot ``|R_ii| <= tol`` (rows have unit norm) ends the rank of a front.
+    group : int
+        Columns per body.
+    blocks : list of (ndarray of int, ndarray), optional
+        The rows of ``matrix`` as dense blocks over their bodies (:func:`joint_blocks`);
+        default: one block per row.
+
+    Returns
+    -------
+    NullSpace
+        With the elimination ``steps`` for :meth:`NullSpace.modes` and
+        :meth:`NullSpace.left_apply`.
+
+    Notes
+    -----
+    Eliminating body b gathers all pending blocks that involve it (the front); every other
+    body of the front whose pending rows are all in the front is fully summed and is
+    eliminated together with b (a supernode), with one column-pivoted QR over all their
+    columns.
+    """
+    csr = sp.csr_matrix(matrix)
+    m, n = csr.shape
+    n_bodies = n // group
+    if blocks is None:
+        blocks = []
+        for i in range(m):
+            cols = csr.indices[csr.indptr[i] : csr.indptr[i + 1]]
+            bodies = np.unique(cols // group)
+            if len(bodies):
+                full = (bodies[:, None] * group + np.arange(group)).ravel()
+                blocks.append((bodies, csr[i][:, full].toarray()))
+    pending: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    body_blocks: list[set[int]] = [set() for _ in range(n_bodies)]
+    pairs = []
+    for block_id, (bodies, block) in enumerate(blocks):
+        pending[block_id] = (bodies, block)
+        for b in bodies:
+            body_blocks[int(b)].add(block_id)
+        pairs.extend((int(bodies[0]), int(b)) for b in bodies[1:])
+    next_id = len(blocks)
+    pair_array = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    order = _superlu_order(n_bodies, pair_array)
+    done = np.zeros(n_bodies, dtype=bool)
+    rank = 0
+    steps = []
+    local = np.arange(group)
+    for b in order:
+        if done[b]:
+            continue
+        ids = body_blocks[b]
+        if not ids:
+            done[b] = True
+            free = b * group + local
+            steps.append((free[:0], free, None, None, None, free[:0]))
+            continue
+        ids = set(ids)
+        union_set = set()
+        for i in ids:
+            union_set.update(pending[i][0].tolist())
+        # amalgamation: pull in every pending block of a front body that adds no new body
+        for v in list(union_set):
+            for i in body_blocks[v]:
+                if i not in ids and union_set.issuperset(pending[i][0].tolist()):
+                    ids.add(i)
+        members = [pending.pop(i) for i in ids]
+        union = np.array(sorted(union_set), dtype=np.int64)
+        summed = np.array(
+            [v for v in union if v == b or body_blocks[int(v)] <= ids], dtype=np.int64
+        )
+        others = np.setdiff1d(union, summed, assume_unique=True)
+        for v in union:
+            body_blocks[int(v)] = body_blocks[int(v)] - ids
+        done[summed] = True
+        column_bodies = np.concatenate([summed, others])
+        pos = {int(v): k for k, v in enumerate(column_bodies)}
+        n_rows = sum(blk.shape[0] for _, blk in members)
+        n_own = group * len(summed)
+        front = np.zeros((n_rows, group * len(column_bodies)), order="F")
+        r0 = 0
+        for mb, blk in members:
+            cols = (np.array([pos[int(v)] for v in mb])[:, None] * group + local).ravel()
+            front[r0 : r0 + blk.shape[0], cols] = blk
+            r0 += blk.shape[0]
+        own = front[:, :n_own]
+        rest = front[:, n_own:]
+        r_own, applied, piv, rho = _eliminate(own, rest, tol)
+        own_cols = (summed[:, None] * group + local).ravel()
+        other_cols = (others[:, None] * group + local).ravel()
+        piv_cols = own_cols[piv[:rho]]
+        free_cols = own_cols[piv[rho:]]
+        steps.append(
+            (
+                piv_cols,
+                free_cols,
+                r_own[:rho, :rho].copy(),
+                r_own[:rho, rho:].copy(),
+                applied[:rho].copy(),
+                other_cols,
+            )
+        )
+        rank += rho
+        remainder = applied[rho:]
+        if len(others) and remainder.shape[0]:
+            if remainder.shape[0] > remainder.shape[1]:
+                remainder = lapack.dgeqrf(remainder)[0][: remainder.shape[1]]
+                remainder = np.triu(remainder)
+            keep = np.abs(remainder).max(axis=1) > 0
+            remainder = remainder[keep]
+            if remainder.shape[0]:
+                pending[next_id] = (others, remainder)
+                for o in others:
+                    body_blocks[int(o)].add(next_id)
+                next_id += 1
+    free = np.concatenate([st[1] for st in steps]) if steps else np.zeros(0, dtype=np.int64)
+    order_free = np.sort(free)
+    slot = np.empty(n, dtype=np.int64)
+    slot[order_free] = np.arange(len(order_free))
+    final_steps = [Step(pc, fc, slot[fc], r11, r12, b1, oc) for pc, fc, r11, r12, b1, oc in steps]
+    return NullSpace(n, rank, order_free, steps=final_steps)
