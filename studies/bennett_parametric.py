@@ -24,10 +24,8 @@ Run: ``python studies/bennett_parametric.py [--workers N] [--out DIR]``; as a st
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -165,14 +163,9 @@ def figures(results_csv: Path, out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     """Run the study and draw the figure."""
-    from workbench.study import run_study
+    from workbench.study import run_script
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=os.environ.get("WORKBENCH_OUT", OUTPUT))
-    parser.add_argument("--workers", type=int, default=1)
-    args = parser.parse_args(argv)
-    out = Path(args.out)
-    results = run_study(__file__, workers=args.workers, out=out)
+    results, out = run_script(__file__, OUTPUT, argv, __doc__.splitlines()[0])
     print(f"figure {figures(results, out)}")
 
 

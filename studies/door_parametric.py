@@ -28,10 +28,8 @@ Run: ``python studies/door_parametric.py [--workers N] [--out DIR]``; as a study
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -167,14 +165,9 @@ def figures(results_csv: Path, out: Path) -> list[Path]:
 
 def main(argv: list[str] | None = None) -> None:
     """Run the study, fit the torque exponents, draw the figures."""
-    from workbench.study import run_study
+    from workbench.study import run_script
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=os.environ.get("WORKBENCH_OUT", OUTPUT))
-    parser.add_argument("--workers", type=int, default=1)
-    args = parser.parse_args(argv)
-    out = Path(args.out)
-    results = run_study(__file__, workers=args.workers, out=out)
+    results, out = run_script(__file__, OUTPUT, argv, __doc__.splitlines()[0])
     fit = fit_exponents(results)
     with open(out / "door_torque_fit.csv", "w") as f:
         f.write("quantity,expected,fitted\n")

@@ -39,10 +39,8 @@ Run: ``python studies/validation.py [--workers N] [--out DIR]``; as a study file
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
-import os
 from pathlib import Path
 from typing import Any
 
@@ -275,14 +273,9 @@ def convergence_plot(results_csv: Path, out: Path) -> Path:
 
 def main(argv: list[str] | None = None) -> None:
     """Run the study and write the table and the plot."""
-    from workbench.study import run_study
+    from workbench.study import run_script
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default=os.environ.get("WORKBENCH_OUT", OUTPUT))
-    parser.add_argument("--workers", type=int, default=1)
-    args = parser.parse_args(argv)
-    out = Path(args.out)
-    results = run_study(__file__, workers=args.workers, out=out)
+    results, out = run_script(__file__, OUTPUT, argv, __doc__.splitlines()[0])
     table = convergence_table(results, out)
     plot = convergence_plot(results, out)
     for entry in table:

@@ -37,7 +37,7 @@ __all__ = ["run", "DEFAULTS", "summarize"]
 
 #: Per-mechanism defaults of the main job: builder parameters and run length.
 DEFAULTS: dict[str, dict[str, Any]] = {
-    "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 1e-3},
+    "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 5e-4},
 }
 
 

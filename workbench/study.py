@@ -68,7 +68,10 @@ from typing import Any
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["Study", "load_study", "parameter_grid", "run_key", "run_study", "STATUS_COLUMNS"]
+__all__ = [
+    "Study", "load_study", "parameter_grid", "run_key", "run_study", "run_script",
+    "STATUS_COLUMNS",
+]
 
 Scalar = int | float | bool | str | None
 
@@ -648,3 +651,37 @@ def _say(enabled: bool, line: str) -> None:
     if enabled:
         sys.stderr.write(line + "\n")
         sys.stderr.flush()
+
+
+def run_script(
+    path: str | os.PathLike, default_out: str, argv: list[str] | None = None,
+    description: str = "",
+) -> tuple[Path, Path]:
+    """Command line of a study script: ``python studies/X.py [--out DIR] [--workers N]``.
+
+    Parameters
+    ----------
+    path : path-like
+        The study file (``__file__`` of the script).
+    default_out : str
+        Output folder when neither ``--out`` nor ``$WORKBENCH_OUT`` is given.
+    argv : list of str, optional
+        Arguments (default: ``sys.argv[1:]``).
+    description : str
+        Help text.
+
+    Returns
+    -------
+    results : Path
+        The study's ``results.csv``.
+    out : Path
+        The output folder.
+    """
+    import argparse
+
+    parser = argparse.ArgumentParser(description=description)
+    parser.add_argument("--out", default=os.environ.get("WORKBENCH_OUT", default_out))
+    parser.add_argument("--workers", type=int, default=1)
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    return run_study(path, workers=args.workers, out=out), out
