@@ -135,4 +135,61 @@ def four_bar(
         Joint("C", "revolute", "coupler", "rocker", c, _Z),
         Joint("D", "revolute", "ground", "rocker", d, _Z),
     ]
-    return Mechanism(bodies, joints, input=input_joint, name="four_bar")
+    crank_range = (
+        crank_angle_range(crank_angle, ground, crank, coupler, rocker, branch)
+        if input_joint == "A" else None
+    )
+    return Mechanism(
+        bodies, joints, input=input_joint, name="four_bar",
+        input_range=crank_range, input_value=crank_angle if crank_range else None,
+    )
+
+
+def crank_angle_range(
+    crank_angle: float, ground: float, crank: float, coupler: float, rocker: float,
+    branch: int = 1,
+) -> tuple[float, float]:
+    """The interval of crank angles around ``crank_angle`` in which the four-bar closes.
+
+    A full turn ``(φ, φ + 2π)`` for a crank that rotates fully (Grashof with the crank
+    shortest), else the interval between the two limit positions, found by sampling and
+    bisection to 1e-12 rad.
+
+    Parameters
+    ----------
+    crank_angle, ground, crank, coupler, rocker, branch
+        As for :func:`four_bar`.
+
+    Returns
+    -------
+    range : tuple of float
+        (low, high) [rad], low <= crank_angle <= high.
+    """
+
+    def closes(phi: float) -> bool:
+        try:
+            four_bar_points(phi, ground, crank, coupler, rocker, branch)
+        except MechanismError:
+            return False
+        return True
+
+    n = 720
+    step = 2 * math.pi / n
+    ends = []
+    for sign in (-1.0, 1.0):
+        inside = crank_angle
+        for k in range(1, n + 1):
+            phi = crank_angle + sign * k * step
+            if not closes(phi):
+                lo, hi = inside, phi  # closes at lo, not at hi
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if closes(mid) else (lo, mid)
+                    if abs(hi - lo) < 1e-12:
+                        break
+                ends.append(lo)
+                break
+            inside = phi
+        else:
+            return (crank_angle, crank_angle + 2 * math.pi)
+    return (min(ends), max(ends))

@@ -189,4 +189,8 @@ def rotating_squares(
                 joints.append(
                     Joint(f"{label}{i}_{j}", "revolute", f"s{i}_{j}", f"s{ni}_{nj}", pa, z)
                 )
-    return Mechanism(bodies, joints, input=joints[1].name, name="rotating_squares")
+    return Mechanism(
+        bodies, joints, input=joints[1].name, name="rotating_squares",
+        # input coordinate: turn of s0_1 relative to s0_0, twice the squares' angle
+        input_range=(0.0, math.pi / 2), input_value=2.0 * angle,
+    )

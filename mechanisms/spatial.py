@@ -235,7 +235,13 @@ def bennett(
         Joint(f"J{i + 1}", "revolute", names[i], names[i + 1], origins[i], axes[i])
         for i in range(4)
     ]
-    return Mechanism(bodies, joints, input="J1", name="bennett")
+    return Mechanism(
+        bodies, joints, input="J1", name="bennett",
+        # θ1 = kπ are folded (singular) configurations: the regular range around θ1
+        input_range=(math.floor(theta1 / math.pi) * math.pi,
+                     (math.floor(theta1 / math.pi) + 1) * math.pi),
+        input_value=theta1,
+    )
 
 
 # --------------------------------------------------------------------------------- Sarrus
@@ -307,4 +313,7 @@ def sarrus(
         np.array([plate_points[0], plate_points[1], centre]),
         shape=Shape.polygon(corners, plate_thickness),
     )
-    return Mechanism([*bodies, plate], joints, input="A1", name="sarrus")
+    return Mechanism(
+        [*bodies, plate], joints, input="A1", name="sarrus",
+        input_range=(0.0, math.pi / 2), input_value=angle,
+    )

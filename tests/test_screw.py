@@ -742,3 +742,21 @@ def test_huge_angular_velocity_gives_a_valid_axis_or_an_error():
     ScrewAxis(ax.direction, ax.point, ax.pitch, ax.magnitude)  # passes its own validation
     np.testing.assert_allclose(ax.direction, (1.0, 0.0, 0.0))
     np.testing.assert_allclose(ax.magnitude, 1e200, rtol=1e-15)
+
+
+def test_rest_below_turns_slow_translations_into_rest():
+    from workbench.screw import rest_below
+
+    axes = axis_from_twist(
+        np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+        np.array([[3e-16, 0.0, 0.0], [2.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+        np.array([[1.0, 2.0, 3.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]),
+    )
+    out = rest_below(axes, 1e-12)
+    assert out.is_rest.tolist() == [True, False, False]
+    np.testing.assert_array_equal(out.point[0], [1.0, 2.0, 3.0])
+    assert out.pitch[0] == 0.0 and not np.isnan(out.direction).any()
+    assert out.is_translation[1] and out.magnitude[1] == 2.0
+    assert out.is_rotation[2]
+    with pytest.raises(ScrewInputError, match="speed_tol"):
+        rest_below(axes, np.nan)

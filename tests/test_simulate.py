@@ -217,3 +217,43 @@ def test_no_files_written_and_save_load_roundtrip(tmp_path, monkeypatch):
     assert len(lines) == 1 + traj.n_steps * (3 + 3)  # 3 body axes + 3 pairs per step
     with pytest.raises(WorkbenchError, match="not a workbench trajectory"):
         Trajectory.load(tmp_path / "axes.csv")
+
+
+# --------------------------------------------------------------------------- default strokes
+@pytest.mark.parametrize(
+    ("name", "param", "factor", "bodies"),
+    [
+        ("evolution_door", "opening", 1.0, None),
+        ("four_bar", "crank_angle", 1.0, None),
+        ("bennett", "theta1", 1.0, None),
+        ("sarrus", "angle", 1.0, None),
+        ("slider_crank", "crank_angle", 1.0, None),
+        ("rssr", "crank_angle", 1.0, ("crank", "rocker")),  # the coupler spin is idle
+    ],
+)
+def test_default_stroke_ends_where_the_builder_puts_the_target(name, param, factor, bodies):
+    mech = mechanisms.build(name)
+    lo, hi = mech.input_range
+    traj = simulate(mech, t_end=1.0, step=1e-3)
+    stroke = traj.joint_coordinates()[mech.input][-1]
+    value = mech.input_value + stroke
+    # the stroke stays 5 % of the range away from both ends (dead points live there)
+    margin = 0.05 * (hi - lo)
+    assert lo + margin - 1e-6 <= value <= hi - margin + 1e-6
+    assert abs(stroke) > 0.4 * (hi - lo)
+    target = mechanisms.build(name, **{param: mech.parameters[param] + factor * stroke})
+    pts = traj.characteristic_points()[-1]
+    for b, body in enumerate(mech.bodies):
+        if bodies is None or body.name in bodies:
+            np.testing.assert_allclose(pts[b], target.bodies[b].points[:3], atol=2e-5)
+
+
+def test_rest_bodies_in_a_mode_are_rest_not_noise():
+    # at the door's closed dead point the pivot panels stand still: only folding moves
+    ana = analyze(mechanisms.build("evolution_door", opening=0.0))
+    axes = ana.body_axes(0)
+    assert bool(axes["U1"].is_rest) and bool(axes["L1"].is_rest)
+    assert bool(axes["U2"].is_rotation)
+    # and the relative axis of the two pivot panels is rest too
+    rel = ana.relative_axes(0, pairs=[("U1", "L1")])[("U1", "L1")]
+    assert bool(rel.is_rest)

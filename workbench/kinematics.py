@@ -92,6 +92,11 @@ _INPUT_TOL = 1e-8
 _MAX_SECOND_ORDER_MODES = 24
 
 
+#: Velocities below this fraction of a mode's largest nodal velocity are round-off: a body
+#: moving that little stands still in the mode (its axis is rest, not a noise axis).
+REST_RTOL = 1e-10
+
+
 class KinematicAnalysis:
     """Result of :func:`analyze` (see the module docstring for the method and rules).
 
@@ -430,6 +435,9 @@ class KinematicAnalysis:
         u = self.modes[:, k].reshape(-1, 3)
         first = self.layout.node_start[:-1]
         vel = np.stack([u[first + i] for i in range(3)], axis=1)
+        # a body standing still in the mode has round-off velocities: make them zero
+        speed = np.linalg.norm(vel, axis=-1).max(axis=-1)
+        vel = np.where((speed <= REST_RTOL * speed.max(initial=0.0))[:, None, None], 0.0, vel)
         return screw.axis_from_point_velocities(self._body_triples(), vel)
 
     def body_axes(self, mode: int = 0) -> dict[str, screw.ScrewAxis]:
@@ -495,6 +503,11 @@ class KinematicAnalysis:
             idx.append(row)
         idx = np.array(idx)
         rel = screw.relative_axis(stack[idx[:, 0]], stack[idx[:, 1]])
+        # bodies moving together leave round-off relative translations: rest below the
+        # mode's speed scale
+        (k,) = self.modes.indices(int(mode))
+        scale = float(np.abs(np.asarray(self.modes[:, k])).max(initial=0.0))
+        rel = screw.rest_below(rel, REST_RTOL * scale)
         return {pair: rel[k] for k, pair in enumerate(pairs)}
 
     def __repr__(self) -> str:

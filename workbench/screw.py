@@ -48,6 +48,7 @@ __all__ = [
     "check_point_triples",
     "axis_angle",
     "axis_distance",
+    "rest_below",
     "NEAR_PARALLEL",
 ]
 
@@ -722,6 +723,36 @@ def relative_axis_from_twists(
     if code >= 0:
         _raise_kernel(code, names, shape, "non-finite value")
     return _reshape(out, shape)
+
+
+def rest_below(axes: ScrewAxis, speed_tol: Any) -> ScrewAxis:
+    """Turn pure translations slower than ``speed_tol`` into rest.
+
+    Round-off of a motion whose parts move together (two links turning as one, a body that
+    stands still in a mode) leaves translations of ~1e-16 that no relative test inside this
+    module can tell from real ones without a length scale; the caller knows the scale.
+
+    Parameters
+    ----------
+    axes : ScrewAxis
+    speed_tol : float or array-like, shape (...)
+        Speed [m/s] at or below which a translation counts as rest.
+
+    Returns
+    -------
+    axes : ScrewAxis
+        The same axes with those translations replaced by rest (point kept).
+    """
+    tol = _check_scalars(speed_tol, "speed_tol")
+    slow = axes.is_translation & (axes.magnitude <= tol)
+    if not np.any(slow):
+        return axes
+    return ScrewAxis._trusted(
+        np.where(slow[..., None], 0.0, axes.direction),
+        axes.point,
+        np.where(slow, 0.0, axes.pitch),
+        np.where(slow, 0.0, axes.magnitude),
+    )
 
 
 # --------------------------------------------------------------------------- comparisons

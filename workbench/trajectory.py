@@ -367,6 +367,9 @@ class Trajectory:
         ai = screw.ScrewAxis.stack([rest if a == GROUND else body[a] for a, _ in plist], axis=1)
         aj = screw.ScrewAxis.stack([rest if b == GROUND else body[b] for _, b in plist], axis=1)
         rel = screw.relative_axis(ai, aj)
+        # bodies moving together leave round-off relative translations
+        scale = float(np.linalg.norm(self.point_velocities(), axis=-1).max(initial=0.0))
+        rel = screw.rest_below(rel, self.REST_RTOL * scale)
         return {pair: rel[:, k] for k, pair in enumerate(plist)}
 
     def numerical_twists(self, order: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
