@@ -123,7 +123,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         "mechanism": args.name,
         "mobility": int(ana.mobility),
         "redundant": int(ana.redundant),
-        "singular": bool(ana.singular),
+        "singular": None if ana.singular is None else bool(ana.singular),
         "input_singular": bool(ana.input_singular) if has_input else None,
         "bodies": {n: _axis_json(a) for n, a in ana.body_axes(0).items()} if ana.mobility else {},
         "relative": {f"{i}/{j}": _axis_json(a)

@@ -77,8 +77,10 @@ def singular_points_met(traj: Trajectory, samples: int = 41) -> list[dict[str, A
             traj.positions[k, b] + (x0[b] - c0[b]) @ traj.rotations[k, b].T
             for b in range(len(pts.bodies))
         ])
-        ana = analyze_configuration(pts, nodes)
-        sing = bool(ana.singular)
+        # stored configurations of overconstrained loops drift off the constraint manifold
+        # by O(h²) (~1e-8 m): a looser rank tolerance than at assembly
+        ana = analyze_configuration(pts, nodes, tol=1e-6)
+        sing = bool(ana.singular)  # None (undecided) counts as not singular
         insing = bool(ana.input_singular) if pts.input is not None else False
         if sing or insing:
             out.append({"time": float(traj.time[k]), "step": int(k), "singular": sing,
@@ -104,7 +106,7 @@ def summarize(traj: Trajectory, report, analysis) -> dict[str, Any]:
                        if isinstance(v, (int, float, str, bool))},
         "mobility": int(analysis.mobility),
         "redundant": int(analysis.redundant),
-        "singular_at_start": bool(analysis.singular),
+        "singular_at_start": None if analysis.singular is None else bool(analysis.singular),
         "input_singular_at_start": bool(analysis.input_singular)
         if traj.mechanism.input is not None else False,
         "steps": traj.n_steps,

@@ -1,0 +1,132 @@
+"""The command line and the main job (issue 6): documented outputs and errors."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import mechanisms
+from workbench import __version__
+from workbench.cli import main
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "workbench", *args], capture_output=True, text=True, timeout=300
+    )
+
+
+def test_version_and_help(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert __version__ in capsys.readouterr().out
+    for cmd in ("list", "analyze", "simulate", "run", "plot", "study"):
+        with pytest.raises(SystemExit):
+            main([cmd, "--help"])
+        assert "usage: workbench" in capsys.readouterr().out
+
+
+def test_list_names_every_mechanism_with_parameters(capsys):
+    assert main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in mechanisms.names():
+        assert name in out
+    assert "opening" in out and "[rad]" in out
+
+
+def test_analyze_json_has_the_documented_keys_and_values(capsys):
+    assert main(["analyze", "four_bar", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert {"mobility", "redundant", "singular", "input_singular", "bodies",
+            "relative"} <= set(data)
+    assert data["mobility"] == 1 and data["redundant"] == 3
+    assert set(data["bodies"]) == {"crank", "coupler", "rocker"}
+    # the crank turns about its pivot A at the origin with pitch 0
+    crank = data["bodies"]["crank"]
+    assert crank["kind"] == "rotation" and abs(crank["pitch"]) < 1e-12
+    assert np.allclose(crank["point"], 0.0, atol=1e-12)
+    # a parameter changes the answer: the door's pivot panel at the closed dead point rests
+    assert main(["analyze", "evolution_door", "--param", "opening=0.0", "--json"]) == 0
+    door = json.loads(capsys.readouterr().out)
+    assert door["input_singular"] is True and door["bodies"]["U1"]["kind"] == "rest"
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["analyze", "no_such_thing"], "unknown mechanism 'no_such_thing'"),
+        (["analyze", "four_bar", "--param", "bogus=1"], "unknown parameter 'bogus'"),
+        (["analyze", "four_bar", "--param", "crank"], "expected key=value"),
+        (["analyze", "four_bar", "--param", "crank=-1"], "crank"),
+        (["analyze", "four_bar", "--param", "ground=9"], "cannot close"),
+        (["simulate", "four_bar", "--step", "-1", "--out", "x"], "step"),
+        (["plot", "missing.npz", "--out", "x"], "not a workbench trajectory"),
+        (["bogus"], "invalid choice"),
+    ],
+)
+def test_bad_arguments_end_with_one_line_and_exit_code_2(args, message, tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "workbench", *args], capture_output=True, text=True,
+        timeout=300, cwd=tmp_path,
+    )
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("workbench: error:"), proc.stderr
+    assert message in lines[0]
+    assert "Traceback" not in proc.stderr
+
+
+def test_simulate_writes_trajectory_csv_and_report(tmp_path):
+    out = tmp_path / "sim"
+    proc = run_cli("simulate", "four_bar", "--t-end", "0.2", "--step", "1e-3", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in out.iterdir()) == ["axes.csv", "trajectory.npz",
+                                                     "validation.json"]
+    report = json.loads((out / "validation.json").read_text())
+    assert set(report["bodies"]) == {"crank", "coupler", "rocker"}
+
+
+def _not_blank(path: Path) -> float:
+    img = np.asarray(Image.open(path).convert("RGB"), dtype=float)
+    return float(np.mean(np.abs(img - img[0, 0]).sum(axis=-1) > 30))
+
+
+def test_main_job_writes_every_documented_file(tmp_path):
+    from workbench.mainjob import run
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no warning of any kind on the main path
+        files = run("evolution_door", out=tmp_path, t_end=1.0, step=2e-3, frames=6,
+                    progress=False)
+    names = {p.name for p in tmp_path.iterdir()}
+    assert names == {"scene.png", "animation.gif", "axodes.png", "validation.png",
+                     "trajectory.npz", "axes.csv", "summary.json"}
+    for key in ("scene", "axodes", "validation"):
+        assert _not_blank(files[key]) > 0.05
+    with Image.open(files["animation"]) as gif:
+        assert gif.n_frames == 6
+    summary = json.loads(files["summary"].read_text())
+    assert summary["mobility"] == 1 and summary["redundant"] == 0
+    assert {"singular_points_met", "pitch_range", "validation", "versions"} <= set(summary)
+    # U1 turns about its pivot (pitch 0); the stroke crosses mid-stroke θ = π/4, where the
+    # handle panels' pitch changes sign (evolution-door.md)
+    assert abs(summary["pitch_range"]["U1"]["max"]) < 1e-9
+    assert summary["pitch_range"]["U2"]["min"] < 0.0 < summary["pitch_range"]["U2"]["max"]
+    assert summary["versions"]["exudyn"].startswith("1.")
+    assert summary["singular_points_met"] == []  # the default stroke avoids the dead points
+
+
+def test_main_job_prints_where_the_files_are(tmp_path):
+    proc = run_cli("run", "four_bar", "--t-end", "0.2", "--step", "2e-3", "--out",
+                   str(tmp_path / "r"), "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert "summary" in proc.stdout and str(tmp_path / "r") in proc.stdout
+    assert proc.stderr == ""

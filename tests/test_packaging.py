@@ -1,0 +1,57 @@
+"""Packaging and house rules: strict Exudyn deprecations, the README commands, CI."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_exudyn_deprecation_warnings_are_errors_in_tests():
+    import exudyn as exu
+
+    settings = exu.SimulationSettings()
+    with pytest.raises(DeprecationWarning, match="deprecated"):
+        settings.solutionSettings.writeSolutionToFile = False
+
+
+def test_readme_gives_exactly_the_two_commands_and_ci_runs_the_test_one():
+    readme = (ROOT / "README.md").read_text()
+    blocks = {}
+    for marker in ("main-command", "test-command"):
+        match = re.search(rf"<!-- {marker} -->\s*```bash\n(.+?)\n```", readme)
+        assert match, marker
+        blocks[marker] = match.group(1)
+    assert blocks["main-command"].endswith("workbench run")
+    assert "pytest" in blocks["test-command"] and '".[test]"' in blocks["test-command"]
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "test-command" in ci  # .ci/run executes the README's test command verbatim
+
+
+def test_pyproject_declares_the_dependencies_and_the_console_script():
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    deps = " ".join(data["project"]["dependencies"])
+    for pkg in ("exudyn>=1.13.6", "numpy", "scipy", "matplotlib"):
+        assert pkg in deps
+    test = " ".join(data["project"]["optional-dependencies"]["test"])
+    for pkg in ("pytest", "hypothesis", "pytransform3d", "mpi4py", "mpich"):
+        assert pkg in test
+    assert data["project"]["scripts"]["workbench"] == "workbench.cli:main"
+
+
+def test_screw_core_imports_neither_exudyn_nor_mechanism_types():
+    code = (
+        "import sys, workbench.screw, workbench.mechanism, workbench.kinematics; "
+        "print(any(m == 'exudyn' or m.startswith('exudyn.') for m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "False"
+    source = (ROOT / "workbench" / "screw.py").read_text()
+    assert "workbench.mechanism" not in source and "import exudyn" not in source
