@@ -27,7 +27,7 @@ def _door():
 
 
 # --------------------------------------------------------------------------- model
-@pytest.mark.parametrize("name", [n for n in mechanisms.names() if n != "helical"])
+@pytest.mark.parametrize("name", mechanisms.names())
 def test_exudyn_dof_equals_kinematic_mobility(name):
     mech = mechanisms.build(name)
     model = build_model(mech)
@@ -46,9 +46,37 @@ def test_released_constraints_are_the_physical_excess():
     assert sorted(r.label for r in model.released_rows) == ["D.rx", "D.ry", "D.tz"]
 
 
-def test_helical_joint_unsupported_by_exudyn_layer_is_a_clear_error():
-    with pytest.raises(WorkbenchError, match="helical"):
-        build_model(mechanisms.build("helical"))
+@pytest.mark.parametrize("lead", [0.005, -0.02])
+def test_helical_joint_advances_one_lead_per_turn(lead):
+    mech = mechanisms.build("helical", lead=lead)
+    traj = simulate(mech, t_end=0.5, step=1e-3)
+    turn = traj.joint_coordinates()["screw"]
+    assert abs(turn[-1]) > 1.0
+    # the nut advances lead/2π per radian along z (the screw axis), exactly
+    advance = traj.positions[:, 0, 2] - traj.positions[0, 0, 2]
+    np.testing.assert_allclose(advance, lead / (2 * math.pi) * turn, atol=1e-9)
+    axes = traj.body_axes()["nut"]
+    moving = axes.is_rotation
+    assert moving[1:-1].all()
+    np.testing.assert_allclose(axes.pitch[moving], lead / (2 * math.pi), rtol=1e-9)
+    np.testing.assert_allclose(np.abs(axes.direction[moving, 2]), 1.0, atol=1e-12)
+    np.testing.assert_allclose(axes.point[moving, :2], 0.0, atol=1e-9)
+
+
+def test_helical_joint_between_moving_bodies_is_a_clear_error():
+    from workbench.mechanism import Body, Joint, Mechanism, Shape
+
+    shape = Shape.box([0, 0, 0], [0.1, 0.1, 0.1])
+    a = Body("a", np.eye(3) * 0.05, shape=shape)
+    b = Body("b", np.eye(3) * 0.05 + 0.2, shape=shape)
+    mech = Mechanism(
+        [a, b],
+        [Joint("r", "revolute", "ground", "a", [0, 0, 0], [0, 0, 1]),
+         Joint("h", "helical", "a", "b", [0, 0, 0], [0, 0, 1], lead=0.01)],
+        input="r",
+    )
+    with pytest.raises(WorkbenchError, match="'h'.*two moving bodies"):
+        build_model(mech)
 
 
 # --------------------------------------------------------------------------- SE(3) helpers

@@ -410,7 +410,8 @@ def position_residual_parts(
         locked = np.array(LOCKED[joint.kind], dtype=bool)
         if joint.kind == "helical":
             rel = np.einsum("mji,mjk->mik", fr, rc @ frame)
-            phi = _rotation_vector(rel)[:, 2]
+            # turn about the axis, unwrapped along the motion (it may exceed π)
+            phi = np.unwrap(np.arctan2(rel[:, 1, 0] - rel[:, 0, 1], rel[:, 0, 0] + rel[:, 1, 1]))
             d_local = d_local.copy()
             d_local[:, 2] -= joint.pitch * phi
             locked = locked.copy()

@@ -160,8 +160,9 @@ def _exudyn():
     import exudyn.itemInterface as items
     import exudyn.utilities as eu
 
-    for name in ("NodePointGround", "MarkerNodeCoordinate", "ObjectConnectorCoordinate",
-                 "VObjectConnectorCoordinate", "SensorNode"):
+    for name in ("NodePointGround", "MarkerNodeCoordinate", "MarkerNodeCoordinates",
+                 "ObjectConnectorCoordinate", "VObjectConnectorCoordinate",
+                 "ObjectConnectorCoordinateVector", "SensorNode"):
         eu.__dict__.setdefault(name, getattr(items, name))
     return exu, eu
 
@@ -217,17 +218,41 @@ def build_model(
     kept = [r for i, r in enumerate(rows) if i in keep]
     released = [r for i, r in enumerate(rows) if i not in keep]
 
-    # reference rotation per node; the driven body of a ground revolute gets local z = axis
+    # reference rotation per node: a body on a ground revolute input or on a ground helical
+    # joint gets an Rxyz node whose local z is the joint axis (its last rotation coordinate
+    # is then the joint angle)
     ref_rot = np.broadcast_to(np.eye(3), (nb, 3, 3)).copy()
+    aligned: dict[str, str] = {}  # body name -> joint name it is aligned with
+
+    def align(joint) -> str:
+        if GROUND not in (joint.parent, joint.child):
+            raise MechanismError(
+                f"joint {joint.name!r}: a {joint.kind} joint between two moving bodies is not "
+                "supported by the Exudyn layer (only to the ground)"
+            )
+        body = joint.child if joint.parent == GROUND else joint.parent
+        if aligned.get(body, joint.name) != joint.name and not np.allclose(
+            joint_frame(joint)[:, 2], joint_frame(mechanism.joint(aligned[body]))[:, 2]
+        ):
+            raise MechanismError(
+                f"body {body!r}: joints {aligned[body]!r} and {joint.name!r} would both need "
+                "its node aligned with their axes"
+            )
+        aligned.setdefault(body, joint.name)
+        ref_rot[mechanism.body_index(body)] = joint_frame(mechanism.joint(aligned[body]))
+        return body
+
+    for joint in mechanism.joints:
+        if joint.kind == "helical":
+            align(joint)
     drive_kind = "none"
     driven_body = None
     driven_sign = 1.0
     if prescribed:
         joint = mechanism.joint(mechanism.input)
-        if joint.kind == "revolute" and GROUND in (joint.parent, joint.child):
-            driven_body = joint.child if joint.parent == GROUND else joint.parent
+        if joint.kind in ("revolute", "helical") and GROUND in (joint.parent, joint.child):
+            driven_body = align(joint)
             driven_sign = 1.0 if joint.parent == GROUND else -1.0
-            ref_rot[mechanism.body_index(driven_body)] = joint_frame(joint)
             drive_kind = "coordinate"
         else:
             drive_kind = "joint-offset"
@@ -239,7 +264,7 @@ def build_model(
         rot = ref_rot[b]
         inertia_local = rot.T @ np.asarray(body.inertia) @ rot
         node_type = (
-            exu.NodeType.RotationRxyz if body.name == driven_body
+            exu.NodeType.RotationRxyz if body.name in aligned
             else exu.NodeType.RotationEulerParameters
         )
         item = mbs.CreateRigidBody(
@@ -279,7 +304,7 @@ def build_model(
         elif prescribed and drive_kind == "coordinate" and joint.name == mechanism.input:
             axes[5] = 0  # the coordinate constraint below drives it
         if joint.kind == "helical" and HELIX in comps:
-            _helical_constraint(mbs, mechanism, joint, nodes, exu)
+            _helical_constraint(mbs, mechanism, joint, nodes, ref_rot, eu)
         if not any(axes):
             continue
         mbs.CreateGenericJoint(
@@ -360,10 +385,36 @@ def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> 
     )
 
 
-def _helical_constraint(mbs, mechanism: Mechanism, joint, nodes: list[int], exu) -> None:
-    """z = pitch·φ between a body's translation and rotation coordinates (ground joint)."""
-    raise MechanismError(
-        f"joint {joint.name!r}: helical joints are not supported by the Exudyn layer yet"
+def _helical_constraint(
+    mbs, mechanism: Mechanism, joint, nodes: list[int], ref_rot: np.ndarray, eu
+) -> None:
+    """``a·r − p φ_z = const`` for a body on a helical joint to the ground.
+
+    The body's Rxyz node has local z along the joint axis ``a`` (so ``φ_z`` is the turn
+    about the axis while the generic joint locks the other rotations); ``r`` is its position,
+    ``p`` the pitch per radian. An ObjectConnectorCoordinateVector on the node's total
+    coordinates (MarkerNodeCoordinates includes the reference values) imposes it.
+    """
+    body = joint.child if joint.parent == GROUND else joint.parent
+    b = mechanism.body_index(body)
+    axis = ref_rot[b][:, 2]
+    row = np.array([[axis[0], axis[1], axis[2], 0.0, 0.0, -joint.pitch]])
+    com = np.asarray(mechanism.bodies[b].center_of_mass, dtype=float)
+    # reference rotation parameters of the node: Rxyz angles of ref_rot[b]
+    from exudyn.rigidBodyUtilities import RotationMatrix2RotXYZ
+
+    phi_ref = np.asarray(RotationMatrix2RotXYZ(ref_rot[b]), dtype=float)
+    offset = float(axis @ com - joint.pitch * phi_ref[2])
+    ground_node = mbs.AddNode(eu.NodePointGround())
+    m0 = mbs.AddMarker(eu.MarkerNodeCoordinates(nodeNumber=ground_node))
+    m1 = mbs.AddMarker(eu.MarkerNodeCoordinates(nodeNumber=nodes[b]))
+    mbs.AddObject(
+        eu.ObjectConnectorCoordinateVector(
+            markerNumbers=[m0, m1],
+            scalingMarker0=np.zeros((1, 0)),
+            scalingMarker1=row,
+            offset=[offset],
+        )
     )
 
 
