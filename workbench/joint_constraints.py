@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from workbench.mechanism import GROUND, Joint, Mechanism
@@ -43,6 +44,7 @@ __all__ = [
     "jacobian_blocks",
     "assembled_jacobian",
     "mode_rows",
+    "mode_row_indices",
     "project_onto_modes",
     "position_residuals",
     "independent_rows",
@@ -180,12 +182,17 @@ class JacobianBlocks:
 
     def apply(self, x: np.ndarray) -> np.ndarray:
         """J·x for twists x of shape (M, B, 6); returns (M, R)."""
-        out = np.zeros(self.coeffs.shape[:2])
-        for side in range(2):
-            b = self.bodies[:, side]
-            ok = b >= 0
-            out[:, ok] += np.einsum("mrk,mrk->mr", self.coeffs[:, ok, side], x[:, b[ok]])
-        return out
+        return _apply_blocks(
+            self.bodies.astype(np.int64), np.ascontiguousarray(self.coeffs),
+            np.ascontiguousarray(x, dtype=np.float64),
+        )
+
+    def select(self, rows: np.ndarray) -> JacobianBlocks:
+        """The blocks of a subset of rows (indices into the rows)."""
+        idx = np.asarray(rows, dtype=int)
+        return JacobianBlocks(
+            bodies=self.bodies[idx], coeffs=self.coeffs[:, idx], n_bodies=self.n_bodies
+        )
 
     def sparse(self):
         """Block-diagonal scipy CSR matrix of all steps, shape (M R, M 6 B).
@@ -293,12 +300,80 @@ def mode_rows(mechanism: Mechanism) -> list[ConstraintRow]:
     Kept greedily in joint order, as :mod:`workbench.simulate` hands them to Exudyn.
     """
     rows = constraint_rows(mechanism)
-    keep = independent_rows(assembled_jacobian(mechanism, rows))
-    return [rows[i] for i in keep]
+    return [rows[i] for i in mode_row_indices(mechanism)]
 
 
-#: Up to this many independent rows per step the projection uses dense batched algebra.
+def mode_row_indices(mechanism: Mechanism) -> np.ndarray:
+    """Indices into :func:`constraint_rows` of the rows :func:`mode_rows` keeps."""
+    return independent_rows(assembled_jacobian(mechanism, constraint_rows(mechanism)))
+
+
+#: Up to this many independent rows per step the projection uses dense per-step algebra.
 DENSE_PROJECTION_ROWS = 64
+
+
+@numba.njit(cache=True, nogil=True)
+def _apply_blocks(
+    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """J·x per step from the blocks; (M, R)."""
+    m, nr = coeffs.shape[0], coeffs.shape[1]
+    out = np.zeros((m, nr))
+    for k in range(m):
+        for r in range(nr):
+            acc = 0.0
+            for side in range(2):
+                b = bodies[r, side]
+                if b >= 0:
+                    for c in range(6):
+                        acc += coeffs[k, r, side, c] * x[k, b, c]
+            out[k, r] = acc
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _project_small(
+    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """x − Jᵀ (J Jᵀ + εI)⁻¹ J x per step, J given by blocks (bodies (R, 2), coeffs (M, R, 2, 6))."""
+    m, nr = coeffs.shape[0], coeffs.shape[1]
+    out = x.copy()
+    jjt = np.empty((nr, nr))
+    rhs = np.empty(nr)
+    for k in range(m):
+        for r in range(nr):
+            acc = 0.0
+            for side in range(2):
+                b = bodies[r, side]
+                if b >= 0:
+                    for c in range(6):
+                        acc += coeffs[k, r, side, c] * x[k, b, c]
+            rhs[r] = acc
+            for q in range(r + 1):
+                acc = 0.0
+                for s1 in range(2):
+                    b1 = bodies[r, s1]
+                    if b1 < 0:
+                        continue
+                    for s2 in range(2):
+                        if bodies[q, s2] == b1:
+                            for c in range(6):
+                                acc += coeffs[k, r, s1, c] * coeffs[k, q, s2, c]
+                jjt[r, q] = acc
+                jjt[q, r] = acc
+        scale = 0.0
+        for r in range(nr):
+            scale = max(scale, abs(jjt[r, r]))
+        for r in range(nr):
+            jjt[r, r] += 1e-15 * max(scale, 1.0)
+        lam = np.linalg.solve(jjt, rhs)
+        for r in range(nr):
+            for side in range(2):
+                b = bodies[r, side]
+                if b >= 0:
+                    for c in range(6):
+                        out[k, b, c] -= coeffs[k, r, side, c] * lam[r]
+    return out
 
 
 def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
@@ -326,15 +401,11 @@ def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
     if nr == 0:
         return x.copy()
     if nr <= DENSE_PROJECTION_ROWS:
-        # small blocks: batched dense normal equations are fastest
-        jac = blocks.dense()
-        flat = x.reshape(m, -1)
-        jjt = jac @ np.swapaxes(jac, -1, -2)
-        scale = np.abs(np.diagonal(jjt, axis1=-2, axis2=-1)).max(axis=-1, initial=1.0)
-        jjt = jjt + (1e-15 * scale)[:, None, None] * np.eye(nr)
-        rhs = np.einsum("mrn,mn->mr", jac, flat)
-        lam = np.linalg.solve(jjt, rhs[..., None])[..., 0]
-        return (flat - np.einsum("mrn,mr->mn", jac, lam)).reshape(m, nb, 6)
+        # small blocks: per-step dense normal equations in a compiled loop
+        return _project_small(
+            blocks.bodies.astype(np.int64), np.ascontiguousarray(blocks.coeffs),
+            np.ascontiguousarray(x, dtype=np.float64),
+        )
     jac = blocks.sparse()
     flat = x.reshape(-1)
     rhs = jac @ flat

@@ -30,7 +30,7 @@ from workbench.joint_constraints import (
     assembled_jacobian,
     jacobian_blocks,
     joint_frame,
-    mode_rows,
+    mode_row_indices,
     position_residual_parts,
     project_onto_modes,
 )
@@ -447,9 +447,7 @@ class Trajectory:
             constraint Jacobian ``J(q)`` (all joint constraints, redundant ones included).
         """
         if "projected" not in self._cache:
-            blocks = jacobian_blocks(
-                self.mechanism, self.positions, self.rotations, mode_rows(self.mechanism)
-            )
+            blocks = self._blocks().select(mode_row_indices(self.mechanism))
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
             proj = project_onto_modes(blocks, x)
             self._cache["projected"] = (proj[..., :3], proj[..., 3:])
@@ -473,9 +471,16 @@ class Trajectory:
     # ----------------------------------------------------------------- validation
     def velocity_residual(self) -> np.ndarray:
         """‖J(q)·twist‖∞ per step over all joint constraints, shape (M,)."""
-        blocks = jacobian_blocks(self.mechanism, self.positions, self.rotations)
         x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-        return np.abs(blocks.apply(x)).max(axis=1, initial=0.0)
+        return np.abs(self._blocks().apply(x)).max(axis=1, initial=0.0)
+
+    def _blocks(self):
+        """Twist Jacobian of all joint constraints along the run (cached)."""
+        if "blocks" not in self._cache:
+            self._cache["blocks"] = jacobian_blocks(
+                self.mechanism, self.positions, self.rotations
+            )
+        return self._cache["blocks"]
 
     def energies(self, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Kinetic and potential energy per step [J], shape (M,) each."""
