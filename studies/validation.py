@@ -154,7 +154,10 @@ def evaluate(params: dict) -> dict:
     cfg = SETTINGS.get(name, {})
     mech = mechanisms.build(name, **cfg.get("build", {}))
     if mech.input is None:
-        traj = simulate(mech, T_END, params["step"], drive=FreeMotion(1.0))
+        # a free body: spin mostly about the intermediate principal axis (Poinsot motion)
+        twists = np.zeros((len(mech.bodies), 6))
+        twists[:, :3] = cfg.get("omega", (0.2, 3.0, 0.1))
+        traj = simulate(mech, T_END, params["step"], drive=FreeMotion(initial_twists=twists))
     else:
         traj = simulate(mech, T_END, params["step"], stroke=cfg.get("stroke"))
     pts = traj.characteristic_points()
