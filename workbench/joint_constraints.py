@@ -241,22 +241,27 @@ def jacobian_blocks(
     m, nb = positions.shape[:2]
     bodies = np.full((len(rows), 2), -1, dtype=int)
     coeffs = np.zeros((m, len(rows), 2, 6))
+    per_joint: dict[str, tuple[np.ndarray, ...]] = {}
     for i, row in enumerate(rows):
         joint = mechanism.joint(row.joint)
-        rp, _, cp = _body_pose(mechanism, joint.parent, positions, rotations)
-        rc, _, cc = _body_pose(mechanism, joint.child, positions, rotations)
-        frame = joint_frame(joint)
-        p0 = np.asarray(joint.point, dtype=float)
+        if joint.name not in per_joint:  # poses, frame axes and arms once per joint
+            rp, _, cp = _body_pose(mechanism, joint.parent, positions, rotations)
+            rc, _, cc = _body_pose(mechanism, joint.child, positions, rotations)
+            frame = joint_frame(joint)
+            p0 = np.asarray(joint.point, dtype=float)
+            per_joint[joint.name] = (
+                rp, rc, frame, rp @ frame,  # (M, 3, 3): frame axes on the parent
+                np.einsum("mij,j->mi", rp, p0 - cp), np.einsum("mij,j->mi", rc, p0 - cc),
+            )
+        rp, rc, frame, axes_p, arm_p, arm_c = per_joint[joint.name]
         comp = row.component
         if joint.kind == "universal" and comp == 5:
             e = np.cross(rp @ frame[:, 0], rc @ frame[:, 1])
             e /= np.linalg.norm(e, axis=-1, keepdims=True)
         else:
-            e = rp @ frame[:, 2 if comp == HELIX else comp % 3]
+            e = axes_p[:, :, 2 if comp == HELIX else comp % 3]
         if comp < 3 or comp == HELIX:
             # e · (v_c + ω_c × arm_c − v_p − ω_p × arm_p); e·(ω × a) = ω·(a × e)
-            arm_p = np.einsum("mij,j->mi", rp, p0 - cp)
-            arm_c = np.einsum("mij,j->mi", rc, p0 - cc)
             w_c, v_c, w_p, v_p = np.cross(arm_c, e), e, -np.cross(arm_p, e), -e
             if comp == HELIX:
                 w_c = w_c - joint.pitch * e

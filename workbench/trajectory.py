@@ -256,10 +256,21 @@ class Trajectory:
         return self._cache["points"]
 
     def point_velocities(self, twists: tuple[np.ndarray, np.ndarray] | None = None):
-        """Velocities of the characteristic points, shape (M, B, 3, 3)."""
+        """Velocities of the characteristic points, shape (M, B, 3, 3).
+
+        Parameters
+        ----------
+        twists : (ndarray (M, B, 3), ndarray (M, B, 3)), optional
+            (ω, v) to use instead of the recorded ones (then not cached).
+        """
+        if twists is None and "point_velocities" in self._cache:
+            return self._cache["point_velocities"]
         w, v = (self.angular_velocities, self.velocities) if twists is None else twists
         pts = self.characteristic_points()
-        return v[:, :, None, :] + np.cross(w[:, :, None, :], pts - self.positions[:, :, None])
+        u = v[:, :, None, :] + np.cross(w[:, :, None, :], pts - self.positions[:, :, None])
+        if twists is None:
+            self._cache["point_velocities"] = u
+        return u
 
     def joint_coordinates(self) -> dict[str, np.ndarray]:
         """Relative coordinate of each 1-DOF joint along the motion, relative to assembly.

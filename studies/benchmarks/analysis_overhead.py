@@ -4,8 +4,8 @@ For the Evolution Door (10⁴ steps) and a 50-link chain (2000 steps), measured 
 run: the Exudyn solve (``simulate``), then on the trajectory ``body_axes``, ``relative_axes``
 of all joined pairs, ``mode_axes`` (projection onto the mode space at every step) and
 ``validate`` (numerical twists, residuals, energy, comparisons). Each analysis runs on a
-fresh copy of the trajectory (no cached intermediate results). Prints each time as a
-fraction of the solve time; goal: <= 10 % together.
+fresh copy of the trajectory (no cached intermediate results). Prints each time (best
+of 3) as a fraction of the solve time (best of 2); goal: <= 10 % together.
 
 Run: ``python studies/benchmarks/analysis_overhead.py``.
 """
@@ -28,16 +28,22 @@ def fresh(traj: Trajectory) -> Trajectory:
     )
 
 
-def timed(fn) -> float:
-    t0 = time.perf_counter()
-    fn()
-    return time.perf_counter() - t0
+def timed(fn, repeat: int = 3) -> float:
+    """Best of ``repeat`` wall times [s] (the machine is shared and noisy)."""
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
 
 
 def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float]) -> None:
-    t0 = time.perf_counter()
-    traj = simulate(mech, t_end=t_end, step=step, stroke=stroke)
-    solve = time.perf_counter() - t0
+    solve = float("inf")
+    for _ in range(2):
+        t0 = time.perf_counter()
+        traj = simulate(mech, t_end=t_end, step=step, stroke=stroke)
+        solve = min(solve, time.perf_counter() - t0)
     pairs = traj.joined_pairs()
     parts = {
         "body_axes": timed(lambda: fresh(traj).body_axes()),
