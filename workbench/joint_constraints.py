@@ -371,7 +371,29 @@ def _project_small(
             scale = max(scale, abs(jjt[r, r]))
         for r in range(nr):
             jjt[r, r] += 1e-15 * max(scale, 1.0)
-        lam = np.linalg.solve(jjt, rhs)
+        # Cholesky J Jᵀ = L Lᵀ in place (lower triangle), then two triangular solves
+        for j in range(nr):
+            d = jjt[j, j]
+            for q in range(j):
+                d -= jjt[j, q] * jjt[j, q]
+            d = np.sqrt(max(d, 1e-300))
+            jjt[j, j] = d
+            for r in range(j + 1, nr):
+                acc = jjt[r, j]
+                for q in range(j):
+                    acc -= jjt[r, q] * jjt[j, q]
+                jjt[r, j] = acc / d
+        lam = rhs.copy()
+        for r in range(nr):
+            acc = lam[r]
+            for q in range(r):
+                acc -= jjt[r, q] * lam[q]
+            lam[r] = acc / jjt[r, r]
+        for r in range(nr - 1, -1, -1):
+            acc = lam[r]
+            for q in range(r + 1, nr):
+                acc -= jjt[q, r] * lam[q]
+            lam[r] = acc / jjt[r, r]
         for r in range(nr):
             for side in range(2):
                 b = bodies[r, side]

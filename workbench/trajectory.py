@@ -403,6 +403,12 @@ class Trajectory:
         """
         if order not in (1, 2):
             raise WorkbenchError(f"order: expected 1 or 2, got {order!r}")
+        key = ("numerical_twists", order)
+        if key not in self._cache:
+            self._cache[key] = self._numerical_twists(order)
+        return self._cache[key]
+
+    def _numerical_twists(self, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r, x, t = self.rotations, self.positions, self.time
         m = self.n_steps
         if m < 3:
@@ -499,13 +505,10 @@ class Trajectory:
         pe = np.zeros(self.n_steps)
         g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
         for b, body in enumerate(self.mechanism.bodies):
-            inertia = np.einsum(
-                "mij,jk,mlk->mil", self.rotations[:, b], np.asarray(body.inertia),
-                self.rotations[:, b],
-            )
-            w = self.angular_velocities[:, b]
+            # ω in the body's reference frame, where the inertia tensor is constant
+            w_body = np.einsum("mji,mj->mi", self.rotations[:, b], self.angular_velocities[:, b])
             ke += 0.5 * body.mass * np.sum(self.velocities[:, b] ** 2, axis=-1)
-            ke += 0.5 * np.einsum("mi,mij,mj->m", w, inertia, w)
+            ke += 0.5 * np.sum((w_body @ np.asarray(body.inertia)) * w_body, axis=-1)
             pe -= body.mass * self.positions[:, b] @ g
         return ke, pe
 
