@@ -217,11 +217,44 @@ def build(name: str, **params: Any) -> Mechanism:
             f"mechanism {name!r}: unknown parameter {unknown[0]!r}; "
             f"expected some of {', '.join(entry.defaults)}"
         )
+    for key, value in params.items():
+        _check_type(name, key, value, entry.defaults[key])
     full = {**entry.defaults, **params}
-    mechanism = entry.function(**full)
+    try:
+        mechanism = entry.function(**full)
+    except (TypeError, ValueError, ArithmeticError) as exc:
+        if isinstance(exc, MechanismError):
+            raise
+        raise MechanismError(f"mechanism {name!r}: cannot assemble with {params}: {exc}") from None
     if not isinstance(mechanism, Mechanism):
         raise TypeError(f"builder {name!r} returned {type(mechanism).__name__}, not Mechanism")
     return mechanism.renamed(name, full)
+
+
+def _check_type(name: str, key: str, value: Any, default: Any) -> None:
+    """A parameter must have the kind of its default: finite number, integer, bool, str."""
+    import math
+
+    def bad(kind: str) -> MechanismError:
+        return MechanismError(
+            f"mechanism {name!r}: parameter {key!r} must be {kind}, got {value!r}"
+        )
+
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise bad("True or False")
+    elif isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
+            raise bad("an integer")
+    elif isinstance(default, float) or default is None and not isinstance(value, str):
+        if value is None and default is None:
+            return
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad("a number")
+        if not math.isfinite(float(value)):
+            raise bad("finite")
+    elif isinstance(default, str) and not isinstance(value, str):
+        raise bad("a string")
 
 
 def rod_body(

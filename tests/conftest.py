@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
-import matplotlib
-from hypothesis import HealthCheck, settings
+import os
+import tempfile
+
+# hypothesis keeps a constants cache even without an example database: keep it out of the
+# repository (read lazily by hypothesis, so setting it here is early enough)
+os.environ.setdefault(
+    "HYPOTHESIS_STORAGE_DIRECTORY", os.path.join(tempfile.gettempdir(), "workbench-hypothesis")
+)
+
+import matplotlib  # noqa: E402
+from hypothesis import HealthCheck, settings  # noqa: E402
 
 matplotlib.use("Agg")
 

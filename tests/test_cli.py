@@ -130,3 +130,34 @@ def test_main_job_prints_where_the_files_are(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "summary" in proc.stdout and str(tmp_path / "r") in proc.stdout
     assert proc.stderr == ""
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["analyze", "four_bar", "--param", "crank=abc"], "'crank' must be a number"),
+        (["analyze", "four_bar", "--param", "crank=nan"], "'crank' must be finite"),
+        (["analyze", "four_bar", "--param", "branch=0.5"], "'branch' must be an integer"),
+    ],
+)
+def test_malformed_parameter_values_are_named(args, message):
+    proc = run_cli(*args)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert message in proc.stderr
+
+
+def test_output_path_that_is_a_file_is_a_one_line_error(tmp_path):
+    target = tmp_path / "taken"
+    target.write_text("x")
+    proc = run_cli("simulate", "four_bar", "--t-end", "0.01", "--step", "1e-3", "--out",
+                   str(target))
+    assert proc.returncode == 2 and proc.stderr.startswith("workbench: error:")
+    assert "Traceback" not in proc.stderr
+
+
+def test_free_body_runs_from_the_command_line(tmp_path):
+    proc = run_cli("simulate", "free_body", "--t-end", "0.5", "--step", "1e-3", "--out",
+                   str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    report = json.loads((tmp_path / "validation.json").read_text())
+    assert report["energy"]["relative_drift"] < 1e-6  # torque-free: energy conserved

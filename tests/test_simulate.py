@@ -285,3 +285,31 @@ def test_rest_bodies_in_a_mode_are_rest_not_noise():
     # and the relative axis of the two pivot panels is rest too
     rel = ana.relative_axes(0, pairs=[("U1", "L1")])[("U1", "L1")]
     assert bool(rel.is_rest)
+
+
+def test_a_loop_that_opens_past_its_release_choice_is_refused():
+    # Bennett's released components (chosen at θ1 = 50°) stop being redundant at θ1 = π:
+    # a free run that reaches it must not return an opened loop as a result
+    with pytest.raises(SimulationError, match="loop opened"):
+        simulate(mechanisms.build("bennett"), t_end=2.0, step=1e-3,
+                 drive=FreeMotion(input_rate=2.0))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"gravity": [0.0, 1.0]}, "gravity"),
+        ({"gravity": [np.nan, 0.0, 0.0]}, "gravity"),
+        ({"forces": {"U2": [0.0, 1.0]}}, "forces"),
+        ({"stroke": (0.0, np.nan)}, "stroke"),
+        ({"stroke": (0.0, 0.1), "drive": FreeMotion(0.5)}, "stroke"),
+    ],
+)
+def test_bad_loads_and_strokes(kwargs, match):
+    with pytest.raises(WorkbenchError, match=match):
+        simulate(_door(), t_end=0.01, step=1e-3, **kwargs)
+
+
+def test_numpy_scalars_are_accepted_for_time_arguments():
+    traj = simulate(_door(), t_end=np.int64(1), step=np.float64(0.1))
+    assert traj.n_steps == 11

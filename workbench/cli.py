@@ -77,10 +77,14 @@ def _parse_params(items: Sequence[str] | None) -> dict[str, object]:
         key = key.strip()
         if not sep or not key.isidentifier():
             raise WorkbenchError(f"--param {item!r}: expected key=value")
-        try:
-            value = ast.literal_eval(text.strip())
-        except (ValueError, SyntaxError):
-            value = text.strip()
+        text = text.strip()
+        if text.lower() in ("nan", "inf", "+inf", "-inf", "infinity", "-infinity"):
+            value: object = float(text)
+        else:
+            try:
+                value = ast.literal_eval(text)
+            except (ValueError, SyntaxError):
+                value = text
         out[key] = value
     return out
 
@@ -139,9 +143,9 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         print("body axes (mode 0):")
         for name, axis in ana.body_axes(0).items():
             print("  " + _describe_axis(name, axis))
-        print("relative axes (mode 0):")
+        print("relative axes (mode 0), key body_i/body_j = motion of body_j relative to body_i:")
         for (i, j), axis in ana.relative_axes(0).items():
-            print("  " + _describe_axis(f"{j}/{i}", axis))
+            print("  " + _describe_axis(f"{i}/{j}", axis))
     return 0
 
 
@@ -159,10 +163,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     import mechanisms
+    from workbench.mainjob import default_drive
     from workbench.simulate import simulate
 
     mech = mechanisms.build(args.name, **_parse_params(args.param))
-    traj = simulate(mech, **_sim_kwargs(args))
+    traj = simulate(mech, drive=default_drive(args.name, mech), **_sim_kwargs(args))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     traj.save(out / "trajectory.npz")
@@ -269,7 +274,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         return int(args.func(args))
-    except (WorkbenchError, SimulationError) as exc:
+    except BrokenPipeError:  # e.g. `workbench list | head -1`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
+    except (WorkbenchError, SimulationError, OSError) as exc:
         message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         sys.stderr.write(f"workbench: error: {message}\n")
         return 2

@@ -30,7 +30,7 @@ import numpy as np
 
 import mechanisms
 from workbench.kinematics import analyze
-from workbench.simulate import simulate
+from workbench.simulate import FreeMotion, simulate
 from workbench.trajectory import Trajectory
 
 __all__ = ["run", "DEFAULTS", "summarize"]
@@ -38,7 +38,21 @@ __all__ = ["run", "DEFAULTS", "summarize"]
 #: Per-mechanism defaults of the main job: builder parameters and run length.
 DEFAULTS: dict[str, dict[str, Any]] = {
     "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 5e-4},
+    # no input: torque-free spin close to the intermediate principal axis (Poinsot)
+    "free_body": {"drive": FreeMotion(initial_twists=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]),
+                  "t_end": 4.0},
 }
+
+
+def default_drive(name: str, mechanism) -> FreeMotion | None:
+    """The job's drive for ``name``: its DEFAULTS entry, else None (the default stroke)."""
+    drive = DEFAULTS.get(name, {}).get("drive")
+    if drive is None and mechanism.input is None and mechanism.joints == ():
+        n = len(mechanism.bodies)
+        twists = np.zeros((n, 6))
+        twists[:, :3] = (0.2, 3.0, 0.1)
+        drive = FreeMotion(initial_twists=twists)
+    return drive
 
 
 def _progress(enabled: bool) -> Callable[[str], None]:
@@ -164,7 +178,7 @@ def run(
     analysis = analyze(mech)
     say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
         f"{int(round(t_end / step))} steps")
-    traj = simulate(mech, t_end=t_end, step=step)
+    traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech))
     say("screw axes and validation")
     report = traj.validate()
     files: dict[str, Path] = {}

@@ -156,14 +156,18 @@ class ExudynModel:
 
 
 def _exudyn():
+    """Exudyn and the few item classes used here (no third-party module is patched)."""
+    from types import SimpleNamespace
+
     import exudyn as exu
     import exudyn.itemInterface as items
-    import exudyn.utilities as eu
+    import exudyn.utilities as utilities
 
-    for name in ("NodePointGround", "MarkerNodeCoordinate", "MarkerNodeCoordinates",
-                 "ObjectConnectorCoordinate", "VObjectConnectorCoordinate",
-                 "ObjectConnectorCoordinateVector", "SensorNode"):
-        eu.__dict__.setdefault(name, getattr(items, name))
+    names = ("NodePointGround", "MarkerNodeCoordinate", "MarkerNodeCoordinates",
+             "ObjectConnectorCoordinate", "VObjectConnectorCoordinate",
+             "ObjectConnectorCoordinateVector", "SensorNode")
+    eu = SimpleNamespace(RigidBodyInertia=utilities.RigidBodyInertia,
+                         **{n: getattr(items, n) for n in names})
     return exu, eu
 
 
@@ -483,8 +487,25 @@ def simulate(
     if not isinstance(mechanism, Mechanism):
         raise WorkbenchError(f"mechanism: expected a Mechanism, got {type(mechanism).__name__}")
     for name, value in (("t_end", t_end), ("step", step)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        if not (isinstance(value, (int, float, np.integer, np.floating))
+                and not isinstance(value, bool) and math.isfinite(value) and value > 0):
             raise WorkbenchError(f"{name}: expected a finite positive number, got {value!r}")
+    if gravity is not None:
+        g = np.asarray(gravity, dtype=float) if _numeric(gravity) else None
+        if g is None or g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise WorkbenchError(f"gravity: expected 3 finite numbers [m/s²], got {gravity!r}")
+    for name, force in (forces or {}).items():
+        if not callable(force):
+            f = np.asarray(force, dtype=float) if _numeric(force) else None
+            if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):
+                raise WorkbenchError(f"forces[{name!r}]: expected 3 finite numbers [N]")
+    if stroke is not None:
+        if isinstance(drive, FreeMotion):
+            raise WorkbenchError("stroke: not used with drive=FreeMotion(...); give one of them")
+        st = np.asarray(stroke, dtype=float) if _numeric(stroke) else None
+        if st is None or st.shape != (2,) or not np.all(np.isfinite(st)):
+            raise WorkbenchError(f"stroke: expected (start, stop), finite, got {stroke!r}")
+    t_end, step = float(t_end), float(step)
     n_steps = int(round(t_end / step))
     if n_steps < 2 or abs(n_steps * step - t_end) > 1e-9 * t_end:
         raise WorkbenchError(f"t_end / step must be an integer >= 2, got {t_end}/{step}")
@@ -549,11 +570,51 @@ def simulate(
         )
 
     traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
+    _check_reduced_model(traj, model, step)
     traj.metadata["gravity"] = None if gravity is None else [float(g) for g in gravity]
     traj.metadata["forces"] = sorted(forces) if forces else []
     if save_to is not None:
         traj.save(save_to)
     return traj
+
+
+def _numeric(value: Any) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> None:
+    """Raise when released constraints stopped being redundant along the run.
+
+    The released components are chosen at the assembled configuration. If the mechanism
+    reaches a configuration where another choice is needed (e.g. the Bennett linkage at
+    θ1 = π), the reduced model no longer closes the loop: its joints separate. The joint
+    position residual (all components, released ones included) then grows far beyond the
+    O(h²) drift of index-2 integration, and the run is refused with a clear message.
+    """
+    if not model.released_rows:
+        return
+    from workbench.joint_constraints import position_residual_parts
+
+    parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
+    size = traj.size()
+    worst = np.zeros(traj.n_steps)
+    for dx, dphi in parts.values():
+        worst = np.maximum(worst, np.maximum(dx / size, dphi))
+    limit = max(1e-5, 100.0 * step**2)
+    bad = np.nonzero(worst > limit)[0]
+    if bad.size:
+        k = int(bad[0])
+        raise SimulationError(
+            f"{traj.mechanism.name!r}: the loop opened at t = {traj.time[k]:.4g} s (joint "
+            f"residual {worst[k]:.2e} relative): the constraints released as redundant at "
+            f"the assembled configuration ({', '.join(r.label for r in model.released_rows)}) "
+            "are not redundant there; keep the motion within the input range it was "
+            "assembled in"
+        )
 
 
 def _solver_time(model: ExudynModel) -> str:

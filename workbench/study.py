@@ -458,6 +458,15 @@ def _executor(workers: int, mpi: bool) -> tuple[Executor | None, str]:
             raise WorkbenchError(
                 "--mpi needs mpi4py (pip install mpi4py mpich, or the workbench `test` extra)"
             ) from exc
+        from mpi4py import MPI
+
+        if MPI.COMM_WORLD.Get_size() < 2:
+            # outside `mpiexec -n K python -m mpi4py.futures ...` the executor would try to
+            # spawn workers (and hang where spawning is not available)
+            raise WorkbenchError(
+                "--mpi: not started under MPI; run `mpiexec -n K python -m mpi4py.futures "
+                "-m workbench study FILE --mpi` with K >= 2"
+            )
         ex = MPIPoolExecutor()
         return ex, "MPI workers"
     if workers == 1:

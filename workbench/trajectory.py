@@ -590,7 +590,10 @@ class Trajectory:
         ke, pe = self.energies(gravity)
         total = ke + pe
         energy.update(kinetic=ke, potential=pe)
-        if self.metadata.get("drive", {}).get("kind") == "free":
+        # the balance is only a check for conservative runs: free, no applied forces
+        if self.metadata.get("drive", {}).get("kind") == "free" and not self.metadata.get(
+            "forces"
+        ):
             scale = max(abs(float(total[0])), 1e-300)
             energy["relative_drift"] = float(np.max(np.abs(total - total[0])) / scale)
         return ValidationReport(
@@ -679,10 +682,10 @@ def _versions() -> dict[str, str]:
 
     out = {"workbench": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
            "python": platform.python_version()}
-    try:
-        import exudyn
+    try:  # from the package metadata: only workbench.simulate imports Exudyn
+        from importlib.metadata import version
 
-        out["exudyn"] = exudyn.config.Version()
+        out["exudyn"] = version("exudyn")
     except Exception:  # pragma: no cover - exudyn is a dependency
         pass
     return out
