@@ -313,3 +313,37 @@ def test_bad_loads_and_strokes(kwargs, match):
 def test_numpy_scalars_are_accepted_for_time_arguments():
     traj = simulate(_door(), t_end=np.int64(1), step=np.float64(0.1))
     assert traj.n_steps == 11
+
+
+def _kabsch(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Rotation taking the centred rows of p0 onto those of p1 (SVD; independent of code)."""
+    a, b = p0 - p0.mean(axis=0), p1 - p1.mean(axis=0)
+    u, _, vt = np.linalg.svd(b.T @ a)
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ np.diag([1.0, 1.0, d]) @ vt
+
+
+def test_validate_excludes_and_counts_configuration_singularities():
+    # a parallelogram four-bar posed by its builder through its flat change point (φ = 0,
+    # mobility 2 there): the stored configurations alone must reveal the singular step
+    params = dict(ground=1.0, crank=0.5, coupler=1.0, rocker=0.5)
+    phis = np.linspace(0.3, -0.3, 61)  # passes φ = 0 at index 30
+    ref = mechanisms.build("four_bar", crank_angle=0.3, **params)
+    poses = [mechanisms.build("four_bar", crank_angle=float(p), branch=1, **params)
+             for p in phis]
+    nb = len(ref.bodies)
+    pos = np.zeros((len(phis), nb, 3))
+    rot = np.zeros((len(phis), nb, 3, 3))
+    for k, mech in enumerate(poses):
+        for b in range(nb):
+            r = _kabsch(ref.bodies[b].points, mech.bodies[b].points)
+            rot[k, b] = r
+            pos[k, b] = mech.bodies[b].points.mean(axis=0) + r @ (
+                ref.bodies[b].center_of_mass - ref.bodies[b].points.mean(axis=0))
+    from workbench.trajectory import Trajectory
+
+    traj = Trajectory(ref, time=np.linspace(0, 1, len(phis)), positions=pos, rotations=rot,
+                      velocities=np.zeros_like(pos), angular_velocities=np.zeros_like(pos))
+    singular = traj.singular_steps()
+    assert singular[30] and singular.sum() <= 3
+    assert traj.validate().bodies["coupler"]["modes"]["singular"] == singular.sum()

@@ -343,6 +343,7 @@ def _project_small(
     """x − Jᵀ (J Jᵀ + εI)⁻¹ J x per step, J given by blocks (bodies (R, 2), coeffs (M, R, 2, 6))."""
     m, nr = coeffs.shape[0], coeffs.shape[1]
     out = x.copy()
+    ratio = np.ones(m)  # (smallest / largest Cholesky pivot)²  ≈ 1 / cond(J Jᵀ)
     jjt = np.empty((nr, nr))
     rhs = np.empty(nr)
     for k in range(m):
@@ -383,6 +384,12 @@ def _project_small(
                 for q in range(j):
                     acc -= jjt[r, q] * jjt[j, q]
                 jjt[r, j] = acc / d
+        lo = np.inf
+        hi = 0.0
+        for j in range(nr):
+            lo = min(lo, jjt[j, j])
+            hi = max(hi, jjt[j, j])
+        ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
         lam = rhs.copy()
         for r in range(nr):
             acc = lam[r]
@@ -400,10 +407,12 @@ def _project_small(
                 if b >= 0:
                     for c in range(6):
                         out[k, b, c] -= coeffs[k, r, side, c] * lam[r]
-    return out
+    return out, ratio
 
 
-def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
+def project_onto_modes(
+    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False
+) -> np.ndarray | tuple[np.ndarray, np.ndarray | None]:
     """Orthogonal projection of twists onto the null space of independent constraints.
 
     Parameters
@@ -413,12 +422,19 @@ def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
     x : ndarray, shape (M, B, 6)
         Twists ``[ω, v]`` per body.
 
+    return_conditioning : bool, default False
+        Also return, per step, ``(smallest / largest Cholesky pivot of J Jᵀ)²`` (about
+        ``1/cond(J Jᵀ)``; small at configuration singularities, where independent rows become
+        dependent). Only for the dense path (``R <= DENSE_PROJECTION_ROWS``), else None.
+
     Returns
     -------
     projected : ndarray, shape (M, B, 6)
-        ``x − Jᵀ (J Jᵀ)⁻¹ J x`` per step, solved for all steps at once with one sparse
-        factorisation of the block-diagonal ``J Jᵀ`` (a tiny Tikhonov term keeps singular
-        configurations finite).
+        ``x − Jᵀ (J Jᵀ)⁻¹ J x`` per step (small systems: compiled per-step Cholesky; large
+        ones: one sparse factorisation of the block-diagonal ``J Jᵀ``; a tiny Tikhonov term
+        keeps singular configurations finite).
+    conditioning : ndarray, shape (M,), or None
+        Only with ``return_conditioning``.
     """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
@@ -426,13 +442,14 @@ def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
     m, nb = x.shape[:2]
     nr = blocks.coeffs.shape[1]
     if nr == 0:
-        return x.copy()
+        return (x.copy(), np.ones(m)) if return_conditioning else x.copy()
     if nr <= DENSE_PROJECTION_ROWS:
         # small blocks: per-step dense normal equations in a compiled loop
-        return _project_small(
+        out, ratio = _project_small(
             blocks.bodies.astype(np.int64), np.ascontiguousarray(blocks.coeffs),
             np.ascontiguousarray(x, dtype=np.float64),
         )
+        return (out, ratio) if return_conditioning else out
     jac = blocks.sparse()
     flat = x.reshape(-1)
     rhs = jac @ flat
@@ -440,7 +457,8 @@ def project_onto_modes(blocks: JacobianBlocks, x: np.ndarray) -> np.ndarray:
     scale = float(np.abs(jjt.diagonal()).max(initial=1.0))
     jjt = jjt + sp.identity(jjt.shape[0], format="csc") * (1e-15 * scale)
     lam = spla.splu(jjt, permc_spec="MMD_AT_PLUS_A").solve(rhs)
-    return (flat - jac.T @ lam).reshape(m, nb, 6)
+    out = (flat - jac.T @ lam).reshape(m, nb, 6)
+    return (out, None) if return_conditioning else out
 
 
 def _rotation_vector(rot: np.ndarray) -> np.ndarray:

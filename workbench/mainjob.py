@@ -37,7 +37,7 @@ __all__ = ["run", "DEFAULTS", "summarize"]
 
 #: Per-mechanism defaults of the main job: builder parameters and run length.
 DEFAULTS: dict[str, dict[str, Any]] = {
-    "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 5e-4},
+    "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 2.5e-4},
     # no input: torque-free spin close to the intermediate principal axis (Poinsot)
     "free_body": {"drive": FreeMotion(initial_twists=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]),
                   "t_end": 4.0},

@@ -107,9 +107,13 @@ class ValidationReport:
     Attributes
     ----------
     bodies : dict of str to dict
-        Per body: ``numerical`` and ``modes``, each a dict with ``angle`` (largest axis
-        direction angle [rad]), ``distance`` (largest axis distance [m]), ``pitch`` (largest
-        pitch difference [m/rad]), ``compared`` and ``excluded`` (step counts).
+        Per body: ``numerical`` and ``modes``, each a dict with ``twist`` (largest twist
+        error ``‖Δω‖ L + ‖Δv‖`` at the centre of mass over the body's peak ``‖ω‖ L + ‖v‖``,
+        L the mechanism size: well conditioned at every step), ``angle`` (largest axis direction
+        angle [rad]), ``distance`` (largest axis distance [m]), ``pitch`` (largest pitch
+        difference [m/rad]), ``compared`` and ``excluded`` (step counts for the axis
+        comparisons) and ``singular`` (steps at configuration singularities, excluded from
+        both).
     position_residual : float
         Largest joint position violation over the run [m] (translations).
     rotation_residual : float
@@ -132,7 +136,7 @@ class ValidationReport:
 
     def worst(self, against: str = "numerical") -> dict[str, float]:
         """Largest angle, distance and pitch difference over all bodies."""
-        keys = ("angle", "distance", "pitch")
+        keys = ("twist", "angle", "distance", "pitch")
         vals = {k: 0.0 for k in keys}
         for rec in self.bodies.values():
             for k in keys:
@@ -152,14 +156,15 @@ class ValidationReport:
         }
 
     def __str__(self) -> str:
-        lines = [f"{'body':<10}{'vs':<11}{'angle':>11}{'distance':>11}{'pitch':>11}"
-                 f"{'steps':>7}{'excl.':>7}"]
+        lines = [f"{'body':<10}{'vs':<11}{'twist':>10}{'angle':>10}{'distance':>10}"
+                 f"{'pitch':>10}{'steps':>7}{'excl.':>7}{'sing.':>6}"]
         for name, rec in self.bodies.items():
             for against in ("numerical", "modes"):
                 r = rec[against]
                 lines.append(
-                    f"{name:<10}{against:<11}{r['angle']:>11.2e}{r['distance']:>11.2e}"
-                    f"{r['pitch']:>11.2e}{r['compared']:>7d}{r['excluded']:>7d}"
+                    f"{name:<10}{against:<11}{r['twist']:>10.2e}{r['angle']:>10.2e}"
+                    f"{r['distance']:>10.2e}{r['pitch']:>10.2e}{r['compared']:>7d}"
+                    f"{r['excluded']:>7d}{r['singular']:>6d}"
                 )
         lines.append(
             f"constraint residuals: position {self.position_residual:.2e} m, rotation "
@@ -466,9 +471,25 @@ class Trajectory:
         if "projected" not in self._cache:
             blocks = self._blocks().select(mode_row_indices(self.mechanism))
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-            proj = project_onto_modes(blocks, x)
+            proj, cond = project_onto_modes(blocks, x, return_conditioning=True)
             self._cache["projected"] = (proj[..., :3], proj[..., 3:])
+            self._cache["conditioning"] = cond
         return self._cache["projected"]
+
+    #: Steps where (smallest / largest pivot of J Jᵀ)² is below this are singular
+    #: configurations (σ_min/σ_max of the independent constraint rows below 1e-4).
+    SINGULAR_RATIO = 1e-8
+
+    def singular_steps(self) -> np.ndarray | None:
+        """Bool per step, shape (M,): configuration singular (rows of J lose rank).
+
+        Independent constraint rows at assembly that become (nearly) dependent mark a
+        configuration singularity along the run (the mobility rises there). None for large
+        systems, where the projection runs on the sparse path (not detected).
+        """
+        self.projected_twists()
+        cond = self._cache["conditioning"]
+        return None if cond is None else cond < self.SINGULAR_RATIO
 
     def mode_axes(self) -> dict[str, screw.ScrewAxis]:
         """Kinematic-mode ISAs at each stored configuration (projected velocity, eq. 3).
@@ -548,6 +569,10 @@ class Trajectory:
         numerical = self.numerical_axes(order)
         modes = self.mode_axes()
         _, _, valid = self.numerical_twists(order)
+        singular = self.singular_steps()
+        regular = np.ones(self.n_steps, dtype=bool) if singular is None else ~singular
+        w_num, v_num, _ = self.numerical_twists(order)
+        w_mod, v_mod = self.projected_twists()
         bodies = {}
         for name in self.body_names:
             c = closed[name]
@@ -565,13 +590,21 @@ class Trajectory:
             sliding = c.is_translation & (speed > min_rate * max(float(speed.max(initial=0.0)),
                                                                   1e-300))
             rec = {}
-            for label, other, mask in (
-                ("numerical", numerical[name], valid),
-                ("modes", modes[name], np.ones(self.n_steps, dtype=bool)),
+            wc, vc = self.angular_velocities[:, b], self.velocities[:, b]
+            twist_scale = np.linalg.norm(wc, axis=-1) * size + np.linalg.norm(vc, axis=-1)
+            for label, other, mask, (wo, vo) in (
+                ("numerical", numerical[name], valid & regular, (w_num[:, b], v_num[:, b])),
+                ("modes", modes[name], regular, (w_mod[:, b], v_mod[:, b])),
             ):
                 rot = mask & turning & other.is_rotation
                 both = rot | (mask & sliding & other.is_translation)
+                # relative twist error at the centre of mass: well conditioned at every step
+                err = (np.linalg.norm(wo - wc, axis=-1) * size
+                       + np.linalg.norm(vo - vc, axis=-1))
+                peak = float(twist_scale.max(initial=0.0))
+                rel = err[mask] / peak if peak > 0.0 else np.zeros(0)
                 rec[label] = {
+                    "twist": float(np.max(rel, initial=0.0)),
                     "angle": float(np.max(screw.axis_angle(c[both], other[both]), initial=0.0)),
                     "distance": float(np.max(screw.axis_distance(c[rot], other[rot]),
                                              initial=0.0)),
@@ -579,6 +612,7 @@ class Trajectory:
                                           initial=0.0)),
                     "compared": int(both.sum()),
                     "excluded": int(self.n_steps - both.sum()),
+                    "singular": 0 if singular is None else int(singular.sum()),
                 }
             bodies[name] = rec
         parts = position_residual_parts(self.mechanism, self.positions, self.rotations)
