@@ -287,12 +287,27 @@ def test_rest_bodies_in_a_mode_are_rest_not_noise():
     assert bool(rel.is_rest)
 
 
-def test_a_loop_that_opens_past_its_release_choice_is_refused():
-    # Bennett's released components (chosen at θ1 = 50°) stop being redundant at θ1 = π:
-    # a free run that reaches it must not return an opened loop as a result
+def test_redundant_constraints_are_rechosen_where_the_first_choice_fails():
+    # Bennett's components released at θ1 = 50° (J4.tz, J4.rx, J4.ry) stop being redundant
+    # near θ1 = π; a free run through there is continued with a new choice (segments)
+    traj = simulate(mechanisms.build("bennett"), t_end=2.0, step=1e-3,
+                    drive=FreeMotion(input_rate=2.0))
+    segments = traj.metadata["segments"]
+    assert len(segments) >= 2
+    assert segments[0]["released_constraints"] == ["J4.tz", "J4.rx", "J4.ry"]
+    assert segments[1]["released_constraints"] != segments[0]["released_constraints"]
+    theta = traj.joint_coordinates()["J1"]
+    assert np.all(np.diff(theta) > 0)  # a torque-free 1-DOF run keeps turning one way
+    report = traj.validate()
+    assert report.energy["relative_drift"] < 1e-5  # conservative: energy kept
+    assert report.position_residual < 1e-4
+    assert np.allclose(np.diff(traj.time), 1e-3)
+
+
+def test_a_run_whose_loop_opens_is_refused_with_a_clear_error():
+    # driven fast through the near-singular θ1 ≈ π, the loop's joints separate by 3e-4 rad
     with pytest.raises(SimulationError, match="loop opened"):
-        simulate(mechanisms.build("bennett"), t_end=2.0, step=1e-3,
-                 drive=FreeMotion(input_rate=2.0))
+        simulate(mechanisms.build("bennett"), t_end=3.0, step=1e-3, stroke=(0.0, 3.0))
 
 
 @pytest.mark.parametrize(

@@ -338,14 +338,23 @@ def _apply_blocks(
 
 @numba.njit(cache=True, nogil=True)
 def _project_small(
-    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray
-) -> np.ndarray:  # pragma: no cover - compiled
-    """x − Jᵀ (J Jᵀ + εI)⁻¹ J x per step, J given by blocks (bodies (R, 2), coeffs (M, R, 2, 6))."""
+    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray, rank: int
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x per step, S the ``rank`` rows chosen by pivoted Cholesky.
+
+    J is given by blocks (bodies (R, 2), coeffs (M, R, 2, 6)) and may contain redundant
+    rows: the pivoted Cholesky factorisation of J Jᵀ picks, at every step anew, the ``rank``
+    best-conditioned rows, so a redundancy that moves from one joint component to another
+    along the motion is handled. Also returns (smallest / largest pivot)² per step.
+    """
     m, nr = coeffs.shape[0], coeffs.shape[1]
+    r_use = min(rank, nr)
     out = x.copy()
-    ratio = np.ones(m)  # (smallest / largest Cholesky pivot)²  ≈ 1 / cond(J Jᵀ)
-    jjt = np.empty((nr, nr))
+    ratio = np.ones(m)
+    a = np.empty((nr, nr))
     rhs = np.empty(nr)
+    perm = np.empty(nr, dtype=np.int64)
+    lmat = np.zeros((nr, r_use))
     for k in range(m):
         for r in range(nr):
             acc = 0.0
@@ -365,63 +374,74 @@ def _project_small(
                         if bodies[q, s2] == b1:
                             for c in range(6):
                                 acc += coeffs[k, r, s1, c] * coeffs[k, q, s2, c]
-                jjt[r, q] = acc
-                jjt[q, r] = acc
-        scale = 0.0
+                a[r, q] = acc
+                a[q, r] = acc
+        # pivoted Cholesky, r_use steps: L (nr x r_use) with rows in original order
         for r in range(nr):
-            scale = max(scale, abs(jjt[r, r]))
+            perm[r] = r
+        diag = np.empty(nr)
         for r in range(nr):
-            jjt[r, r] += 1e-15 * max(scale, 1.0)
-        # Cholesky J Jᵀ = L Lᵀ in place (lower triangle), then two triangular solves
-        for j in range(nr):
-            d = jjt[j, j]
-            for q in range(j):
-                d -= jjt[j, q] * jjt[j, q]
-            d = np.sqrt(max(d, 1e-300))
-            jjt[j, j] = d
-            for r in range(j + 1, nr):
-                acc = jjt[r, j]
-                for q in range(j):
-                    acc -= jjt[r, q] * jjt[j, q]
-                jjt[r, j] = acc / d
+            diag[r] = a[r, r]
         lo = np.inf
         hi = 0.0
-        for j in range(nr):
-            lo = min(lo, jjt[j, j])
-            hi = max(hi, jjt[j, j])
+        for j in range(r_use):
+            best = j
+            for r in range(j + 1, nr):
+                if diag[perm[r]] > diag[perm[best]]:
+                    best = r
+            perm[j], perm[best] = perm[best], perm[j]
+            p = perm[j]
+            d = np.sqrt(max(diag[p], 1e-300))
+            lo = min(lo, d)
+            hi = max(hi, d)
+            for r in range(nr):
+                acc = a[r, p]
+                for q in range(j):
+                    acc -= lmat[r, q] * lmat[p, q]
+                lmat[r, j] = acc / d
+            for r in range(j + 1, nr):
+                diag[perm[r]] -= lmat[perm[r], j] ** 2
         ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
-        lam = rhs.copy()
-        for r in range(nr):
-            acc = lam[r]
-            for q in range(r):
-                acc -= jjt[r, q] * lam[q]
-            lam[r] = acc / jjt[r, r]
-        for r in range(nr - 1, -1, -1):
-            acc = lam[r]
-            for q in range(r + 1, nr):
-                acc -= jjt[q, r] * lam[q]
-            lam[r] = acc / jjt[r, r]
-        for r in range(nr):
+        # solve (L_S L_Sᵀ) λ_S = (J x)_S on the selected rows S = perm[:r_use]
+        lam = np.empty(r_use)
+        for j in range(r_use):
+            acc = rhs[perm[j]]
+            for q in range(j):
+                acc -= lmat[perm[j], q] * lam[q]
+            lam[j] = acc / lmat[perm[j], j]
+        for j in range(r_use - 1, -1, -1):
+            acc = lam[j]
+            for q in range(j + 1, r_use):
+                acc -= lmat[perm[q], j] * lam[q]
+            lam[j] = acc / lmat[perm[j], j]
+        for j in range(r_use):
+            r = perm[j]
             for side in range(2):
                 b = bodies[r, side]
                 if b >= 0:
                     for c in range(6):
-                        out[k, b, c] -= coeffs[k, r, side, c] * lam[r]
+                        out[k, b, c] -= coeffs[k, r, side, c] * lam[j]
     return out, ratio
 
 
 def project_onto_modes(
-    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False
+    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False,
+    rank: int | None = None,
 ) -> np.ndarray | tuple[np.ndarray, np.ndarray | None]:
     """Orthogonal projection of twists onto the null space of independent constraints.
 
     Parameters
     ----------
     blocks : JacobianBlocks
-        Independent rows (see :func:`mode_rows`) along the motion, M steps.
+        Constraint rows along the motion, M steps: independent ones (:func:`mode_rows`),
+        or all of them with ``rank`` given.
     x : ndarray, shape (M, B, 6)
         Twists ``[ω, v]`` per body.
 
+    rank : int, optional
+        Rank of J (6 B − mobility): the projection then uses the ``rank`` best rows of
+        every step (pivoted Cholesky), robust to redundancies that move along the motion.
+        Default: all rows (they must be independent). Dense path only.
     return_conditioning : bool, default False
         Also return, per step, ``(smallest / largest Cholesky pivot of J Jᵀ)²`` (about
         ``1/cond(J Jᵀ)``; small at configuration singularities, where independent rows become
@@ -447,7 +467,7 @@ def project_onto_modes(
         # small blocks: per-step dense normal equations in a compiled loop
         out, ratio = _project_small(
             blocks.bodies.astype(np.int64), np.ascontiguousarray(blocks.coeffs),
-            np.ascontiguousarray(x, dtype=np.float64),
+            np.ascontiguousarray(x, dtype=np.float64), nr if rank is None else int(rank),
         )
         return (out, ratio) if return_conditioning else out
     jac = blocks.sparse()

@@ -178,6 +178,7 @@ def build_model(
     gravity: Any = None,
     forces: Mapping[str, Any] | None = None,
     initial_twists: np.ndarray | None = None,
+    n_kept: int | None = None,
 ) -> ExudynModel:
     """Build the Exudyn model of a mechanism.
 
@@ -192,6 +193,12 @@ def build_model(
         Force at a body's centre of mass [N], constant or ``f(t) -> (3,)``.
     initial_twists : ndarray, shape (B, 6), optional
         Initial ``[ω, v_com]`` per body (global).
+    n_kept : int, optional
+        Keep exactly this many rows, the best-conditioned set (pivoted QR; the drive row
+        always): for a model re-posed along a run, whose configuration has drifted off the
+        overconstrained manifold so that a rank decision by threshold is unreliable.
+        Default: the rows independent at the assembled configuration, greedily in joint
+        order.
 
     Returns
     -------
@@ -213,7 +220,10 @@ def build_model(
     # which rows Exudyn gets: drive first, then joints in order; dependent ones released
     rows = constraint_rows(mechanism, drive_input=prescribed)
     jac = assembled_jacobian(mechanism, rows)
-    keep = set(independent_rows(jac).tolist())
+    if n_kept is None:
+        keep = set(independent_rows(jac).tolist())
+    else:
+        keep = set(_best_rows(jac, n_kept, first=prescribed).tolist())
     if prescribed and 0 not in keep:
         raise SimulationError(
             f"input joint {mechanism.input!r} cannot drive {mechanism.name!r} in the assembled "
@@ -365,6 +375,22 @@ def build_model(
         drive_kind=drive_kind,
         sensors=sensors,
     )
+
+
+def _best_rows(jac: np.ndarray, count: int, *, first: bool) -> np.ndarray:
+    """``count`` best-conditioned rows (QR with column pivoting on Jᵀ); row 0 kept if ``first``."""
+    import scipy.linalg as sla
+
+    rows = np.arange(jac.shape[0])
+    head: list[int] = []
+    a = jac.copy()
+    if first:
+        q = a[0] / np.linalg.norm(a[0])
+        a = a[1:] - np.outer(a[1:] @ q, q)
+        rows = rows[1:]
+        head, count = [0], count - 1
+    _, _, perm = sla.qr(a.T, mode="economic", pivoting=True)
+    return np.array(head + sorted(rows[perm[:count]].tolist()), dtype=int)
 
 
 def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> None:
@@ -527,21 +553,98 @@ def simulate(
     elif not isinstance(drive, SmoothStroke):
         raise WorkbenchError(f"drive: expected SmoothStroke or FreeMotion, got {drive!r}")
 
-    model = build_model(
-        mechanism, drive=drive, gravity=gravity, forces=forces, initial_twists=twists
-    )
-    use_index2 = bool(index2) and model.drive_kind != "joint-offset"
+    options = dict(index2=index2, spectral_radius=spectral_radius,
+                   newton_tolerance=newton_tolerance, verbose=verbose)
+    traj = _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options)
+    traj.metadata["gravity"] = None if gravity is None else [float(g) for g in gravity]
+    traj.metadata["forces"] = sorted(forces) if forces else []
+    if save_to is not None:
+        traj.save(save_to)
+    return traj
+
+
+@dataclass(frozen=True)
+class _ShiftedStroke(SmoothStroke):
+    """A stroke continued from time ``t0`` on, relative to its value there."""
+
+    t0: float = 0.0
+
+    def value(self, t: float) -> float:
+        return SmoothStroke.value(self, t + self.t0) - SmoothStroke.value(self, self.t0)
+
+    def rate(self, t: float) -> float:
+        return SmoothStroke.rate(self, t + self.t0)
+
+
+#: Largest number of model rebuilds (re-chosen redundant constraints) in one run.
+MAX_SEGMENTS = 20
+#: Rebuild when (smallest / largest pivot of J Jᵀ)² of Exudyn's rows falls below this.
+SWITCH_RATIO = 1e-4
+
+
+def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options):
+    """Integrate in segments: rebuild the model where its released rows stop being redundant.
+
+    The constraints released as redundant are chosen at the assembled configuration; an
+    overconstrained loop (e.g. the Bennett linkage at θ1 = π) can reach configurations
+    where that choice fails. The kept rows' conditioning is monitored along the run; when
+    it degrades, the mechanism is re-posed at the last good step, the rows are chosen anew
+    there, and the integration continues from the stored state (same step, drive shifted in
+    time). The segments are joined into one trajectory relative to the original assembly.
+    """
+    segments = []
+    mech, drv, tw = mechanism, drive, twists
+    t0, remaining = 0.0, n_steps
+    rot_acc = np.broadcast_to(np.eye(3), (len(mechanism.bodies), 3, 3)).copy()
+    n_kept = None
+    while True:
+        traj, model, error = _run_segment(mech, drv, gravity, _shift_forces(forces, t0), tw,
+                                          step, remaining, options, n_kept)
+        n_kept = len(model.kept_rows)
+        switch = _switch_step(traj, model) if traj is not None else None
+        if switch is None or switch < 2 or len(segments) >= MAX_SEGMENTS:
+            if error is not None:
+                raise error
+            segments.append((t0, traj, rot_acc, model))
+            break
+        k = switch - 1  # the last well-conditioned step
+        segments.append((t0, traj.slice(0, k + 1), rot_acc, model))
+        new_rot = traj.rotations[k] @ rot_acc
+        mech = reposed(mech, traj, k)
+        tw = np.concatenate([traj.angular_velocities[k], traj.velocities[k]], axis=-1)
+        t0 += float(traj.time[k])
+        if isinstance(drv, SmoothStroke):  # continue the original stroke from t0 on
+            drv = _ShiftedStroke(drv.start, drv.stop, drv.duration, t0=t0)
+        rot_acc = new_rot
+        remaining -= k
+    traj = _join(mechanism, segments)
+    _check_reduced_model(traj, segments[-1][3], step)
+    return traj
+
+
+def _shift_forces(forces, t0: float):
+    if not forces or t0 == 0.0:
+        return forces
+    return {n: ((lambda t, _f=f: _f(t + t0)) if callable(f) else f) for n, f in forces.items()}
+
+
+def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n_kept=None):
+    """One Exudyn run; returns (trajectory or None, model, error or None)."""
+    exu, _ = _exudyn()
+    model = build_model(mech, drive=drive, gravity=gravity, forces=forces, initial_twists=twists,
+                        n_kept=n_kept)
+    use_index2 = bool(options["index2"]) and model.drive_kind != "joint-offset"
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
-    ti.endTime = float(t_end)
-    ti.numberOfSteps = n_steps
+    ti.endTime = float(n_steps * step)
+    ti.numberOfSteps = int(n_steps)
     ti.adaptiveStep = False
-    ti.verboseMode = 1 if verbose else 0
+    ti.verboseMode = 1 if options["verbose"] else 0
     # index-3 runs (drive through a joint offset) stagnate near 1e-9 on larger loops
-    tol = newton_tolerance if use_index2 else max(newton_tolerance, 1e-8)
+    tol = options["newton_tolerance"] if use_index2 else max(options["newton_tolerance"], 1e-8)
     ti.newton.relativeTolerance = tol
     ti.newton.absoluteTolerance = tol * 1e-2
-    ti.generalizedAlpha.spectralRadius = spectral_radius
+    ti.generalizedAlpha.spectralRadius = options["spectral_radius"]
     ti.generalizedAlpha.useIndex2Constraints = use_index2
     ti.generalizedAlpha.useNewmark = use_index2
     ti.generalizedAlpha.computeInitialAccelerations = True
@@ -549,33 +652,116 @@ def simulate(
     settings.solution.sensors.writePeriod = float(step)
     settings.solution.sensors.active = True
 
+    error = None
     previous = exu.config.printToConsole
-    exu.config.printToConsole = bool(verbose)
+    exu.config.printToConsole = bool(options["verbose"])
     try:
         ok = model.mbs.SolveDynamic(settings)
+        reason = "Newton did not converge; check the stroke or use a smaller step"
     except Exception as exc:  # Exudyn raises its own error types
-        t_fail = _solver_time(model)
-        raise SimulationError(
-            f"Exudyn solver failed for {mechanism.name!r} at t = {t_fail} s of {t_end:g} s "
-            f"({str(exc).strip() or type(exc).__name__}): Newton did not converge; the drive "
-            "may push the mechanism through a dead point or out of its range (check the "
-            "stroke), or the step is too large"
-        ) from None
+        ok = False
+        reason = (f"{str(exc).strip() or type(exc).__name__}: Newton did not converge; the "
+                  "drive may push the mechanism through a dead point or out of its range "
+                  "(check the stroke), or the step is too large")
     finally:
         exu.config.printToConsole = previous
     if not ok:
-        raise SimulationError(
-            f"Exudyn solver failed for {mechanism.name!r} at t = {_solver_time(model)} s "
-            f"of {t_end:g} s (Newton did not converge; check the stroke or use a smaller step)"
+        error = SimulationError(
+            f"Exudyn solver failed for {mech.name!r} at t = {_solver_time(model)} s of "
+            f"{n_steps * step:g} s ({reason})"
         )
+    try:
+        traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
+    except Exception:  # nothing stored (failure at the first step)
+        traj = None
+    if traj is not None and traj.n_steps < 3:
+        traj = None
+    return traj, model, error
 
-    traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
-    _check_reduced_model(traj, model, step)
-    traj.metadata["gravity"] = None if gravity is None else [float(g) for g in gravity]
-    traj.metadata["forces"] = sorted(forces) if forces else []
-    if save_to is not None:
-        traj.save(save_to)
-    return traj
+
+def _switch_step(traj: Trajectory, model: ExudynModel) -> int | None:
+    """First step where Exudyn's independent rows become ill-conditioned, or None."""
+    from workbench.joint_constraints import DENSE_PROJECTION_ROWS, jacobian_blocks
+
+    if not model.released_rows or len(model.kept_rows) > DENSE_PROJECTION_ROWS:
+        return None
+    blocks = jacobian_blocks(traj.mechanism, traj.positions, traj.rotations, model.kept_rows)
+    from workbench.joint_constraints import project_onto_modes
+
+    x = np.zeros((traj.n_steps, len(traj.mechanism.bodies), 6))
+    _, ratio = project_onto_modes(blocks, x, return_conditioning=True)
+    bad = np.nonzero(ratio < SWITCH_RATIO)[0]
+    return int(bad[0]) if bad.size else None
+
+
+def reposed(mechanism: Mechanism, traj: Trajectory, k: int) -> Mechanism:
+    """The mechanism assembled at step ``k`` of a trajectory (bodies and joints moved there).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism the trajectory belongs to.
+    traj : Trajectory
+    k : int
+        Step index.
+
+    Returns
+    -------
+    mechanism : Mechanism
+        Same names and kinds; points, shapes, mass properties and joint frames moved with
+        their bodies (a joint's point and axis with its parent, ``axis2`` with its child).
+    """
+    from workbench.mechanism import Body, Joint
+
+    def pose(name: str):
+        if name == GROUND:
+            return np.eye(3), np.zeros(3), np.zeros(3)
+        b = mechanism.body_index(name)
+        return (traj.rotations[k, b], traj.positions[k, b],
+                np.asarray(mechanism.bodies[b].center_of_mass))
+
+    bodies = []
+    for body in mechanism.bodies:
+        r, x, c = pose(body.name)
+        shape = None if body.shape is None else body.shape.transformed(r, x - r @ c)
+        bodies.append(Body(
+            body.name, (np.asarray(body.points) - c) @ r.T + x, mass=body.mass,
+            center_of_mass=x, inertia=r @ np.asarray(body.inertia) @ r.T, shape=shape,
+            density=body.density,
+        ))
+    joints = []
+    for joint in mechanism.joints:
+        rp, xp, cp = pose(joint.parent)
+        rc, _, _ = pose(joint.child)
+        joints.append(Joint(
+            joint.name, joint.kind, joint.parent, joint.child,
+            xp + rp @ (np.asarray(joint.point) - cp), rp @ np.asarray(joint.axis),
+            None if joint.axis2 is None else rc @ np.asarray(joint.axis2), joint.lead,
+        ))
+    return Mechanism(bodies, joints, input=mechanism.input, name=mechanism.name,
+                     parameters=mechanism.parameters, allow_free=mechanism.allow_free)
+
+
+def _join(mechanism: Mechanism, segments) -> Trajectory:
+    """One trajectory from segments (t0, traj, rotation at segment start, model)."""
+    if len(segments) == 1:
+        return segments[0][1]
+    parts = {k: [] for k in ("time", "positions", "rotations", "velocities",
+                             "angular_velocities")}
+    for i, (t0, traj, rot0, _) in enumerate(segments):
+        sl = slice(0 if i == 0 else 1, None)  # the first step repeats the previous last
+        parts["time"].append(traj.time[sl] + t0)
+        parts["positions"].append(traj.positions[sl])
+        parts["rotations"].append(traj.rotations[sl] @ rot0[None])
+        parts["velocities"].append(traj.velocities[sl])
+        parts["angular_velocities"].append(traj.angular_velocities[sl])
+    meta = dict(segments[0][1].metadata)
+    meta["segments"] = [
+        {"t0": float(t0), "released_constraints": [r.label for r in model.released_rows]}
+        for t0, _, _, model in segments
+    ]
+    return Trajectory(mechanism, metadata=meta,
+                      **{k: np.concatenate(v) for k, v in parts.items()})
 
 
 def _numeric(value: Any) -> bool:
@@ -587,13 +773,13 @@ def _numeric(value: Any) -> bool:
 
 
 def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> None:
-    """Raise when released constraints stopped being redundant along the run.
+    """Raise when the reduced loops did not stay closed along the run.
 
-    The released components are chosen at the assembled configuration. If the mechanism
-    reaches a configuration where another choice is needed (e.g. the Bennett linkage at
-    θ1 = π), the reduced model no longer closes the loop: its joints separate. The joint
-    position residual (all components, released ones included) then grows far beyond the
-    O(h²) drift of index-2 integration, and the run is refused with a clear message.
+    The released components are re-chosen where their conditioning degrades (see
+    :func:`_integrate`), but near a singular configuration an index-2 run can still let the
+    joints separate. The joint position residual (all components, released ones included)
+    then grows far beyond the O(h²) drift of index-2 integration, and the run is refused
+    with a clear message rather than returned.
     """
     if not model.released_rows:
         return
@@ -610,10 +796,10 @@ def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> N
         k = int(bad[0])
         raise SimulationError(
             f"{traj.mechanism.name!r}: the loop opened at t = {traj.time[k]:.4g} s (joint "
-            f"residual {worst[k]:.2e} relative): the constraints released as redundant at "
-            f"the assembled configuration ({', '.join(r.label for r in model.released_rows)}) "
-            "are not redundant there; keep the motion within the input range it was "
-            "assembled in"
+            f"residual {worst[k]:.2e} relative): the constraints released as redundant "
+            f"({', '.join(r.label for r in model.released_rows)}) do not close the loop "
+            "accurately there (near a singular configuration); use a smaller step or keep "
+            "the motion within the input range"
         )
 
 

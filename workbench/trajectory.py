@@ -232,6 +232,15 @@ class Trajectory:
             self._cache["mobility"] = twist_mobility(self.mechanism)
         return self._cache["mobility"]
 
+    def slice(self, start: int, stop: int) -> Trajectory:
+        """Steps ``start:stop`` as a new trajectory (same mechanism and metadata)."""
+        sl = slice(int(start), int(stop))
+        return Trajectory(
+            self.mechanism, time=self.time[sl], positions=self.positions[sl],
+            rotations=self.rotations[sl], velocities=self.velocities[sl],
+            angular_velocities=self.angular_velocities[sl], metadata=self.metadata,
+        )
+
     # ----------------------------------------------------------------- basic views
     @property
     def body_names(self) -> tuple[str, ...]:
@@ -469,9 +478,18 @@ class Trajectory:
             constraint Jacobian ``J(q)`` (all joint constraints, redundant ones included).
         """
         if "projected" not in self._cache:
-            blocks = self._blocks().select(mode_row_indices(self.mechanism))
+            from workbench.joint_constraints import DENSE_PROJECTION_ROWS
+
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-            proj, cond = project_onto_modes(blocks, x, return_conditioning=True)
+            every = self._blocks()
+            if every.coeffs.shape[1] <= DENSE_PROJECTION_ROWS:
+                # all rows, the best 6B − mobility of them at every step (pivoted Cholesky):
+                # redundancies that move between joint components along the run are fine
+                rank = 6 * len(self.body_names) - self.mobility
+                proj, cond = project_onto_modes(every, x, return_conditioning=True, rank=rank)
+            else:
+                blocks = every.select(mode_row_indices(self.mechanism))
+                proj, cond = project_onto_modes(blocks, x, return_conditioning=True)
             self._cache["projected"] = (proj[..., :3], proj[..., 3:])
             self._cache["conditioning"] = cond
         return self._cache["projected"]
