@@ -362,3 +362,31 @@ def test_validate_excludes_and_counts_configuration_singularities():
     singular = traj.singular_steps()
     assert singular[30] and singular.sum() <= 3
     assert traj.validate().bodies["coupler"]["modes"]["singular"] == singular.sum()
+
+
+@pytest.mark.parametrize(
+    ("kind", "extra"),
+    [("revolute", {}), ("prismatic", {}), ("cylindrical", {}), ("spherical", {}),
+     ("universal", {"axis2": [0.0, 1.0, 0.0]}), ("helical", {"lead": 0.01}), ("planar", {}),
+     ("fixed", {})],
+)
+def test_every_joint_kind_maps_to_exudyn(kind, extra):
+    from workbench.mechanism import CONSTRAINT_COUNT, Body, Joint, Mechanism, Shape
+
+    pts = np.array([[0.3, 0.2, 0.1], [0.5, 0.2, 0.1], [0.3, 0.4, 0.1]])
+    axis = [1.0, 0.0, 0.0] if kind == "universal" else [0.0, 0.0, 1.0]
+    joint = Joint("j", kind, "ground", "b", [0.3, 0.2, 0.1], axis, **extra)
+    body = Body("b", pts, shape=Shape.box([0.35, 0.25, 0.1], [0.2, 0.1, 0.05]))
+    mech = Mechanism([body], [joint])
+    expected = 6 - CONSTRAINT_COUNT[kind]  # Grübler for one body on one joint
+    dof = build_model(mech).mbs.ComputeSystemDegreeOfFreedom()["degreeOfFreedom"]
+    assert dof == expected == analyze(mech).mobility
+    if expected == 0:
+        return
+    twist = np.random.default_rng(3).normal(size=(1, 6))  # projected onto the joint's modes
+    traj = simulate(mech, t_end=0.5, step=1e-3, drive=FreeMotion(initial_twists=twist))
+    report = traj.validate()
+    assert report.position_residual < 1e-9 and report.rotation_residual < 1e-9
+    assert report.velocity_residual < 1e-9
+    assert report.energy["relative_drift"] < 1e-8  # torque-free, no gravity
+    assert report.worst("modes")["twist"] < 1e-9
