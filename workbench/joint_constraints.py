@@ -355,15 +355,10 @@ def _project_small(
     rhs = np.empty(nr)
     perm = np.empty(nr, dtype=np.int64)
     lmat = np.zeros((nr, r_use))
+    jx = _apply_blocks(bodies, coeffs, x)
     for k in range(m):
         for r in range(nr):
-            acc = 0.0
-            for side in range(2):
-                b = bodies[r, side]
-                if b >= 0:
-                    for c in range(6):
-                        acc += coeffs[k, r, side, c] * x[k, b, c]
-            rhs[r] = acc
+            rhs[r] = jx[k, r]
             for q in range(r + 1):
                 acc = 0.0
                 for s1 in range(2):
