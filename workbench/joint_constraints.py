@@ -239,42 +239,102 @@ def jacobian_blocks(
     """
     rows = constraint_rows(mechanism) if rows is None else rows
     m, nb = positions.shape[:2]
-    bodies = np.full((len(rows), 2), -1, dtype=int)
-    coeffs = np.zeros((m, len(rows), 2, 6))
-    per_joint: dict[str, tuple[np.ndarray, ...]] = {}
+    nr = len(rows)
+    # per-row constants for the compiled kernel
+    bodies = np.full((nr, 2), -1, dtype=np.int64)  # (child, parent); -1 = ground
+    comp = np.zeros(nr, dtype=np.int64)
+    pitch = np.zeros(nr)
+    universal = np.zeros(nr, dtype=np.bool_)
+    frames = np.zeros((nr, 3, 3))
+    arms0 = np.zeros((nr, 2, 3))  # joint point minus each side's centre of mass, assembled
     for i, row in enumerate(rows):
         joint = mechanism.joint(row.joint)
-        if joint.name not in per_joint:  # poses, frame axes and arms once per joint
-            rp, _, cp = _body_pose(mechanism, joint.parent, positions, rotations)
-            rc, _, cc = _body_pose(mechanism, joint.child, positions, rotations)
-            frame = joint_frame(joint)
-            p0 = np.asarray(joint.point, dtype=float)
-            per_joint[joint.name] = (
-                rp, rc, frame, rp @ frame,  # (M, 3, 3): frame axes on the parent
-                np.einsum("mij,j->mi", rp, p0 - cp), np.einsum("mij,j->mi", rc, p0 - cc),
-            )
-        rp, rc, frame, axes_p, arm_p, arm_c = per_joint[joint.name]
-        comp = row.component
-        if joint.kind == "universal" and comp == 5:
-            e = np.cross(rp @ frame[:, 0], rc @ frame[:, 1])
-            e /= np.linalg.norm(e, axis=-1, keepdims=True)
-        else:
-            e = axes_p[:, :, 2 if comp == HELIX else comp % 3]
-        if comp < 3 or comp == HELIX:
-            # e · (v_c + ω_c × arm_c − v_p − ω_p × arm_p); e·(ω × a) = ω·(a × e)
-            w_c, v_c, w_p, v_p = np.cross(arm_c, e), e, -np.cross(arm_p, e), -e
-            if comp == HELIX:
-                w_c = w_c - joint.pitch * e
-                w_p = w_p + joint.pitch * e
-        else:
-            w_c, v_c, w_p, v_p = e, 0.0 * e, -e, 0.0 * e
-        for side, (name, w, v) in enumerate(((joint.child, w_c, v_c), (joint.parent, w_p, v_p))):
-            if name == GROUND:
-                continue
-            bodies[i, side] = mechanism.body_index(name)
-            coeffs[:, i, side, :3] = w
-            coeffs[:, i, side, 3:] = v
+        comp[i] = row.component
+        pitch[i] = joint.pitch
+        universal[i] = joint.kind == "universal"
+        frames[i] = joint_frame(joint)
+        for side, name in enumerate((joint.child, joint.parent)):
+            if name != GROUND:
+                b = mechanism.body_index(name)
+                bodies[i, side] = b
+                arms0[i, side] = np.asarray(joint.point) - mechanism.bodies[b].center_of_mass
+    coeffs = _blocks_kernel(
+        bodies, comp, pitch, universal, frames, arms0,
+        np.ascontiguousarray(rotations, dtype=np.float64), HELIX,
+    )
     return JacobianBlocks(bodies=bodies, coeffs=coeffs, n_bodies=nb)
+
+
+@numba.njit(cache=True, nogil=True)
+def _blocks_kernel(
+    bodies: np.ndarray, comp: np.ndarray, pitch: np.ndarray, universal: np.ndarray,
+    frames: np.ndarray, arms0: np.ndarray, rotations: np.ndarray, helix: int,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Coefficients (M, R, 2, 6) of the twist Jacobian rows (see :func:`jacobian_blocks`)."""
+    m = rotations.shape[0]
+    nr = bodies.shape[0]
+    out = np.zeros((m, nr, 2, 6))
+    rot = np.empty((2, 3, 3))
+    arm = np.empty((2, 3))
+    e = np.empty(3)
+    for k in range(m):
+        for i in range(nr):
+            for side in range(2):
+                b = bodies[i, side]
+                for r in range(3):
+                    for c in range(3):
+                        rot[side, r, c] = rotations[k, b, r, c] if b >= 0 else (
+                            1.0 if r == c else 0.0)
+                for r in range(3):
+                    arm[side, r] = (rot[side, r, 0] * arms0[i, side, 0]
+                                    + rot[side, r, 1] * arms0[i, side, 1]
+                                    + rot[side, r, 2] * arms0[i, side, 2])
+            c_ = comp[i]
+            if universal[i] and c_ == 5:
+                # x on the parent, y on the child: e = (R_p x) × (R_c y), normalised
+                xp = np.empty(3)
+                yc = np.empty(3)
+                for r in range(3):
+                    xp[r] = (rot[1, r, 0] * frames[i, 0, 0] + rot[1, r, 1] * frames[i, 1, 0]
+                             + rot[1, r, 2] * frames[i, 2, 0])
+                    yc[r] = (rot[0, r, 0] * frames[i, 0, 1] + rot[0, r, 1] * frames[i, 1, 1]
+                             + rot[0, r, 2] * frames[i, 2, 1])
+                e[0] = xp[1] * yc[2] - xp[2] * yc[1]
+                e[1] = xp[2] * yc[0] - xp[0] * yc[2]
+                e[2] = xp[0] * yc[1] - xp[1] * yc[0]
+                n = np.sqrt(e[0] ** 2 + e[1] ** 2 + e[2] ** 2)
+                for r in range(3):
+                    e[r] /= n
+            else:
+                col = 2 if c_ == helix else c_ % 3
+                for r in range(3):
+                    e[r] = (rot[1, r, 0] * frames[i, 0, col] + rot[1, r, 1] * frames[i, 1, col]
+                            + rot[1, r, 2] * frames[i, 2, col])
+            for side in range(2):
+                if bodies[i, side] < 0:
+                    continue
+                sgn = 1.0 if side == 0 else -1.0
+                if c_ < 3 or c_ == helix:
+                    # e · (v ± ω × arm): ω-coefficients arm × e, v-coefficients e
+                    a0, a1, a2 = arm[side, 0], arm[side, 1], arm[side, 2]
+                    w0 = a1 * e[2] - a2 * e[1]
+                    w1 = a2 * e[0] - a0 * e[2]
+                    w2 = a0 * e[1] - a1 * e[0]
+                    if c_ == helix:
+                        w0 -= pitch[i] * e[0]
+                        w1 -= pitch[i] * e[1]
+                        w2 -= pitch[i] * e[2]
+                    out[k, i, side, 0] = sgn * w0
+                    out[k, i, side, 1] = sgn * w1
+                    out[k, i, side, 2] = sgn * w2
+                    out[k, i, side, 3] = sgn * e[0]
+                    out[k, i, side, 4] = sgn * e[1]
+                    out[k, i, side, 5] = sgn * e[2]
+                else:
+                    out[k, i, side, 0] = sgn * e[0]
+                    out[k, i, side, 1] = sgn * e[1]
+                    out[k, i, side, 2] = sgn * e[2]
+    return out
 
 
 def twist_jacobian(
