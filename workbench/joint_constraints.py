@@ -449,13 +449,16 @@ def _project_small(
             d = np.sqrt(max(diag[p], 1e-300))
             lo = min(lo, d)
             hi = max(hi, d)
-            for r in range(nr):
+            # column j of L in pivoted order: only the rows not pivoted yet (the others
+            # are zero there)
+            for t in range(j, nr):
+                r = perm[t]
                 acc = a[r, p]
                 for q in range(j):
                     acc -= lmat[r, q] * lmat[p, q]
                 lmat[r, j] = acc / d
-            for r in range(j + 1, nr):
-                diag[perm[r]] -= lmat[perm[r], j] ** 2
+            for t in range(j + 1, nr):
+                diag[perm[t]] -= lmat[perm[t], j] ** 2
         ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
         # solve (L_S L_Sᵀ) λ_S = (J x)_S on the selected rows S = perm[:r_use]
         lam = np.empty(r_use)
