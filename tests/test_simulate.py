@@ -15,8 +15,9 @@ import pytest
 import mechanisms
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
+from workbench.lie import se3_log, so3_log
 from workbench.simulate import FreeMotion, SmoothStroke, build_model, simulate
-from workbench.trajectory import Trajectory, se3_log, so3_log
+from workbench.trajectory import Trajectory
 
 DOOR_OPENING = 0.08  # away from the closed dead point
 DOOR_STROKE = (0.0, 0.5)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from workbench.lie import so3_log
 from workbench.mechanism import GROUND, Joint, Mechanism
 
 __all__ = [
@@ -43,10 +44,9 @@ __all__ = [
     "JacobianBlocks",
     "jacobian_blocks",
     "assembled_jacobian",
-    "mode_rows",
+    "mode_basis",
     "mode_row_indices",
     "project_onto_modes",
-    "position_residuals",
     "independent_rows",
 ]
 
@@ -359,17 +359,36 @@ def assembled_jacobian(mechanism: Mechanism, rows: list[ConstraintRow] | None = 
     return twist_jacobian(mechanism, com, eye, rows)[0]
 
 
-def mode_rows(mechanism: Mechanism) -> list[ConstraintRow]:
-    """The independent constraint rows at the assembled configuration (redundant ones out).
+def mode_basis(mechanism: Mechanism, *, rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
+    """Row space and mode space of the twist Jacobian at the assembled configuration.
 
-    Kept greedily in joint order, as :mod:`workbench.simulate` hands them to Exudyn.
+    Parameters
+    ----------
+    mechanism : Mechanism
+    rtol : float, default 1e-9
+        Singular values below ``rtol`` times the largest count as zero.
+
+    Returns
+    -------
+    rows : ndarray, shape (rank, 6 B)
+        Orthonormal basis of the constrained twist directions.
+    modes : ndarray, shape (6 B, mobility)
+        Orthonormal basis of the admissible twists (the kinematic modes).
     """
-    rows = constraint_rows(mechanism)
-    return [rows[i] for i in mode_row_indices(mechanism)]
+    nb = len(mechanism.bodies)
+    if not mechanism.joints:
+        return np.zeros((0, 6 * nb)), np.eye(6 * nb)
+    _, s, vt = np.linalg.svd(assembled_jacobian(mechanism))
+    rank = int(np.sum(s > rtol * (s[0] if s.size else 1.0)))
+    return vt[:rank], vt[rank:].T
 
 
 def mode_row_indices(mechanism: Mechanism) -> np.ndarray:
-    """Indices into :func:`constraint_rows` of the rows :func:`mode_rows` keeps."""
+    """Indices into :func:`constraint_rows` of the independent rows at assembly.
+
+    Kept greedily in joint order (redundant ones out), as :mod:`workbench.simulate` hands
+    them to Exudyn.
+    """
     return independent_rows(assembled_jacobian(mechanism, constraint_rows(mechanism)))
 
 
@@ -491,7 +510,7 @@ def project_onto_modes(
     Parameters
     ----------
     blocks : JacobianBlocks
-        Constraint rows along the motion, M steps: independent ones (:func:`mode_rows`),
+        Constraint rows along the motion, M steps: independent ones (:func:`mode_row_indices`),
         or all of them with ``rank`` given.
     x : ndarray, shape (M, B, 6)
         Twists ``[ω, v]`` per body.
@@ -539,43 +558,6 @@ def project_onto_modes(
     return (out, None) if return_conditioning else out
 
 
-def _rotation_vector(rot: np.ndarray) -> np.ndarray:
-    """Rotation vector of rotation matrices (..., 3, 3), accurate near 0."""
-    w = np.stack(
-        [rot[..., 2, 1] - rot[..., 1, 2], rot[..., 0, 2] - rot[..., 2, 0],
-         rot[..., 1, 0] - rot[..., 0, 1]], axis=-1
-    ) / 2.0
-    s = np.linalg.norm(w, axis=-1)
-    c = (np.trace(rot, axis1=-2, axis2=-1) - 1.0) / 2.0
-    ang = np.arctan2(s, c)
-    scale = np.where(s > 1e-12, ang / np.where(s > 1e-12, s, 1.0), 1.0)
-    return w * scale[..., None]
-
-
-def position_residuals(
-    mechanism: Mechanism, positions: np.ndarray, rotations: np.ndarray
-) -> dict[str, np.ndarray]:
-    """Position-level constraint violation of each joint along a motion.
-
-    Parameters
-    ----------
-    mechanism : Mechanism
-    positions : ndarray, shape (M, B, 3)
-    rotations : ndarray, shape (M, B, 3, 3)
-
-    Returns
-    -------
-    residuals : dict of str to ndarray, shape (M,)
-        Per joint: the largest locked translation offset [m] and locked rotation [rad]
-        combined as ``max(|Δx|, |Δφ|·L)`` with L = 1 m (they are reported separately by
-        :func:`position_residual_parts`).
-    """
-    out = {}
-    for name, (dx, dphi) in position_residual_parts(mechanism, positions, rotations).items():
-        out[name] = np.maximum(dx, dphi)
-    return out
-
-
 def position_residual_parts(
     mechanism: Mechanism, positions: np.ndarray, rotations: np.ndarray
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -615,7 +597,7 @@ def position_residual_parts(
             dphi = np.abs(np.einsum("mi,mi->m", rp @ frame[:, 0], rc @ frame[:, 1]))
         else:
             rel = np.einsum("mji,mjk->mik", fr, rc @ frame)  # child joint frame in parent's
-            rv = _rotation_vector(rel)
+            rv = so3_log(rel)
             dphi = np.abs(rv[:, locked[3:]]).max(axis=1, initial=0.0)
         out[joint.name] = (dx, dphi)
     return out

@@ -32,12 +32,12 @@ from workbench.errors import MechanismError, SimulationError, WorkbenchError
 from workbench.joint_constraints import (
     DRIVEN_COMPONENT,
     HELIX,
-    LOCKED,
     ConstraintRow,
     assembled_jacobian,
     constraint_rows,
     independent_rows,
     joint_frame,
+    mode_basis,
 )
 from workbench.mechanism import GROUND, Mechanism
 from workbench.trajectory import Trajectory
@@ -864,12 +864,7 @@ def _project_twists(mechanism: Mechanism, twists: Any) -> np.ndarray:
         raise WorkbenchError(
             f"FreeMotion.initial_twists: expected finite shape ({nb}, 6), got {x.shape}"
         )
-    if not mechanism.joints:
-        return x.copy()
-    jac = assembled_jacobian(mechanism)
-    _, s, vt = np.linalg.svd(jac)
-    rank = int(np.sum(s > 1e-9 * (s[0] if s.size else 1.0)))
-    row = vt[:rank]
+    row, _ = mode_basis(mechanism)
     flat = x.reshape(-1)
     return (flat - row.T @ (row @ flat)).reshape(nb, 6)
 
@@ -881,11 +876,7 @@ def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
     assembled configuration) whose input-joint rate is ``input_rate``.
     """
     nb = len(mechanism.bodies)
-    jac = assembled_jacobian(mechanism)
-    _, s, vt = np.linalg.svd(jac)
-    tol = 1e-9 * (s[0] if s.size else 1.0)
-    rank = int(np.sum(s > tol))
-    modes = vt[rank:].T  # (6B, mobility)
+    _, modes = mode_basis(mechanism)  # (6B, mobility)
     if modes.shape[1] == 0:
         raise SimulationError(f"{mechanism.name!r} has mobility 0: nothing can move")
     if mechanism.input is None:
@@ -905,5 +896,3 @@ def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
     x = modes @ coeff
     return x.reshape(nb, 6)
 
-
-_ = LOCKED  # re-exported layout (documented in joint_constraints)

@@ -27,76 +27,20 @@ import numpy as np
 from workbench import screw
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import (
-    assembled_jacobian,
     jacobian_blocks,
     joint_frame,
+    mode_basis,
     mode_row_indices,
     position_residual_parts,
     project_onto_modes,
 )
+from workbench.lie import se3_log
 from workbench.mechanism import GROUND, Mechanism
 from workbench.serialize import mechanism_from_dict, mechanism_to_dict
 
-__all__ = ["Trajectory", "ValidationReport", "se3_log", "so3_log"]
+__all__ = ["Trajectory", "ValidationReport"]
 
 FORMAT_VERSION = 1
-
-
-# --------------------------------------------------------------------------- Lie group
-def so3_log(rot: np.ndarray) -> np.ndarray:
-    """Rotation vector of rotation matrices.
-
-    Parameters
-    ----------
-    rot : ndarray, shape (..., 3, 3)
-
-    Returns
-    -------
-    phi : ndarray, shape (..., 3)
-        Accurate for small angles (series), valid up to π (not beyond).
-    """
-    w = 0.5 * np.stack(
-        [rot[..., 2, 1] - rot[..., 1, 2], rot[..., 0, 2] - rot[..., 2, 0],
-         rot[..., 1, 0] - rot[..., 0, 1]], axis=-1
-    )
-    s = np.linalg.norm(w, axis=-1)
-    c = 0.5 * (np.trace(rot, axis1=-2, axis2=-1) - 1.0)
-    ang = np.arctan2(s, c)
-    small = s < 1e-8
-    scale = np.where(small, 1.0 + ang**2 / 6.0, ang / np.where(small, 1.0, s))
-    return w * scale[..., None]
-
-
-def se3_log(rot: np.ndarray, trans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Exponential coordinates (φ, ρ) of rigid transformations ``(R, t)``.
-
-    Parameters
-    ----------
-    rot : ndarray, shape (..., 3, 3)
-    trans : ndarray, shape (..., 3)
-
-    Returns
-    -------
-    phi : ndarray, shape (..., 3)
-        Rotation vector.
-    rho : ndarray, shape (..., 3)
-        Translational part: ``t = V(φ) ρ`` with ``V = I + (1−cos θ)/θ² [φ]× +
-        (θ − sin θ)/θ³ [φ]×²``.
-    """
-    phi = so3_log(rot)
-    th = np.linalg.norm(phi, axis=-1)
-    small = th < 1e-5
-    ths = np.where(small, 1.0, th)
-    # V^{-1} = I − ½[φ]× + k [φ]×², k = (1 − θ sin θ / (2(1 − cos θ)))/θ²
-    k = np.where(
-        small,
-        1.0 / 12.0 + th**2 / 720.0,
-        (1.0 - ths * np.sin(ths) / (2.0 * (1.0 - np.cos(ths)))) / ths**2,
-    )
-    c1 = np.cross(phi, trans)
-    c2 = np.cross(phi, c1)
-    rho = trans - 0.5 * c1 + k[..., None] * c2
-    return phi, rho
 
 
 # --------------------------------------------------------------------------- report
@@ -717,12 +661,9 @@ class Trajectory:
         return text
 
 
-def twist_mobility(mechanism: Mechanism, *, rtol: float = 1e-9) -> int:
+def twist_mobility(mechanism: Mechanism) -> int:
     """Mobility from the twist Jacobian at the assembled configuration (SVD rank)."""
-    jac = assembled_jacobian(mechanism)
-    s = np.linalg.svd(jac, compute_uv=False)
-    rank = int(np.sum(s > rtol * (s[0] if s.size else 1.0)))
-    return 6 * len(mechanism.bodies) - rank
+    return mode_basis(mechanism)[1].shape[1]
 
 
 def _versions() -> dict[str, str]:

@@ -1,0 +1,67 @@
+"""Logarithms on SO(3) and SE(3), batched (pure numpy).
+
+Used for twists differentiated from stored poses (:mod:`workbench.trajectory`) and for joint
+orientation residuals (:mod:`workbench.joint_constraints`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["so3_log", "se3_log"]
+
+
+def so3_log(rot: np.ndarray) -> np.ndarray:
+    """Rotation vector of rotation matrices.
+
+    Parameters
+    ----------
+    rot : ndarray, shape (..., 3, 3)
+
+    Returns
+    -------
+    phi : ndarray, shape (..., 3)
+        Accurate for small angles (series), valid up to π (not beyond).
+    """
+    w = 0.5 * np.stack(
+        [rot[..., 2, 1] - rot[..., 1, 2], rot[..., 0, 2] - rot[..., 2, 0],
+         rot[..., 1, 0] - rot[..., 0, 1]], axis=-1
+    )
+    s = np.linalg.norm(w, axis=-1)
+    c = 0.5 * (np.trace(rot, axis1=-2, axis2=-1) - 1.0)
+    ang = np.arctan2(s, c)
+    small = s < 1e-8
+    scale = np.where(small, 1.0 + ang**2 / 6.0, ang / np.where(small, 1.0, s))
+    return w * scale[..., None]
+
+
+def se3_log(rot: np.ndarray, trans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exponential coordinates (φ, ρ) of rigid transformations ``(R, t)``.
+
+    Parameters
+    ----------
+    rot : ndarray, shape (..., 3, 3)
+    trans : ndarray, shape (..., 3)
+
+    Returns
+    -------
+    phi : ndarray, shape (..., 3)
+        Rotation vector.
+    rho : ndarray, shape (..., 3)
+        Translational part: ``t = V(φ) ρ`` with ``V = I + (1−cos θ)/θ² [φ]× +
+        (θ − sin θ)/θ³ [φ]×²``.
+    """
+    phi = so3_log(rot)
+    th = np.linalg.norm(phi, axis=-1)
+    small = th < 1e-5
+    ths = np.where(small, 1.0, th)
+    # V^{-1} = I − ½[φ]× + k [φ]×², k = (1 − θ sin θ / (2(1 − cos θ)))/θ²
+    k = np.where(
+        small,
+        1.0 / 12.0 + th**2 / 720.0,
+        (1.0 - ths * np.sin(ths) / (2.0 * (1.0 - np.cos(ths)))) / ths**2,
+    )
+    c1 = np.cross(phi, trans)
+    c2 = np.cross(phi, c1)
+    rho = trans - 0.5 * c1 + k[..., None] * c2
+    return phi, rho
