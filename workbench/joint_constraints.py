@@ -32,7 +32,10 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workbench.lie import so3_log
+from workbench._trajectory_kernels import GENERIC as GENERIC_JOINT
+from workbench._trajectory_kernels import HELICAL as HELICAL_JOINT
+from workbench._trajectory_kernels import UNIVERSAL as UNIVERSAL_JOINT
+from workbench._trajectory_kernels import joint_residuals_kernel
 from workbench.mechanism import GROUND, Joint, Mechanism
 
 __all__ = [
@@ -140,17 +143,6 @@ def constraint_rows(
     return rows
 
 
-def _body_pose(
-    mechanism: Mechanism, name: str, positions: np.ndarray, rotations: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(R (M,3,3), r (M,3), c0 (3,)) of a body, ground included (identity, origin)."""
-    m = positions.shape[0]
-    if name == GROUND:
-        return np.broadcast_to(np.eye(3), (m, 3, 3)), np.zeros((m, 3)), np.zeros(3)
-    b = mechanism.body_index(name)
-    return rotations[:, b], positions[:, b], np.asarray(mechanism.bodies[b].center_of_mass)
-
-
 @dataclass(frozen=True)
 class JacobianBlocks:
     """Sparse constraint Jacobian on body twists along a motion.
@@ -247,12 +239,15 @@ def jacobian_blocks(
     universal = np.zeros(nr, dtype=np.bool_)
     frames = np.zeros((nr, 3, 3))
     arms0 = np.zeros((nr, 2, 3))  # joint point minus each side's centre of mass, assembled
+    frame_of: dict[str, np.ndarray] = {}
     for i, row in enumerate(rows):
         joint = mechanism.joint(row.joint)
         comp[i] = row.component
         pitch[i] = joint.pitch
         universal[i] = joint.kind == "universal"
-        frames[i] = joint_frame(joint)
+        if joint.name not in frame_of:
+            frame_of[joint.name] = joint_frame(joint)
+        frames[i] = frame_of[joint.name]
         for side, name in enumerate((joint.child, joint.parent)):
             if name != GROUND:
                 b = mechanism.body_index(name)
@@ -415,82 +410,108 @@ def _apply_blocks(
     return out
 
 
-@numba.njit(cache=True, nogil=True)
+def _shared_pairs(bodies: np.ndarray) -> np.ndarray:
+    """Contributions to the lower triangle of J Jᵀ: rows (r, q), r >= q, sharing a body.
+
+    Returns an int64 array (P, 4) of ``(r, q, side_r, side_q)``: ``(J Jᵀ)[r, q]`` is the sum
+    over its entries of ``coeffs[r, side_r] · coeffs[q, side_q]`` (6-vectors).
+    """
+    nr = bodies.shape[0]
+    out = []
+    for s1 in range(2):
+        for s2 in range(2):
+            br, bq = bodies[:, s1][:, None], bodies[:, s2][None, :]
+            r, q = np.nonzero((br == bq) & (br >= 0) & (np.arange(nr)[:, None]
+                                                         >= np.arange(nr)[None, :]))
+            out.append(np.column_stack([r, q, np.full_like(r, s1), np.full_like(r, s2)]))
+    return np.concatenate(out).astype(np.int64).reshape(-1, 4)
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz"})
 def _project_small(
-    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray, rank: int
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, x: np.ndarray, rank: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x per step, S the ``rank`` rows chosen by pivoted Cholesky.
 
     J is given by blocks (bodies (R, 2), coeffs (M, R, 2, 6)) and may contain redundant
-    rows: the pivoted Cholesky factorisation of J Jᵀ picks, at every step anew, the ``rank``
+    rows: the pivoted Cholesky factorisation of J Jᵀ (assembled from the contributions
+    ``pairs`` of :func:`_shared_pairs`) picks, at every step anew, the ``rank``
     best-conditioned rows, so a redundancy that moves from one joint component to another
-    along the motion is handled. Also returns (smallest / largest pivot)² per step.
+    along the motion is handled. Also returns (smallest / largest pivot)² and ‖J x‖∞ per
+    step.
     """
     m, nr = coeffs.shape[0], coeffs.shape[1]
     r_use = min(rank, nr)
     out = x.copy()
     ratio = np.ones(m)
+    jx_max = np.zeros(m)
     a = np.empty((nr, nr))
     rhs = np.empty(nr)
     perm = np.empty(nr, dtype=np.int64)
-    lmat = np.zeros((nr, r_use))
-    jx = _apply_blocks(bodies, coeffs, x)
+    diag = np.empty(nr)
+    lam = np.empty(max(r_use, 1))
+    lmat = np.zeros((nr, max(r_use, 1)))
     for k in range(m):
+        top = 0.0
         for r in range(nr):
-            rhs[r] = jx[k, r]
+            acc = 0.0
+            for side in range(2):
+                b = bodies[r, side]
+                if b >= 0:
+                    for c in range(6):
+                        acc += coeffs[k, r, side, c] * x[k, b, c]
+            rhs[r] = acc
+            top = max(top, abs(acc))
             for q in range(r + 1):
-                acc = 0.0
-                for s1 in range(2):
-                    b1 = bodies[r, s1]
-                    if b1 < 0:
-                        continue
-                    for s2 in range(2):
-                        if bodies[q, s2] == b1:
-                            for c in range(6):
-                                acc += coeffs[k, r, s1, c] * coeffs[k, q, s2, c]
-                a[r, q] = acc
-                a[q, r] = acc
-        # pivoted Cholesky, r_use steps: L (nr x r_use) with rows in original order
+                a[r, q] = 0.0
+        jx_max[k] = top
+        for e in range(pairs.shape[0]):
+            r, q, s1, s2 = pairs[e, 0], pairs[e, 1], pairs[e, 2], pairs[e, 3]
+            acc = 0.0
+            for c in range(6):
+                acc += coeffs[k, r, s1, c] * coeffs[k, q, s2, c]
+            a[r, q] += acc
+        # left-looking pivoted Cholesky, r_use steps: L (nr x r_use) with rows in original
+        # order, so every inner product runs over a contiguous row (vectorised: fastmath
+        # reassociation); only the lower triangle of a is used
         for r in range(nr):
             perm[r] = r
-        diag = np.empty(nr)
-        for r in range(nr):
             diag[r] = a[r, r]
         lo = np.inf
         hi = 0.0
         for j in range(r_use):
             best = j
-            for r in range(j + 1, nr):
-                if diag[perm[r]] > diag[perm[best]]:
-                    best = r
+            for t in range(j + 1, nr):
+                if diag[perm[t]] > diag[perm[best]]:
+                    best = t
             perm[j], perm[best] = perm[best], perm[j]
             p = perm[j]
             d = np.sqrt(max(diag[p], 1e-300))
             lo = min(lo, d)
             hi = max(hi, d)
+            inv_d = 1.0 / d
             # column j of L in pivoted order: only the rows not pivoted yet (the others
             # are zero there)
             for t in range(j, nr):
                 r = perm[t]
-                acc = a[r, p]
+                acc = a[r, p] if r >= p else a[p, r]
                 for q in range(j):
                     acc -= lmat[r, q] * lmat[p, q]
-                lmat[r, j] = acc / d
+                lmat[r, j] = acc * inv_d
             for t in range(j + 1, nr):
                 diag[perm[t]] -= lmat[perm[t], j] ** 2
         ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
         # solve (L_S L_Sᵀ) λ_S = (J x)_S on the selected rows S = perm[:r_use]
-        lam = np.empty(r_use)
         for j in range(r_use):
             acc = rhs[perm[j]]
             for q in range(j):
                 acc -= lmat[perm[j], q] * lam[q]
             lam[j] = acc / lmat[perm[j], j]
         for j in range(r_use - 1, -1, -1):
-            acc = lam[j]
-            for q in range(j + 1, r_use):
-                acc -= lmat[perm[q], j] * lam[q]
-            lam[j] = acc / lmat[perm[j], j]
+            acc = lam[j] / lmat[perm[j], j]
+            lam[j] = acc
+            for q in range(j):
+                lam[q] -= lmat[perm[j], q] * acc
         for j in range(r_use):
             r = perm[j]
             for side in range(2):
@@ -498,7 +519,7 @@ def _project_small(
                 if b >= 0:
                     for c in range(6):
                         out[k, b, c] -= coeffs[k, r, side, c] * lam[j]
-    return out, ratio
+    return out, ratio, jx_max
 
 
 def project_onto_modes(
@@ -542,8 +563,9 @@ def project_onto_modes(
         return (x.copy(), np.ones(m)) if return_conditioning else x.copy()
     if nr <= DENSE_PROJECTION_ROWS:
         # small blocks: per-step dense normal equations in a compiled loop
-        out, ratio = _project_small(
-            blocks.bodies.astype(np.int64), np.ascontiguousarray(blocks.coeffs),
+        bodies = blocks.bodies.astype(np.int64)
+        out, ratio, _ = _project_small(
+            bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
             np.ascontiguousarray(x, dtype=np.float64), nr if rank is None else int(rank),
         )
         return (out, ratio) if return_conditioning else out
@@ -573,34 +595,33 @@ def position_residual_parts(
     -------
     parts : dict of str to (ndarray (M,), ndarray (M,))
     """
-    out = {}
-    for joint in mechanism.joints:
-        rp, xp, cp = _body_pose(mechanism, joint.parent, positions, rotations)
-        rc, xc, cc = _body_pose(mechanism, joint.child, positions, rotations)
-        frame = joint_frame(joint)
-        p0 = np.asarray(joint.point, dtype=float)
-        pp = xp + np.einsum("mij,j->mi", rp, p0 - cp)
-        pc = xc + np.einsum("mij,j->mi", rc, p0 - cc)
-        fr = rp @ frame  # (M, 3, 3) joint frame on the parent
-        d_local = np.einsum("mji,mj->mi", fr, pc - pp)
-        locked = np.array(LOCKED[joint.kind], dtype=bool)
-        if joint.kind == "helical":
-            rel = np.einsum("mji,mjk->mik", fr, rc @ frame)
-            # turn about the axis, unwrapped along the motion (it may exceed π)
-            phi = np.unwrap(np.arctan2(rel[:, 1, 0] - rel[:, 0, 1], rel[:, 0, 0] + rel[:, 1, 1]))
-            d_local = d_local.copy()
-            d_local[:, 2] -= joint.pitch * phi
-            locked = locked.copy()
-            locked[2] = True
-        dx = np.abs(d_local[:, locked[:3]]).max(axis=1, initial=0.0)
-        if joint.kind == "universal":
-            dphi = np.abs(np.einsum("mi,mi->m", rp @ frame[:, 0], rc @ frame[:, 1]))
-        else:
-            rel = np.einsum("mji,mjk->mik", fr, rc @ frame)  # child joint frame in parent's
-            rv = so3_log(rel)
-            dphi = np.abs(rv[:, locked[3:]]).max(axis=1, initial=0.0)
-        out[joint.name] = (dx, dphi)
-    return out
+    joints = mechanism.joints
+    nj = len(joints)
+    sides = np.full((nj, 2), -1, dtype=np.int64)  # (parent, child); -1 = ground
+    arms = np.zeros((nj, 2, 3))
+    frames = np.zeros((nj, 3, 3))
+    locked = np.zeros((nj, 6), dtype=np.bool_)
+    codes = np.zeros(nj, dtype=np.int64)
+    pitch = np.zeros(nj)
+    for j, joint in enumerate(joints):
+        for s, name in enumerate((joint.parent, joint.child)):
+            if name != GROUND:
+                b = mechanism.body_index(name)
+                sides[j, s] = b
+                arms[j, s] = np.asarray(joint.point, dtype=float) - mechanism.bodies[
+                    b].center_of_mass
+            else:
+                arms[j, s] = np.asarray(joint.point, dtype=float)
+        frames[j] = joint_frame(joint)
+        locked[j] = np.array(LOCKED[joint.kind], dtype=bool)
+        codes[j] = {"helical": HELICAL_JOINT, "universal": UNIVERSAL_JOINT}.get(
+            joint.kind, GENERIC_JOINT)
+        pitch[j] = joint.pitch
+    offset, rotation = joint_residuals_kernel(
+        np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(rotations, dtype=float),
+        sides, arms, frames, locked, codes, pitch,
+    )
+    return {joint.name: (offset[:, j], rotation[:, j]) for j, joint in enumerate(joints)}
 
 
 def independent_rows(jacobian: np.ndarray, *, rtol: float = 1e-9) -> np.ndarray:

@@ -25,6 +25,13 @@ from typing import Any
 import numpy as np
 
 from workbench import screw
+from workbench._trajectory_kernels import (
+    axis_differences_kernel,
+    body_points_kernel,
+    energies_kernel,
+    se3_difference_kernel,
+    twist_errors_kernel,
+)
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import (
     jacobian_blocks,
@@ -34,7 +41,6 @@ from workbench.joint_constraints import (
     position_residual_parts,
     project_onto_modes,
 )
-from workbench.lie import se3_log
 from workbench.mechanism import GROUND, Mechanism
 from workbench.serialize import mechanism_from_dict, mechanism_to_dict
 
@@ -201,17 +207,31 @@ class Trajectory:
             raise WorkbenchError(f"unknown body {body!r}; bodies are {self.body_names}")
         return self.body_names.index(body)
 
+    def _point_kinematics(
+        self, twists: tuple[np.ndarray, np.ndarray] | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Points (M, B, 3, 3), their velocities (M, B, 3, 3) and largest speed (M, B).
+
+        With ``twists`` = (ω, v), each (M, B, 3), the velocities are those of that motion
+        (not cached); default: the recorded one (cached).
+        """
+        if twists is None and "points" in self._cache:
+            return self._cache["points"]
+        arms = np.array(
+            [np.asarray(b.points[:3]) - b.center_of_mass for b in self.mechanism.bodies]
+        ).reshape(len(self.body_names), 3, 3)
+        w, v = (self.angular_velocities, self.velocities) if twists is None else twists
+        out = body_points_kernel(
+            self.positions, self.rotations, arms,
+            np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(v, dtype=float),
+        )
+        if twists is None:
+            self._cache["points"] = out
+        return out
+
     def characteristic_points(self) -> np.ndarray:
         """Positions of each body's first three characteristic points, shape (M, B, 3, 3)."""
-        if "points" not in self._cache:
-            x0 = np.array([b.points[:3] for b in self.mechanism.bodies])  # (B, 3, 3)
-            c0 = np.array([b.center_of_mass for b in self.mechanism.bodies])  # (B, 3)
-            arm = x0 - c0[:, None, :]
-            pts = self.positions[:, :, None, :] + np.einsum(
-                "mbij,bkj->mbki", self.rotations, arm
-            )
-            self._cache["points"] = pts
-        return self._cache["points"]
+        return self._point_kinematics()[0]
 
     def point_velocities(self, twists: tuple[np.ndarray, np.ndarray] | None = None):
         """Velocities of the characteristic points, shape (M, B, 3, 3).
@@ -221,14 +241,7 @@ class Trajectory:
         twists : (ndarray (M, B, 3), ndarray (M, B, 3)), optional
             (ω, v) to use instead of the recorded ones (then not cached).
         """
-        if twists is None and "point_velocities" in self._cache:
-            return self._cache["point_velocities"]
-        w, v = (self.angular_velocities, self.velocities) if twists is None else twists
-        pts = self.characteristic_points()
-        u = v[:, :, None, :] + np.cross(w[:, :, None, :], pts - self.positions[:, :, None])
-        if twists is None:
-            self._cache["point_velocities"] = u
-        return u
+        return self._point_kinematics(twists)[1]
 
     def joint_coordinates(self) -> dict[str, np.ndarray]:
         """Relative coordinate of each 1-DOF joint along the motion, relative to assembly.
@@ -276,7 +289,7 @@ class Trajectory:
         """
         if "body_axes" not in self._cache:
             axes = screw.axis_from_point_velocities(
-                self.characteristic_points(), self._at_rest_to_zero(self.point_velocities())
+                self.characteristic_points(), self._at_rest_to_zero(*self._point_kinematics()[1:])
             )
             self._cache["body_axes"] = axes
         axes = self._cache["body_axes"]
@@ -286,9 +299,11 @@ class Trajectory:
     #: whole run is at rest (its velocities are round-off, e.g. at the ends of a stroke).
     REST_RTOL = 1e-10
 
-    def _at_rest_to_zero(self, u: np.ndarray) -> np.ndarray:
-        """Zero the point velocities (M, B, 3, 3) of bodies at rest relative to the run."""
-        speed = np.linalg.norm(u, axis=-1).max(axis=-1)  # (M, B)
+    def _at_rest_to_zero(self, u: np.ndarray, speed: np.ndarray) -> np.ndarray:
+        """Zero the point velocities u (M, B, 3, 3) of bodies at rest relative to the run.
+
+        ``speed`` (M, B) is the largest point speed of each body.
+        """
         scale = float(speed.max(initial=0.0))
         rest = speed <= self.REST_RTOL * scale
         if not rest.any():
@@ -337,7 +352,7 @@ class Trajectory:
         aj = screw.ScrewAxis.stack([rest if b == GROUND else body[b] for _, b in plist], axis=1)
         rel = screw.relative_axis(ai, aj)
         # bodies moving together leave round-off relative translations
-        scale = float(np.linalg.norm(self.point_velocities(), axis=-1).max(initial=0.0))
+        scale = float(self._point_kinematics()[2].max(initial=0.0))
         rel = screw.rest_below(rel, self.REST_RTOL * scale)
         return {pair: rel[:, k] for k, pair in enumerate(plist)}
 
@@ -379,18 +394,10 @@ class Trajectory:
             valid[[0, -1]] = False
         else:
             valid[-1] = False
-        # relative motion in the frame at t_lo: H_lo^{-1} H_hi
-        rl = r[lo]
-        rel_r = np.swapaxes(rl, -1, -2) @ r[hi]
-        rel_t = np.einsum("mbji,mbj->mbi", rl, x[hi] - x[lo])
-        phi, rho = se3_log(rel_r, rel_t)
-        dt = (t[hi] - t[lo])[:, None, None]
-        wb, vb = phi / dt, rho / dt
-        # H(t±h) = H(t) exp(±hξ + h²ξ'/2 + …) gives H_lo⁻¹ H_hi = exp(2hξ + O(h³)) by BCH:
-        # the body twist at t itself. Map it to the global frame with R(t).
-        frame = r
-        omega = np.einsum("mbij,mbj->mbi", frame, wb)
-        velocity = np.einsum("mbij,mbj->mbi", frame, vb)
+        # relative motion in the frame at t_lo: H_lo^{-1} H_hi = exp(2hξ + O(h³)) by BCH for
+        # H(t±h) = H(t) exp(±hξ + h²ξ'/2 + …): the body twist at t itself, mapped to the
+        # global frame with R(t) (compiled: lie.se3_log per step and body)
+        omega, velocity = se3_difference_kernel(r, x, t, lo.astype(np.int64), hi.astype(np.int64))
         return omega, velocity, valid
 
     def numerical_axes(self, order: int = 2) -> dict[str, screw.ScrewAxis]:
@@ -463,7 +470,8 @@ class Trajectory:
         if "mode_axes" not in self._cache:
             w, v = self.projected_twists()
             self._cache["mode_axes"] = screw.axis_from_point_velocities(
-                self.characteristic_points(), self._at_rest_to_zero(self.point_velocities((w, v)))
+                self.characteristic_points(),
+                self._at_rest_to_zero(*self._point_kinematics((w, v))[1:]),
             )
         axes = self._cache["mode_axes"]
         return {name: axes[:, b] for b, name in enumerate(self.body_names)}
@@ -484,15 +492,16 @@ class Trajectory:
 
     def energies(self, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
         """Kinetic and potential energy per step [J], shape (M,) each."""
-        ke = np.zeros(self.n_steps)
-        pe = np.zeros(self.n_steps)
         g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
-        for b, body in enumerate(self.mechanism.bodies):
-            # ω in the body's reference frame, where the inertia tensor is constant
-            w_body = np.einsum("mji,mj->mi", self.rotations[:, b], self.angular_velocities[:, b])
-            ke += 0.5 * body.mass * np.sum(self.velocities[:, b] ** 2, axis=-1)
-            ke += 0.5 * np.sum((w_body @ np.asarray(body.inertia)) * w_body, axis=-1)
-            pe -= body.mass * self.positions[:, b] @ g
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise WorkbenchError(f"gravity: expected 3 finite values, got {gravity!r}")
+        bodies = self.mechanism.bodies
+        ke, pe = energies_kernel(
+            self.positions, self.rotations, self.velocities, self.angular_velocities,
+            np.array([b.mass for b in bodies], dtype=float),
+            np.array([np.asarray(b.inertia, dtype=float) for b in bodies]).reshape(-1, 3, 3),
+            g,
+        )
         return ke, pe
 
     def size(self) -> float:
@@ -524,57 +533,65 @@ class Trajectory:
         -------
         report : ValidationReport
         """
-        closed = self.body_axes()
+        self.body_axes()
+        closed = self._cache["body_axes"]  # (M, B), batched over all bodies at once
         size = self.size()
-        rates = [np.where(a.is_rotation, a.magnitude, 0.0) for a in closed.values()]
-        run_rate = max((float(r.max(initial=0.0)) for r in rates), default=0.0)
-        numerical = self.numerical_axes(order)
-        modes = self.mode_axes()
-        _, _, valid = self.numerical_twists(order)
-        singular = self.singular_steps()
-        regular = np.ones(self.n_steps, dtype=bool) if singular is None else ~singular
-        w_num, v_num, _ = self.numerical_twists(order)
+        self.numerical_axes(order)
+        numerical = self._cache[("numerical_axes", order)]
+        self.mode_axes()
+        modes = self._cache["mode_axes"]
+        w_num, v_num, valid = self.numerical_twists(order)
         w_mod, v_mod = self.projected_twists()
-        bodies = {}
-        for name in self.body_names:
-            c = closed[name]
-            w = np.where(c.is_rotation, c.magnitude, 0.0)
-            # turning: above min_rate of its own peak and not negligible against the run
-            turning = (w > min_rate * max(float(w.max(initial=0.0)), 1e-300)) & (
-                w > self.REST_RTOL * run_rate
+        singular = self.singular_steps()
+        n_singular = 0 if singular is None else int(singular.sum())
+        regular = np.ones(self.n_steps, dtype=bool) if singular is None else ~singular
+        rotating = closed.is_rotation
+        w = np.where(rotating, closed.magnitude, 0.0)  # (M, B)
+        run_rate = float(w.max(initial=0.0))
+        # turning: above min_rate of its own peak and not negligible against the run
+        peak = np.maximum(w.max(axis=0, initial=0.0), 1e-300)
+        turning = (w > min_rate * peak) & (w > self.REST_RTOL * run_rate)
+        # an axis far from the body (a near-translation) has an ill-conditioned position
+        off = closed.point - self.positions
+        turning &= np.einsum("mbi,mbi->mb", off, off) <= (far * size) ** 2
+        # pure translations are compared by their direction
+        translating = closed.is_translation
+        speed = np.where(translating, closed.magnitude, 0.0)
+        sliding = translating & (
+            speed > min_rate * np.maximum(speed.max(axis=0, initial=0.0), 1e-300)
+        )
+        results = {}
+        for label, other, mask, (wo, vo) in (
+            ("numerical", numerical, valid & regular, (w_num, v_num)),
+            ("modes", modes, regular, (w_mod, v_mod)),
+        ):
+            mk = mask[:, None]
+            rot = mk & turning & other.is_rotation
+            both = rot | (mk & sliding & other.is_translation)
+            angle, dist, dpitch = axis_differences_kernel(
+                closed.direction, closed.point, closed.pitch,
+                other.direction, other.point, other.pitch, both, rot,
             )
-            # an axis far from the body (a near-translation) has an ill-conditioned position
-            b = self._index(name)
-            off = np.linalg.norm(c.point - self.positions[:, b], axis=-1)
-            turning &= off <= far * size
-            # pure translations are compared by their direction
-            speed = np.where(c.is_translation, c.magnitude, 0.0)
-            sliding = c.is_translation & (speed > min_rate * max(float(speed.max(initial=0.0)),
-                                                                  1e-300))
+            # relative twist error at the centre of mass: well conditioned at every step
+            err, twist_scale = twist_errors_kernel(
+                self.angular_velocities, self.velocities, wo, vo, size
+            )
+            tpeak = twist_scale.max(axis=0, initial=0.0)  # (B,)
+            emax = np.where(mask[:, None], err, 0.0).max(axis=0, initial=0.0)
+            twist = np.divide(emax, tpeak, out=np.zeros_like(emax), where=tpeak > 0.0)
+            results[label] = (twist, angle, dist, dpitch, both.sum(axis=0))
+        bodies = {}
+        for b, name in enumerate(self.body_names):
             rec = {}
-            wc, vc = self.angular_velocities[:, b], self.velocities[:, b]
-            twist_scale = np.linalg.norm(wc, axis=-1) * size + np.linalg.norm(vc, axis=-1)
-            for label, other, mask, (wo, vo) in (
-                ("numerical", numerical[name], valid & regular, (w_num[:, b], v_num[:, b])),
-                ("modes", modes[name], regular, (w_mod[:, b], v_mod[:, b])),
-            ):
-                rot = mask & turning & other.is_rotation
-                both = rot | (mask & sliding & other.is_translation)
-                # relative twist error at the centre of mass: well conditioned at every step
-                err = (np.linalg.norm(wo - wc, axis=-1) * size
-                       + np.linalg.norm(vo - vc, axis=-1))
-                peak = float(twist_scale.max(initial=0.0))
-                rel = err[mask] / peak if peak > 0.0 else np.zeros(0)
+            for label, (twist, angle, dist, dpitch, compared) in results.items():
                 rec[label] = {
-                    "twist": float(np.max(rel, initial=0.0)),
-                    "angle": float(np.max(screw.axis_angle(c[both], other[both]), initial=0.0)),
-                    "distance": float(np.max(screw.axis_distance(c[rot], other[rot]),
-                                             initial=0.0)),
-                    "pitch": float(np.max(np.abs(c.pitch[rot] - other.pitch[rot]),
-                                          initial=0.0)),
-                    "compared": int(both.sum()),
-                    "excluded": int(self.n_steps - both.sum()),
-                    "singular": 0 if singular is None else int(singular.sum()),
+                    "twist": float(twist[b]),
+                    "angle": float(angle[b]),
+                    "distance": float(dist[b]),
+                    "pitch": float(dpitch[b]),
+                    "compared": int(compared[b]),
+                    "excluded": int(self.n_steps - compared[b]),
+                    "singular": n_singular,
                 }
             bodies[name] = rec
         parts = position_residual_parts(self.mechanism, self.positions, self.rotations)

@@ -1,0 +1,382 @@
+"""Compiled per-step kernels behind :mod:`workbench.trajectory` (numba, ``cache=True``).
+
+Each kernel walks the stored motion once, step by step and body by body, instead of the
+dozens of temporary (M, B, 3) arrays the equivalent numpy expressions make. They compute the
+same quantities as the numpy forms documented in :mod:`workbench.lie` and
+:mod:`workbench.joint_constraints`; ``tests/test_trajectory_kernels.py`` compares them.
+
+Inputs are trusted (the :class:`~workbench.trajectory.Trajectory` validates its arrays once).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_NJIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
+
+#: Joint codes for :func:`joint_residuals_kernel`.
+GENERIC, HELICAL, UNIVERSAL = 0, 1, 2
+
+
+@numba.njit(inline="always", **_NJIT)
+def _so3_log(
+    r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
+    r20: float, r21: float, r22: float,
+) -> tuple[float, float, float]:  # pragma: no cover - compiled
+    """Rotation vector of one rotation matrix (the formula of :func:`workbench.lie.so3_log`)."""
+    wx = 0.5 * (r21 - r12)
+    wy = 0.5 * (r02 - r20)
+    wz = 0.5 * (r10 - r01)
+    s = math.sqrt(wx * wx + wy * wy + wz * wz)
+    c = 0.5 * (r00 + r11 + r22 - 1.0)
+    ang = math.atan2(s, c)
+    scale = 1.0 + ang * ang / 6.0 if s < 1e-8 else ang / s
+    return wx * scale, wy * scale, wz * scale
+
+
+@numba.njit(**_NJIT)
+def body_points_kernel(
+    positions: np.ndarray, rotations: np.ndarray, arms: np.ndarray,
+    omega: np.ndarray, velocity: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Characteristic points, their velocities and the largest point speed per body.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (M, B, 3)
+    rotations : ndarray, shape (M, B, 3, 3)
+    arms : ndarray, shape (B, 3, 3)
+        Points minus the centre of mass at assembly.
+    omega, velocity : ndarray, shape (M, B, 3)
+
+    Returns
+    -------
+    points, point_velocities : ndarray, shape (M, B, 3, 3)
+    speed : ndarray, shape (M, B)
+    """
+    m, nb = positions.shape[0], positions.shape[1]
+    pts = np.empty((m, nb, 3, 3))
+    vel = np.empty((m, nb, 3, 3))
+    speed = np.empty((m, nb))
+    for k in range(m):
+        for b in range(nb):
+            wx, wy, wz = omega[k, b, 0], omega[k, b, 1], omega[k, b, 2]
+            top = 0.0
+            for i in range(3):
+                ax = (rotations[k, b, 0, 0] * arms[b, i, 0] + rotations[k, b, 0, 1] * arms[b, i, 1]
+                      + rotations[k, b, 0, 2] * arms[b, i, 2])
+                ay = (rotations[k, b, 1, 0] * arms[b, i, 0] + rotations[k, b, 1, 1] * arms[b, i, 1]
+                      + rotations[k, b, 1, 2] * arms[b, i, 2])
+                az = (rotations[k, b, 2, 0] * arms[b, i, 0] + rotations[k, b, 2, 1] * arms[b, i, 1]
+                      + rotations[k, b, 2, 2] * arms[b, i, 2])
+                pts[k, b, i, 0] = positions[k, b, 0] + ax
+                pts[k, b, i, 1] = positions[k, b, 1] + ay
+                pts[k, b, i, 2] = positions[k, b, 2] + az
+                ux = velocity[k, b, 0] + (wy * az - wz * ay)
+                uy = velocity[k, b, 1] + (wz * ax - wx * az)
+                uz = velocity[k, b, 2] + (wx * ay - wy * ax)
+                vel[k, b, i, 0] = ux
+                vel[k, b, i, 1] = uy
+                vel[k, b, i, 2] = uz
+                top = max(top, math.sqrt(ux * ux + uy * uy + uz * uz))
+            speed[k, b] = top
+    return pts, vel, speed
+
+
+@numba.njit(**_NJIT)
+def se3_difference_kernel(
+    rotations: np.ndarray, positions: np.ndarray, time: np.ndarray,
+    lo: np.ndarray, hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Twists ``R_k log(H_lo⁻¹ H_hi) / (t_hi − t_lo)`` per step k and body, global frame.
+
+    Parameters
+    ----------
+    rotations : ndarray, shape (M, B, 3, 3)
+    positions : ndarray, shape (M, B, 3)
+    time : ndarray, shape (M,)
+    lo, hi : ndarray of int, shape (M,)
+        Stencil ends of every step.
+
+    Returns
+    -------
+    omega, velocity : ndarray, shape (M, B, 3)
+        Angular velocity and velocity of the reference point, global frame.
+    """
+    m, nb = positions.shape[0], positions.shape[1]
+    if lo.shape[0] != m or hi.shape[0] != m or time.shape[0] != m:
+        raise ValueError("lo, hi, time: expected one entry per step")
+    omega = np.empty((m, nb, 3))
+    vel = np.empty((m, nb, 3))
+    rel = np.empty((3, 3))
+    t = np.empty(3)
+    for k in range(m):
+        a, c = lo[k], hi[k]
+        inv_dt = 1.0 / (time[c] - time[a])
+        for b in range(nb):
+            # H_lo^-1 H_hi = (R_lo^T R_hi, R_lo^T (x_hi - x_lo))
+            for i in range(3):
+                for j in range(3):
+                    rel[i, j] = (rotations[a, b, 0, i] * rotations[c, b, 0, j]
+                                 + rotations[a, b, 1, i] * rotations[c, b, 1, j]
+                                 + rotations[a, b, 2, i] * rotations[c, b, 2, j])
+            dx = positions[c, b, 0] - positions[a, b, 0]
+            dy = positions[c, b, 1] - positions[a, b, 1]
+            dz = positions[c, b, 2] - positions[a, b, 2]
+            for i in range(3):
+                t[i] = rotations[a, b, 0, i] * dx + rotations[a, b, 1, i] * dy \
+                    + rotations[a, b, 2, i] * dz
+            px, py, pz = _so3_log(rel[0, 0], rel[0, 1], rel[0, 2], rel[1, 0], rel[1, 1],
+                                  rel[1, 2], rel[2, 0], rel[2, 1], rel[2, 2])
+            th = math.sqrt(px * px + py * py + pz * pz)
+            if th < 1e-5:
+                kk = 1.0 / 12.0 + th * th / 720.0
+            else:
+                kk = (1.0 - th * math.sin(th) / (2.0 * (1.0 - math.cos(th)))) / (th * th)
+            # rho = t - 1/2 phi x t + k phi x (phi x t)
+            c1x = py * t[2] - pz * t[1]
+            c1y = pz * t[0] - px * t[2]
+            c1z = px * t[1] - py * t[0]
+            c2x = py * c1z - pz * c1y
+            c2y = pz * c1x - px * c1z
+            c2z = px * c1y - py * c1x
+            rx = t[0] - 0.5 * c1x + kk * c2x
+            ry = t[1] - 0.5 * c1y + kk * c2y
+            rz = t[2] - 0.5 * c1z + kk * c2z
+            for i in range(3):
+                omega[k, b, i] = (rotations[k, b, i, 0] * px + rotations[k, b, i, 1] * py
+                                  + rotations[k, b, i, 2] * pz) * inv_dt
+                vel[k, b, i] = (rotations[k, b, i, 0] * rx + rotations[k, b, i, 1] * ry
+                                + rotations[k, b, i, 2] * rz) * inv_dt
+    return omega, vel
+
+
+@numba.njit(**_NJIT)
+def axis_differences_kernel(
+    dir_a: np.ndarray, pt_a: np.ndarray, pitch_a: np.ndarray,
+    dir_b: np.ndarray, pt_b: np.ndarray, pitch_b: np.ndarray,
+    both: np.ndarray, rot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Largest differences of two axis batches per body, over masked steps.
+
+    Parameters
+    ----------
+    dir_a, pt_a, dir_b, pt_b : ndarray, shape (M, B, 3)
+    pitch_a, pitch_b : ndarray, shape (M, B)
+    both : ndarray of bool, shape (M, B)
+        Steps compared by direction (rotations and translations).
+    rot : ndarray of bool, shape (M, B)
+        Steps compared also by position and pitch (finite axes).
+
+    Returns
+    -------
+    angle, distance, pitch : ndarray, shape (B,)
+        As :func:`workbench.screw.axis_angle` (``atan2(|a×b|, a·b)``), distance of a's point
+        from b's line (:func:`workbench.screw.axis_distance`) and ``|h_a − h_b|``; 0 where
+        no step is compared.
+    """
+    m, nb = pitch_a.shape[0], pitch_a.shape[1]
+    angle = np.zeros(nb)
+    dist = np.zeros(nb)
+    dpitch = np.zeros(nb)
+    for k in range(m):
+        for b in range(nb):
+            if not both[k, b]:
+                continue
+            ax, ay, az = dir_a[k, b, 0], dir_a[k, b, 1], dir_a[k, b, 2]
+            bx, by, bz = dir_b[k, b, 0], dir_b[k, b, 1], dir_b[k, b, 2]
+            cx = ay * bz - az * by
+            cy = az * bx - ax * bz
+            cz = ax * by - ay * bx
+            ang = math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ax * bx + ay * by + az * bz)
+            angle[b] = max(angle[b], ang)
+            if not rot[k, b]:
+                continue
+            rx = pt_a[k, b, 0] - pt_b[k, b, 0]
+            ry = pt_a[k, b, 1] - pt_b[k, b, 1]
+            rz = pt_a[k, b, 2] - pt_b[k, b, 2]
+            d = rx * bx + ry * by + rz * bz
+            ex, ey, ez = rx - d * bx, ry - d * by, rz - d * bz
+            dist[b] = max(dist[b], math.sqrt(ex * ex + ey * ey + ez * ez))
+            dpitch[b] = max(dpitch[b], abs(pitch_a[k, b] - pitch_b[k, b]))
+    return angle, dist, dpitch
+
+
+@numba.njit(**_NJIT)
+def twist_errors_kernel(
+    omega_a: np.ndarray, vel_a: np.ndarray, omega_b: np.ndarray, vel_b: np.ndarray,
+    size: float,
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """``|ω_b − ω_a| L + |v_b − v_a|`` and ``|ω_a| L + |v_a|`` per step and body, (M, B)."""
+    m, nb = omega_a.shape[0], omega_a.shape[1]
+    err = np.empty((m, nb))
+    scale = np.empty((m, nb))
+    for k in range(m):
+        for b in range(nb):
+            dw = 0.0
+            dv = 0.0
+            wa = 0.0
+            va = 0.0
+            for i in range(3):
+                dw += (omega_b[k, b, i] - omega_a[k, b, i]) ** 2
+                dv += (vel_b[k, b, i] - vel_a[k, b, i]) ** 2
+                wa += omega_a[k, b, i] ** 2
+                va += vel_a[k, b, i] ** 2
+            err[k, b] = math.sqrt(dw) * size + math.sqrt(dv)
+            scale[k, b] = math.sqrt(wa) * size + math.sqrt(va)
+    return err, scale
+
+
+@numba.njit(**_NJIT)
+def joint_residuals_kernel(
+    positions: np.ndarray, rotations: np.ndarray, sides: np.ndarray, arms: np.ndarray,
+    frames: np.ndarray, locked: np.ndarray, codes: np.ndarray, pitch: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Largest locked offset and rotation of every joint per step.
+
+    Parameters
+    ----------
+    positions : ndarray, shape (M, B, 3)
+    rotations : ndarray, shape (M, B, 3, 3)
+    sides : ndarray of int, shape (J, 2)
+        (parent, child) body indices, −1 for the ground.
+    arms : ndarray, shape (J, 2, 3)
+        Joint point minus the (parent, child) centre of mass at assembly.
+    frames : ndarray, shape (J, 3, 3)
+        Joint frames at assembly (columns x, y, z).
+    locked : ndarray of bool, shape (J, 6)
+        Locked components (tx, ty, tz, rx, ry, rz).
+    codes : ndarray of int, shape (J,)
+        :data:`GENERIC`, :data:`HELICAL` (tz follows ``pitch · turn``, the turn unwrapped
+        along the motion) or :data:`UNIVERSAL` (the residual is ``|x_p · y_c|``).
+    pitch : ndarray, shape (J,)
+
+    Returns
+    -------
+    offset : ndarray, shape (M, J)
+        Largest locked translation component in the parent's joint frame [m].
+    rotation : ndarray, shape (M, J)
+        Largest locked rotation-vector component of the child's joint frame relative to the
+        parent's [rad].
+    """
+    m = positions.shape[0]
+    nj = sides.shape[0]
+    offset = np.zeros((m, nj))
+    rotation = np.zeros((m, nj))
+    rs = np.empty((2, 3, 3))
+    ps = np.empty((2, 3))
+    fp = np.empty((3, 3))
+    fc = np.empty((3, 3))
+    rel = np.empty((3, 3))
+    for j in range(nj):
+        turns = 0.0
+        last = 0.0
+        for k in range(m):
+            for s in range(2):
+                b = sides[j, s]
+                for r in range(3):
+                    for c in range(3):
+                        rs[s, r, c] = rotations[k, b, r, c] if b >= 0 else (
+                            1.0 if r == c else 0.0)
+                for r in range(3):
+                    base = positions[k, b, r] if b >= 0 else 0.0
+                    ps[s, r] = base + (rs[s, r, 0] * arms[j, s, 0] + rs[s, r, 1] * arms[j, s, 1]
+                                       + rs[s, r, 2] * arms[j, s, 2])
+            for r in range(3):
+                for c in range(3):
+                    fp[r, c] = (rs[0, r, 0] * frames[j, 0, c] + rs[0, r, 1] * frames[j, 1, c]
+                                + rs[0, r, 2] * frames[j, 2, c])
+                    fc[r, c] = (rs[1, r, 0] * frames[j, 0, c] + rs[1, r, 1] * frames[j, 1, c]
+                                + rs[1, r, 2] * frames[j, 2, c])
+            for r in range(3):
+                for c in range(3):
+                    rel[r, c] = fp[0, r] * fc[0, c] + fp[1, r] * fc[1, c] + fp[2, r] * fc[2, c]
+            dx = ps[1, 0] - ps[0, 0]
+            dy = ps[1, 1] - ps[0, 1]
+            dz = ps[1, 2] - ps[0, 2]
+            d0 = fp[0, 0] * dx + fp[1, 0] * dy + fp[2, 0] * dz
+            d1 = fp[0, 1] * dx + fp[1, 1] * dy + fp[2, 1] * dz
+            d2 = fp[0, 2] * dx + fp[1, 2] * dy + fp[2, 2] * dz
+            lock2 = locked[j, 2]
+            if codes[j] == HELICAL:
+                ang = math.atan2(rel[1, 0] - rel[0, 1], rel[0, 0] + rel[1, 1])
+                if k > 0:
+                    step = ang - last
+                    # unwrap as numpy does: jumps larger than π are 2π wraps
+                    while step > math.pi:
+                        step -= 2.0 * math.pi
+                        turns -= 2.0 * math.pi
+                    while step < -math.pi:
+                        step += 2.0 * math.pi
+                        turns += 2.0 * math.pi
+                last = ang
+                d2 -= pitch[j] * (ang + turns)
+                lock2 = True
+            off = 0.0
+            if locked[j, 0]:
+                off = max(off, abs(d0))
+            if locked[j, 1]:
+                off = max(off, abs(d1))
+            if lock2:
+                off = max(off, abs(d2))
+            offset[k, j] = off
+            if codes[j] == UNIVERSAL:
+                rotation[k, j] = abs(fp[0, 0] * fc[0, 1] + fp[1, 0] * fc[1, 1]
+                                     + fp[2, 0] * fc[2, 1])
+            else:
+                rx, ry, rz = _so3_log(rel[0, 0], rel[0, 1], rel[0, 2], rel[1, 0], rel[1, 1],
+                                      rel[1, 2], rel[2, 0], rel[2, 1], rel[2, 2])
+                rot = 0.0
+                if locked[j, 3]:
+                    rot = max(rot, abs(rx))
+                if locked[j, 4]:
+                    rot = max(rot, abs(ry))
+                if locked[j, 5]:
+                    rot = max(rot, abs(rz))
+                rotation[k, j] = rot
+    return offset, rotation
+
+
+@numba.njit(**_NJIT)
+def energies_kernel(
+    positions: np.ndarray, rotations: np.ndarray, velocities: np.ndarray,
+    omega: np.ndarray, mass: np.ndarray, inertia: np.ndarray, gravity: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Kinetic and potential energy per step [J].
+
+    Parameters
+    ----------
+    positions, velocities, omega : ndarray, shape (M, B, 3)
+    rotations : ndarray, shape (M, B, 3, 3)
+    mass : ndarray, shape (B,)
+    inertia : ndarray, shape (B, 3, 3)
+        About the centre of mass, in the body's reference frame.
+    gravity : ndarray, shape (3,)
+
+    Returns
+    -------
+    kinetic, potential : ndarray, shape (M,)
+        ``Σ ½ m v² + ½ ω_bᵀ I ω_b`` (ω_b = Rᵀ ω, where I is constant) and ``−Σ m g·x``.
+    """
+    m, nb = positions.shape[0], positions.shape[1]
+    ke = np.zeros(m)
+    pe = np.zeros(m)
+    wb = np.empty(3)
+    for k in range(m):
+        for b in range(nb):
+            for i in range(3):
+                wb[i] = (rotations[k, b, 0, i] * omega[k, b, 0]
+                         + rotations[k, b, 1, i] * omega[k, b, 1]
+                         + rotations[k, b, 2, i] * omega[k, b, 2])
+            rot = 0.0
+            for i in range(3):
+                rot += wb[i] * (inertia[b, i, 0] * wb[0] + inertia[b, i, 1] * wb[1]
+                                + inertia[b, i, 2] * wb[2])
+            v2 = velocities[k, b, 0] ** 2 + velocities[k, b, 1] ** 2 + velocities[k, b, 2] ** 2
+            ke[k] += 0.5 * (mass[b] * v2 + rot)
+            pe[k] -= mass[b] * (positions[k, b, 0] * gravity[0] + positions[k, b, 1] * gravity[1]
+                                + positions[k, b, 2] * gravity[2])
+    return ke, pe
