@@ -32,10 +32,12 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from workbench._sparse_projection import analyse, project_sparse
 from workbench._trajectory_kernels import GENERIC as GENERIC_JOINT
 from workbench._trajectory_kernels import HELICAL as HELICAL_JOINT
 from workbench._trajectory_kernels import UNIVERSAL as UNIVERSAL_JOINT
 from workbench._trajectory_kernels import joint_residuals_kernel
+from workbench.errors import WorkbenchError
 from workbench.mechanism import GROUND, Joint, Mechanism
 
 __all__ = [
@@ -49,6 +51,8 @@ __all__ = [
     "assembled_jacobian",
     "mode_basis",
     "mode_row_indices",
+    "ModeProjection",
+    "mode_projection",
     "project_onto_modes",
     "independent_rows",
 ]
@@ -103,12 +107,18 @@ def joint_frame(joint: Joint) -> np.ndarray:
         y = np.asarray(joint.axis2, dtype=float)
         y = y - (y @ x) * x
         y /= np.linalg.norm(y)
-        return np.column_stack([x, y, np.cross(x, y)])
+        return np.column_stack([x, y, _cross(x, y)])
     z = np.asarray(joint.axis, dtype=float)
     helper = np.eye(3)[int(np.argmin(np.abs(z)))]
-    x = np.cross(helper, z)
+    x = _cross(helper, z)
     x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return np.column_stack([x, _cross(z, x), z])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors (np.cross costs ~20 µs per call on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
 
 
 def constraint_rows(
@@ -182,6 +192,8 @@ class JacobianBlocks:
     def select(self, rows: np.ndarray) -> JacobianBlocks:
         """The blocks of a subset of rows (indices into the rows)."""
         idx = np.asarray(rows, dtype=int)
+        if idx.shape == (self.bodies.shape[0],) and np.array_equal(idx, np.arange(idx.size)):
+            return self  # all rows, in order: no copy
         return JacobianBlocks(
             bodies=self.bodies[idx], coeffs=self.coeffs[:, idx], n_bodies=self.n_bodies
         )
@@ -522,62 +534,101 @@ def _project_small(
     return out, ratio, jx_max
 
 
-def project_onto_modes(
-    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False,
-    rank: int | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray | None]:
-    """Orthogonal projection of twists onto the null space of independent constraints.
+@dataclass(frozen=True)
+class ModeProjection:
+    """Twists projected onto the mode space, with per-step diagnostics.
+
+    Attributes
+    ----------
+    twists : ndarray, shape (M, B, 6)
+        ``x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x`` per step.
+    conditioning : ndarray, shape (M,)
+        ``(smallest / largest Cholesky pivot of J_S J_Sᵀ)²``, about ``1/cond(J_S J_Sᵀ)``: small
+        at configuration singularities, where the rows used become dependent.
+    residual : ndarray, shape (M,)
+        ``‖J x‖∞`` over the rows given (the velocity-level constraint residual of x).
+    """
+
+    twists: np.ndarray
+    conditioning: np.ndarray
+    residual: np.ndarray
+
+
+def mode_projection(
+    blocks: JacobianBlocks, x: np.ndarray, *, rank: int | None = None
+) -> ModeProjection:
+    """Orthogonal projection of twists onto the null space of the constraint rows, per step.
 
     Parameters
     ----------
     blocks : JacobianBlocks
         Constraint rows along the motion, M steps: independent ones (:func:`mode_row_indices`),
-        or all of them with ``rank`` given.
+        or, up to ``DENSE_PROJECTION_ROWS`` rows, all of them with ``rank`` given.
     x : ndarray, shape (M, B, 6)
         Twists ``[ω, v]`` per body.
-
     rank : int, optional
         Rank of J (6 B − mobility): the projection then uses the ``rank`` best rows of
         every step (pivoted Cholesky), robust to redundancies that move along the motion.
-        Default: all rows (they must be independent). Dense path only.
+        Default: all rows (they must be independent).
+
+    Returns
+    -------
+    projection : ModeProjection
+        Small systems (R <= ``DENSE_PROJECTION_ROWS``): compiled per-step pivoted Cholesky of
+        J Jᵀ. Larger ones: compiled per-step sparse Cholesky with one fill-reducing
+        ordering and symbolic factorisation for the whole run; a pivot floor keeps singular
+        configurations finite.
+    """
+    m, nb = x.shape[:2]
+    nr = blocks.coeffs.shape[1]
+    if x.shape != (m, blocks.n_bodies, 6) or blocks.coeffs.shape[0] != m:
+        raise WorkbenchError(
+            f"x: expected shape ({blocks.coeffs.shape[0]}, {blocks.n_bodies}, 6), got {x.shape}"
+        )
+    if nr == 0:
+        return ModeProjection(x.copy(), np.ones(m), np.zeros(m))
+    if nr <= DENSE_PROJECTION_ROWS:
+        bodies = blocks.bodies.astype(np.int64)
+        out, ratio, residual = _project_small(
+            bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
+            np.ascontiguousarray(x, dtype=np.float64), nr if rank is None else int(rank),
+        )
+        return ModeProjection(out, ratio, residual)
+    if rank is not None and rank < nr:
+        raise WorkbenchError(
+            f"rank: {rank} < {nr} rows needs the dense path (at most {DENSE_PROJECTION_ROWS} "
+            "rows); select independent rows (mode_row_indices) instead"
+        )
+    out, ratio, residual = project_sparse(
+        analyse(blocks.bodies), np.ascontiguousarray(blocks.coeffs),
+        np.ascontiguousarray(x, dtype=np.float64),
+    )
+    return ModeProjection(out, ratio, residual)
+
+
+def project_onto_modes(
+    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False,
+    rank: int | None = None,
+) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+    """Orthogonal projection of twists onto the null space of the constraint rows.
+
+    Parameters
+    ----------
+    blocks : JacobianBlocks
+    x : ndarray, shape (M, B, 6)
     return_conditioning : bool, default False
-        Also return, per step, ``(smallest / largest Cholesky pivot of J Jᵀ)²`` (about
-        ``1/cond(J Jᵀ)``; small at configuration singularities, where independent rows become
-        dependent). Only for the dense path (``R <= DENSE_PROJECTION_ROWS``), else None.
+        Also return :attr:`ModeProjection.conditioning`.
+    rank : int, optional
+        See :func:`mode_projection`.
 
     Returns
     -------
     projected : ndarray, shape (M, B, 6)
-        ``x − Jᵀ (J Jᵀ)⁻¹ J x`` per step (small systems: compiled per-step Cholesky; large
-        ones: one sparse factorisation of the block-diagonal ``J Jᵀ``; a tiny Tikhonov term
-        keeps singular configurations finite).
-    conditioning : ndarray, shape (M,), or None
+    conditioning : ndarray, shape (M,)
         Only with ``return_conditioning``.
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
-    m, nb = x.shape[:2]
-    nr = blocks.coeffs.shape[1]
-    if nr == 0:
-        return (x.copy(), np.ones(m)) if return_conditioning else x.copy()
-    if nr <= DENSE_PROJECTION_ROWS:
-        # small blocks: per-step dense normal equations in a compiled loop
-        bodies = blocks.bodies.astype(np.int64)
-        out, ratio, _ = _project_small(
-            bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
-            np.ascontiguousarray(x, dtype=np.float64), nr if rank is None else int(rank),
-        )
-        return (out, ratio) if return_conditioning else out
-    jac = blocks.sparse()
-    flat = x.reshape(-1)
-    rhs = jac @ flat
-    jjt = (jac @ jac.T).tocsc()
-    scale = float(np.abs(jjt.diagonal()).max(initial=1.0))
-    jjt = jjt + sp.identity(jjt.shape[0], format="csc") * (1e-15 * scale)
-    lam = spla.splu(jjt, permc_spec="MMD_AT_PLUS_A").solve(rhs)
-    out = (flat - jac.T @ lam).reshape(m, nb, 6)
-    return (out, None) if return_conditioning else out
+    res = mode_projection(blocks, x, rank=rank)
+    return (res.twists, res.conditioning) if return_conditioning else res.twists
 
 
 def position_residual_parts(
@@ -641,18 +692,46 @@ def independent_rows(jacobian: np.ndarray, *, rtol: float = 1e-9) -> np.ndarray:
         Rows kept; earlier rows win, so list the joints that must stay whole first
         (tree joints, the drive) and the loop-closing ones last.
     """
-    basis: list[np.ndarray] = []
-    keep = []
-    for i, row in enumerate(jacobian):
-        norm = np.linalg.norm(row)
+    jac = np.ascontiguousarray(jacobian, dtype=np.float64)
+    if jac.ndim != 2:
+        raise WorkbenchError(f"jacobian: expected shape (R, N), got {jac.shape}")
+    if not np.all(np.isfinite(jac)):
+        raise WorkbenchError("jacobian: non-finite values")
+    return _greedy_rows(jac, float(rtol))
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def _greedy_rows(jac: np.ndarray, rtol: float) -> np.ndarray:  # pragma: no cover - compiled
+    """Modified Gram–Schmidt over the rows in order, twice per row; dependent rows skipped."""
+    nr, n = jac.shape
+    basis = np.empty((min(nr, n), n))
+    keep = np.empty(nr, dtype=np.int64)
+    nk = 0
+    r = np.empty(n)
+    for i in range(nr):
+        norm = 0.0
+        for c in range(n):
+            norm += jac[i, c] * jac[i, c]
+        norm = np.sqrt(norm)
         if norm == 0.0:
             continue
-        r = row / norm
+        for c in range(n):
+            r[c] = jac[i, c] / norm
         for _ in range(2):  # twice is enough (re-orthogonalisation)
-            for q in basis:
-                r = r - (q @ r) * q
-        res = np.linalg.norm(r)
-        if res > rtol:
-            basis.append(r / res)
-            keep.append(i)
-    return np.asarray(keep, dtype=int)
+            for q in range(nk):
+                d = 0.0
+                for c in range(n):
+                    d += basis[q, c] * r[c]
+                for c in range(n):
+                    r[c] -= d * basis[q, c]
+        res = 0.0
+        for c in range(n):
+            res += r[c] * r[c]
+        res = np.sqrt(res)
+        if res > rtol and nk < basis.shape[0]:
+            for c in range(n):
+                basis[nk, c] = r[c] / res
+            keep[nk] = i
+            nk += 1
+    return keep[:nk].copy()
+

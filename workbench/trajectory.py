@@ -34,12 +34,13 @@ from workbench._trajectory_kernels import (
 )
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import (
+    DENSE_PROJECTION_ROWS,
     jacobian_blocks,
     joint_frame,
     mode_basis,
+    mode_projection,
     mode_row_indices,
     position_residual_parts,
-    project_onto_modes,
 )
 from workbench.mechanism import GROUND, Mechanism
 from workbench.serialize import mechanism_from_dict, mechanism_to_dict
@@ -429,36 +430,39 @@ class Trajectory:
             constraint Jacobian ``J(q)`` (all joint constraints, redundant ones included).
         """
         if "projected" not in self._cache:
-            from workbench.joint_constraints import DENSE_PROJECTION_ROWS
-
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
             every = self._blocks()
             if every.coeffs.shape[1] <= DENSE_PROJECTION_ROWS:
                 # all rows, the best 6B − mobility of them at every step (pivoted Cholesky):
                 # redundancies that move between joint components along the run are fine
                 rank = 6 * len(self.body_names) - self.mobility
-                proj, cond = project_onto_modes(every, x, return_conditioning=True, rank=rank)
+                res = mode_projection(every, x, rank=rank)
+                self._cache["velocity_residual"] = res.residual  # over all rows
             else:
-                blocks = every.select(mode_row_indices(self.mechanism))
-                proj, cond = project_onto_modes(blocks, x, return_conditioning=True)
-            self._cache["projected"] = (proj[..., :3], proj[..., 3:])
-            self._cache["conditioning"] = cond
+                rows = every.select(mode_row_indices(self.mechanism))
+                res = mode_projection(rows, x)
+                if rows is every:  # no redundant rows: the residual is over all of them
+                    self._cache["velocity_residual"] = res.residual
+            self._cache["projected"] = (res.twists[..., :3], res.twists[..., 3:])
+            self._cache["conditioning"] = res.conditioning
         return self._cache["projected"]
 
     #: Steps where (smallest / largest pivot of J Jᵀ)² is below this are singular
     #: configurations (σ_min/σ_max of the independent constraint rows below 1e-4).
     SINGULAR_RATIO = 1e-8
 
-    def singular_steps(self) -> np.ndarray | None:
+    def singular_steps(self) -> np.ndarray:
         """Bool per step, shape (M,): configuration singular (rows of J lose rank).
 
         Independent constraint rows at assembly that become (nearly) dependent mark a
-        configuration singularity along the run (the mobility rises there). None for large
-        systems, where the projection runs on the sparse path (not detected).
+        configuration singularity along the run (the mobility rises there): the smallest
+        Cholesky pivot of ``J Jᵀ`` collapses (see
+        :class:`workbench.joint_constraints.ModeProjection`). Small systems re-pivot at every
+        step; large ones (sparse path) keep one elimination order, where
+        the last row of a dependent set gets the vanishing pivot.
         """
         self.projected_twists()
-        cond = self._cache["conditioning"]
-        return None if cond is None else cond < self.SINGULAR_RATIO
+        return self._cache["conditioning"] < self.SINGULAR_RATIO
 
     def mode_axes(self) -> dict[str, screw.ScrewAxis]:
         """Kinematic-mode ISAs at each stored configuration (projected velocity, eq. 3).
@@ -479,8 +483,11 @@ class Trajectory:
     # ----------------------------------------------------------------- validation
     def velocity_residual(self) -> np.ndarray:
         """‖J(q)·twist‖∞ per step over all joint constraints, shape (M,)."""
-        x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-        return np.abs(self._blocks().apply(x)).max(axis=1, initial=0.0)
+        if "velocity_residual" not in self._cache:
+            x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
+            self._cache["velocity_residual"] = np.abs(self._blocks().apply(x)).max(
+                axis=1, initial=0.0)
+        return self._cache["velocity_residual"]
 
     def _blocks(self):
         """Twist Jacobian of all joint constraints along the run (cached)."""
@@ -543,8 +550,8 @@ class Trajectory:
         w_num, v_num, valid = self.numerical_twists(order)
         w_mod, v_mod = self.projected_twists()
         singular = self.singular_steps()
-        n_singular = 0 if singular is None else int(singular.sum())
-        regular = np.ones(self.n_steps, dtype=bool) if singular is None else ~singular
+        n_singular = int(singular.sum())
+        regular = ~singular
         rotating = closed.is_rotation
         w = np.where(rotating, closed.magnitude, 0.0)  # (M, B)
         run_rate = float(w.max(initial=0.0))
