@@ -339,9 +339,17 @@ def _kabsch(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
     return u @ np.diag([1.0, 1.0, d]) @ vt
 
 
-def test_validate_excludes_and_counts_configuration_singularities():
+@pytest.mark.parametrize("path", ["dense", "sparse"])
+def test_validate_excludes_and_counts_configuration_singularities(path, monkeypatch):
     # a parallelogram four-bar posed by its builder through its flat change point (φ = 0,
-    # mobility 2 there): the stored configurations alone must reveal the singular step
+    # mobility 2 there): the stored configurations alone must reveal the singular step, on
+    # the dense path (all rows, re-pivoted per step) and the sparse one (independent rows,
+    # one elimination order)
+    if path == "sparse":
+        from workbench import joint_constraints, trajectory
+
+        monkeypatch.setattr(trajectory, "DENSE_PROJECTION_ROWS", 0)
+        monkeypatch.setattr(joint_constraints, "DENSE_PROJECTION_ROWS", 0)
     params = dict(ground=1.0, crank=0.5, coupler=1.0, rocker=0.5)
     phis = np.linspace(0.3, -0.3, 61)  # passes φ = 0 at index 30
     ref = mechanisms.build("four_bar", crank_angle=0.3, **params)

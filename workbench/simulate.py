@@ -681,15 +681,13 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
 
 def _switch_step(traj: Trajectory, model: ExudynModel) -> int | None:
     """First step where Exudyn's independent rows become ill-conditioned, or None."""
-    from workbench.joint_constraints import DENSE_PROJECTION_ROWS, jacobian_blocks
+    from workbench.joint_constraints import jacobian_blocks, mode_projection
 
-    if not model.released_rows or len(model.kept_rows) > DENSE_PROJECTION_ROWS:
+    if not model.released_rows:
         return None
     blocks = jacobian_blocks(traj.mechanism, traj.positions, traj.rotations, model.kept_rows)
-    from workbench.joint_constraints import project_onto_modes
-
     x = np.zeros((traj.n_steps, len(traj.mechanism.bodies), 6))
-    _, ratio = project_onto_modes(blocks, x, return_conditioning=True)
+    ratio = mode_projection(blocks, x).conditioning
     bad = np.nonzero(ratio < SWITCH_RATIO)[0]
     return int(bad[0]) if bad.size else None
 

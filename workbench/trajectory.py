@@ -60,11 +60,12 @@ class ValidationReport:
     bodies : dict of str to dict
         Per body: ``numerical`` and ``modes``, each a dict with ``twist`` (largest twist
         error ``‖Δω‖ L + ‖Δv‖`` at the centre of mass over the body's peak ``‖ω‖ L + ‖v‖``,
-        L the mechanism size: well conditioned at every step), ``angle`` (largest axis direction
-        angle [rad]), ``distance`` (largest axis distance [m]), ``pitch`` (largest pitch
-        difference [m/rad]), ``compared`` and ``excluded`` (step counts for the axis
-        comparisons) and ``singular`` (steps at configuration singularities, excluded from
-        both).
+        L the mechanism size: well conditioned at every step; a body at rest over the whole
+        run, below ``Trajectory.REST_RTOL`` of the largest peak, over that peak), ``angle``
+        (largest axis direction angle [rad]), ``distance`` (largest axis distance [m]),
+        ``pitch`` (largest pitch difference [m/rad]), ``compared`` and ``excluded`` (step
+        counts for the axis comparisons) and ``singular`` (steps at configuration
+        singularities, excluded from both).
     position_residual : float
         Largest joint position violation over the run [m] (translations).
     rotation_residual : float
@@ -584,6 +585,10 @@ class Trajectory:
                 self.angular_velocities, self.velocities, wo, vo, size
             )
             tpeak = twist_scale.max(axis=0, initial=0.0)  # (B,)
+            # a body at rest over the whole run (e.g. fixed to the ground) is measured
+            # against the run's largest twist, not its own round-off
+            run_peak = float(tpeak.max(initial=0.0))
+            tpeak = np.where(tpeak <= self.REST_RTOL * run_peak, run_peak, tpeak)
             emax = np.where(mask[:, None], err, 0.0).max(axis=0, initial=0.0)
             twist = np.divide(emax, tpeak, out=np.zeros_like(emax), where=tpeak > 0.0)
             results[label] = (twist, angle, dist, dpitch, both.sum(axis=0))
