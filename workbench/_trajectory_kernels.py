@@ -37,6 +37,18 @@ def _so3_log(
     return wx * scale, wy * scale, wz * scale
 
 
+@numba.njit(inline="always", **_NJIT)
+def load_side(
+    rotations: np.ndarray, k: int, b: int, arm0: np.ndarray, rot: np.ndarray, arm: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """rot ← R_b at step k (identity for the ground, b < 0), arm ← rot · arm0."""
+    for r in range(3):
+        for c in range(3):
+            rot[r, c] = rotations[k, b, r, c] if b >= 0 else (1.0 if r == c else 0.0)
+    for r in range(3):
+        arm[r] = rot[r, 0] * arm0[0] + rot[r, 1] * arm0[1] + rot[r, 2] * arm0[2]
+
+
 @numba.njit(**_NJIT)
 def body_points_kernel(
     positions: np.ndarray, rotations: np.ndarray, arms: np.ndarray,
@@ -277,14 +289,10 @@ def joint_residuals_kernel(
         for k in range(m):
             for s in range(2):
                 b = sides[j, s]
-                for r in range(3):
-                    for c in range(3):
-                        rs[s, r, c] = rotations[k, b, r, c] if b >= 0 else (
-                            1.0 if r == c else 0.0)
-                for r in range(3):
-                    base = positions[k, b, r] if b >= 0 else 0.0
-                    ps[s, r] = base + (rs[s, r, 0] * arms[j, s, 0] + rs[s, r, 1] * arms[j, s, 1]
-                                       + rs[s, r, 2] * arms[j, s, 2])
+                load_side(rotations, k, b, arms[j, s], rs[s], ps[s])
+                if b >= 0:
+                    for r in range(3):
+                        ps[s, r] += positions[k, b, r]
             for r in range(3):
                 for c in range(3):
                     fp[r, c] = (rs[0, r, 0] * frames[j, 0, c] + rs[0, r, 1] * frames[j, 1, c]

@@ -36,7 +36,7 @@ from workbench._sparse_projection import analyse, project_sparse
 from workbench._trajectory_kernels import GENERIC as GENERIC_JOINT
 from workbench._trajectory_kernels import HELICAL as HELICAL_JOINT
 from workbench._trajectory_kernels import UNIVERSAL as UNIVERSAL_JOINT
-from workbench._trajectory_kernels import joint_residuals_kernel
+from workbench._trajectory_kernels import joint_residuals_kernel, load_side
 from workbench.errors import WorkbenchError
 from workbench.mechanism import GROUND, Joint, Mechanism
 
@@ -287,15 +287,7 @@ def _blocks_kernel(
     for k in range(m):
         for i in range(nr):
             for side in range(2):
-                b = bodies[i, side]
-                for r in range(3):
-                    for c in range(3):
-                        rot[side, r, c] = rotations[k, b, r, c] if b >= 0 else (
-                            1.0 if r == c else 0.0)
-                for r in range(3):
-                    arm[side, r] = (rot[side, r, 0] * arms0[i, side, 0]
-                                    + rot[side, r, 1] * arms0[i, side, 1]
-                                    + rot[side, r, 2] * arms0[i, side, 2])
+                load_side(rotations, k, bodies[i, side], arms0[i, side], rot[side], arm[side])
             c_ = comp[i]
             if universal[i] and c_ == 5:
                 # x on the parent, y on the child: e = (R_p x) × (R_c y), normalised
@@ -403,6 +395,20 @@ def mode_row_indices(mechanism: Mechanism) -> np.ndarray:
 DENSE_PROJECTION_ROWS = 64
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _row_times(
+    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray, k: int, r: int
+) -> float:  # pragma: no cover - compiled
+    """(J x)_r at step k."""
+    acc = 0.0
+    for side in range(2):
+        b = bodies[r, side]
+        if b >= 0:
+            for c in range(6):
+                acc += coeffs[k, r, side, c] * x[k, b, c]
+    return acc
+
+
 @numba.njit(cache=True, nogil=True)
 def _apply_blocks(
     bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray
@@ -412,13 +418,7 @@ def _apply_blocks(
     out = np.zeros((m, nr))
     for k in range(m):
         for r in range(nr):
-            acc = 0.0
-            for side in range(2):
-                b = bodies[r, side]
-                if b >= 0:
-                    for c in range(6):
-                        acc += coeffs[k, r, side, c] * x[k, b, c]
-            out[k, r] = acc
+            out[k, r] = _row_times(bodies, coeffs, x, k, r)
     return out
 
 
@@ -466,12 +466,7 @@ def _project_small(
     for k in range(m):
         top = 0.0
         for r in range(nr):
-            acc = 0.0
-            for side in range(2):
-                b = bodies[r, side]
-                if b >= 0:
-                    for c in range(6):
-                        acc += coeffs[k, r, side, c] * x[k, b, c]
+            acc = _row_times(bodies, coeffs, x, k, r)
             rhs[r] = acc
             top = max(top, abs(acc))
             for q in range(r + 1):
@@ -483,35 +478,54 @@ def _project_small(
             for c in range(6):
                 acc += coeffs[k, r, s1, c] * coeffs[k, q, s2, c]
             a[r, q] += acc
-        # left-looking pivoted Cholesky, r_use steps: L (nr x r_use) with rows in original
-        # order, so every inner product runs over a contiguous row (vectorised: fastmath
-        # reassociation); only the lower triangle of a is used
-        for r in range(nr):
-            perm[r] = r
-            diag[r] = a[r, r]
         lo = np.inf
         hi = 0.0
-        for j in range(r_use):
-            best = j
-            for t in range(j + 1, nr):
-                if diag[perm[t]] > diag[perm[best]]:
-                    best = t
-            perm[j], perm[best] = perm[best], perm[j]
-            p = perm[j]
-            d = np.sqrt(max(diag[p], 1e-300))
-            lo = min(lo, d)
-            hi = max(hi, d)
-            inv_d = 1.0 / d
-            # column j of L in pivoted order: only the rows not pivoted yet (the others
-            # are zero there)
-            for t in range(j, nr):
-                r = perm[t]
-                acc = a[r, p] if r >= p else a[p, r]
+        if r_use == nr:
+            # independent rows: plain left-looking Cholesky (no pivot search), rows of L
+            # contiguous so the inner products vectorise (fastmath reassociation)
+            for j in range(nr):
+                perm[j] = j
+                acc = a[j, j]
                 for q in range(j):
-                    acc -= lmat[r, q] * lmat[p, q]
-                lmat[r, j] = acc * inv_d
-            for t in range(j + 1, nr):
-                diag[perm[t]] -= lmat[perm[t], j] ** 2
+                    acc -= lmat[j, q] * lmat[j, q]
+                d = np.sqrt(max(acc, 1e-300))
+                lo = min(lo, d)
+                hi = max(hi, d)
+                lmat[j, j] = d
+                inv_d = 1.0 / d
+                for t in range(j + 1, nr):
+                    acc = a[t, j]
+                    for q in range(j):
+                        acc -= lmat[t, q] * lmat[j, q]
+                    lmat[t, j] = acc * inv_d
+        else:
+            # left-looking pivoted Cholesky, r_use steps: L (nr x r_use) with rows in original
+            # order, so every inner product runs over a contiguous row (vectorised: fastmath
+            # reassociation); only the lower triangle of a is used
+            for r in range(nr):
+                perm[r] = r
+                diag[r] = a[r, r]
+            for j in range(r_use):
+                best = j
+                for t in range(j + 1, nr):
+                    if diag[perm[t]] > diag[perm[best]]:
+                        best = t
+                perm[j], perm[best] = perm[best], perm[j]
+                p = perm[j]
+                d = np.sqrt(max(diag[p], 1e-300))
+                lo = min(lo, d)
+                hi = max(hi, d)
+                inv_d = 1.0 / d
+                # column j of L in pivoted order: only the rows not pivoted yet (the others
+                # are zero there)
+                for t in range(j, nr):
+                    r = perm[t]
+                    acc = a[r, p] if r >= p else a[p, r]
+                    for q in range(j):
+                        acc -= lmat[r, q] * lmat[p, q]
+                    lmat[r, j] = acc * inv_d
+                for t in range(j + 1, nr):
+                    diag[perm[t]] -= lmat[perm[t], j] ** 2
         ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
         # solve (L_S L_Sᵀ) λ_S = (J x)_S on the selected rows S = perm[:r_use]
         for j in range(r_use):
