@@ -1,0 +1,691 @@
+"""Per-step sparse Cholesky projection onto the null space of body-twist constraints.
+
+The constraint Jacobian of :class:`workbench.joint_constraints.JacobianBlocks` couples a
+row only to the (at most two) bodies of its joint, so ``A = J Jᵀ`` is sparse:
+``A[r, q] ≠ 0`` iff rows r and q share a moving body. This pattern depends on ``bodies``
+only, not on the configuration, so everything symbolic is done **once** by
+:func:`analyse`:
+
+1. a fill-reducing elimination order of the rows (minimum degree by default);
+2. the elimination tree and the column patterns of the Cholesky factor L (CSC, sorted row
+   indices, diagonal first), plus the row patterns of L with the storage slot of every
+   entry (what the up-looking factorisation walks);
+3. for every product ``coeffs[r, s1] · coeffs[q, s2]`` contributing to the lower triangle
+   of A (rows r, q sharing the body on sides s1, s2) the flat offsets of both coefficient
+   blocks and the slot of L's storage it is added into, so the numeric phase assembles A
+   by a plain scatter, without searching.
+
+:func:`project_sparse` then runs one compiled loop over the M steps: assemble A's values
+into a single reused buffer of L's values, factorise it (up-looking sparse Cholesky with a
+dense work vector), solve ``L Lᵀ λ = J x`` and return ``x − Jᵀ λ``.
+
+Regularisation (as the block-diagonal SuperLU solve this replaces did): a Tikhonov term
+``μ = PIVOT_FLOOR · max_r A[r, r]`` of the step (``PIVOT_FLOOR = 1e-15``) is added to the
+diagonal, and every pivot is floored at μ, ``d_j = sqrt(max(a_j, μ))`` (a_j: the Schur
+complement of A + μ I, which is >= μ in exact arithmetic, so the floor only absorbs
+rounding). At a configuration where rows become dependent the last row of the dependent set
+(in elimination order) has a Schur complement ~μ, so ``ratio = (min d / max d)²`` falls to
+~1e-15; λ stays bounded (~|J x| / μ along the dependency, which ``Jᵀ λ`` cancels) and the
+result is close to the projection onto the null space of the remaining rows. The floor
+alone (no μ on the diagonal) is not enough: on the (unphysical) randomly rotated
+rotating-squares lattices, cond(J Jᵀ) reaches 1e17–1e20 with pivots that do not reveal it,
+and an unshifted solve returned twists of size 1e20.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from workbench.errors import WorkbenchError
+
+__all__ = ["PIVOT_FLOOR", "SparsePattern", "analyse", "project_sparse", "independent_rows"]
+
+#: Relative Tikhonov term and floor of the Cholesky pivots (times the step's max diag J Jᵀ).
+PIVOT_FLOOR = 1e-15
+
+_ORDERINGS = ("mmd", "rcm", "natural")
+
+
+@dataclass(frozen=True)
+class SparsePattern:
+    """Symbolic analysis of ``A = J Jᵀ`` for one ``bodies`` array (see :func:`analyse`).
+
+    Row indices in ``l_rowidx`` / ``row_col`` and the etree count in elimination order
+    (position ``i`` is original row ``perm[i]``).
+
+    Attributes
+    ----------
+    bodies : ndarray of int64, shape (R, 2)
+        The two bodies of each row (−1: the ground, no columns).
+    n_bodies : int
+        ``bodies.max() + 1``: the twists must have at least this many bodies.
+    ordering : str
+        How ``perm`` was chosen ("mmd", "rcm", "natural" or "given").
+    perm : ndarray of int64, shape (R,)
+        Elimination order: original row eliminated at position i.
+    iperm : ndarray of int64, shape (R,)
+        Inverse of ``perm``: position of original row r.
+    parent : ndarray of int64, shape (R,)
+        Elimination tree of A (positions; −1 at a root).
+    a_colptr : ndarray of int64, shape (R + 1,)
+        Column pointers of A's permuted upper triangle (CSC; the same entries as the lower
+        triangle by rows).
+    a_rowidx : ndarray of int64, shape (nnz(triu A),)
+        Sorted row positions of A's permuted upper triangle, diagonal included.
+    l_colptr : ndarray of int64, shape (R + 1,)
+        Column pointers of L (CSC).
+    l_rowidx : ndarray of int64, shape (nnz(L),)
+        Row positions of L per column, sorted, the diagonal first.
+    row_ptr : ndarray of int64, shape (R + 1,)
+        Pointers into ``row_col`` / ``row_slot``: the strictly lower row patterns of L.
+    row_col : ndarray of int64, shape (nnz(L) − R,)
+        Column positions j < k of the entries of row k of L, ascending.
+    row_slot : ndarray of int64, shape (nnz(L) − R,)
+        Slot in L's value storage of the entry (k, ``row_col``).
+    terms : ndarray of int64, shape (T, 3)
+        Per product contributing to A's lower triangle: flat offsets into one step's
+        ``coeffs`` (R·2·6 values) of the two 6-vectors, and the slot of L it is added into.
+    """
+
+    bodies: np.ndarray
+    n_bodies: int
+    ordering: str
+    perm: np.ndarray
+    iperm: np.ndarray
+    parent: np.ndarray
+    a_colptr: np.ndarray
+    a_rowidx: np.ndarray
+    l_colptr: np.ndarray
+    l_rowidx: np.ndarray
+    row_ptr: np.ndarray
+    row_col: np.ndarray
+    row_slot: np.ndarray
+    terms: np.ndarray
+
+    @property
+    def n_rows(self) -> int:
+        """Number of constraint rows R."""
+        return int(self.perm.shape[0])
+
+    @property
+    def nnz_a(self) -> int:
+        """Stored entries of the lower triangle of A (diagonal included)."""
+        return int(self.a_rowidx.shape[0])
+
+    @property
+    def nnz_l(self) -> int:
+        """Stored entries of the Cholesky factor L (diagonal included)."""
+        return int(self.l_rowidx.shape[0])
+
+
+# --------------------------------------------------------------------------- symbolic
+
+
+@numba.njit(cache=True, nogil=True)
+def _incidence(
+    bodies: np.ndarray, n_bodies: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Rows touching each body: CSR (ptr (B+1,), row, side), rows ascending per body."""
+    nr = bodies.shape[0]
+    ptr = np.zeros(n_bodies + 1, dtype=np.int64)
+    for r in range(nr):
+        for s in range(2):
+            b = bodies[r, s]
+            if b >= 0:
+                ptr[b + 1] += 1
+    for b in range(n_bodies):
+        ptr[b + 1] += ptr[b]
+    nxt = ptr[:-1].copy()
+    row = np.empty(ptr[n_bodies], dtype=np.int64)
+    side = np.empty(ptr[n_bodies], dtype=np.int64)
+    for r in range(nr):
+        for s in range(2):
+            b = bodies[r, s]
+            if b >= 0:
+                row[nxt[b]] = r
+                side[nxt[b]] = s
+                nxt[b] += 1
+    return ptr, row, side
+
+
+@numba.njit(cache=True, nogil=True)
+def _pattern(
+    bodies: np.ndarray, perm: np.ndarray, iperm: np.ndarray, inc_ptr: np.ndarray,
+    inc_row: np.ndarray, upper: bool,
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """Pattern of A in positions ``iperm``: CSC, sorted; upper triangle or full.
+
+    Column k holds the positions i (i <= k if ``upper``) of the rows sharing a body with
+    row ``perm[k]``, and always the diagonal.
+    """
+    n = perm.shape[0]
+    mark = np.full(n, -1, dtype=np.int64)
+    ptr = np.zeros(n + 1, dtype=np.int64)
+    for sweep in range(2):
+        if sweep == 1:
+            for k in range(n):
+                ptr[k + 1] += ptr[k]
+            idx = np.empty(ptr[n], dtype=np.int64)
+            mark[:] = -1
+        for k in range(n):
+            r = perm[k]
+            mark[k] = k
+            c = ptr[k] if sweep == 1 else 0
+            if sweep == 1:
+                idx[c] = k
+            c += 1
+            for s in range(2):
+                b = bodies[r, s]
+                if b < 0:
+                    continue
+                for p in range(inc_ptr[b], inc_ptr[b + 1]):
+                    i = iperm[inc_row[p]]
+                    if (i < k or not upper) and mark[i] != k:
+                        mark[i] = k
+                        if sweep == 1:
+                            idx[c] = i
+                        c += 1
+            if sweep == 0:
+                ptr[k + 1] = c
+            else:
+                idx[ptr[k]:c] = np.sort(idx[ptr[k]:c])
+    return ptr, idx
+
+
+@numba.njit(cache=True, nogil=True)
+def _etree(a_colptr: np.ndarray, a_rowidx: np.ndarray) -> np.ndarray:  # pragma: no cover
+    """Elimination tree from the upper triangle (Liu's algorithm, path compression)."""
+    n = a_colptr.shape[0] - 1
+    parent = np.full(n, -1, dtype=np.int64)
+    ancestor = np.full(n, -1, dtype=np.int64)
+    for k in range(n):
+        for p in range(a_colptr[k], a_colptr[k + 1]):
+            i = a_rowidx[p]
+            while i != -1 and i < k:
+                inext = ancestor[i]
+                ancestor[i] = k
+                if inext == -1:
+                    parent[i] = k
+                i = inext
+    return parent
+
+
+@numba.njit(cache=True, nogil=True)
+def _factor_pattern(
+    a_colptr: np.ndarray, a_rowidx: np.ndarray, parent: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+    """Patterns of L by columns (CSC) and by rows (with slots), from the row subtrees.
+
+    Row k of L is the set of nodes reached walking up the elimination tree from each
+    i < k with A[i, k] ≠ 0 until k; rows are visited in increasing k, so appending k to
+    the columns gives sorted columns.
+    """
+    n = a_colptr.shape[0] - 1
+    flag = np.full(n, -1, dtype=np.int64)
+    rowcnt = np.zeros(n, dtype=np.int64)
+    colcnt = np.zeros(n, dtype=np.int64)
+    for k in range(n):
+        flag[k] = k
+        for p in range(a_colptr[k], a_colptr[k + 1]):
+            i = a_rowidx[p]
+            while flag[i] != k:
+                flag[i] = k
+                rowcnt[k] += 1
+                colcnt[i] += 1
+                i = parent[i]
+    l_colptr = np.zeros(n + 1, dtype=np.int64)
+    row_ptr = np.zeros(n + 1, dtype=np.int64)
+    for j in range(n):
+        l_colptr[j + 1] = l_colptr[j] + 1 + colcnt[j]
+        row_ptr[j + 1] = row_ptr[j] + rowcnt[j]
+    l_rowidx = np.empty(l_colptr[n], dtype=np.int64)
+    nxt = np.empty(n, dtype=np.int64)
+    for j in range(n):
+        l_rowidx[l_colptr[j]] = j
+        nxt[j] = l_colptr[j] + 1
+    row_col = np.empty(row_ptr[n], dtype=np.int64)
+    row_slot = np.empty(row_ptr[n], dtype=np.int64)
+    flag[:] = -1
+    for k in range(n):
+        flag[k] = k
+        c = row_ptr[k]
+        for p in range(a_colptr[k], a_colptr[k + 1]):
+            i = a_rowidx[p]
+            while flag[i] != k:
+                flag[i] = k
+                row_col[c] = i
+                c += 1
+                i = parent[i]
+        start = row_ptr[k]
+        row_col[start:c] = np.sort(row_col[start:c])
+        for q in range(start, c):
+            j = row_col[q]
+            l_rowidx[nxt[j]] = k
+            row_slot[q] = nxt[j]
+            nxt[j] += 1
+    return l_colptr, l_rowidx, row_ptr, row_col, row_slot
+
+
+@numba.njit(cache=True, nogil=True)
+def _terms(
+    iperm: np.ndarray, inc_ptr: np.ndarray, inc_row: np.ndarray, inc_side: np.ndarray,
+    l_colptr: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray, row_slot: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """(T, 3): coefficient offsets of both factors and L slot of each product of A.
+
+    For every body, every ordered pair of its incidences (r, s1), (q, s2) with r placed
+    after q (an entry of the strict lower triangle) or r = q (the diagonal: all ordered
+    pairs, so a row touching one body on both sides gets its cross terms twice).
+    """
+    n_bodies = inc_ptr.shape[0] - 1
+    count = 0
+    for b in range(n_bodies):
+        for p1 in range(inc_ptr[b], inc_ptr[b + 1]):
+            i = iperm[inc_row[p1]]
+            for p2 in range(inc_ptr[b], inc_ptr[b + 1]):
+                j = iperm[inc_row[p2]]
+                if i > j or i == j:
+                    count += 1
+    terms = np.empty((count, 3), dtype=np.int64)
+    t = 0
+    for b in range(n_bodies):
+        for p1 in range(inc_ptr[b], inc_ptr[b + 1]):
+            r = inc_row[p1]
+            i = iperm[r]
+            for p2 in range(inc_ptr[b], inc_ptr[b + 1]):
+                q = inc_row[p2]
+                j = iperm[q]
+                if i < j:
+                    continue
+                terms[t, 0] = (2 * r + inc_side[p1]) * 6
+                terms[t, 1] = (2 * q + inc_side[p2]) * 6
+                if i == j:
+                    terms[t, 2] = l_colptr[i]
+                else:  # binary search of column j in row i of L
+                    lo = row_ptr[i]
+                    hi = row_ptr[i + 1] - 1
+                    while lo < hi:
+                        mid = (lo + hi) // 2
+                        if row_col[mid] < j:
+                            lo = mid + 1
+                        else:
+                            hi = mid
+                    terms[t, 2] = row_slot[lo]
+                t += 1
+    return terms
+
+
+def _as_bodies(bodies: np.ndarray) -> np.ndarray:
+    """Validated copy of ``bodies`` as int64 (R, 2)."""
+    arr = np.asarray(bodies)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise WorkbenchError(f"bodies must have shape (R, 2), got {arr.shape}")
+    if arr.size and not np.issubdtype(arr.dtype, np.integer):
+        raise WorkbenchError(f"bodies must be integers, got dtype {arr.dtype}")
+    arr = arr.astype(np.int64)
+    if arr.size and arr.min() < -1:
+        raise WorkbenchError(f"bodies must be >= -1 (-1: ground), got {arr.min()}")
+    return np.ascontiguousarray(arr)
+
+
+def _ordering(
+    bodies: np.ndarray, n_bodies: int, inc_ptr: np.ndarray, inc_row: np.ndarray,
+    method: str,
+) -> np.ndarray:
+    """Elimination order (R,) of the rows by ``method`` on the full pattern of A."""
+    import scipy.sparse as sp
+
+    n = bodies.shape[0]
+    ident = np.arange(n, dtype=np.int64)
+    if method == "natural" or n <= 2:
+        return ident
+    ptr, idx = _pattern(bodies, ident, ident, inc_ptr, inc_row, False)
+    if method == "rcm":
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        pat = sp.csr_matrix((np.ones(idx.shape[0]), idx, ptr), shape=(n, n))
+        return reverse_cuthill_mckee(pat, symmetric_mode=True).astype(np.int64)
+    # "mmd": SuperLU's multiple minimum degree on the pattern, read off its column order.
+    # Values make the matrix strictly diagonally dominant, so diagonal pivots are kept
+    # (perm_r = perm_c) and the numeric factorisation, which we discard, cannot fail.
+    import scipy.sparse.linalg as spla
+
+    deg = np.diff(ptr).astype(float)
+    data = np.full(idx.shape[0], -1.0)
+    data[idx == np.repeat(ident, np.diff(ptr))] = 0.0
+    pat = sp.csc_matrix((data, idx, ptr), shape=(n, n)) + sp.diags(deg + 1.0, format="csc")
+    lu = spla.splu(
+        pat.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+        options={"SymmetricMode": True},
+    )
+    return np.argsort(lu.perm_c).astype(np.int64)
+
+
+def analyse(bodies: np.ndarray, *, ordering: str | np.ndarray = "mmd") -> SparsePattern:
+    """Symbolic analysis of ``J Jᵀ`` for the rows' bodies, done once for all steps.
+
+    Parameters
+    ----------
+    bodies : ndarray of int, shape (R, 2)
+        The two bodies of each row (:attr:`JacobianBlocks.bodies`), −1 for the ground.
+    ordering : {"mmd", "rcm", "natural"} or ndarray of int, shape (R,), default "mmd"
+        Fill-reducing elimination order: multiple minimum degree (SuperLU's, on the
+        symmetric pattern), reverse Cuthill–McKee, the rows' own order, or an explicit
+        permutation (original row eliminated at each position).
+
+    Returns
+    -------
+    pattern : SparsePattern
+
+    Raises
+    ------
+    WorkbenchError
+        If ``bodies`` is not an (R, 2) integer array with entries >= −1, or ``ordering``
+        is neither a known name nor a permutation of the R rows.
+
+    Notes
+    -----
+    Fill nnz(L) (nnz of A's lower triangle) for mmd / rcm / natural: open 50-link chain,
+    R = 250: no fill with any of them (1975); independent rows of the rotating-squares
+    lattice 10 x 10, R = 599: 12012 / 27096 / 33848 (6295); 30 x 30, R = 5399: 152359 /
+    677756 / 949508 (56255). Hence minimum degree by default. A row-group (joint)
+    compressed minimum degree was tried too and fills more (784k vs 649k on a 30 x 30
+    lattice with all rows). Cost: R = 2·10⁵ rows take ~0.7 s (chain) to ~4 s (lattice,
+    nnz(L) = 2.3·10⁷), mostly SuperLU's ordering and throw-away factorisation; the
+    symbolic part itself is O(nnz(L)) compiled code.
+    """
+    arr = _as_bodies(bodies)
+    n = arr.shape[0]
+    n_bodies = int(arr.max(initial=-1)) + 1
+    inc_ptr, inc_row, inc_side = _incidence(arr, n_bodies)
+    if isinstance(ordering, str):
+        if ordering not in _ORDERINGS:
+            raise WorkbenchError(f"ordering must be one of {_ORDERINGS} or a permutation, "
+                                 f"got {ordering!r}")
+        name = ordering
+        perm = _ordering(arr, n_bodies, inc_ptr, inc_row, ordering)
+    else:
+        perm = np.asarray(ordering)
+        if (perm.shape != (n,) or not np.issubdtype(perm.dtype, np.integer)
+                or not np.array_equal(np.sort(perm), np.arange(n))):
+            raise WorkbenchError(f"ordering must be a permutation of the {n} rows")
+        name = "given"
+        perm = perm.astype(np.int64)
+    perm = np.ascontiguousarray(perm)
+    iperm = np.empty(n, dtype=np.int64)
+    iperm[perm] = np.arange(n, dtype=np.int64)
+    a_colptr, a_rowidx = _pattern(arr, perm, iperm, inc_ptr, inc_row, True)
+    parent = _etree(a_colptr, a_rowidx)
+    l_colptr, l_rowidx, row_ptr, row_col, row_slot = _factor_pattern(
+        a_colptr, a_rowidx, parent)
+    terms = _terms(iperm, inc_ptr, inc_row, inc_side, l_colptr, row_ptr, row_col, row_slot)
+    return SparsePattern(
+        bodies=arr, n_bodies=n_bodies, ordering=name, perm=perm, iperm=iperm, parent=parent,
+        a_colptr=a_colptr, a_rowidx=a_rowidx, l_colptr=l_colptr, l_rowidx=l_rowidx,
+        row_ptr=row_ptr, row_col=row_col, row_slot=row_slot, terms=terms,
+    )
+
+
+# --------------------------------------------------------------------------- numeric
+
+
+@numba.njit(cache=True, nogil=True)
+def _assemble(terms: np.ndarray, cf: np.ndarray, lx: np.ndarray) -> None:  # pragma: no cover
+    """Scatter the lower triangle of A = J Jᵀ of one step into L's value storage."""
+    lx[:] = 0.0
+    for t in range(terms.shape[0]):
+        o1 = terms[t, 0]
+        o2 = terms[t, 1]
+        lx[terms[t, 2]] += (cf[o1] * cf[o2] + cf[o1 + 1] * cf[o2 + 1]
+                            + cf[o1 + 2] * cf[o2 + 2] + cf[o1 + 3] * cf[o2 + 3]
+                            + cf[o1 + 4] * cf[o2 + 4] + cf[o1 + 5] * cf[o2 + 5])
+
+
+@numba.njit(cache=True, nogil=True)
+def _cholesky(
+    l_colptr: np.ndarray, l_rowidx: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray,
+    row_slot: np.ndarray, lx: np.ndarray, dinv: np.ndarray, w: np.ndarray, tikhonov: float,
+    drop_rtol2: float, dropped: np.ndarray,
+) -> tuple[float, float]:  # pragma: no cover - compiled
+    """In-place up-looking Cholesky of ``A + μ I`` (A assembled in ``lx``).
+
+    Row k: w = A[k, :k] (dense work vector on row k's pattern); for j ascending in the
+    pattern, L[k, j] = w[j] / L[j, j] and w[i] −= L[i, j] L[k, j] for j < i < k; then
+    the pivot ``d_k = A[k, k] + μ − Σ_j L[k, j]²`` and ``L[k, k] = sqrt(max(d_k, μ))``,
+    with ``μ = tikhonov · max_r A[r, r]`` (at least 1e-300): the exact pivots of A + μ I
+    are >= μ, so the floor only absorbs rounding. ``dinv`` receives ``1 / L[k, k]``.
+    With ``drop_rtol2 > 0`` (row selection) row k is instead dropped when
+    ``d_k <= drop_rtol2 · (A[k, k] + μ)``: ``dropped[k]``, column k of L zero,
+    ``dinv[k] = 0``. Returns (min, max) of the pivots ``d_k`` used.
+    """
+    n = l_colptr.shape[0] - 1
+    scale = 0.0
+    for k in range(n):
+        scale = max(scale, lx[l_colptr[k]])
+    mu = tikhonov * scale
+    floor = max(mu, 1e-300)
+    lo = np.inf
+    hi = 0.0
+    for k in range(n):
+        for p in range(row_ptr[k], row_ptr[k + 1]):
+            w[row_col[p]] = lx[row_slot[p]]
+        akk = lx[l_colptr[k]] + mu
+        d = akk
+        for p in range(row_ptr[k], row_ptr[k + 1]):
+            j = row_col[p]
+            lkj = w[j] * dinv[j]  # 0 for a dropped column j
+            end = row_slot[p]
+            for q in range(l_colptr[j] + 1, end):
+                w[l_rowidx[q]] -= lx[q] * lkj
+            lx[end] = lkj
+            d -= lkj * lkj
+        if drop_rtol2 > 0.0 and not d > drop_rtol2 * akk:  # NaN: dropped too
+            dropped[k] = True
+            lx[l_colptr[k]] = 1.0
+            dinv[k] = 0.0
+            continue
+        if not d > floor:  # NaN: floored too
+            d = floor
+        lo = min(lo, d)
+        hi = max(hi, d)
+        lx[l_colptr[k]] = np.sqrt(d)
+        dinv[k] = 1.0 / lx[l_colptr[k]]
+    return lo, hi
+
+
+@numba.njit(cache=True, nogil=True)
+def _project_kernel(
+    bodies: np.ndarray, perm: np.ndarray, l_colptr: np.ndarray, l_rowidx: np.ndarray,
+    row_ptr: np.ndarray, row_col: np.ndarray, row_slot: np.ndarray, terms: np.ndarray,
+    coeffs: np.ndarray, x: np.ndarray, tikhonov: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """All M steps: factorise, solve L Lᵀ λ = J x, x − Jᵀ λ; ratio and max |J x| per step."""
+    m = coeffs.shape[0]
+    n = perm.shape[0]
+    flat = coeffs.reshape(m, n * 12)
+    out = x.copy()
+    ratio = np.ones(m)
+    jx_max = np.zeros(m)
+    lx = np.empty(l_rowidx.shape[0])
+    dinv = np.empty(n)
+    w = np.zeros(n)
+    y = np.empty(n)
+    dropped = np.zeros(n, dtype=np.bool_)  # stays False: no row dropping here
+    for k in range(m):
+        cf = flat[k]
+        _assemble(terms, cf, lx)
+        lo, hi = _cholesky(l_colptr, l_rowidx, row_ptr, row_col, row_slot, lx, dinv, w,
+                           tikhonov, 0.0, dropped)
+        ratio[k] = lo / hi
+        # y = (J x) in elimination order
+        big = 0.0
+        for i in range(n):
+            r = perm[i]
+            acc = 0.0
+            for s in range(2):
+                b = bodies[r, s]
+                if b >= 0:
+                    o = (2 * r + s) * 6
+                    for c in range(6):
+                        acc += cf[o + c] * x[k, b, c]
+            y[i] = acc
+            big = max(big, abs(acc))
+        jx_max[k] = big
+        # L z = y, then Lᵀ λ = z (in place)
+        for j in range(n):
+            yj = y[j] * dinv[j]
+            y[j] = yj
+            for q in range(l_colptr[j] + 1, l_colptr[j + 1]):
+                y[l_rowidx[q]] -= lx[q] * yj
+        for j in range(n - 1, -1, -1):
+            acc = y[j]
+            for q in range(l_colptr[j] + 1, l_colptr[j + 1]):
+                acc -= lx[q] * y[l_rowidx[q]]
+            y[j] = acc * dinv[j]
+        # x − Jᵀ λ
+        for i in range(n):
+            r = perm[i]
+            lam = y[i]
+            for s in range(2):
+                b = bodies[r, s]
+                if b >= 0:
+                    o = (2 * r + s) * 6
+                    for c in range(6):
+                        out[k, b, c] -= cf[o + c] * lam
+    return out, ratio, jx_max
+
+
+@numba.njit(cache=True, nogil=True)
+def _independent_kernel(
+    l_colptr: np.ndarray, l_rowidx: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray,
+    row_slot: np.ndarray, terms: np.ndarray, cf: np.ndarray, rtol2: float,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Dropped flags (R,) in elimination order of a one-step greedy Cholesky."""
+    n = l_colptr.shape[0] - 1
+    lx = np.empty(l_rowidx.shape[0])
+    dinv = np.empty(n)
+    w = np.zeros(n)
+    dropped = np.zeros(n, dtype=np.bool_)
+    _assemble(terms, cf, lx)
+    _cholesky(l_colptr, l_rowidx, row_ptr, row_col, row_slot, lx, dinv, w, 0.0, rtol2,
+              dropped)
+    return dropped
+
+
+def _check_coeffs(pattern: SparsePattern, coeffs: np.ndarray, ndim: int) -> np.ndarray:
+    """``coeffs`` as C-contiguous float64, shape checked against the pattern."""
+    cf = np.asarray(coeffs)
+    want = "(M, R, 2, 6)" if ndim == 4 else "(R, 2, 6)"
+    if cf.ndim != ndim or cf.shape[-3:] != (pattern.n_rows, 2, 6):
+        raise WorkbenchError(
+            f"coeffs must have shape {want} with R = {pattern.n_rows}, got {cf.shape}")
+    return np.ascontiguousarray(cf, dtype=np.float64)
+
+
+def project_sparse(
+    pattern: SparsePattern, coeffs: np.ndarray, x: np.ndarray, *,
+    tikhonov: float = PIVOT_FLOOR,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-step projection ``x − Jᵀ (J Jᵀ)⁻¹ J x`` with a sparse Cholesky factorisation.
+
+    Parameters
+    ----------
+    pattern : SparsePattern
+        From :func:`analyse` of the blocks' ``bodies``.
+    coeffs : ndarray, shape (M, R, 2, 6)
+        :attr:`JacobianBlocks.coeffs`: the rows, independent at least at most steps.
+    x : ndarray, shape (M, B, 6)
+        Twists ``[ω, v]`` per body (B >= ``pattern.n_bodies``).
+    tikhonov : float, default PIVOT_FLOOR
+        Relative Tikhonov term: ``tikhonov · max_r A[r, r]`` is added to the diagonal of
+        ``A = J Jᵀ`` of each step and floors the pivots (see the module docstring); 0 for
+        a plain Cholesky solve (pivots floored at 1e-300 only).
+
+    Returns
+    -------
+    projected : ndarray, shape (M, B, 6)
+        The twists projected onto the null space of the rows, per step.
+    ratio : ndarray, shape (M,)
+        ``(smallest / largest Cholesky pivot)²`` per step: ~``tikhonov`` (1e-15) where
+        rows become dependent, 1 when there are no rows. It bounds ``1 / cond(J Jᵀ)``
+        from above only: with a fixed elimination order it can stay far above it.
+    jx_max : ndarray, shape (M,)
+        ``max_r |(J x)_r|`` per step (0 when there are no rows): the constraint residual
+        of the input.
+
+    Raises
+    ------
+    WorkbenchError
+        If ``coeffs`` or ``x`` do not have the shapes above, or ``tikhonov`` < 0.
+
+    Notes
+    -----
+    Accuracy is that of the normal equations: about ``eps · cond(J Jᵀ)`` relative, plus
+    ``tikhonov · cond(J Jᵀ)`` from the regularisation (both ~1e-15 · cond).
+    """
+    cf = _check_coeffs(pattern, coeffs, 4)
+    xs = np.asarray(x)
+    if xs.ndim != 3 or xs.shape[2] != 6 or xs.shape[0] != cf.shape[0]:
+        raise WorkbenchError(
+            f"x must have shape (M, B, 6) with M = {cf.shape[0]} (from coeffs), got "
+            f"{xs.shape}")
+    if xs.shape[1] < pattern.n_bodies:
+        raise WorkbenchError(
+            f"x has {xs.shape[1]} bodies but the pattern refers to body "
+            f"{pattern.n_bodies - 1}")
+    if not tikhonov >= 0.0:
+        raise WorkbenchError(f"tikhonov must be >= 0, got {tikhonov!r}")
+    xs = np.ascontiguousarray(xs, dtype=np.float64)
+    m = xs.shape[0]
+    if pattern.n_rows == 0:
+        return xs.copy(), np.ones(m), np.zeros(m)
+    return _project_kernel(
+        pattern.bodies, pattern.perm, pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr,
+        pattern.row_col, pattern.row_slot, pattern.terms, cf, xs, float(tikhonov),
+    )
+
+
+def independent_rows(
+    pattern: SparsePattern, coeffs: np.ndarray, *, rtol: float = 1e-4
+) -> np.ndarray:
+    """A maximal set of independent rows of one configuration, greedy in elimination order.
+
+    A row is kept when its component orthogonal to the rows kept before it (in
+    ``pattern.perm`` order) is above ``rtol`` times its norm, i.e. when its Schur
+    complement in ``J Jᵀ`` exceeds ``rtol² · A[r, r]``. With ``ordering="natural"`` this is
+    the rule of :func:`workbench.joint_constraints.independent_rows` (earlier rows win) at
+    sparse cost, but less sharp: the Schur complements come from the normal equations,
+    with errors of ~``eps · A[r, r]`` times the growth, so a row whose residual is below
+    ~1e-6 of its norm cannot be told from a dependent one (the rotating-squares lattices
+    need ``rtol >= 1e-5`` (10 x 10) and ``1e-4`` (30 x 30) to find the exact rank).
+
+    Parameters
+    ----------
+    pattern : SparsePattern
+    coeffs : ndarray, shape (R, 2, 6)
+        One step of :attr:`JacobianBlocks.coeffs`.
+    rtol : float, default 1e-4
+
+    Returns
+    -------
+    keep : ndarray of int64, shape (K,)
+        Original indices of the kept rows, ascending.
+
+    Raises
+    ------
+    WorkbenchError
+        If ``coeffs`` does not have the shape above or ``rtol`` is not in (0, 1).
+    """
+    cf = _check_coeffs(pattern, coeffs, 3)
+    if not 0.0 < rtol < 1.0:
+        raise WorkbenchError(f"rtol must be in (0, 1), got {rtol!r}")
+    if pattern.n_rows == 0:
+        return np.zeros(0, dtype=np.int64)
+    dropped = _independent_kernel(
+        pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr, pattern.row_col,
+        pattern.row_slot, pattern.terms, cf.reshape(-1), float(rtol) ** 2,
+    )
+    return np.sort(pattern.perm[~dropped])
