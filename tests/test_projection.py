@@ -12,15 +12,10 @@ import numpy as np
 import pytest
 
 import mechanisms
-from workbench import joint_constraints, trajectory
+from workbench import projection, trajectory
 from workbench.errors import WorkbenchError
-from workbench.joint_constraints import (
-    DENSE_PROJECTION_ROWS,
-    constraint_rows,
-    jacobian_blocks,
-    mode_projection,
-    mode_row_indices,
-)
+from workbench.joint_constraints import constraint_rows, jacobian_blocks, mode_row_indices
+from workbench.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.simulate import simulate
 from workbench.trajectory import Trajectory
 
@@ -81,7 +76,7 @@ def test_dense_and_sparse_paths_agree(monkeypatch):
     dense = traj.validate()
     w_d, v_d = traj.projected_twists()
     monkeypatch.setattr(trajectory, "DENSE_PROJECTION_ROWS", 0)
-    monkeypatch.setattr(joint_constraints, "DENSE_PROJECTION_ROWS", 0)
+    monkeypatch.setattr(projection, "DENSE_PROJECTION_ROWS", 0)
     fresh = Trajectory(mech, time=traj.time, positions=traj.positions,
                        rotations=traj.rotations, velocities=traj.velocities,
                        angular_velocities=traj.angular_velocities, metadata=traj.metadata)

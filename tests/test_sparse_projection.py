@@ -31,8 +31,8 @@ from workbench.joint_constraints import (
     constraint_rows,
     jacobian_blocks,
     mode_row_indices,
-    project_onto_modes,
 )
+from workbench.projection import project_onto_modes
 
 # ----------------------------------------------------------------------------- helpers
 

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workbench._sparse_projection import analyse, project_sparse
 from workbench._trajectory_kernels import GENERIC as GENERIC_JOINT
 from workbench._trajectory_kernels import HELICAL as HELICAL_JOINT
 from workbench._trajectory_kernels import UNIVERSAL as UNIVERSAL_JOINT
@@ -51,9 +50,6 @@ __all__ = [
     "assembled_jacobian",
     "mode_basis",
     "mode_row_indices",
-    "ModeProjection",
-    "mode_projection",
-    "project_onto_modes",
     "independent_rows",
 ]
 
@@ -391,10 +387,6 @@ def mode_row_indices(mechanism: Mechanism) -> np.ndarray:
     return independent_rows(assembled_jacobian(mechanism, constraint_rows(mechanism)))
 
 
-#: Up to this many independent rows per step the projection uses dense per-step algebra.
-DENSE_PROJECTION_ROWS = 64
-
-
 @numba.njit(cache=True, nogil=True, inline="always")
 def _row_times(
     bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray, k: int, r: int
@@ -420,229 +412,6 @@ def _apply_blocks(
         for r in range(nr):
             out[k, r] = _row_times(bodies, coeffs, x, k, r)
     return out
-
-
-def _shared_pairs(bodies: np.ndarray) -> np.ndarray:
-    """Contributions to the lower triangle of J Jᵀ: rows (r, q), r >= q, sharing a body.
-
-    Returns an int64 array (P, 4) of ``(r, q, side_r, side_q)``: ``(J Jᵀ)[r, q]`` is the sum
-    over its entries of ``coeffs[r, side_r] · coeffs[q, side_q]`` (6-vectors).
-    """
-    nr = bodies.shape[0]
-    out = []
-    for s1 in range(2):
-        for s2 in range(2):
-            br, bq = bodies[:, s1][:, None], bodies[:, s2][None, :]
-            r, q = np.nonzero((br == bq) & (br >= 0) & (np.arange(nr)[:, None]
-                                                         >= np.arange(nr)[None, :]))
-            out.append(np.column_stack([r, q, np.full_like(r, s1), np.full_like(r, s2)]))
-    return np.concatenate(out).astype(np.int64).reshape(-1, 4)
-
-
-@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz"})
-def _project_small(
-    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, x: np.ndarray, rank: int
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x per step, S the ``rank`` rows chosen by pivoted Cholesky.
-
-    J is given by blocks (bodies (R, 2), coeffs (M, R, 2, 6)) and may contain redundant
-    rows: the pivoted Cholesky factorisation of J Jᵀ (assembled from the contributions
-    ``pairs`` of :func:`_shared_pairs`) picks, at every step anew, the ``rank``
-    best-conditioned rows, so a redundancy that moves from one joint component to another
-    along the motion is handled. Also returns (smallest / largest pivot)² and ‖J x‖∞ per
-    step.
-    """
-    m, nr = coeffs.shape[0], coeffs.shape[1]
-    r_use = min(rank, nr)
-    out = x.copy()
-    ratio = np.ones(m)
-    jx_max = np.zeros(m)
-    a = np.empty((nr, nr))
-    rhs = np.empty(nr)
-    perm = np.empty(nr, dtype=np.int64)
-    diag = np.empty(nr)
-    lam = np.empty(max(r_use, 1))
-    lmat = np.zeros((nr, max(r_use, 1)))
-    for k in range(m):
-        top = 0.0
-        for r in range(nr):
-            acc = _row_times(bodies, coeffs, x, k, r)
-            rhs[r] = acc
-            top = max(top, abs(acc))
-            for q in range(r + 1):
-                a[r, q] = 0.0
-        jx_max[k] = top
-        for e in range(pairs.shape[0]):
-            r, q, s1, s2 = pairs[e, 0], pairs[e, 1], pairs[e, 2], pairs[e, 3]
-            acc = 0.0
-            for c in range(6):
-                acc += coeffs[k, r, s1, c] * coeffs[k, q, s2, c]
-            a[r, q] += acc
-        lo = np.inf
-        hi = 0.0
-        if r_use == nr:
-            # independent rows: plain left-looking Cholesky (no pivot search), rows of L
-            # contiguous so the inner products vectorise (fastmath reassociation)
-            for j in range(nr):
-                perm[j] = j
-                acc = a[j, j]
-                for q in range(j):
-                    acc -= lmat[j, q] * lmat[j, q]
-                d = np.sqrt(max(acc, 1e-300))
-                lo = min(lo, d)
-                hi = max(hi, d)
-                lmat[j, j] = d
-                inv_d = 1.0 / d
-                for t in range(j + 1, nr):
-                    acc = a[t, j]
-                    for q in range(j):
-                        acc -= lmat[t, q] * lmat[j, q]
-                    lmat[t, j] = acc * inv_d
-        else:
-            # left-looking pivoted Cholesky, r_use steps: L (nr x r_use) with rows in original
-            # order, so every inner product runs over a contiguous row (vectorised: fastmath
-            # reassociation); only the lower triangle of a is used
-            for r in range(nr):
-                perm[r] = r
-                diag[r] = a[r, r]
-            for j in range(r_use):
-                best = j
-                for t in range(j + 1, nr):
-                    if diag[perm[t]] > diag[perm[best]]:
-                        best = t
-                perm[j], perm[best] = perm[best], perm[j]
-                p = perm[j]
-                d = np.sqrt(max(diag[p], 1e-300))
-                lo = min(lo, d)
-                hi = max(hi, d)
-                inv_d = 1.0 / d
-                # column j of L in pivoted order: only the rows not pivoted yet (the others
-                # are zero there)
-                for t in range(j, nr):
-                    r = perm[t]
-                    acc = a[r, p] if r >= p else a[p, r]
-                    for q in range(j):
-                        acc -= lmat[r, q] * lmat[p, q]
-                    lmat[r, j] = acc * inv_d
-                for t in range(j + 1, nr):
-                    diag[perm[t]] -= lmat[perm[t], j] ** 2
-        ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
-        # solve (L_S L_Sᵀ) λ_S = (J x)_S on the selected rows S = perm[:r_use]
-        for j in range(r_use):
-            acc = rhs[perm[j]]
-            for q in range(j):
-                acc -= lmat[perm[j], q] * lam[q]
-            lam[j] = acc / lmat[perm[j], j]
-        for j in range(r_use - 1, -1, -1):
-            acc = lam[j] / lmat[perm[j], j]
-            lam[j] = acc
-            for q in range(j):
-                lam[q] -= lmat[perm[j], q] * acc
-        for j in range(r_use):
-            r = perm[j]
-            for side in range(2):
-                b = bodies[r, side]
-                if b >= 0:
-                    for c in range(6):
-                        out[k, b, c] -= coeffs[k, r, side, c] * lam[j]
-    return out, ratio, jx_max
-
-
-@dataclass(frozen=True)
-class ModeProjection:
-    """Twists projected onto the mode space, with per-step diagnostics.
-
-    Attributes
-    ----------
-    twists : ndarray, shape (M, B, 6)
-        ``x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x`` per step.
-    conditioning : ndarray, shape (M,)
-        ``(smallest / largest Cholesky pivot of J_S J_Sᵀ)²``, about ``1/cond(J_S J_Sᵀ)``: small
-        at configuration singularities, where the rows used become dependent.
-    residual : ndarray, shape (M,)
-        ``‖J x‖∞`` over the rows given (the velocity-level constraint residual of x).
-    """
-
-    twists: np.ndarray
-    conditioning: np.ndarray
-    residual: np.ndarray
-
-
-def mode_projection(
-    blocks: JacobianBlocks, x: np.ndarray, *, rank: int | None = None
-) -> ModeProjection:
-    """Orthogonal projection of twists onto the null space of the constraint rows, per step.
-
-    Parameters
-    ----------
-    blocks : JacobianBlocks
-        Constraint rows along the motion, M steps: independent ones (:func:`mode_row_indices`),
-        or, up to ``DENSE_PROJECTION_ROWS`` rows, all of them with ``rank`` given.
-    x : ndarray, shape (M, B, 6)
-        Twists ``[ω, v]`` per body.
-    rank : int, optional
-        Rank of J (6 B − mobility): the projection then uses the ``rank`` best rows of
-        every step (pivoted Cholesky), robust to redundancies that move along the motion.
-        Default: all rows (they must be independent).
-
-    Returns
-    -------
-    projection : ModeProjection
-        Small systems (R <= ``DENSE_PROJECTION_ROWS``): compiled per-step pivoted Cholesky of
-        J Jᵀ. Larger ones: compiled per-step sparse Cholesky with one fill-reducing
-        ordering and symbolic factorisation for the whole run; a pivot floor keeps singular
-        configurations finite.
-    """
-    m, nb = x.shape[:2]
-    nr = blocks.coeffs.shape[1]
-    if x.shape != (m, blocks.n_bodies, 6) or blocks.coeffs.shape[0] != m:
-        raise WorkbenchError(
-            f"x: expected shape ({blocks.coeffs.shape[0]}, {blocks.n_bodies}, 6), got {x.shape}"
-        )
-    if nr == 0:
-        return ModeProjection(x.copy(), np.ones(m), np.zeros(m))
-    if nr <= DENSE_PROJECTION_ROWS:
-        bodies = blocks.bodies.astype(np.int64)
-        out, ratio, residual = _project_small(
-            bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
-            np.ascontiguousarray(x, dtype=np.float64), nr if rank is None else int(rank),
-        )
-        return ModeProjection(out, ratio, residual)
-    if rank is not None and rank < nr:
-        raise WorkbenchError(
-            f"rank: {rank} < {nr} rows needs the dense path (at most {DENSE_PROJECTION_ROWS} "
-            "rows); select independent rows (mode_row_indices) instead"
-        )
-    out, ratio, residual = project_sparse(
-        analyse(blocks.bodies), np.ascontiguousarray(blocks.coeffs),
-        np.ascontiguousarray(x, dtype=np.float64),
-    )
-    return ModeProjection(out, ratio, residual)
-
-
-def project_onto_modes(
-    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False,
-    rank: int | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-    """Orthogonal projection of twists onto the null space of the constraint rows.
-
-    Parameters
-    ----------
-    blocks : JacobianBlocks
-    x : ndarray, shape (M, B, 6)
-    return_conditioning : bool, default False
-        Also return :attr:`ModeProjection.conditioning`.
-    rank : int, optional
-        See :func:`mode_projection`.
-
-    Returns
-    -------
-    projected : ndarray, shape (M, B, 6)
-    conditioning : ndarray, shape (M,)
-        Only with ``return_conditioning``.
-    """
-    res = mode_projection(blocks, x, rank=rank)
-    return (res.twists, res.conditioning) if return_conditioning else res.twists
 
 
 def position_residual_parts(

@@ -681,7 +681,8 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
 
 def _switch_step(traj: Trajectory, model: ExudynModel) -> int | None:
     """First step where Exudyn's independent rows become ill-conditioned, or None."""
-    from workbench.joint_constraints import jacobian_blocks, mode_projection
+    from workbench.joint_constraints import jacobian_blocks
+    from workbench.projection import mode_projection
 
     if not model.released_rows:
         return None

@@ -34,15 +34,14 @@ from workbench._trajectory_kernels import (
 )
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import (
-    DENSE_PROJECTION_ROWS,
     jacobian_blocks,
     joint_frame,
     mode_basis,
-    mode_projection,
     mode_row_indices,
     position_residual_parts,
 )
 from workbench.mechanism import GROUND, Mechanism
+from workbench.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.serialize import mechanism_from_dict, mechanism_to_dict
 
 __all__ = ["Trajectory", "ValidationReport"]
@@ -458,7 +457,7 @@ class Trajectory:
         Independent constraint rows at assembly that become (nearly) dependent mark a
         configuration singularity along the run (the mobility rises there): the smallest
         Cholesky pivot of ``J Jᵀ`` collapses (see
-        :class:`workbench.joint_constraints.ModeProjection`). Small systems re-pivot at every
+        :class:`workbench.projection.ModeProjection`). Small systems re-pivot at every
         step; large ones (sparse path) keep one elimination order, where
         the last row of a dependent set gets the vanishing pivot.
         """
