@@ -19,18 +19,15 @@ import csv
 import io
 import json
 import os
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from workbench import screw
 from workbench._trajectory_kernels import (
-    axis_differences_kernel,
     body_points_kernel,
     energies_kernel,
     se3_difference_kernel,
-    twist_errors_kernel,
 )
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import (
@@ -38,92 +35,15 @@ from workbench.joint_constraints import (
     joint_frame,
     mode_basis,
     mode_row_indices,
-    position_residual_parts,
 )
 from workbench.mechanism import GROUND, Mechanism
 from workbench.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.serialize import mechanism_from_dict, mechanism_to_dict
+from workbench.validation import ValidationReport
 
-__all__ = ["Trajectory", "ValidationReport"]
+__all__ = ["Trajectory", "ValidationReport"]  # the report lives in workbench.validation
 
 FORMAT_VERSION = 1
-
-
-# --------------------------------------------------------------------------- report
-@dataclass
-class ValidationReport:
-    """Closed form vs numerical twists vs kinematic modes, per body.
-
-    Attributes
-    ----------
-    bodies : dict of str to dict
-        Per body: ``numerical`` and ``modes``, each a dict with ``twist`` (largest twist
-        error ``‖Δω‖ L + ‖Δv‖`` at the centre of mass over the body's peak ``‖ω‖ L + ‖v‖``,
-        L the mechanism size: well conditioned at every step; a body at rest over the whole
-        run, below ``Trajectory.REST_RTOL`` of the largest peak, over that peak), ``angle``
-        (largest axis direction angle [rad]), ``distance`` (largest axis distance [m]),
-        ``pitch`` (largest pitch difference [m/rad]), ``compared`` and ``excluded`` (step
-        counts for the axis comparisons) and ``singular`` (steps at configuration
-        singularities, excluded from both).
-    position_residual : float
-        Largest joint position violation over the run [m] (translations).
-    rotation_residual : float
-        Largest joint orientation violation [rad].
-    velocity_residual : float
-        Largest velocity-constraint violation ‖J(q)·twist‖∞ [m/s or rad/s].
-    energy : dict
-        ``kinetic`` (M,) and ``potential`` (M,) energies [J] and ``relative_drift`` (largest
-        change of the total over its initial value), for conservative (free) runs.
-    settings : dict
-        Thresholds used to exclude steps.
-    """
-
-    bodies: dict[str, dict[str, dict[str, float]]]
-    position_residual: float
-    rotation_residual: float
-    velocity_residual: float
-    energy: dict[str, Any] = field(default_factory=dict)
-    settings: dict[str, float] = field(default_factory=dict)
-
-    def worst(self, against: str = "numerical") -> dict[str, float]:
-        """Largest angle, distance and pitch difference over all bodies."""
-        keys = ("twist", "angle", "distance", "pitch")
-        vals = {k: 0.0 for k in keys}
-        for rec in self.bodies.values():
-            for k in keys:
-                vals[k] = max(vals[k], rec[against][k])
-        return vals
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (energy arrays summarised)."""
-        energy = {k: v for k, v in self.energy.items() if not isinstance(v, np.ndarray)}
-        return {
-            "bodies": self.bodies,
-            "position_residual": self.position_residual,
-            "rotation_residual": self.rotation_residual,
-            "velocity_residual": self.velocity_residual,
-            "energy": energy,
-            "settings": self.settings,
-        }
-
-    def __str__(self) -> str:
-        lines = [f"{'body':<10}{'vs':<11}{'twist':>10}{'angle':>10}{'distance':>10}"
-                 f"{'pitch':>10}{'steps':>7}{'excl.':>7}{'sing.':>6}"]
-        for name, rec in self.bodies.items():
-            for against in ("numerical", "modes"):
-                r = rec[against]
-                lines.append(
-                    f"{name:<10}{against:<11}{r['twist']:>10.2e}{r['angle']:>10.2e}"
-                    f"{r['distance']:>10.2e}{r['pitch']:>10.2e}{r['compared']:>7d}"
-                    f"{r['excluded']:>7d}{r['singular']:>6d}"
-                )
-        lines.append(
-            f"constraint residuals: position {self.position_residual:.2e} m, rotation "
-            f"{self.rotation_residual:.2e} rad, velocity {self.velocity_residual:.2e}"
-        )
-        if "relative_drift" in self.energy:
-            lines.append(f"energy drift (free run): {self.energy['relative_drift']:.2e}")
-        return "\n".join(lines)
 
 
 # --------------------------------------------------------------------------- Trajectory
@@ -480,6 +400,32 @@ class Trajectory:
         axes = self._cache["mode_axes"]
         return {name: axes[:, b] for b, name in enumerate(self.body_names)}
 
+    def batched_axes(self, source: str = "closed", order: int = 2) -> screw.ScrewAxis:
+        """The axes of all bodies at once, batch shape (M, B) (bodies in array order).
+
+        Parameters
+        ----------
+        source : {"closed", "numerical", "modes"}
+            :meth:`body_axes`, :meth:`numerical_axes` (with ``order``) or :meth:`mode_axes`.
+        order : {2, 1}
+            Only for ``"numerical"``.
+
+        Returns
+        -------
+        axes : ScrewAxis, batch shape (M, B)
+        """
+        if source == "closed":
+            self.body_axes()
+            return self._cache["body_axes"]
+        if source == "numerical":
+            self.numerical_axes(order)
+            return self._cache[("numerical_axes", order)]
+        if source == "modes":
+            self.mode_axes()
+            return self._cache["mode_axes"]
+        raise WorkbenchError(
+            f"source: expected 'closed', 'numerical' or 'modes', got {source!r}")
+
     # ----------------------------------------------------------------- validation
     def velocity_residual(self) -> np.ndarray:
         """‖J(q)·twist‖∞ per step over all joint constraints, shape (M,)."""
@@ -540,94 +486,9 @@ class Trajectory:
         -------
         report : ValidationReport
         """
-        self.body_axes()
-        closed = self._cache["body_axes"]  # (M, B), batched over all bodies at once
-        size = self.size()
-        self.numerical_axes(order)
-        numerical = self._cache[("numerical_axes", order)]
-        self.mode_axes()
-        modes = self._cache["mode_axes"]
-        w_num, v_num, valid = self.numerical_twists(order)
-        w_mod, v_mod = self.projected_twists()
-        singular = self.singular_steps()
-        n_singular = int(singular.sum())
-        regular = ~singular
-        rotating = closed.is_rotation
-        w = np.where(rotating, closed.magnitude, 0.0)  # (M, B)
-        run_rate = float(w.max(initial=0.0))
-        # turning: above min_rate of its own peak and not negligible against the run
-        peak = np.maximum(w.max(axis=0, initial=0.0), 1e-300)
-        turning = (w > min_rate * peak) & (w > self.REST_RTOL * run_rate)
-        # an axis far from the body (a near-translation) has an ill-conditioned position
-        off = closed.point - self.positions
-        turning &= np.einsum("mbi,mbi->mb", off, off) <= (far * size) ** 2
-        # pure translations are compared by their direction
-        translating = closed.is_translation
-        speed = np.where(translating, closed.magnitude, 0.0)
-        sliding = translating & (
-            speed > min_rate * np.maximum(speed.max(axis=0, initial=0.0), 1e-300)
-        )
-        results = {}
-        for label, other, mask, (wo, vo) in (
-            ("numerical", numerical, valid & regular, (w_num, v_num)),
-            ("modes", modes, regular, (w_mod, v_mod)),
-        ):
-            mk = mask[:, None]
-            rot = mk & turning & other.is_rotation
-            both = rot | (mk & sliding & other.is_translation)
-            angle, dist, dpitch = axis_differences_kernel(
-                closed.direction, closed.point, closed.pitch,
-                other.direction, other.point, other.pitch, both, rot,
-            )
-            # relative twist error at the centre of mass: well conditioned at every step
-            err, twist_scale = twist_errors_kernel(
-                self.angular_velocities, self.velocities, wo, vo, size
-            )
-            tpeak = twist_scale.max(axis=0, initial=0.0)  # (B,)
-            # a body at rest over the whole run (e.g. fixed to the ground) is measured
-            # against the run's largest twist, not its own round-off
-            run_peak = float(tpeak.max(initial=0.0))
-            tpeak = np.where(tpeak <= self.REST_RTOL * run_peak, run_peak, tpeak)
-            emax = np.where(mask[:, None], err, 0.0).max(axis=0, initial=0.0)
-            twist = np.divide(emax, tpeak, out=np.zeros_like(emax), where=tpeak > 0.0)
-            results[label] = (twist, angle, dist, dpitch, both.sum(axis=0))
-        bodies = {}
-        for b, name in enumerate(self.body_names):
-            rec = {}
-            for label, (twist, angle, dist, dpitch, compared) in results.items():
-                rec[label] = {
-                    "twist": float(twist[b]),
-                    "angle": float(angle[b]),
-                    "distance": float(dist[b]),
-                    "pitch": float(dpitch[b]),
-                    "compared": int(compared[b]),
-                    "excluded": int(self.n_steps - compared[b]),
-                    "singular": n_singular,
-                }
-            bodies[name] = rec
-        parts = position_residual_parts(self.mechanism, self.positions, self.rotations)
-        pos = max((float(dx.max(initial=0.0)) for dx, _ in parts.values()), default=0.0)
-        rot = max((float(dp.max(initial=0.0)) for _, dp in parts.values()), default=0.0)
-        energy: dict[str, Any] = {}
-        if gravity is None:
-            gravity = self.metadata.get("gravity")
-        ke, pe = self.energies(gravity)
-        total = ke + pe
-        energy.update(kinetic=ke, potential=pe)
-        # the balance is only a check for conservative runs: free, no applied forces
-        if self.metadata.get("drive", {}).get("kind") == "free" and not self.metadata.get(
-            "forces"
-        ):
-            scale = max(abs(float(total[0])), 1e-300)
-            energy["relative_drift"] = float(np.max(np.abs(total - total[0])) / scale)
-        return ValidationReport(
-            bodies=bodies,
-            position_residual=pos,
-            rotation_residual=rot,
-            velocity_residual=float(self.velocity_residual().max(initial=0.0)),
-            energy=energy,
-            settings={"min_rate": min_rate, "far": far, "size": size, "order": order},
-        )
+        from workbench.validation import validate
+
+        return validate(self, min_rate=min_rate, far=far, order=order, gravity=gravity)
 
     # ----------------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike) -> None:
