@@ -1,0 +1,43 @@
+"""Exudyn time integration of a :class:`~workbench.mechanism.Mechanism`.
+
+The only package that speaks Exudyn. :func:`build_model` turns a mechanism into an Exudyn
+rigid-body model (one rigid body per body, each joint a generic joint locking the
+components listed in :mod:`workbench.joint_constraints`), with the redundant constraints of
+closed loops released so that Exudyn's default sparse solver works; :func:`simulate` runs it
+with a fixed step and returns a :class:`~workbench.trajectory.Trajectory`.
+
+Rooms
+-----
+* :mod:`workbench.simulate.drives` -- :class:`SmoothStroke`, :class:`FreeMotion`,
+  :func:`default_stroke` (pure numpy, no Exudyn).
+* :mod:`workbench.simulate.model` -- :class:`ExudynModel`, :func:`build_model`: bodies,
+  joints, drive and helix constraints, the choice of redundant rows, one solver run and the
+  trajectory read back from its sensors (the node and redundancy conventions are in its
+  docstring).
+* :mod:`workbench.simulate.run` -- :func:`simulate`: argument checks, initial twists from
+  the modes, the segmented integration (re-posed where the released rows stop being
+  redundant, :func:`reposed`) and the check that the reduced loops stayed closed.
+
+Exudyn is imported lazily, at the first model built, so ``import workbench.simulate`` does
+not load it. ``MAX_SEGMENTS`` and ``SWITCH_RATIO`` are re-exported for reading; to change
+them, patch :mod:`workbench.simulate.run`, which reads them.
+"""
+
+from __future__ import annotations
+
+from workbench.simulate.drives import Drive as Drive
+from workbench.simulate.drives import FreeMotion, SmoothStroke, default_stroke
+from workbench.simulate.model import ExudynModel, build_model
+from workbench.simulate.run import MAX_SEGMENTS as MAX_SEGMENTS
+from workbench.simulate.run import SWITCH_RATIO as SWITCH_RATIO
+from workbench.simulate.run import reposed as reposed
+from workbench.simulate.run import simulate
+
+__all__ = [
+    "SmoothStroke",
+    "FreeMotion",
+    "ExudynModel",
+    "build_model",
+    "simulate",
+    "default_stroke",
+]

@@ -1,0 +1,450 @@
+"""The Exudyn model of a mechanism: build it, solve one segment, read the trajectory back.
+
+:func:`build_model` turns a mechanism into an Exudyn rigid-body model (one rigid body per
+body, each joint a generic joint locking the components listed in
+:mod:`workbench.joint_constraints`), with the redundant constraints of closed loops released
+so that Exudyn's default sparse solver works. ``_run_segment`` integrates one such model with
+a fixed step and returns what the sensors stored as a :class:`~workbench.trajectory.Trajectory`
+(the segmented run around it is :mod:`workbench.simulate.run`).
+
+Bodies: the node sits at the centre of mass with the global axes of the assembled
+configuration (the body's *reference frame*); the input body of a revolute input joint to
+the ground uses a Tait–Bryan (Rxyz) node whose local z is the joint axis, so that the drive
+is a coordinate constraint on its last rotation coordinate (valid with index-2 constraints).
+All other bodies use Euler parameters (no singular orientation).
+
+Redundancy: the locked components of all joints are written as rows of the twist Jacobian
+at the assembled configuration; rows are kept greedily in joint order (the drive first), so
+the joints listed last (the loop-closing ones) give up their dependent components. This
+removes exactly the physical excess (planar four-bar: 3 components of its last joint).
+
+Exudyn is imported lazily (in ``_exudyn``), so importing this module stays cheap.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import MechanismError, SimulationError
+from workbench.joint_constraints import (
+    DRIVEN_COMPONENT,
+    HELIX,
+    ConstraintRow,
+    assembled_jacobian,
+    constraint_rows,
+    independent_rows,
+    joint_frame,
+)
+from workbench.mechanism import GROUND, Mechanism
+from workbench.simulate.drives import Drive, SmoothStroke, _drive_meta
+from workbench.trajectory import Trajectory
+
+__all__ = ["ExudynModel", "build_model"]
+
+
+@dataclass
+class ExudynModel:
+    """An Exudyn model built from a mechanism (kept for inspection and reuse)."""
+
+    mechanism: Mechanism
+    system_container: Any
+    mbs: Any
+    nodes: list[int]
+    reference_rotations: np.ndarray  # (B, 3, 3) global_from_node at assembly
+    kept_rows: list[ConstraintRow]
+    released_rows: list[ConstraintRow]
+    drive_kind: str  # "coordinate", "joint-offset" or "none"
+    sensors: dict[str, list[int]] = field(default_factory=dict)
+
+
+def _exudyn():
+    """Exudyn and the few item classes used here (no third-party module is patched)."""
+    from types import SimpleNamespace
+
+    import exudyn as exu
+    import exudyn.itemInterface as items
+    import exudyn.utilities as utilities
+
+    names = ("NodePointGround", "MarkerNodeCoordinate", "MarkerNodeCoordinates",
+             "ObjectConnectorCoordinate", "VObjectConnectorCoordinate",
+             "ObjectConnectorCoordinateVector", "SensorNode")
+    eu = SimpleNamespace(RigidBodyInertia=utilities.RigidBodyInertia,
+                         **{n: getattr(items, n) for n in names})
+    return exu, eu
+
+
+def build_model(
+    mechanism: Mechanism,
+    *,
+    drive: Drive | None = None,
+    gravity: Any = None,
+    forces: Mapping[str, Any] | None = None,
+    initial_twists: np.ndarray | None = None,
+    n_kept: int | None = None,
+) -> ExudynModel:
+    """Build the Exudyn model of a mechanism.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    drive : SmoothStroke, FreeMotion or None
+        ``SmoothStroke``: the input is prescribed; otherwise no drive constraint.
+    gravity : array-like, shape (3,), optional
+        Gravitational acceleration [m/s²] (e.g. ``(0, -9.81, 0)`` for y up).
+    forces : mapping of str to array-like (3,) or callable, optional
+        Force at a body's centre of mass [N], constant or ``f(t) -> (3,)``.
+    initial_twists : ndarray, shape (B, 6), optional
+        Initial ``[ω, v_com]`` per body (global).
+    n_kept : int, optional
+        Keep exactly this many rows, the best-conditioned set (pivoted QR; the drive row
+        always): for a model re-posed along a run, whose configuration has drifted off the
+        overconstrained manifold so that a rank decision by threshold is unreliable.
+        Default: the rows independent at the assembled configuration, greedily in joint
+        order.
+
+    Returns
+    -------
+    model : ExudynModel
+
+    Raises
+    ------
+    MechanismError
+        A joint the Exudyn layer cannot represent (helical joint between two moving
+        bodies or about an axis that is not a global coordinate axis).
+    """
+    exu, eu = _exudyn()
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    bodies = mechanism.bodies
+    nb = len(bodies)
+    prescribed = isinstance(drive, SmoothStroke)
+
+    # which rows Exudyn gets: drive first, then joints in order; dependent ones released
+    rows = constraint_rows(mechanism, drive_input=prescribed)
+    jac = assembled_jacobian(mechanism, rows)
+    if n_kept is None:
+        keep = set(independent_rows(jac).tolist())
+    else:
+        keep = set(_best_rows(jac, n_kept, first=prescribed).tolist())
+    if prescribed and 0 not in keep:
+        raise SimulationError(
+            f"input joint {mechanism.input!r} cannot drive {mechanism.name!r} in the assembled "
+            "configuration (input-singular)"
+        )
+    kept = [r for i, r in enumerate(rows) if i in keep]
+    released = [r for i, r in enumerate(rows) if i not in keep]
+
+    # reference rotation per node: a body on a ground revolute input or on a ground helical
+    # joint gets an Rxyz node whose local z is the joint axis (its last rotation coordinate
+    # is then the joint angle)
+    ref_rot = np.broadcast_to(np.eye(3), (nb, 3, 3)).copy()
+    aligned: dict[str, str] = {}  # body name -> joint name it is aligned with
+
+    def align(joint) -> str:
+        if GROUND not in (joint.parent, joint.child):
+            raise MechanismError(
+                f"joint {joint.name!r}: a {joint.kind} joint between two moving bodies is not "
+                "supported by the Exudyn layer (only to the ground)"
+            )
+        body = joint.child if joint.parent == GROUND else joint.parent
+        if aligned.get(body, joint.name) != joint.name and not np.allclose(
+            joint_frame(joint)[:, 2], joint_frame(mechanism.joint(aligned[body]))[:, 2]
+        ):
+            raise MechanismError(
+                f"body {body!r}: joints {aligned[body]!r} and {joint.name!r} would both need "
+                "its node aligned with their axes"
+            )
+        aligned.setdefault(body, joint.name)
+        ref_rot[mechanism.body_index(body)] = joint_frame(mechanism.joint(aligned[body]))
+        return body
+
+    for joint in mechanism.joints:
+        if joint.kind == "helical":
+            align(joint)
+    drive_kind = "none"
+    driven_body = None
+    driven_sign = 1.0
+    if prescribed:
+        joint = mechanism.joint(mechanism.input)
+        if joint.kind in ("revolute", "helical") and GROUND in (joint.parent, joint.child):
+            driven_body = align(joint)
+            driven_sign = 1.0 if joint.parent == GROUND else -1.0
+            drive_kind = "coordinate"
+        else:
+            drive_kind = "joint-offset"
+
+    grav = [0.0, 0.0, 0.0] if gravity is None else [float(g) for g in np.asarray(gravity)]
+    twists = np.zeros((nb, 6)) if initial_twists is None else np.asarray(initial_twists)
+    body_numbers, nodes = [], []
+    for b, body in enumerate(bodies):
+        rot = ref_rot[b]
+        inertia_local = rot.T @ np.asarray(body.inertia) @ rot
+        node_type = (
+            exu.NodeType.RotationRxyz if body.name in aligned
+            else exu.NodeType.RotationEulerParameters
+        )
+        item = mbs.CreateRigidBody(
+            name=body.name,
+            referencePosition=list(map(float, body.center_of_mass)),
+            referenceRotationMatrix=rot.tolist(),
+            inertia=eu.RigidBodyInertia(mass=body.mass, inertiaTensor=inertia_local),
+            initialAngularVelocity=list(map(float, twists[b, :3])),
+            initialVelocity=list(map(float, twists[b, 3:])),
+            nodeType=node_type,
+            gravity=grav,
+            returnDict=True,
+        )
+        body_numbers.append(item["bodyNumber"])
+        nodes.append(int(item["nodeNumber"]))
+
+    ground = mbs.CreateGround(referencePosition=[0.0, 0.0, 0.0])
+
+    def item_of(name: str):
+        return ground if name == GROUND else body_numbers[mechanism.body_index(name)]
+
+    kept_by_joint: dict[str, set[int]] = {}
+    for r in kept:
+        kept_by_joint.setdefault(r.joint, set()).add(r.component)
+    for joint in mechanism.joints:
+        comps = kept_by_joint.get(joint.name, set())
+        axes = [1 if c in comps else 0 for c in range(6)]
+        offset_fn = 0
+        if prescribed and drive_kind == "joint-offset" and joint.name == mechanism.input:
+            comp = DRIVEN_COMPONENT[joint.kind]
+            stroke = drive
+
+            def offset_fn(mbs_, t, item_number, offset, _c=comp, _s=stroke):  # noqa: ARG001
+                out = [0.0] * 6
+                out[_c] = _s.value(t)
+                return out
+        elif prescribed and drive_kind == "coordinate" and joint.name == mechanism.input:
+            axes[5] = 0  # the coordinate constraint below drives it
+        if joint.kind == "helical" and HELIX in comps:
+            _helical_constraint(mbs, mechanism, joint, nodes, ref_rot, eu)
+        if not any(axes):
+            continue
+        mbs.CreateGenericJoint(
+            name=joint.name,
+            itemNumbers=[item_of(joint.parent), item_of(joint.child)],
+            position=list(map(float, joint.point)),
+            rotationMatrixAxes=joint_frame(joint).tolist(),
+            constrainedAxes=axes,
+            useGlobalFrame=True,
+            offsetUserFunction=offset_fn,
+            show=False,
+        )
+
+    if drive_kind == "coordinate":
+        _coordinate_drive(mbs, nodes[mechanism.body_index(driven_body)], drive, driven_sign, eu)
+
+    for name, force in (forces or {}).items():
+        b = mechanism.body_index(name) if name in mechanism.body_names else None
+        if b is None:
+            raise MechanismError(f"forces: unknown body {name!r}")
+        if callable(force):
+            mbs.CreateForce(
+                bodyNumber=body_numbers[b],
+                loadVectorUserFunction=lambda mbs_, t, load, _f=force: list(
+                    map(float, _f(t))
+                ),
+            )
+        else:
+            mbs.CreateForce(bodyNumber=body_numbers[b], loadVector=list(map(float, force)))
+
+    sensors: dict[str, list[int]] = {}
+    for key, ovt in (
+        ("position", exu.OutputVariableType.Position),
+        ("velocity", exu.OutputVariableType.Velocity),
+        ("angular_velocity", exu.OutputVariableType.AngularVelocity),
+        ("rotation", exu.OutputVariableType.RotationMatrix),
+    ):
+        sensors[key] = [
+            mbs.AddSensor(
+                eu.SensorNode(nodeNumber=n, storeInternal=True, writeToFile=False,
+                               outputVariableType=ovt)
+            )
+            for n in nodes
+        ]
+    mbs.Assemble()
+    return ExudynModel(
+        mechanism=mechanism,
+        system_container=sc,
+        mbs=mbs,
+        nodes=nodes,
+        reference_rotations=ref_rot,
+        kept_rows=kept,
+        released_rows=released,
+        drive_kind=drive_kind,
+        sensors=sensors,
+    )
+
+
+def _best_rows(jac: np.ndarray, count: int, *, first: bool) -> np.ndarray:
+    """``count`` best-conditioned rows (QR with column pivoting on Jᵀ); row 0 kept if ``first``."""
+    import scipy.linalg as sla
+
+    rows = np.arange(jac.shape[0])
+    head: list[int] = []
+    a = jac.copy()
+    if first:
+        q = a[0] / np.linalg.norm(a[0])
+        a = a[1:] - np.outer(a[1:] @ q, q)
+        rows = rows[1:]
+        head, count = [0], count - 1
+    _, _, perm = sla.qr(a.T, mode="economic", pivoting=True)
+    return np.array(head + sorted(rows[perm[:count]].tolist()), dtype=int)
+
+
+def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> None:
+    """Prescribe the last Rxyz coordinate of ``node`` (rotation about the input axis)."""
+    ground_node = mbs.AddNode(eu.NodePointGround())
+    m0 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
+    m1 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=node, coordinate=5))
+
+    def offset(mbs_, t, item_number, value):  # noqa: ARG001
+        return sign * stroke.value(t)
+
+    def offset_t(mbs_, t, item_number, value):  # noqa: ARG001
+        return sign * stroke.rate(t)
+
+    mbs.AddObject(
+        eu.ObjectConnectorCoordinate(
+            markerNumbers=[m0, m1],
+            offsetUserFunction=offset,
+            offsetUserFunction_t=offset_t,
+            visualization=eu.VObjectConnectorCoordinate(show=False),
+        )
+    )
+
+
+def _helical_constraint(
+    mbs, mechanism: Mechanism, joint, nodes: list[int], ref_rot: np.ndarray, eu
+) -> None:
+    """``a·r − p φ_z = const`` for a body on a helical joint to the ground.
+
+    The body's Rxyz node has local z along the joint axis ``a`` (so ``φ_z`` is the turn
+    about the axis while the generic joint locks the other rotations); ``r`` is its position,
+    ``p`` the pitch per radian. An ObjectConnectorCoordinateVector on the node's total
+    coordinates (MarkerNodeCoordinates includes the reference values) imposes it.
+    """
+    body = joint.child if joint.parent == GROUND else joint.parent
+    b = mechanism.body_index(body)
+    axis = ref_rot[b][:, 2]
+    row = np.array([[axis[0], axis[1], axis[2], 0.0, 0.0, -joint.pitch]])
+    com = np.asarray(mechanism.bodies[b].center_of_mass, dtype=float)
+    # reference rotation parameters of the node: Rxyz angles of ref_rot[b]
+    from exudyn.rigidBodyUtilities import RotationMatrix2RotXYZ
+
+    phi_ref = np.asarray(RotationMatrix2RotXYZ(ref_rot[b]), dtype=float)
+    offset = float(axis @ com - joint.pitch * phi_ref[2])
+    ground_node = mbs.AddNode(eu.NodePointGround())
+    m0 = mbs.AddMarker(eu.MarkerNodeCoordinates(nodeNumber=ground_node))
+    m1 = mbs.AddMarker(eu.MarkerNodeCoordinates(nodeNumber=nodes[b]))
+    mbs.AddObject(
+        eu.ObjectConnectorCoordinateVector(
+            markerNumbers=[m0, m1],
+            scalingMarker0=np.zeros((1, 0)),
+            scalingMarker1=row,
+            offset=[offset],
+        )
+    )
+
+
+def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n_kept=None):
+    """One Exudyn run; returns (trajectory or None, model, error or None)."""
+    exu, _ = _exudyn()
+    model = build_model(mech, drive=drive, gravity=gravity, forces=forces, initial_twists=twists,
+                        n_kept=n_kept)
+    use_index2 = bool(options["index2"]) and model.drive_kind != "joint-offset"
+    settings = exu.SimulationSettings()
+    ti = settings.timeIntegration
+    ti.endTime = float(n_steps * step)
+    ti.numberOfSteps = int(n_steps)
+    ti.adaptiveStep = False
+    ti.verboseMode = 1 if options["verbose"] else 0
+    # index-3 runs (drive through a joint offset) stagnate near 1e-9 on larger loops
+    tol = options["newton_tolerance"] if use_index2 else max(options["newton_tolerance"], 1e-8)
+    ti.newton.relativeTolerance = tol
+    ti.newton.absoluteTolerance = tol * 1e-2
+    ti.generalizedAlpha.spectralRadius = options["spectral_radius"]
+    ti.generalizedAlpha.useIndex2Constraints = use_index2
+    ti.generalizedAlpha.useNewmark = use_index2
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = float(step)
+    settings.solution.sensors.active = True
+
+    error = None
+    previous = exu.config.printToConsole
+    exu.config.printToConsole = bool(options["verbose"])
+    try:
+        ok = model.mbs.SolveDynamic(settings)
+        reason = "Newton did not converge; check the stroke or use a smaller step"
+    except Exception as exc:  # Exudyn raises its own error types
+        ok = False
+        reason = (f"{str(exc).strip() or type(exc).__name__}: Newton did not converge; the "
+                  "drive may push the mechanism through a dead point or out of its range "
+                  "(check the stroke), or the step is too large")
+    finally:
+        exu.config.printToConsole = previous
+    if not ok:
+        error = SimulationError(
+            f"Exudyn solver failed for {mech.name!r} at t = {_solver_time(model)} s of "
+            f"{n_steps * step:g} s ({reason})"
+        )
+    try:
+        traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
+    except Exception:  # nothing stored (failure at the first step)
+        traj = None
+    if traj is not None and traj.n_steps < 3:
+        traj = None
+    return traj, model, error
+
+
+def _solver_time(model: ExudynModel) -> str:
+    """Time the solver reached, from the stored sensor data (formatted)."""
+    try:
+        data = model.mbs.GetSensorStoredData(model.sensors["position"][0])
+        return f"{float(data[-1, 0]):.6g}" if len(data) else "0"
+    except Exception:  # pragma: no cover - best effort for the message
+        return "?"
+
+
+def _read_trajectory(model: ExudynModel, settings, exu, *, index2: bool, drive) -> Trajectory:
+    mbs = model.mbs
+    data = {k: [mbs.GetSensorStoredData(s) for s in v] for k, v in model.sensors.items()}
+    time = data["position"][0][:, 0].copy()
+    positions = np.stack([d[:, 1:4] for d in data["position"]], axis=1)
+    velocities = np.stack([d[:, 1:4] for d in data["velocity"]], axis=1)
+    omegas = np.stack([d[:, 1:4] for d in data["angular_velocity"]], axis=1)
+    node_rot = np.stack([d[:, 1:10].reshape(-1, 3, 3) for d in data["rotation"]], axis=1)
+    # body reference frame = global axes at assembly: R = A A_ref^T
+    rotations = node_rot @ np.swapaxes(model.reference_rotations, -1, -2)[None]
+    meta = {
+        "solver": {
+            "integrator": "generalized-alpha",
+            "index2": index2,
+            "newmark": index2,
+            "step": settings.timeIntegration.endTime / settings.timeIntegration.numberOfSteps,
+            "t_end": settings.timeIntegration.endTime,
+            "spectral_radius": settings.timeIntegration.generalizedAlpha.spectralRadius,
+            "newton_relative_tolerance": settings.timeIntegration.newton.relativeTolerance,
+            "adaptive_step": False,
+        },
+        "drive": _drive_meta(drive),
+        "released_constraints": [r.label for r in model.released_rows],
+        "exudyn_version": exu.config.Version(),
+    }
+    return Trajectory(
+        model.mechanism,
+        time=time,
+        positions=positions,
+        rotations=rotations,
+        velocities=velocities,
+        angular_velocities=omegas,
+        metadata=meta,
+    )

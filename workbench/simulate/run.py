@@ -1,0 +1,370 @@
+"""``simulate(...)``: check the arguments, set up the drive, integrate in segments.
+
+The constraints released as redundant are chosen at the assembled configuration; where a
+run makes that choice ill-conditioned, ``_integrate`` re-poses the mechanism there
+(:func:`reposed`), rebuilds the model (:mod:`workbench.simulate.model`) and continues; the
+segments are joined into one trajectory and the reduced model is checked to have kept the
+loops closed. Free motion starts from initial twists in the mode space.
+
+``MAX_SEGMENTS`` and ``SWITCH_RATIO`` are read here at run time: patch them on this module
+(``workbench.simulate.run``), not on the package that re-exports them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import SimulationError, WorkbenchError
+from workbench.joint_constraints import (
+    DRIVEN_COMPONENT,
+    ConstraintRow,
+    assembled_jacobian,
+    mode_basis,
+)
+from workbench.mechanism import GROUND, Mechanism
+from workbench.simulate.drives import (
+    Drive,
+    FreeMotion,
+    SmoothStroke,
+    _ShiftedStroke,
+    default_stroke,
+)
+from workbench.simulate.model import ExudynModel, _exudyn, _run_segment
+from workbench.trajectory import Trajectory
+
+__all__ = ["simulate", "reposed", "MAX_SEGMENTS", "SWITCH_RATIO"]
+
+
+def simulate(
+    mechanism: Mechanism,
+    t_end: float = 1.0,
+    step: float = 1e-3,
+    drive: Drive | None = None,
+    *,
+    stroke: tuple[float, float] | None = None,
+    gravity: Any = None,
+    forces: Mapping[str, Any] | None = None,
+    index2: bool = True,
+    spectral_radius: float = 0.9,
+    newton_tolerance: float = 1e-10,
+    verbose: bool = False,
+    save_to: str | os.PathLike | None = None,
+) -> Trajectory:
+    """Integrate the motion of a mechanism with Exudyn, fixed step, every step recorded.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        Starts from its assembled configuration.
+    t_end : float, default 1
+        End time [s].
+    step : float, default 1e-3
+        Fixed time step [s] (no adaptive step changes).
+    drive : SmoothStroke, FreeMotion or None
+        None: the input moves smoothly over ``stroke`` (default :func:`default_stroke`)
+        within ``t_end``. ``FreeMotion(rate)``: no drive, initial velocities from the
+        kinematic modes.
+    stroke : tuple of float, optional
+        (start, stop) of the default drive, relative to the assembled input coordinate.
+    gravity : array-like, shape (3,), optional
+        Gravitational acceleration [m/s²].
+    forces : mapping of str to array-like (3,) or callable, optional
+        Forces at bodies' centres of mass [N].
+    index2 : bool, default True
+        Index-2 (velocity-level) constraints with Newmark: velocities satisfy the velocity
+        constraints to solver tolerance (the screw axes are computed from velocities).
+        False: Exudyn's default index-3 generalized-α (positions exact, velocities not).
+    spectral_radius : float, default 0.9
+        Generalized-α / Newmark numerical damping parameter.
+    newton_tolerance : float, default 1e-10
+        Relative Newton tolerance (at least 1e-8 for index-3 runs, which stagnate near 1e-9
+        on larger closed loops).
+    verbose : bool, default False
+        Let Exudyn print its solver output.
+    save_to : path-like, optional
+        Also save the trajectory there (NPZ). Nothing is written otherwise.
+
+    Returns
+    -------
+    trajectory : Trajectory
+
+    Raises
+    ------
+    WorkbenchError
+        Bad arguments (the message names them).
+    SimulationError
+        The solver failed (the message says when and why).
+    """
+    exu, _ = _exudyn()
+    if not isinstance(mechanism, Mechanism):
+        raise WorkbenchError(f"mechanism: expected a Mechanism, got {type(mechanism).__name__}")
+    for name, value in (("t_end", t_end), ("step", step)):
+        if not (isinstance(value, (int, float, np.integer, np.floating))
+                and not isinstance(value, bool) and math.isfinite(value) and value > 0):
+            raise WorkbenchError(f"{name}: expected a finite positive number, got {value!r}")
+    if gravity is not None:
+        g = np.asarray(gravity, dtype=float) if _numeric(gravity) else None
+        if g is None or g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise WorkbenchError(f"gravity: expected 3 finite numbers [m/s²], got {gravity!r}")
+    for name, force in (forces or {}).items():
+        if not callable(force):
+            f = np.asarray(force, dtype=float) if _numeric(force) else None
+            if f is None or f.shape != (3,) or not np.all(np.isfinite(f)):
+                raise WorkbenchError(f"forces[{name!r}]: expected 3 finite numbers [N]")
+    if stroke is not None:
+        if isinstance(drive, FreeMotion):
+            raise WorkbenchError("stroke: not used with drive=FreeMotion(...); give one of them")
+        st = np.asarray(stroke, dtype=float) if _numeric(stroke) else None
+        if st is None or st.shape != (2,) or not np.all(np.isfinite(st)):
+            raise WorkbenchError(f"stroke: expected (start, stop), finite, got {stroke!r}")
+    t_end, step = float(t_end), float(step)
+    n_steps = int(round(t_end / step))
+    if n_steps < 2 or abs(n_steps * step - t_end) > 1e-9 * t_end:
+        raise WorkbenchError(f"t_end / step must be an integer >= 2, got {t_end}/{step}")
+
+    twists = None
+    if drive is None:
+        if mechanism.input is None:
+            raise WorkbenchError(
+                f"mechanism {mechanism.name!r} has no input joint: give "
+                "drive=FreeMotion(initial_twists=...)"
+            )
+        s0, s1 = default_stroke(mechanism) if stroke is None else stroke
+        drive = SmoothStroke(float(s0), float(s1), float(t_end))
+    if isinstance(drive, FreeMotion):
+        if drive.initial_twists is not None:
+            twists = _project_twists(mechanism, drive.initial_twists)
+        else:
+            twists = _mode_twists(mechanism, drive.input_rate)
+    elif not isinstance(drive, SmoothStroke):
+        raise WorkbenchError(f"drive: expected SmoothStroke or FreeMotion, got {drive!r}")
+
+    options = dict(index2=index2, spectral_radius=spectral_radius,
+                   newton_tolerance=newton_tolerance, verbose=verbose)
+    traj = _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options)
+    traj.metadata["gravity"] = None if gravity is None else [float(g) for g in gravity]
+    traj.metadata["forces"] = sorted(forces) if forces else []
+    if save_to is not None:
+        traj.save(save_to)
+    return traj
+
+
+#: Largest number of model rebuilds (re-chosen redundant constraints) in one run.
+MAX_SEGMENTS = 20
+#: Rebuild when (smallest / largest pivot of J Jᵀ)² of Exudyn's rows falls below this.
+SWITCH_RATIO = 1e-4
+
+
+def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options):
+    """Integrate in segments: rebuild the model where its released rows stop being redundant.
+
+    The constraints released as redundant are chosen at the assembled configuration; an
+    overconstrained loop (e.g. the Bennett linkage at θ1 = π) can reach configurations
+    where that choice fails. The kept rows' conditioning is monitored along the run; when
+    it degrades, the mechanism is re-posed at the last good step, the rows are chosen anew
+    there, and the integration continues from the stored state (same step, drive shifted in
+    time). The segments are joined into one trajectory relative to the original assembly.
+    """
+    segments = []
+    mech, drv, tw = mechanism, drive, twists
+    t0, remaining = 0.0, n_steps
+    rot_acc = np.broadcast_to(np.eye(3), (len(mechanism.bodies), 3, 3)).copy()
+    n_kept = None
+    while True:
+        traj, model, error = _run_segment(mech, drv, gravity, _shift_forces(forces, t0), tw,
+                                          step, remaining, options, n_kept)
+        n_kept = len(model.kept_rows)
+        switch = _switch_step(traj, model) if traj is not None else None
+        if switch is None or switch < 2 or len(segments) >= MAX_SEGMENTS:
+            if error is not None:
+                raise error
+            segments.append((t0, traj, rot_acc, model))
+            break
+        k = switch - 1  # the last well-conditioned step
+        segments.append((t0, traj.slice(0, k + 1), rot_acc, model))
+        new_rot = traj.rotations[k] @ rot_acc
+        mech = reposed(mech, traj, k)
+        tw = np.concatenate([traj.angular_velocities[k], traj.velocities[k]], axis=-1)
+        t0 += float(traj.time[k])
+        if isinstance(drv, SmoothStroke):  # continue the original stroke from t0 on
+            drv = _ShiftedStroke(drv.start, drv.stop, drv.duration, t0=t0)
+        rot_acc = new_rot
+        remaining -= k
+    traj = _join(mechanism, segments)
+    _check_reduced_model(traj, segments[-1][3], step)
+    return traj
+
+
+def _shift_forces(forces, t0: float):
+    if not forces or t0 == 0.0:
+        return forces
+    return {n: ((lambda t, _f=f: _f(t + t0)) if callable(f) else f) for n, f in forces.items()}
+
+
+def _switch_step(traj: Trajectory, model: ExudynModel) -> int | None:
+    """First step where Exudyn's independent rows become ill-conditioned, or None."""
+    from workbench.joint_constraints import jacobian_blocks
+    from workbench.projection import mode_projection
+
+    if not model.released_rows:
+        return None
+    blocks = jacobian_blocks(traj.mechanism, traj.positions, traj.rotations, model.kept_rows)
+    x = np.zeros((traj.n_steps, len(traj.mechanism.bodies), 6))
+    ratio = mode_projection(blocks, x).conditioning
+    bad = np.nonzero(ratio < SWITCH_RATIO)[0]
+    return int(bad[0]) if bad.size else None
+
+
+def reposed(mechanism: Mechanism, traj: Trajectory, k: int) -> Mechanism:
+    """The mechanism assembled at step ``k`` of a trajectory (bodies and joints moved there).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism the trajectory belongs to.
+    traj : Trajectory
+    k : int
+        Step index.
+
+    Returns
+    -------
+    mechanism : Mechanism
+        Same names and kinds; points, shapes, mass properties and joint frames moved with
+        their bodies (a joint's point and axis with its parent, ``axis2`` with its child).
+    """
+    from workbench.mechanism import Body, Joint
+
+    def pose(name: str):
+        if name == GROUND:
+            return np.eye(3), np.zeros(3), np.zeros(3)
+        b = mechanism.body_index(name)
+        return (traj.rotations[k, b], traj.positions[k, b],
+                np.asarray(mechanism.bodies[b].center_of_mass))
+
+    bodies = []
+    for body in mechanism.bodies:
+        r, x, c = pose(body.name)
+        shape = None if body.shape is None else body.shape.transformed(r, x - r @ c)
+        bodies.append(Body(
+            body.name, (np.asarray(body.points) - c) @ r.T + x, mass=body.mass,
+            center_of_mass=x, inertia=r @ np.asarray(body.inertia) @ r.T, shape=shape,
+            density=body.density,
+        ))
+    joints = []
+    for joint in mechanism.joints:
+        rp, xp, cp = pose(joint.parent)
+        rc, _, _ = pose(joint.child)
+        joints.append(Joint(
+            joint.name, joint.kind, joint.parent, joint.child,
+            xp + rp @ (np.asarray(joint.point) - cp), rp @ np.asarray(joint.axis),
+            None if joint.axis2 is None else rc @ np.asarray(joint.axis2), joint.lead,
+        ))
+    return Mechanism(bodies, joints, input=mechanism.input, name=mechanism.name,
+                     parameters=mechanism.parameters, allow_free=mechanism.allow_free)
+
+
+def _join(mechanism: Mechanism, segments) -> Trajectory:
+    """One trajectory from segments (t0, traj, rotation at segment start, model)."""
+    if len(segments) == 1:
+        return segments[0][1]
+    parts = {k: [] for k in ("time", "positions", "rotations", "velocities",
+                             "angular_velocities")}
+    for i, (t0, traj, rot0, _) in enumerate(segments):
+        sl = slice(0 if i == 0 else 1, None)  # the first step repeats the previous last
+        parts["time"].append(traj.time[sl] + t0)
+        parts["positions"].append(traj.positions[sl])
+        parts["rotations"].append(traj.rotations[sl] @ rot0[None])
+        parts["velocities"].append(traj.velocities[sl])
+        parts["angular_velocities"].append(traj.angular_velocities[sl])
+    meta = dict(segments[0][1].metadata)
+    meta["segments"] = [
+        {"t0": float(t0), "released_constraints": [r.label for r in model.released_rows]}
+        for t0, _, _, model in segments
+    ]
+    return Trajectory(mechanism, metadata=meta,
+                      **{k: np.concatenate(v) for k, v in parts.items()})
+
+
+def _numeric(value: Any) -> bool:
+    try:
+        np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> None:
+    """Raise when the reduced loops did not stay closed along the run.
+
+    The released components are re-chosen where their conditioning degrades (see
+    :func:`_integrate`), but near a singular configuration an index-2 run can still let the
+    joints separate. The joint position residual (all components, released ones included)
+    then grows far beyond the O(h²) drift of index-2 integration, and the run is refused
+    with a clear message rather than returned.
+    """
+    if not model.released_rows:
+        return
+    from workbench.joint_constraints import position_residual_parts
+
+    parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
+    size = traj.size()
+    worst = np.zeros(traj.n_steps)
+    for dx, dphi in parts.values():
+        worst = np.maximum(worst, np.maximum(dx / size, dphi))
+    limit = max(1e-5, 100.0 * step**2)
+    bad = np.nonzero(worst > limit)[0]
+    if bad.size:
+        k = int(bad[0])
+        raise SimulationError(
+            f"{traj.mechanism.name!r}: the loop opened at t = {traj.time[k]:.4g} s (joint "
+            f"residual {worst[k]:.2e} relative): the constraints released as redundant "
+            f"({', '.join(r.label for r in model.released_rows)}) do not close the loop "
+            "accurately there (near a singular configuration); use a smaller step or keep "
+            "the motion within the input range"
+        )
+
+
+def _project_twists(mechanism: Mechanism, twists: Any) -> np.ndarray:
+    """Initial twists (B, 6) projected onto the mode space at the assembled configuration."""
+    nb = len(mechanism.bodies)
+    x = np.asarray(twists, dtype=float)
+    if x.shape != (nb, 6) or not np.all(np.isfinite(x)):
+        raise WorkbenchError(
+            f"FreeMotion.initial_twists: expected finite shape ({nb}, 6), got {x.shape}"
+        )
+    row, _ = mode_basis(mechanism)
+    flat = x.reshape(-1)
+    return (flat - row.T @ (row @ flat)).reshape(nb, 6)
+
+
+def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
+    """Initial body twists [ω, v_com] (B, 6) from the kinematic modes, input at ``input_rate``.
+
+    The least-norm combination of the modes (null space of the twist Jacobian at the
+    assembled configuration) whose input-joint rate is ``input_rate``.
+    """
+    nb = len(mechanism.bodies)
+    _, modes = mode_basis(mechanism)  # (6B, mobility)
+    if modes.shape[1] == 0:
+        raise SimulationError(f"{mechanism.name!r} has mobility 0: nothing can move")
+    if mechanism.input is None:
+        raise WorkbenchError("FreeMotion needs a mechanism with a designated input joint")
+    joint = mechanism.joint(mechanism.input)
+    comp = DRIVEN_COMPONENT.get(joint.kind)
+    if comp is None:
+        raise WorkbenchError(f"input joint {joint.name!r} ({joint.kind}) has no rate")
+    drive_row = assembled_jacobian(mechanism, [ConstraintRow(joint.name, comp)])[0]
+    rates = drive_row @ modes  # input rate of each mode
+    norm2 = float(rates @ rates)
+    if norm2 <= 1e-18 * max(1.0, float(np.abs(drive_row).max()) ** 2):
+        raise SimulationError(
+            f"input joint {joint.name!r} has zero rate in every mode (input-singular)"
+        )
+    coeff = rates * (float(input_rate) / norm2)
+    x = modes @ coeff
+    return x.reshape(nb, 6)
