@@ -205,6 +205,37 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_view(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from workbench.simulate import view
+
+    if args.image is None and args.step is not None:
+        raise WorkbenchError("--step: only with --image (the interactive view plays the run)")
+    if args.image is None:
+        view.require_display()  # before the simulation: refuse at once
+    if args.source.lower().endswith(".npz"):
+        from workbench.trajectory import Trajectory
+
+        if not Path(args.source).is_file():
+            raise WorkbenchError(f"{args.source}: no such trajectory file")
+        traj = Trajectory.load(args.source)
+    else:
+        import mechanisms
+        from workbench.mainjob import default_drive
+        from workbench.simulate import simulate
+
+        mech = mechanisms.build(args.source, **_parse_params(args.param))
+        traj = simulate(mech, drive=default_drive(args.source, mech))
+    if args.image is None:
+        view.show(traj, relative=args.relative)
+        return 0
+    step = traj.n_steps // 2 if args.step is None else args.step
+    path = view.render_image(traj, step, args.image, relative=args.relative)
+    print(f"wrote {path} (step {step}, t = {traj.time[step]:.4g} s)")
+    return 0
+
+
 def _cmd_study(args: argparse.Namespace) -> int:
     from workbench.study import run_study
 
@@ -255,6 +286,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("plot", _cmd_plot, "figures of a saved trajectory")
     p.add_argument("result", help="trajectory.npz written by run or simulate")
     p.add_argument("--out", required=True, help="output folder")
+    p = add("view", _cmd_view, "a run and its screw axes in Exudyn's renderer")
+    p.add_argument("source", metavar="NAME_OR_NPZ",
+                   help="library mechanism (simulated, default stroke) or a trajectory .npz")
+    p.add_argument("--param", action="append", metavar="KEY=VALUE",
+                   help="builder parameter (repeatable; with NAME)")
+    p.add_argument("--relative", action="store_true", help="also relative axes of joined pairs")
+    p.add_argument("--image", metavar="FILE.png",
+                   help="render one frame headless (raytracer) instead of opening a window")
+    p.add_argument("--step", type=int, metavar="K",
+                   help="frame of --image, a step index (default: the middle step)")
     p = add("study", _cmd_study, "run a parameter study file")
     p.add_argument("file", help="study file defining `parameters` and `evaluate`")
     g = p.add_mutually_exclusive_group()

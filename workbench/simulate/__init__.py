@@ -32,6 +32,7 @@ from workbench.simulate.run import MAX_SEGMENTS as MAX_SEGMENTS
 from workbench.simulate.run import SWITCH_RATIO as SWITCH_RATIO
 from workbench.simulate.run import reposed as reposed
 from workbench.simulate.run import simulate
+from workbench.simulate.view import render_image, show, view_model
 
 __all__ = [
     "SmoothStroke",
@@ -40,4 +41,7 @@ __all__ = [
     "build_model",
     "simulate",
     "default_stroke",
+    "view_model",
+    "render_image",
+    "show",
 ]
