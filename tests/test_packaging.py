@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
@@ -45,13 +46,27 @@ def test_pyproject_declares_the_dependencies_and_the_console_script():
     assert data["project"]["scripts"]["workbench"] == "workbench.cli:main"
 
 
-def test_screw_core_imports_neither_exudyn_nor_mechanism_types():
-    code = (
-        "import sys, workbench.screw, workbench.mechanism, workbench.kinematics; "
-        "print(any(m == 'exudyn' or m.startswith('exudyn.') for m in sys.modules))"
-    )
+def _loaded_packages(imports: str, packages: tuple[str, ...]) -> list[str]:
+    """Top-level packages among ``packages`` that importing ``imports`` loads (fresh process)."""
+    code = (f"import json, sys, {imports}; print(json.dumps(sorted("
+            f"{{m.split('.')[0] for m in sys.modules}} & {set(packages)!r})))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
-    assert out == "False"
+    return json.loads(out)
+
+
+def test_screw_core_imports_neither_exudyn_nor_mechanism_types():
+    assert _loaded_packages("workbench.screw, workbench.mechanism, workbench.kinematics",
+                            ("exudyn",)) == []
     source = (ROOT / "workbench" / "screw.py").read_text()
     assert "workbench.mechanism" not in source and "import exudyn" not in source
+
+
+def test_scene_geometry_is_library_free_and_simulate_never_imports_plot():
+    # arrows point down the list: the Exudyn view and the figures share workbench.scene,
+    # neither imports the other
+    assert _loaded_packages("workbench.scene, workbench.simulate, workbench.simulate.view",
+                            ("matplotlib", "exudyn")) == []
+    for path in (ROOT / "workbench" / "simulate").glob("*.py"):
+        assert not re.search(r"^\s*(from|import) workbench\.plot", path.read_text(), re.M), (
+            path.name)

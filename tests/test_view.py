@@ -15,7 +15,7 @@ from PIL import Image
 import mechanisms
 from workbench.cli import main
 from workbench.errors import SimulationError, WorkbenchError
-from workbench.plot_common import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR
+from workbench.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR
 from workbench.simulate import render_image, show, simulate, view_model
 from workbench.simulate.view import STEP_VARIABLE, ViewError, _build, _rgba
 

@@ -6,7 +6,9 @@ subclass whose message names the offending argument, body or joint.
 
 from __future__ import annotations
 
-__all__ = ["WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError"]
+__all__ = [
+    "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
+]
 
 
 class WorkbenchError(ValueError):
@@ -23,3 +25,7 @@ class MechanismError(WorkbenchError):
 
 class SimulationError(RuntimeError):
     """The Exudyn solver failed; the message says at which time and why."""
+
+
+class PlotError(WorkbenchError):
+    """Invalid argument to a figure or view function (the message names it)."""

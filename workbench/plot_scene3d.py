@@ -18,7 +18,7 @@ Drawing rules (the legend and caption of every figure repeat them)
   1-2-5 number mapping the largest |h| drawn (at least 1 % of ``axis_length`` per rad, so
   that round-off pitches stay invisible) to 0.3·``axis_length``.
 * A pure translation is an arrow at the body's centre of mass; rest is drawn as nothing, and
-  so is the axis of a body whose rate is below ``plot_common.MIN_RATE`` (1e-3) of its
+  so is the axis of a body whose rate is below ``workbench.scene.MIN_RATE`` (1e-3) of its
   largest over the run (its axis is round-off; see ``significant_motion``).
 """
 
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import os
 import shutil
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -38,190 +37,32 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from workbench.mechanism import GROUND
 from workbench.plot_common import (
     BODY_AXIS_COLOR,
     RELATIVE_AXIS_COLOR,
     PlotError,
     body_color,
-    body_polygons,
-    check_bodies,
     check_steps,
-    clip_segment,
     default_view,
     joint_positions,
     new_figure_3d,
     nice_floor,
     set_equal_3d,
-    significant_motion,
     transform_points,
+)
+from workbench.scene import (
+    SMALL_BASE,
+    AxisPrimitive,
+    Scene,
+    prepare_scene,
+    scene_limits,
+    step_primitives,
 )
 
 __all__ = ["plot_scene", "animate"]
 
-_ZERO_PITCH = 1e-9  # |h| / axis_length below which a pitch is zero (no scale needed)
-_SMALL_BASE = 5e-3  # triangle bases below this fraction of axis_length: drawn as h ≈ 0
-
-
-@dataclass
-class _Primitive:
-    """One drawn axis: segment, and triangle / zero-pitch dot / translation arrow."""
-
-    color: str
-    kind: str  # "body" or "relative"
-    segment: tuple[np.ndarray, np.ndarray] | None = None
-    triangle: np.ndarray | None = None  # (3, 3): apex c, base ends
-    pitch_sign: int = 0
-    arrow: tuple[np.ndarray, np.ndarray] | None = None  # start, vector
-
-    def points(self) -> np.ndarray:
-        pts = []
-        if self.segment is not None:
-            pts += list(self.segment)
-        if self.triangle is not None:
-            pts += list(self.triangle)
-        if self.arrow is not None:
-            pts += [self.arrow[0], self.arrow[0] + self.arrow[1]]
-        return np.reshape(np.array(pts, dtype=float), (-1, 3))
-
-
-@dataclass
-class _Scene:
-    traj: Any
-    bodies: list[int]
-    pairs: list[tuple[str, str]]
-    body_axes: dict
-    rel_axes: dict
-    faces: list[list[np.ndarray]]
-    length: float = 1.0
-    lo: np.ndarray = field(default_factory=lambda: np.zeros(3))
-    hi: np.ndarray = field(default_factory=lambda: np.ones(3))
-    scale: float | None = None  # triangle base [m] per |h| [m/rad]
-    moving: np.ndarray | None = None  # (M, B) bool: significant_motion
-    off_view: int = 0
-
-
-# --------------------------------------------------------------------------- preparation
-def _resolve_pairs(traj: Any, relative: Any, bodies: list[int]) -> list[tuple[str, str]]:
-    names = tuple(traj.body_names)
-    chosen = {names[b] for b in bodies}
-    if relative is None:
-        return []
-    if isinstance(relative, str):
-        if relative == "joined":
-            cand = [p for p in traj.joined_pairs() if GROUND not in p]
-        elif relative == "all":
-            cand = [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
-        else:
-            raise PlotError(f"relative: expected 'joined', 'all', None or a list of pairs, "
-                            f"got {relative!r}")
-        out = []
-        for p in cand:
-            if set(p) <= chosen and p not in out:
-                out.append(p)
-        return out
-    out = []
-    for pair in relative:
-        if (isinstance(pair, str) or len(pair) != 2
-                or any(n != GROUND and n not in names for n in pair) or pair[0] == pair[1]):
-            raise PlotError(f"relative: expected pairs of body names from {names} (or "
-                            f"'ground'), got {pair!r}")
-        out.append((pair[0], pair[1]))
-    return out
-
-
-def _prepare(traj: Any, steps: np.ndarray, bodies: Any, relative: Any,
-             axis_length: float | None, pitch_scale: float | None) -> _Scene:
-    idx = check_bodies(traj, bodies)
-    pairs = _resolve_pairs(traj, relative, idx)
-    scene = _Scene(traj=traj, bodies=idx, pairs=pairs, body_axes=traj.body_axes(),
-                   rel_axes=traj.relative_axes(pairs) if pairs else {},
-                   faces=[body_polygons(traj.mechanism.bodies[b]) for b in idx],
-                   moving=significant_motion(traj))
-    verts = [transform_points(traj, k, b, np.concatenate(f))
-             for k in steps for b, f in zip(idx, scene.faces, strict=True)]
-    allv = np.concatenate(verts)
-    scene.lo, scene.hi = allv.min(axis=0), allv.max(axis=0)
-    size = float(np.max(scene.hi - scene.lo))
-    if axis_length is None:
-        scene.length = max(0.6 * size, 1e-6)
-    else:
-        if not (np.isfinite(axis_length) and axis_length > 0):
-            raise PlotError(f"axis_length: expected a positive length [m], got {axis_length!r}")
-        scene.length = float(axis_length)
-    if pitch_scale is not None:
-        if not (np.isfinite(pitch_scale) and pitch_scale >= 0):
-            raise PlotError(f"pitch_scale: expected a length per pitch >= 0, got {pitch_scale!r}")
-        scene.scale = float(pitch_scale) or None
-    else:
-        ok = scene.moving[steps][:, idx].all(axis=1)  # steps where all drawn bodies move
-        hs = [np.abs(a.pitch[steps][a.is_rotation[steps] & ok]) for a in _all_axes(scene)]
-        hmax = max((float(h.max()) for h in hs if h.size), default=0.0)
-        if hmax > _ZERO_PITCH * scene.length:
-            # pitches below 1 % of the axis length per rad (round-off, drift) stay small
-            scene.scale = nice_floor(0.3 * scene.length / max(hmax, 0.01 * scene.length))
-    return scene
-
-
-def _all_axes(scene: _Scene) -> list:
-    names = scene.traj.body_names
-    return [scene.body_axes[names[b]] for b in scene.bodies] + list(scene.rel_axes.values())
-
-
-def _axis_primitive(scene: _Scene, axis: Any, k: int, ref: np.ndarray, color: str,
-                    kind: str) -> _Primitive | None:
-    """Geometry of one axis at step k, referred to point ``ref``; None if not drawn."""
-    length = scene.length
-    if axis.is_rest[k]:
-        return None
-    n = axis.direction[k]
-    if axis.is_translation[k]:
-        return _Primitive(color, kind, arrow=(ref, 0.25 * length * n))
-    x = axis.point[k]
-    foot = x + np.dot(ref - x, n) * n
-    margin = 0.5 * length
-    if np.any(foot < scene.lo - margin) or np.any(foot > scene.hi + margin):
-        scene.off_view += 1
-        return None
-    seg = clip_segment(foot - 0.5 * length * n, foot + 0.5 * length * n,
-                       scene.lo - margin, scene.hi + margin)
-    h = float(axis.pitch[k])
-    width = 0.0 if scene.scale is None else min(scene.scale * abs(h), length)
-    sign = 0 if width <= _SMALL_BASE * length else int(np.sign(h))
-    tri = np.array([ref, foot - 0.5 * width * n, foot + 0.5 * width * n])
-    return _Primitive(color, kind, segment=seg, triangle=tri, pitch_sign=sign)
-
-
-def _step_primitives(scene: _Scene, k: int) -> list[_Primitive]:
-    traj, names = scene.traj, scene.traj.body_names
-    out = []
-    for b in scene.bodies:
-        if not scene.moving[k, b]:
-            continue
-        p = _axis_primitive(scene, scene.body_axes[names[b]], k, traj.positions[k, b],
-                            BODY_AXIS_COLOR, "body")
-        if p is not None:
-            out.append(p)
-    for (bi, bj), axis in scene.rel_axes.items():
-        both = [names.index(n) for n in (bi, bj) if n != GROUND]
-        if not scene.moving[k, both].any():
-            continue
-        refs = [traj.positions[k, i] for i in both]
-        p = _axis_primitive(scene, axis, k, np.mean(refs, axis=0), RELATIVE_AXIS_COLOR,
-                            "relative")
-        if p is not None:
-            out.append(p)
-    return out
-
-
-def _limits(scene: _Scene, prims: list[_Primitive]) -> tuple[np.ndarray, np.ndarray]:
-    pts = [scene.lo[None], scene.hi[None]] + [p.points() for p in prims]
-    allp = np.concatenate(pts)
-    return allp.min(axis=0), allp.max(axis=0)
-
-
 # --------------------------------------------------------------------------- drawing
-def _draw_bodies(ax: Any, scene: _Scene, k: int, fade: float, label: bool = False) -> None:
+def _draw_bodies(ax: Any, scene: Scene, k: int, fade: float, label: bool = False) -> None:
     traj = scene.traj
     for b, faces in zip(scene.bodies, scene.faces, strict=True):
         body = traj.mechanism.bodies[b]
@@ -239,7 +80,7 @@ def _draw_bodies(ax: Any, scene: _Scene, k: int, fade: float, label: bool = Fals
                     solid_capstyle="round")
 
 
-def _draw_labels(ax: Any, scene: _Scene, k: int) -> None:
+def _draw_labels(ax: Any, scene: Scene, k: int) -> None:
     """Body names at the centres of mass and joint points (ground joints as squares)."""
     traj = scene.traj
     for b in scene.bodies:
@@ -253,7 +94,7 @@ def _draw_labels(ax: Any, scene: _Scene, k: int) -> None:
         ax.scatter(*pts[grounded].T, s=34, c="0.1", marker="s", depthshade=False)
 
 
-def _draw_primitive(ax: Any, p: _Primitive, fade: float) -> None:
+def _draw_primitive(ax: Any, p: AxisPrimitive, fade: float) -> None:
     alpha = 0.25 + 0.75 * fade**2
     if p.arrow is not None:
         q = ax.quiver(*p.arrow[0], *p.arrow[1], color=p.color, lw=2.5, alpha=alpha,
@@ -276,13 +117,13 @@ def _draw_primitive(ax: Any, p: _Primitive, fade: float) -> None:
     ax.add_collection3d(coll)
 
 
-def _draw_paths(ax: Any, scene: _Scene) -> None:
+def _draw_paths(ax: Any, scene: Scene) -> None:
     traj = scene.traj
     for b in scene.bodies:
         ax.plot(*traj.positions[:, b].T, color=body_color(b), lw=1.0, ls=":", alpha=0.9)
 
 
-def _legend_handles(scene: _Scene, prims: list[_Primitive]) -> list[Any]:
+def _legend_handles(scene: Scene, prims: list[AxisPrimitive]) -> list[Any]:
     """Legend entries for what is drawn: axis kinds, pitch encodings, translations."""
     signs = {p.pitch_sign for p in prims if p.triangle is not None}
     handles = [Line2D([], [], color=BODY_AXIS_COLOR, lw=2.2, label="body ISA")]
@@ -302,7 +143,7 @@ def _legend_handles(scene: _Scene, prims: list[_Primitive]) -> list[Any]:
                               f"(|h| = {ref:g} m/rad → {scene.scale * ref:.3g} m)"))
     if 0 in signs:
         small = "h = 0" if scene.scale is None else \
-            f"|h| < {_SMALL_BASE * scene.length / scene.scale:.2g} m/rad"
+            f"|h| < {SMALL_BASE * scene.length / scene.scale:.2g} m/rad"
         handles.append(Line2D([], [], color=BODY_AXIS_COLOR, marker="o", markersize=4, lw=0.8,
                               label=f"{small}: line to the foot"))
     if any(p.arrow is not None for p in prims):
@@ -311,7 +152,7 @@ def _legend_handles(scene: _Scene, prims: list[_Primitive]) -> list[Any]:
     return handles
 
 
-def _caption(scene: _Scene, times: np.ndarray) -> str:
+def _caption(scene: Scene, times: np.ndarray) -> str:
     ts = ", ".join(f"{t:.3g}" for t in times)
     text = (f"Configurations at t = {ts} s (earlier ones fainter). Triangles link each axis "
             f"to its body's centre of mass (relative: midpoint of the two); axes drawn over "
@@ -321,7 +162,7 @@ def _caption(scene: _Scene, times: np.ndarray) -> str:
     return text
 
 
-def _setup_axes(ax: Any, scene: _Scene, lo: np.ndarray, hi: np.ndarray, view: Any) -> None:
+def _setup_axes(ax: Any, scene: Scene, lo: np.ndarray, hi: np.ndarray, view: Any) -> None:
     set_equal_3d(ax, lo, hi)
     opts = default_view(scene.lo, scene.hi)
     if view is not None:
@@ -390,14 +231,14 @@ def plot_scene(
         Unknown body, step out of range, malformed ``relative``, bad lengths.
     """
     k_steps = check_steps(traj, steps)
-    scene = _prepare(traj, k_steps, bodies, relative, axis_length, pitch_scale)
+    scene = prepare_scene(traj, k_steps, bodies, relative, axis_length, pitch_scale)
     own = ax is None
     if own:
         fig, ax = new_figure_3d()
     else:
         fig = ax.get_figure()
     n = len(k_steps)
-    prims = [_step_primitives(scene, int(k)) for k in k_steps]
+    prims = [step_primitives(scene, int(k)) for k in k_steps]
     # Bodies first, then all axes on top (no depth sorting of axes against the translucent
     # panels: an axis is never hidden behind a body).
     ax.computed_zorder = False
@@ -408,7 +249,7 @@ def plot_scene(
         for p in pk:
             _draw_primitive(ax, p, (i + 1) / n)
     _draw_labels(ax, scene, int(k_steps[-1]))
-    lo, hi = _limits(scene, [p for pk in prims for p in pk])
+    lo, hi = scene_limits(scene, [p for pk in prims for p in pk])
     _setup_axes(ax, scene, lo, hi, view)
     ax.set_title(title if title is not None else
                  f"{traj.mechanism.name}: instantaneous screw axes", fontsize=12)
@@ -474,10 +315,10 @@ def animate(
         if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 1:
             raise PlotError(f"{name}: expected a positive integer, got {val!r}")
     steps = np.round(np.linspace(0, traj.n_steps - 1, int(frames))).astype(int)
-    scene = _prepare(traj, np.unique(steps), bodies, relative, axis_length, pitch_scale)
-    prims = {int(k): _step_primitives(scene, int(k)) for k in np.unique(steps)}
+    scene = prepare_scene(traj, np.unique(steps), bodies, relative, axis_length, pitch_scale)
+    prims = {int(k): step_primitives(scene, int(k)) for k in np.unique(steps)}
     flat = [p for pk in prims.values() for p in pk]
-    lo, hi = _limits(scene, flat)
+    lo, hi = scene_limits(scene, flat)
     fig, ax = new_figure_3d(size=(8.0, 6.0), rect=(0.0, 0.0, 0.72, 0.92))
     fig.legend(handles=_legend_handles(scene, flat), loc="upper left",
                bbox_to_anchor=(0.7, 0.85), fontsize=8, frameon=False)

@@ -67,7 +67,7 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     )
 
 
-def _polygon_frame(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def polygon_frame(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Return (origin (3,), frame (3,3) with rows e1, e2, n) of a planar polygon."""
     origin = vertices.mean(axis=0)
     centred = vertices - origin
@@ -151,7 +151,7 @@ class Shape:
             raise MechanismError("polygon vertices must be finite")
         if not (thickness > 0 and math.isfinite(thickness)):
             raise MechanismError(f"polygon thickness must be positive, got {thickness!r}")
-        origin, frame = _polygon_frame(verts)
+        origin, frame = polygon_frame(verts)
         offplane = np.abs((verts - origin) @ frame[2]).max()
         if offplane > 1e-9 * max(1.0, float(np.ptp(verts, axis=0).max())):
             raise MechanismError(f"polygon vertices are not planar (off by {offplane:.3g} m)")
@@ -373,7 +373,7 @@ class Shape:
         self, origin: np.ndarray | None = None, frame: np.ndarray | None = None
     ) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
         if origin is None or frame is None:
-            origin, frame = _polygon_frame(self.vertices)
+            origin, frame = polygon_frame(self.vertices)
         xy = (self.vertices - origin) @ frame[:2].T
         x, y = xy[:, 0], xy[:, 1]
         xn, yn = np.concatenate([x[1:], x[:1]]), np.concatenate([y[1:], y[:1]])

@@ -13,9 +13,10 @@ function draws, for the frame index stored in ``mbs.variables[STEP_VARIABLE]``,
   shows |pitch|; a pure translation as an arrow at the centre of mass; rest: nothing;
 * the joint points (small spheres), body names and the time.
 
-The geometry (segments, triangles, arrows, pitch scale, which axes are significant) is the
-one of the matplotlib scene, :mod:`workbench.plot_scene3d`, whose module docstring states
-the drawing rules; here it is only turned into Exudyn graphics data. Every axis line is an
+The geometry (segments, triangles, arrows, pitch scale, which axes are significant) is
+:mod:`workbench.scene`, shared with the matplotlib scene (:mod:`workbench.plot_scene3d`,
+whose module docstring states the drawing rules); here it is only turned into Exudyn
+graphics data. Every axis line is an
 Exudyn line (exact, what ``SC.renderer.GetGraphicsData()`` reports under ``lines``) drawn
 over a thin tube (so that the raytracer shows it at any image size).
 
@@ -108,9 +109,9 @@ def require_display() -> None:
 
 # --------------------------------------------------------------------------- geometry
 def _rgba(color: str, alpha: float = 1.0) -> list[float]:
-    from matplotlib.colors import to_rgba
+    from workbench.scene import rgba
 
-    return list(to_rgba(color, alpha))
+    return rgba(color, alpha)
 
 
 def _shape_graphics(g: Any, body: Any, color: list[float]) -> dict:
@@ -131,10 +132,10 @@ def _shape_graphics(g: Any, body: Any, color: list[float]) -> dict:
                         color=color)
         return g.Move(brick, np.asarray(shape.centre), np.asarray(shape.rotation))
     # polygon: a plate of its thickness, centred on the polygon's plane
-    from workbench.shape import _polygon_frame
+    from workbench.shape import polygon_frame
 
     verts = np.asarray(shape.vertices, dtype=float)
-    origin, frame = _polygon_frame(verts)  # rows e1, e2, n; vertices counter-clockwise about n
+    origin, frame = polygon_frame(verts)  # rows e1, e2, n; vertices counter-clockwise about n
     xy = (verts - origin) @ frame[:2].T
     n = len(verts)
     t = float(shape.thickness)
@@ -149,17 +150,17 @@ class _Frames:
     def __init__(self, traj: Any, relative: bool) -> None:
         import exudyn.graphics as g
 
-        from workbench.plot_common import (
+        from workbench.scene import (
             BODY_AXIS_COLOR,
             RELATIVE_AXIS_COLOR,
             body_color,
+            prepare_scene,
         )
-        from workbench.plot_scene3d import _prepare
 
         self.g = g
         self.traj = traj
         steps = np.arange(traj.n_steps)
-        self.scene = _prepare(traj, steps, None, "joined" if relative else None, None, None)
+        self.scene = prepare_scene(traj, steps, None, "joined" if relative else None, None, None)
         self.colors = {"body": _rgba(BODY_AXIS_COLOR), "relative": _rgba(RELATIVE_AXIS_COLOR)}
         self.body_colors = [_rgba(body_color(b), _BODY_ALPHA)
                             for b in range(len(traj.body_names))]
@@ -179,10 +180,10 @@ class _Frames:
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Corners (3,), (3,) of a box around the bodies and the drawn axes over the run."""
-        from workbench.plot_scene3d import _limits, _step_primitives
+        from workbench.scene import scene_limits, step_primitives
 
-        prims = [p for k in range(self.traj.n_steps) for p in _step_primitives(self.scene, k)]
-        return _limits(self.scene, prims)
+        prims = [p for k in range(self.traj.n_steps) for p in step_primitives(self.scene, k)]
+        return scene_limits(self.scene, prims)
 
     def __call__(self, mbs: Any, item_number: int) -> list[dict]:  # noqa: ARG002
         """The graphics user function: the frame ``mbs.variables[STEP_VARIABLE]``."""
@@ -193,8 +194,7 @@ class _Frames:
 
     def graphics(self, k: int) -> list[dict]:
         """Exudyn graphics data of frame ``k``: bodies, axes, joints and labels."""
-        from workbench.plot_common import joint_positions
-        from workbench.plot_scene3d import _step_primitives
+        from workbench.scene import joint_positions, step_primitives
 
         g, traj = self.g, self.traj
         out = []
@@ -203,7 +203,7 @@ class _Frames:
             out.append(g.Move(data, traj.positions[k, b] - rot @ self.centres[b], rot))
             out.append(g.Text(point=traj.positions[k, b], text=f"  {traj.body_names[b]}",
                               color=[0.1, 0.1, 0.1, 1.0]))
-        for p in _step_primitives(self.scene, k):
+        for p in step_primitives(self.scene, k):
             out += self._primitive(p)
         pts, grounded = joint_positions(traj, k)
         for p, gr in zip(pts, grounded, strict=True):
@@ -236,7 +236,7 @@ class _Frames:
         return self.centre + self.rotation[:, :2] @ (self.half * np.array([-1.0, 1.0]))
 
     def _primitive(self, p: Any) -> list[dict]:
-        """One axis of :mod:`workbench.plot_scene3d` as Exudyn graphics data."""
+        """One axis of :mod:`workbench.scene` as Exudyn graphics data."""
         g, length = self.g, self.length
         color = self.colors[p.kind]
         if p.arrow is not None:
@@ -273,8 +273,9 @@ def _view_rotation(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     Exudyn maps a world point x to view coordinates ``Rᵀ x`` (measured), so the columns of
     R are the screen's right, up and toward-the-viewer directions in world coordinates.
 
-    As :func:`workbench.plot_common.default_view`: a mechanism in the x–y plane is seen from
-    +z, tilted so that axes normal to the plane show as lines; otherwise z is up.
+    As :func:`workbench.plot_common.default_view` (the matplotlib camera): a mechanism in the
+    x–y plane is seen from +z, tilted so that axes normal to the plane show as lines;
+    otherwise z is up.
     """
     from scipy.spatial.transform import Rotation
 

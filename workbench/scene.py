@@ -1,0 +1,373 @@
+"""What a picture of a moving mechanism shows, independent of the drawing library.
+
+The geometry behind the matplotlib figures (:mod:`workbench.plot`) and the Exudyn renderer
+view (:mod:`workbench.simulate.view`): body faces from their shapes, moved to a step; which
+screw axes are drawn at a step and how (the segment through the foot of the perpendicular
+from the body, the pitch triangle, the translation arrow); the colours. The drawing rules
+are stated in :mod:`workbench.plot_scene3d`, which draws them with matplotlib. No
+matplotlib and no Exudyn here: both front ends import this module, not each other.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import PlotError
+from workbench.mechanism import GROUND, Body
+
+__all__ = [
+    "BODY_AXIS_COLOR",
+    "RELATIVE_AXIS_COLOR",
+    "MIN_RATE",
+    "SMALL_BASE",
+    "ZERO_PITCH",
+    "AxisPrimitive",
+    "Scene",
+    "body_color",
+    "rgba",
+    "check_body",
+    "check_bodies",
+    "significant_motion",
+    "transform_points",
+    "body_polygons",
+    "joint_positions",
+    "clip_segment",
+    "nice_floor",
+    "resolve_pairs",
+    "prepare_scene",
+    "scene_axes",
+    "axis_primitive",
+    "step_primitives",
+    "scene_limits",
+]
+
+#: Colour of body (absolute) screw axes, their triangles and translation arrows.
+BODY_AXIS_COLOR = "#1f4fd8"
+#: Colour of relative screw axes.
+RELATIVE_AXIS_COLOR = "#d62020"
+
+# Muted body colours that stay clear of the axis blue and red.
+_BODY_COLORS = ("#e0b84f", "#8cc084", "#f0a04b", "#b5a58a", "#c5c56a", "#7fc6bc",
+                "#d4a5c9", "#9e9e9e", "#a1887f", "#cfd88f")
+
+
+def body_color(index: int) -> str:
+    """Face colour of body ``index`` (cycles through a muted palette without blue and red)."""
+    return _BODY_COLORS[index % len(_BODY_COLORS)]
+
+
+# --------------------------------------------------------------------------- arguments
+def rgba(color: str, alpha: float = 1.0) -> list[float]:
+    """``[r, g, b, a]`` in [0, 1] of a ``#rrggbb`` colour (as Exudyn's graphics take them)."""
+    if not (isinstance(color, str) and re.fullmatch(r"#[0-9a-fA-F]{6}", color)):
+        raise PlotError(f"color: expected '#rrggbb', got {color!r}")
+    return [int(color[i:i + 2], 16) / 255.0 for i in (1, 3, 5)] + [float(alpha)]
+
+
+def check_body(traj: Any, body: Any, name: str = "body") -> int:
+    """Index of a moving body, or :class:`PlotError` naming argument ``name``."""
+    names = tuple(traj.body_names)
+    if not isinstance(body, str) or body not in names:
+        raise PlotError(f"{name}: unknown body {body!r}; the bodies are {names}")
+    return names.index(body)
+
+
+def check_bodies(traj: Any, bodies: Iterable[str] | None) -> list[int]:
+    """Indices of the selected bodies (all when ``None``)."""
+    if bodies is None:
+        return list(range(len(traj.body_names)))
+    if isinstance(bodies, str):
+        bodies = [bodies]
+    out = [check_body(traj, b, "bodies") for b in bodies]
+    if not out:
+        raise PlotError("bodies: empty selection")
+    return out
+
+
+#: A body "moves" at a step when its motion rate is above this fraction of its largest rate.
+MIN_RATE = 1e-3
+
+
+def significant_motion(traj: Any, min_rate: float = MIN_RATE) -> np.ndarray:
+    """Whether each body moves noticeably at each step, shape (M, B).
+
+    The rate ``|ω|·ℓ + |v|`` (ℓ the body's size, v the velocity of its centre of mass) must
+    exceed ``min_rate`` times its largest value over the run. Below it (e.g. the last step
+    of a stroke, where velocities are round-off) the screw axis is numerically arbitrary and
+    is not drawn.
+    """
+    sizes = np.array([max(float(np.ptp(np.asarray(b.points), axis=0).max()), 1e-12)
+                      for b in traj.mechanism.bodies])
+    rate = (np.linalg.norm(traj.angular_velocities, axis=-1) * sizes
+            + np.linalg.norm(traj.velocities, axis=-1))
+    top = rate.max(axis=0, initial=0.0)
+    return (rate > min_rate * top) & (top > 0)
+
+
+def transform_points(traj: Any, k: int, b: int, points: np.ndarray) -> np.ndarray:
+    """Points of body ``b`` given in the assembled configuration, moved to step ``k``.
+
+    ``x = positions[k, b] + rotations[k, b] @ (x0 - c0)``; ``points`` shape (..., 3).
+    """
+    c0 = np.asarray(traj.mechanism.bodies[b].center_of_mass, dtype=float)
+    x0 = np.asarray(points, dtype=float)
+    return traj.positions[k, b] + (x0 - c0) @ traj.rotations[k, b].T
+
+
+def _circle_frame(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    n = axis / np.linalg.norm(axis)
+    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
+    e1 = np.cross(n, helper)
+    e1 /= np.linalg.norm(e1)
+    return e1, np.cross(n, e1)
+
+
+def body_polygons(body: Body, segments: int = 16) -> list[np.ndarray]:
+    """Faces of a body's shape in the assembled configuration, each of shape (P, 3).
+
+    Polygon: the plate's face; box: six faces; cylinder: ``segments`` side quads and two
+    caps; sphere: a coarse latitude-longitude mesh. Bodies without a shape: the triangle
+    of their first three characteristic points.
+    """
+    shape = body.shape
+    if shape is None:
+        return [np.asarray(body.points[:3], dtype=float)]
+    if shape.kind == "polygon":
+        return [np.asarray(shape.vertices, dtype=float)]
+    if shape.kind == "box":
+        half = 0.5 * np.asarray(shape.size) * np.array(
+            [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        corners = np.asarray(shape.centre) + half @ np.asarray(shape.rotation).T
+        quads = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4),
+                 (1, 3, 7, 5))
+        return [corners[list(q)] for q in quads]
+    if shape.kind == "cylinder":
+        a, b = np.asarray(shape.start), np.asarray(shape.end)
+        e1, e2 = _circle_frame(b - a)
+        ang = np.linspace(0.0, 2.0 * math.pi, segments + 1)
+        ring = shape.radius * (np.cos(ang)[:, None] * e1 + np.sin(ang)[:, None] * e2)
+        faces = [np.array([a + ring[i], a + ring[i + 1], b + ring[i + 1], b + ring[i]])
+                 for i in range(segments)]
+        faces += [a + ring[:-1], b + ring[:-1]]
+        return faces
+    # sphere
+    c, r = np.asarray(shape.centre), shape.radius
+    th = np.linspace(0.0, math.pi, 7)
+    ph = np.linspace(0.0, 2.0 * math.pi, 13)
+
+    def pt(t: float, p: float) -> np.ndarray:
+        return c + r * np.array([math.sin(t) * math.cos(p), math.sin(t) * math.sin(p),
+                                 math.cos(t)])
+
+    return [np.array([pt(th[i], ph[j]), pt(th[i + 1], ph[j]), pt(th[i + 1], ph[j + 1]),
+                      pt(th[i], ph[j + 1])]) for i in range(6) for j in range(12)]
+
+
+def joint_positions(traj: Any, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Joint points at step ``k``, shape (J, 3), and whether each joint touches the ground."""
+    names = tuple(traj.body_names)
+    pts, grounded = [], []
+    for joint in traj.mechanism.joints:
+        owner = joint.child if joint.child != GROUND else joint.parent
+        p = np.asarray(joint.point, dtype=float)
+        if owner != GROUND:
+            p = transform_points(traj, k, names.index(owner), p)
+        pts.append(p)
+        grounded.append(GROUND in (joint.parent, joint.child))
+    return np.reshape(np.array(pts, dtype=float), (-1, 3)), np.array(grounded, dtype=bool)
+
+
+def clip_segment(a: np.ndarray, b: np.ndarray, lo: np.ndarray,
+                 hi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Part of segment ``a``–``b`` inside the box [lo, hi] (Liang–Barsky), or None."""
+    d = b - a
+    t0, t1 = 0.0, 1.0
+    for i in range(3):
+        if abs(d[i]) < 1e-15:
+            if a[i] < lo[i] or a[i] > hi[i]:
+                return None
+            continue
+        u0, u1 = (lo[i] - a[i]) / d[i], (hi[i] - a[i]) / d[i]
+        if u0 > u1:
+            u0, u1 = u1, u0
+        t0, t1 = max(t0, u0), min(t1, u1)
+        if t0 > t1:
+            return None
+    return a + t0 * d, a + t1 * d
+
+
+def nice_floor(x: float) -> float:
+    """Largest number of the form {1, 2, 5}·10^n not above ``x`` (x > 0)."""
+    e = math.floor(math.log10(x))
+    for m in (5.0, 2.0, 1.0):
+        if m * 10.0**e <= x * (1 + 1e-12):
+            return m * 10.0**e
+    return 10.0**e
+
+
+# --------------------------------------------------------------------------- axes at a step
+ZERO_PITCH = 1e-9  # |h| / axis_length below which a pitch is zero (no scale needed)
+SMALL_BASE = 5e-3  # triangle bases below this fraction of axis_length: drawn as h ≈ 0
+
+
+@dataclass
+class AxisPrimitive:
+    """One drawn axis: segment, and triangle / zero-pitch dot / translation arrow."""
+
+    color: str
+    kind: str  # "body" or "relative"
+    segment: tuple[np.ndarray, np.ndarray] | None = None
+    triangle: np.ndarray | None = None  # (3, 3): apex c, base ends
+    pitch_sign: int = 0
+    arrow: tuple[np.ndarray, np.ndarray] | None = None  # start, vector
+
+    def points(self) -> np.ndarray:
+        pts = []
+        if self.segment is not None:
+            pts += list(self.segment)
+        if self.triangle is not None:
+            pts += list(self.triangle)
+        if self.arrow is not None:
+            pts += [self.arrow[0], self.arrow[0] + self.arrow[1]]
+        return np.reshape(np.array(pts, dtype=float), (-1, 3))
+
+
+@dataclass
+class Scene:
+    traj: Any
+    bodies: list[int]
+    pairs: list[tuple[str, str]]
+    body_axes: dict
+    rel_axes: dict
+    faces: list[list[np.ndarray]]
+    length: float = 1.0
+    lo: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    hi: np.ndarray = field(default_factory=lambda: np.ones(3))
+    scale: float | None = None  # triangle base [m] per |h| [m/rad]
+    moving: np.ndarray | None = None  # (M, B) bool: significant_motion
+    off_view: int = 0
+
+
+# --------------------------------------------------------------------------- preparation
+def resolve_pairs(traj: Any, relative: Any, bodies: list[int]) -> list[tuple[str, str]]:
+    names = tuple(traj.body_names)
+    chosen = {names[b] for b in bodies}
+    if relative is None:
+        return []
+    if isinstance(relative, str):
+        if relative == "joined":
+            cand = [p for p in traj.joined_pairs() if GROUND not in p]
+        elif relative == "all":
+            cand = [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
+        else:
+            raise PlotError(f"relative: expected 'joined', 'all', None or a list of pairs, "
+                            f"got {relative!r}")
+        out = []
+        for p in cand:
+            if set(p) <= chosen and p not in out:
+                out.append(p)
+        return out
+    out = []
+    for pair in relative:
+        if (isinstance(pair, str) or len(pair) != 2
+                or any(n != GROUND and n not in names for n in pair) or pair[0] == pair[1]):
+            raise PlotError(f"relative: expected pairs of body names from {names} (or "
+                            f"'ground'), got {pair!r}")
+        out.append((pair[0], pair[1]))
+    return out
+
+
+def prepare_scene(traj: Any, steps: np.ndarray, bodies: Any, relative: Any,
+             axis_length: float | None, pitch_scale: float | None) -> Scene:
+    idx = check_bodies(traj, bodies)
+    pairs = resolve_pairs(traj, relative, idx)
+    scene = Scene(traj=traj, bodies=idx, pairs=pairs, body_axes=traj.body_axes(),
+                   rel_axes=traj.relative_axes(pairs) if pairs else {},
+                   faces=[body_polygons(traj.mechanism.bodies[b]) for b in idx],
+                   moving=significant_motion(traj))
+    verts = [transform_points(traj, k, b, np.concatenate(f))
+             for k in steps for b, f in zip(idx, scene.faces, strict=True)]
+    allv = np.concatenate(verts)
+    scene.lo, scene.hi = allv.min(axis=0), allv.max(axis=0)
+    size = float(np.max(scene.hi - scene.lo))
+    if axis_length is None:
+        scene.length = max(0.6 * size, 1e-6)
+    else:
+        if not (np.isfinite(axis_length) and axis_length > 0):
+            raise PlotError(f"axis_length: expected a positive length [m], got {axis_length!r}")
+        scene.length = float(axis_length)
+    if pitch_scale is not None:
+        if not (np.isfinite(pitch_scale) and pitch_scale >= 0):
+            raise PlotError(f"pitch_scale: expected a length per pitch >= 0, got {pitch_scale!r}")
+        scene.scale = float(pitch_scale) or None
+    else:
+        ok = scene.moving[steps][:, idx].all(axis=1)  # steps where all drawn bodies move
+        hs = [np.abs(a.pitch[steps][a.is_rotation[steps] & ok]) for a in scene_axes(scene)]
+        hmax = max((float(h.max()) for h in hs if h.size), default=0.0)
+        if hmax > ZERO_PITCH * scene.length:
+            # pitches below 1 % of the axis length per rad (round-off, drift) stay small
+            scene.scale = nice_floor(0.3 * scene.length / max(hmax, 0.01 * scene.length))
+    return scene
+
+
+def scene_axes(scene: Scene) -> list:
+    names = scene.traj.body_names
+    return [scene.body_axes[names[b]] for b in scene.bodies] + list(scene.rel_axes.values())
+
+
+def axis_primitive(scene: Scene, axis: Any, k: int, ref: np.ndarray, color: str,
+                    kind: str) -> AxisPrimitive | None:
+    """Geometry of one axis at step k, referred to point ``ref``; None if not drawn."""
+    length = scene.length
+    if axis.is_rest[k]:
+        return None
+    n = axis.direction[k]
+    if axis.is_translation[k]:
+        return AxisPrimitive(color, kind, arrow=(ref, 0.25 * length * n))
+    x = axis.point[k]
+    foot = x + np.dot(ref - x, n) * n
+    margin = 0.5 * length
+    if np.any(foot < scene.lo - margin) or np.any(foot > scene.hi + margin):
+        scene.off_view += 1
+        return None
+    seg = clip_segment(foot - 0.5 * length * n, foot + 0.5 * length * n,
+                       scene.lo - margin, scene.hi + margin)
+    h = float(axis.pitch[k])
+    width = 0.0 if scene.scale is None else min(scene.scale * abs(h), length)
+    sign = 0 if width <= SMALL_BASE * length else int(np.sign(h))
+    tri = np.array([ref, foot - 0.5 * width * n, foot + 0.5 * width * n])
+    return AxisPrimitive(color, kind, segment=seg, triangle=tri, pitch_sign=sign)
+
+
+def step_primitives(scene: Scene, k: int) -> list[AxisPrimitive]:
+    traj, names = scene.traj, scene.traj.body_names
+    out = []
+    for b in scene.bodies:
+        if not scene.moving[k, b]:
+            continue
+        p = axis_primitive(scene, scene.body_axes[names[b]], k, traj.positions[k, b],
+                            BODY_AXIS_COLOR, "body")
+        if p is not None:
+            out.append(p)
+    for (bi, bj), axis in scene.rel_axes.items():
+        both = [names.index(n) for n in (bi, bj) if n != GROUND]
+        if not scene.moving[k, both].any():
+            continue
+        refs = [traj.positions[k, i] for i in both]
+        p = axis_primitive(scene, axis, k, np.mean(refs, axis=0), RELATIVE_AXIS_COLOR,
+                            "relative")
+        if p is not None:
+            out.append(p)
+    return out
+
+
+def scene_limits(scene: Scene, prims: list[AxisPrimitive]) -> tuple[np.ndarray, np.ndarray]:
+    pts = [scene.lo[None], scene.hi[None]] + [p.points() for p in prims]
+    allp = np.concatenate(pts)
+    return allp.min(axis=0), allp.max(axis=0)
