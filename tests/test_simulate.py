@@ -305,10 +305,46 @@ def test_redundant_constraints_are_rechosen_where_the_first_choice_fails():
     assert np.allclose(np.diff(traj.time), 1e-3)
 
 
-def test_a_run_whose_loop_opens_is_refused_with_a_clear_error():
-    # driven fast through the near-singular θ1 ≈ π, the loop's joints separate by 3e-4 rad
-    with pytest.raises(SimulationError, match="loop opened"):
-        simulate(mechanisms.build("bennett"), t_end=3.0, step=1e-3, stroke=(0.0, 3.0))
+def test_bennett_driven_through_theta1_pi_continues_and_stays_closed():
+    # through the near-singular θ1 ≈ π the released rows are re-chosen (a second segment);
+    # the closure of benchmarks.md holds all along: θ3 = −θ1, θ4 = −θ2 (changes from the
+    # assembly), to the index-2 drift, which peaks near the singular configuration
+    traj = simulate(mechanisms.build("bennett"), t_end=3.0, step=1e-3, stroke=(0.0, 3.0))
+    assert len(traj.metadata["segments"]) == 2
+    q = traj.joint_coordinates()
+    assert np.ptp(q["J1"]) > 2.9  # the input turns by 3 rad, through θ1 = π
+    assert np.max(np.abs(q["J3"] + q["J1"])) < 1e-4
+    assert np.max(np.abs(q["J4"] + q["J2"])) < 1e-4
+    assert traj.validate().rotation_residual < 1e-3
+
+
+def test_an_opened_loop_is_refused_and_enforced_drift_is_not():
+    # the check compares the released components (not enforced by Exudyn) with the drift of
+    # the enforced ones: a fast four-bar drifts (index 2, O(h²) times the motion) but stays
+    # closed, a loop whose released component separates is refused
+    from types import SimpleNamespace
+
+    from workbench.joint_constraints import constraint_rows
+    from workbench.simulate.run import _check_reduced_model
+
+    mech = mechanisms.build("four_bar")
+    traj = simulate(mech, t_end=0.1, step=1e-3)  # fast: enforced drift ~1e-4 relative
+    assert traj.validate().position_residual > 1e-5
+    rows = constraint_rows(mech)
+    released = [r for r in rows if r.label in ("D.tz", "D.rx", "D.ry")]
+    kept = [r for r in rows if r not in released]
+    model = SimpleNamespace(released_rows=released, kept_rows=kept)
+    _check_reduced_model(traj, model, 1e-3)  # no error: the loop is closed
+    # lift the rocker out of the plane, growing along the run: D.tz separates (no enforced
+    # rows counted here, so no drift: what a loop opening along a released component is)
+    b = mech.body_index("rocker")
+    pos = traj.positions.copy()
+    pos[:, b, 2] += np.linspace(0.0, 1e-3, traj.n_steps)
+    opened = Trajectory(mech, time=traj.time, positions=pos, rotations=traj.rotations,
+                        velocities=traj.velocities, angular_velocities=traj.angular_velocities)
+    with pytest.raises(SimulationError, match="loop opened.*D.tz"):
+        _check_reduced_model(opened, SimpleNamespace(released_rows=released, kept_rows=[]),
+                             1e-3)
 
 
 @pytest.mark.parametrize(

@@ -415,7 +415,8 @@ def _apply_blocks(
 
 
 def position_residual_parts(
-    mechanism: Mechanism, positions: np.ndarray, rotations: np.ndarray
+    mechanism: Mechanism, positions: np.ndarray, rotations: np.ndarray,
+    rows: list[ConstraintRow] | None = None,
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per joint: (largest locked translation offset [m], largest locked rotation [rad]).
 
@@ -424,12 +425,29 @@ def position_residual_parts(
     mechanism : Mechanism
     positions : ndarray, shape (M, B, 3)
     rotations : ndarray, shape (M, B, 3, 3)
+    rows : list of ConstraintRow, optional
+        Only these components (e.g. the ones released as redundant; free components such
+        as a drive's are ignored); joints without any of them are left out. Default: every
+        locked component of every joint.
 
     Returns
     -------
     parts : dict of str to (ndarray (M,), ndarray (M,))
+        Translations in the parent's joint frame (helical: ``tz − p·turn``); rotations as
+        components of the rotation vector of the child's joint frame relative to the
+        parent's (universal ``rz``: ``|x_parent · y_child|``).
     """
-    joints = mechanism.joints
+    if rows is None:
+        chosen = {j.name: {c for c, lk in enumerate(LOCKED[j.kind]) if lk}
+                  | ({HELIX} if j.kind == "helical" else set()) for j in mechanism.joints}
+    else:
+        chosen = {}
+        for row in rows:
+            joint = mechanism.joint(row.joint)
+            # a driven (free) component, e.g. the input's rotation, is no constraint
+            if row.component == HELIX or LOCKED[joint.kind][row.component]:
+                chosen.setdefault(row.joint, set()).add(row.component)
+    joints = [j for j in mechanism.joints if chosen.get(j.name)]
     nj = len(joints)
     sides = np.full((nj, 2), -1, dtype=np.int64)  # (parent, child); -1 = ground
     arms = np.zeros((nj, 2, 3))
@@ -447,10 +465,17 @@ def position_residual_parts(
             else:
                 arms[j, s] = np.asarray(joint.point, dtype=float)
         frames[j] = joint_frame(joint)
-        locked[j] = np.array(LOCKED[joint.kind], dtype=bool)
-        codes[j] = {"helical": HELICAL_JOINT, "universal": UNIVERSAL_JOINT}.get(
-            joint.kind, GENERIC_JOINT)
+        comps = chosen[joint.name]
+        locked[j] = [c in comps for c in range(6)]
+        if joint.kind == "helical" and HELIX in comps:
+            codes[j] = HELICAL_JOINT
+        elif joint.kind == "universal" and 5 in comps:
+            codes[j] = UNIVERSAL_JOINT
+        else:
+            codes[j] = GENERIC_JOINT
         pitch[j] = joint.pitch
+    if nj == 0:
+        return {}
     offset, rotation = joint_residuals_kernel(
         np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(rotations, dtype=float),
         sides, arms, frames, locked, codes, pitch,

@@ -302,30 +302,37 @@ def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> N
     """Raise when the reduced loops did not stay closed along the run.
 
     The released components are re-chosen where their conditioning degrades (see
-    :func:`_integrate`), but near a singular configuration an index-2 run can still let the
-    joints separate. The joint position residual (all components, released ones included)
-    then grows far beyond the O(h²) drift of index-2 integration, and the run is refused
-    with a clear message rather than returned.
+    :func:`_integrate)`, but near a singular configuration the joints can still separate
+    along a released component, which Exudyn does not enforce. The components Exudyn
+    enforces drift by O(h²) in index-2 integration (more for a fast motion), and released
+    components that are truly redundant follow them; a loop that opens shows as released
+    components far above that drift. The run is refused with a clear message then.
     """
     if not model.released_rows:
         return
     from workbench.joint_constraints import position_residual_parts
 
-    parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
     size = traj.size()
-    worst = np.zeros(traj.n_steps)
-    for dx, dphi in parts.values():
-        worst = np.maximum(worst, np.maximum(dx / size, dphi))
-    limit = max(1e-5, 100.0 * step**2)
-    bad = np.nonzero(worst > limit)[0]
+
+    def worst(rows) -> np.ndarray:
+        out = np.zeros(traj.n_steps)
+        parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations, rows)
+        for dx, dphi in parts.values():
+            out = np.maximum(out, np.maximum(dx / size, dphi))
+        return out
+
+    released = worst(model.released_rows)
+    drift = worst(model.kept_rows)
+    limit = np.maximum(max(1e-5, 100.0 * step**2), 10.0 * np.maximum.accumulate(drift))
+    bad = np.nonzero(released > limit)[0]
     if bad.size:
         k = int(bad[0])
         raise SimulationError(
-            f"{traj.mechanism.name!r}: the loop opened at t = {traj.time[k]:.4g} s (joint "
-            f"residual {worst[k]:.2e} relative): the constraints released as redundant "
-            f"({', '.join(r.label for r in model.released_rows)}) do not close the loop "
-            "accurately there (near a singular configuration); use a smaller step or keep "
-            "the motion within the input range"
+            f"{traj.mechanism.name!r}: the loop opened at t = {traj.time[k]:.4g} s (residual "
+            f"{released[k]:.2e} relative in the constraints released as redundant, "
+            f"{', '.join(r.label for r in model.released_rows)}, against {drift[k]:.2e} in "
+            "the enforced ones): they do not close the loop there (near a singular "
+            "configuration); use a smaller step or keep the motion within the input range"
         )
 
 
