@@ -46,3 +46,35 @@ def test_report_is_the_same_from_the_function_and_the_method(four_bar_run):
             assert r["compared"] + r["excluded"] == four_bar_run.n_steps
     # the crank turns at every interior step: nothing excluded but the stencil ends
     assert a.bodies["crank"]["numerical"]["excluded"] == 2
+
+
+@pytest.mark.parametrize(
+    ("name", "params", "stroke", "step"),
+    [
+        ("four_bar", {}, (0.0, 1.0), 1e-3),
+        ("bennett", {}, (0.0, 0.6), 2e-4),
+        ("evolution_door", {"opening": 0.08}, (0.0, 0.5), 2.5e-4),
+    ],
+)
+def test_relative_axes_match_the_relative_mode_twists(name, params, stroke, step):
+    # eqs. 4–10 (corrected eq. 7) from the closed-form body axes, against the ISA of the
+    # direct relative twist of the projected (mode) twists: an independent path
+    traj = simulate(mechanisms.build(name, **params), t_end=1.0, step=step, stroke=stroke)
+    report = traj.validate()
+    moving = [(i, j) for i, j in traj.joined_pairs() if "ground" not in (i, j)]
+    assert sorted(report.pairs) == sorted(f"{i}/{j}" for i, j in moving)
+    worst = report.worst("modes", pairs=True)
+    assert worst["angle"] <= 1e-8 and worst["distance"] <= 1e-8 and worst["pitch"] <= 1e-8, (
+        worst)
+    for rec in report.pairs.values():
+        assert rec["modes"]["compared"] > 0.9 * traj.n_steps
+    assert all(key in str(report) for key in report.pairs)
+
+
+def test_relative_axes_against_numerical_twists_converge_with_order_two():
+    door = mechanisms.build("evolution_door", opening=0.08)
+    errors = []
+    for h in (1e-3, 5e-4):
+        report = simulate(door, t_end=1.0, step=h, stroke=(0.0, 0.5)).validate()
+        errors.append(report.worst("numerical", pairs=True)["twist"])
+    assert 3.0 < errors[0] / errors[1] < 5.0, errors

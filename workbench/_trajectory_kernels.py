@@ -388,3 +388,50 @@ def energies_kernel(
             pe[k] -= mass[b] * (positions[k, b, 0] * gravity[0] + positions[k, b, 1] * gravity[1]
                                 + positions[k, b, 2] * gravity[2])
     return ke, pe
+
+
+@numba.njit(**_NJIT)
+def pair_twists_kernel(
+    omega: np.ndarray, velocity: np.ndarray, positions: np.ndarray, ii: np.ndarray,
+    jj: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover
+    """Twists of body pairs at the midpoint of their centres of mass.
+
+    Parameters
+    ----------
+    omega, velocity, positions : ndarray, shape (M, B, 3)
+        Angular velocities, velocities of the centres of mass, centres of mass.
+    ii, jj : ndarray of int, shape (P,)
+        The two bodies of each pair.
+
+    Returns
+    -------
+    centre : ndarray, shape (M, P, 3)
+        ``(c_i + c_j) / 2``.
+    omega_i, velocity_i, omega_j, velocity_j : ndarray, shape (M, P, 3)
+        ω of each body and the velocity of its point located at the centre,
+        ``v + ω × (centre − c)``.
+    """
+    m, npair = positions.shape[0], ii.shape[0]
+    centre = np.empty((m, npair, 3))
+    w_out = np.empty((2, m, npair, 3))
+    v_out = np.empty((2, m, npair, 3))
+    for k in range(m):
+        for p in range(npair):
+            for r in range(3):
+                centre[k, p, r] = 0.5 * (positions[k, ii[p], r] + positions[k, jj[p], r])
+            for side in range(2):
+                body = ii[p] if side == 0 else jj[p]
+                dx = centre[k, p, 0] - positions[k, body, 0]
+                dy = centre[k, p, 1] - positions[k, body, 1]
+                dz = centre[k, p, 2] - positions[k, body, 2]
+                wx, wy, wz = omega[k, body, 0], omega[k, body, 1], omega[k, body, 2]
+                w_out[side, k, p, 0] = wx
+                w_out[side, k, p, 1] = wy
+                w_out[side, k, p, 2] = wz
+                v_out[side, k, p, 0] = velocity[k, body, 0] + (wy * dz - wz * dy)
+                v_out[side, k, p, 1] = velocity[k, body, 1] + (wz * dx - wx * dz)
+                v_out[side, k, p, 2] = velocity[k, body, 2] + (wx * dy - wy * dx)
+    wi, wj = w_out[0], w_out[1]
+    vi, vj = v_out[0], v_out[1]
+    return centre, wi, vi, wj, vj

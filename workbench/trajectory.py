@@ -261,21 +261,25 @@ class Trajectory:
         -------
         axes : dict of (str, str) to ScrewAxis, each of batch shape (M,)
         """
-        body = self.body_axes()
-        rest = screw.ScrewAxis._trusted(
-            np.zeros((self.n_steps, 3)), np.zeros((self.n_steps, 3)),
-            np.zeros(self.n_steps), np.zeros(self.n_steps),
-        )
         plist = self._pairs(pairs)
-        if not plist:
-            return {}
-        ai = screw.ScrewAxis.stack([rest if a == GROUND else body[a] for a, _ in plist], axis=1)
-        aj = screw.ScrewAxis.stack([rest if b == GROUND else body[b] for _, b in plist], axis=1)
-        rel = screw.relative_axis(ai, aj)
-        # bodies moving together leave round-off relative translations
-        scale = float(self._point_kinematics()[2].max(initial=0.0))
-        rel = screw.rest_below(rel, self.REST_RTOL * scale)
-        return {pair: rel[:, k] for k, pair in enumerate(plist)}
+        done = self._cache.setdefault("relative_axes", {})  # pair -> ScrewAxis (M,)
+        todo = list(dict.fromkeys(p for p in plist if p not in done))
+        if todo:
+            body = self.body_axes()
+            rest = screw.ScrewAxis._trusted(
+                np.zeros((self.n_steps, 3)), np.zeros((self.n_steps, 3)),
+                np.zeros(self.n_steps), np.zeros(self.n_steps),
+            )
+            ai = screw.ScrewAxis.stack([rest if a == GROUND else body[a] for a, _ in todo],
+                                       axis=1)
+            aj = screw.ScrewAxis.stack([rest if b == GROUND else body[b] for _, b in todo],
+                                       axis=1)
+            rel = screw.relative_axis(ai, aj)
+            # bodies moving together leave round-off relative translations
+            scale = float(self._point_kinematics()[2].max(initial=0.0))
+            rel = screw.rest_below(rel, self.REST_RTOL * scale)
+            done.update({pair: rel[:, k] for k, pair in enumerate(todo)})
+        return {pair: done[pair] for pair in plist}
 
     def numerical_twists(self, order: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Twists differentiated from the stored poses on SE(3).

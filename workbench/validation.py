@@ -15,8 +15,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from workbench._trajectory_kernels import axis_differences_kernel, twist_errors_kernel
+from workbench._trajectory_kernels import (
+    axis_differences_kernel,
+    pair_twists_kernel,
+    twist_errors_kernel,
+)
 from workbench.joint_constraints import position_residual_parts
+from workbench.mechanism import GROUND
+from workbench.screw import ScrewAxis, relative_axis_from_twists
 
 if TYPE_CHECKING:
     from workbench.trajectory import Trajectory
@@ -39,6 +45,11 @@ class ValidationReport:
         ``pitch`` (largest pitch difference [m/rad]), ``compared`` and ``excluded`` (step
         counts for the axis comparisons) and ``singular`` (steps at configuration
         singularities, excluded from both).
+    pairs : dict of str to dict
+        The same for the relative axes (eqs. 4–10) of every pair of moving bodies sharing a
+        joint, keyed ``"body_i/body_j"`` (body j w.r.t. body i): against the relative
+        twists ``(ω_j − ω_i, v_j − v_i)`` of the numerical and of the mode twists, taken at
+        the midpoint of the two centres of mass.
     position_residual : float
         Largest joint position violation over the run [m] (translations).
     rotation_residual : float
@@ -53,17 +64,21 @@ class ValidationReport:
     """
 
     bodies: dict[str, dict[str, dict[str, float]]]
+    pairs: dict[str, dict[str, dict[str, float]]]
     position_residual: float
     rotation_residual: float
     velocity_residual: float
     energy: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, float] = field(default_factory=dict)
 
-    def worst(self, against: str = "numerical") -> dict[str, float]:
-        """Largest angle, distance and pitch difference over all bodies."""
+    def worst(self, against: str = "numerical", *, pairs: bool = False) -> dict[str, float]:
+        """Largest twist error, angle, distance and pitch difference over all bodies.
+
+        With ``pairs=True``: over all relative axes instead.
+        """
         keys = ("twist", "angle", "distance", "pitch")
         vals = {k: 0.0 for k in keys}
-        for rec in self.bodies.values():
+        for rec in (self.pairs if pairs else self.bodies).values():
             for k in keys:
                 vals[k] = max(vals[k], rec[against][k])
         return vals
@@ -73,6 +88,7 @@ class ValidationReport:
         energy = {k: v for k, v in self.energy.items() if not isinstance(v, np.ndarray)}
         return {
             "bodies": self.bodies,
+            "pairs": self.pairs,
             "position_residual": self.position_residual,
             "rotation_residual": self.rotation_residual,
             "velocity_residual": self.velocity_residual,
@@ -81,13 +97,14 @@ class ValidationReport:
         }
 
     def __str__(self) -> str:
-        lines = [f"{'body':<10}{'vs':<11}{'twist':>10}{'angle':>10}{'distance':>10}"
+        width = max([10] + [len(k) + 2 for k in (*self.bodies, *self.pairs)])
+        lines = [f"{'axis':<{width}}{'vs':<11}{'twist':>10}{'angle':>10}{'distance':>10}"
                  f"{'pitch':>10}{'steps':>7}{'excl.':>7}{'sing.':>6}"]
-        for name, rec in self.bodies.items():
+        for name, rec in (*self.bodies.items(), *self.pairs.items()):
             for against in ("numerical", "modes"):
                 r = rec[against]
                 lines.append(
-                    f"{name:<10}{against:<11}{r['twist']:>10.2e}{r['angle']:>10.2e}"
+                    f"{name:<{width}}{against:<11}{r['twist']:>10.2e}{r['angle']:>10.2e}"
                     f"{r['distance']:>10.2e}{r['pitch']:>10.2e}{r['compared']:>7d}"
                     f"{r['excluded']:>7d}{r['singular']:>6d}"
                 )
@@ -128,67 +145,41 @@ def validate(
     """
     # batched over all bodies at once: (M, B)
     closed = traj.batched_axes("closed")
-    numerical = traj.batched_axes("numerical", order)
-    modes = traj.batched_axes("modes")
     size = traj.size()
     w_num, v_num, valid = traj.numerical_twists(order)
     w_mod, v_mod = traj.projected_twists()
     singular = traj.singular_steps()
-    n_singular = int(singular.sum())
     regular = ~singular
-    rotating = closed.is_rotation
-    w = np.where(rotating, closed.magnitude, 0.0)  # (M, B)
-    run_rate = float(w.max(initial=0.0))
-    # turning: above min_rate of its own peak and not negligible against the run
-    peak = np.maximum(w.max(axis=0, initial=0.0), 1e-300)
-    turning = (w > min_rate * peak) & (w > traj.REST_RTOL * run_rate)
-    # an axis far from the body (a near-translation) has an ill-conditioned position
-    off = closed.point - traj.positions
-    turning &= np.einsum("mbi,mbi->mb", off, off) <= (far * size) ** 2
-    # pure translations are compared by their direction
-    translating = closed.is_translation
-    speed = np.where(translating, closed.magnitude, 0.0)
-    sliding = translating & (
-        speed > min_rate * np.maximum(speed.max(axis=0, initial=0.0), 1e-300)
-    )
-    results = {}
-    for label, other, mask, (wo, vo) in (
-        ("numerical", numerical, valid & regular, (w_num, v_num)),
-        ("modes", modes, regular, (w_mod, v_mod)),
-    ):
-        mk = mask[:, None]
-        rot = mk & turning & other.is_rotation
-        both = rot | (mk & sliding & other.is_translation)
-        angle, dist, dpitch = axis_differences_kernel(
-            closed.direction, closed.point, closed.pitch,
-            other.direction, other.point, other.pitch, both, rot,
-        )
-        # relative twist error at the centre of mass: well conditioned at every step
-        err, twist_scale = twist_errors_kernel(
-            traj.angular_velocities, traj.velocities, wo, vo, size
-        )
-        tpeak = twist_scale.max(axis=0, initial=0.0)  # (B,)
-        # a body at rest over the whole run (e.g. fixed to the ground) is measured
-        # against the run's largest twist, not its own round-off
-        run_peak = float(tpeak.max(initial=0.0))
-        tpeak = np.where(tpeak <= traj.REST_RTOL * run_peak, run_peak, tpeak)
-        emax = np.where(mask[:, None], err, 0.0).max(axis=0, initial=0.0)
-        twist = np.divide(emax, tpeak, out=np.zeros_like(emax), where=tpeak > 0.0)
-        results[label] = (twist, angle, dist, dpitch, both.sum(axis=0))
-    bodies = {}
-    for b, name in enumerate(traj.body_names):
-        rec = {}
-        for label, (twist, angle, dist, dpitch, compared) in results.items():
-            rec[label] = {
-                "twist": float(twist[b]),
-                "angle": float(angle[b]),
-                "distance": float(dist[b]),
-                "pitch": float(dpitch[b]),
-                "compared": int(compared[b]),
-                "excluded": int(traj.n_steps - compared[b]),
-                "singular": n_singular,
-            }
-        bodies[name] = rec
+    n_singular = int(singular.sum())
+    refs = {
+        "numerical": (traj.batched_axes("numerical", order), valid & regular, (w_num, v_num)),
+        "modes": (traj.batched_axes("modes"), regular, (w_mod, v_mod)),
+    }
+    twist = (traj.angular_velocities, traj.velocities)
+    body_cmp = _compare(closed, refs, twist, traj.positions, size, min_rate, far,
+                        traj.REST_RTOL)
+    bodies = {name: _records(body_cmp, b, traj.n_steps, n_singular)
+              for b, name in enumerate(traj.body_names)}
+    # relative axes of every pair of moving bodies sharing a joint (eqs. 4–10) against the
+    # relative twists of the references, at the midpoint of the two centres of mass
+    names = traj.body_names
+    pairs = [(i, j) for i, j in traj.joined_pairs() if GROUND not in (i, j)]
+    pair_records: dict[str, dict[str, dict[str, float]]] = {}
+    if pairs:
+        ii = np.array([names.index(i) for i, _ in pairs], dtype=np.int64)
+        jj = np.array([names.index(j) for _, j in pairs], dtype=np.int64)
+        rel = traj.relative_axes(pairs)
+        closed_rel = ScrewAxis.stack([rel[p] for p in pairs], axis=1)
+        rel_refs = {}
+        for label, (_, mask, (w, v)) in refs.items():
+            centre, w_i, v_i, w_j, v_j = pair_twists_kernel(w, v, traj.positions, ii, jj)
+            axes = relative_axis_from_twists(w_i, v_i, w_j, v_j, centre)
+            rel_refs[label] = (axes, mask, (w_j - w_i, v_j - v_i))
+        centre, w_i, v_i, w_j, v_j = pair_twists_kernel(*twist, traj.positions, ii, jj)
+        pair_cmp = _compare(closed_rel, rel_refs, (w_j - w_i, v_j - v_i), centre, size,
+                            min_rate, far, traj.REST_RTOL)
+        pair_records = {f"{i}/{j}": _records(pair_cmp, k, traj.n_steps, n_singular)
+                        for k, (i, j) in enumerate(pairs)}
     parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
     pos = max((float(dx.max(initial=0.0)) for dx, _ in parts.values()), default=0.0)
     rot = max((float(dp.max(initial=0.0)) for _, dp in parts.values()), default=0.0)
@@ -206,9 +197,89 @@ def validate(
         energy["relative_drift"] = float(np.max(np.abs(total - total[0])) / scale)
     return ValidationReport(
         bodies=bodies,
+        pairs=pair_records,
         position_residual=pos,
         rotation_residual=rot,
         velocity_residual=float(traj.velocity_residual().max(initial=0.0)),
         energy=energy,
         settings={"min_rate": min_rate, "far": far, "size": size, "order": order},
     )
+
+
+def _compare(
+    closed: ScrewAxis, refs: dict[str, tuple[ScrewAxis, np.ndarray, tuple]],
+    twist: tuple[np.ndarray, np.ndarray], point: np.ndarray, size: float, min_rate: float,
+    far: float, rest_rtol: float,
+) -> dict[str, tuple[np.ndarray, ...]]:
+    """Largest differences of N closed-form axis series against each reference.
+
+    Parameters
+    ----------
+    closed : ScrewAxis, batch shape (M, N)
+    refs : dict of str to (ScrewAxis (M, N), ndarray of bool (M,), (ndarray, ndarray))
+        Per reference: its axes, the steps it is valid at and its twists (ω, v at ``point``),
+        each (M, N, 3).
+    twist : (ndarray, ndarray), each (M, N, 3)
+        The closed form's twists (ω, v at ``point``).
+    point : ndarray, shape (M, N, 3)
+        Where the twists' velocities are taken (near the bodies).
+
+    Returns
+    -------
+    results : dict of str to (twist, angle, distance, pitch, compared), each (N,)
+    """
+    w = np.where(closed.is_rotation, closed.magnitude, 0.0)  # (M, N)
+    run_rate = float(w.max(initial=0.0))
+    # turning: above min_rate of its own peak and not negligible against the run
+    peak = np.maximum(w.max(axis=0, initial=0.0), 1e-300)
+    turning = (w > min_rate * peak) & (w > rest_rtol * run_rate)
+    # an axis far from the body (a near-translation) has an ill-conditioned position
+    off = closed.point - point
+    turning &= np.einsum("mbi,mbi->mb", off, off) <= (far * size) ** 2
+    # pure translations are compared by their direction
+    translating = closed.is_translation
+    speed = np.where(translating, closed.magnitude, 0.0)
+    sliding = translating & (
+        speed > min_rate * np.maximum(speed.max(axis=0, initial=0.0), 1e-300)
+    )
+    results = {}
+    for label, (other, mask, (wo, vo)) in refs.items():
+        mk = mask[:, None]
+        rot = mk & turning & other.is_rotation
+        both = rot | (mk & sliding & other.is_translation)
+        angle, dist, dpitch = axis_differences_kernel(
+            closed.direction, closed.point, closed.pitch,
+            other.direction, other.point, other.pitch, both, rot,
+        )
+        # twist error at the reference point: well conditioned at every step
+        err, twist_scale = twist_errors_kernel(
+            np.ascontiguousarray(twist[0]), np.ascontiguousarray(twist[1]),
+            np.ascontiguousarray(wo), np.ascontiguousarray(vo), size,
+        )
+        tpeak = twist_scale.max(axis=0, initial=0.0)  # (N,)
+        # a series at rest over the whole run (e.g. a body fixed to the ground) is measured
+        # against the run's largest twist, not its own round-off
+        run_peak = float(tpeak.max(initial=0.0))
+        tpeak = np.where(tpeak <= rest_rtol * run_peak, run_peak, tpeak)
+        emax = np.where(mk, err, 0.0).max(axis=0, initial=0.0)
+        rel = np.divide(emax, tpeak, out=np.zeros_like(emax), where=tpeak > 0.0)
+        results[label] = (rel, angle, dist, dpitch, both.sum(axis=0))
+    return results
+
+
+def _records(
+    results: dict[str, tuple[np.ndarray, ...]], n: int, n_steps: int, n_singular: int
+) -> dict[str, dict[str, float]]:
+    """The report entries of series ``n`` (see :class:`ValidationReport`)."""
+    rec = {}
+    for label, (twist, angle, dist, dpitch, compared) in results.items():
+        rec[label] = {
+            "twist": float(twist[n]),
+            "angle": float(angle[n]),
+            "distance": float(dist[n]),
+            "pitch": float(dpitch[n]),
+            "compared": int(compared[n]),
+            "excluded": int(n_steps - compared[n]),
+            "singular": n_singular,
+        }
+    return rec
