@@ -23,6 +23,7 @@ from workbench._trajectory_kernels import (
     body_points_kernel,
     energies_kernel,
     joint_residuals_kernel,
+    pair_twists_kernel,
     se3_difference_kernel,
     twist_errors_kernel,
 )
@@ -212,3 +213,17 @@ def test_energies(seed):
     np.testing.assert_allclose(ke, ref_ke, rtol=1e-12)
     np.testing.assert_allclose(pe, -np.einsum("b,mbi,i->m", mass, pos, g), rtol=1e-10,
                                atol=1e-12)
+
+
+@given(seeds)
+def test_pair_twists_at_the_midpoint(seed):
+    rng, _, pos, w, v = random_motion(seed, m=5, nb=4)
+    ii = np.array([0, 1, 3], dtype=np.int64)
+    jj = np.array([1, 2, 0], dtype=np.int64)
+    centre, w_i, v_i, w_j, v_j = pair_twists_kernel(w, v, pos, ii, jj)
+    ref_c = 0.5 * (pos[:, ii] + pos[:, jj])
+    np.testing.assert_allclose(centre, ref_c, rtol=1e-14, atol=1e-14)
+    for idx, wo, vo in ((ii, w_i, v_i), (jj, w_j, v_j)):
+        np.testing.assert_array_equal(wo, w[:, idx])
+        ref_v = v[:, idx] + np.cross(w[:, idx], ref_c - pos[:, idx])
+        np.testing.assert_allclose(vo, ref_v, rtol=1e-12, atol=1e-12 * np.abs(ref_v).max())
