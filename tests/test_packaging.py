@@ -58,7 +58,7 @@ def _loaded_packages(imports: str, packages: tuple[str, ...]) -> list[str]:
 def test_screw_core_imports_neither_exudyn_nor_mechanism_types():
     assert _loaded_packages("workbench.screw, workbench.mechanism, workbench.kinematics",
                             ("exudyn",)) == []
-    source = (ROOT / "workbench" / "screw.py").read_text()
+    source = "".join(p.read_text() for p in (ROOT / "workbench" / "screw").glob("*.py"))
     assert "workbench.mechanism" not in source and "import exudyn" not in source
 
 

@@ -295,7 +295,7 @@ def relative_axis_kernel(
 ) -> int:  # pragma: no cover - compiled
     """Relative ISA of body j w.r.t. body i from their ISAs (paper eqs. 4-10, corrected).
 
-    ``branch`` receives the branch taken per sample (see ``RelativeBranch`` in screw.py).
+    ``branch`` receives the branch taken per sample (see ``workbench.screw.RelativeBranch``).
     """
     n = direction.shape[0]
     s0 = di.shape[0] > 1

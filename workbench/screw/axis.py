@@ -1,0 +1,392 @@
+"""The :class:`ScrewAxis` batch type, the input validators and the axis comparisons.
+
+Internal module: use :mod:`workbench.screw`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import ScrewInputError
+
+__all__ = ["ScrewAxis", "check_vectors", "check_point_triples", "axis_angle", "axis_distance"]
+
+
+# --------------------------------------------------------------------------- validation
+def check_vectors(value: Any, name: str, *, allow_inf: bool = False) -> np.ndarray:
+    """Return ``value`` as a float64 array of shape ``(..., 3)`` or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (..., 3)
+        Vectors to check.
+    name : str
+        Argument name used in the error message.
+    allow_inf : bool, default False
+        Accept infinite entries (never NaN).
+
+    Returns
+    -------
+    array : ndarray, shape (..., 3)
+        The vectors as float64 (a view when possible).
+
+    Raises
+    ------
+    ScrewInputError
+        Wrong trailing dimension, not numeric, or non-finite entries.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ScrewInputError(f"{name}: expected numeric array of shape (..., 3): {exc}") from None
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise ScrewInputError(f"{name}: expected shape (..., 3), got {arr.shape}")
+    _check_finite(arr, name, allow_inf=allow_inf)
+    return arr
+
+
+def check_point_triples(value: Any, name: str) -> np.ndarray:
+    """Return ``value`` as a float64 array of shape ``(..., 3, 3)`` (three rows) or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (..., 3, 3)
+        Three points (or velocities) per sample, one per row.
+    name : str
+        Argument name used in the error message.
+
+    Returns
+    -------
+    array : ndarray, shape (..., 3, 3)
+
+    Raises
+    ------
+    ScrewInputError
+        Wrong trailing shape or not numeric (finiteness is checked by the kernel).
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ScrewInputError(
+            f"{name}: expected numeric array of shape (..., 3, 3): {exc}"
+        ) from None
+    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
+        raise ScrewInputError(f"{name}: expected shape (..., 3, 3) (three rows), got {arr.shape}")
+    return arr
+
+
+def _check_finite(arr: np.ndarray, name: str, *, allow_inf: bool = False) -> None:
+    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        what = "NaN" if allow_inf else "non-finite"
+        raise ScrewInputError(f"{name}: {what} value at index {tuple(int(i) for i in idx)}")
+
+
+def _check_scalars(value: Any, name: str, *, allow_inf: bool = False) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ScrewInputError(f"{name}: expected a numeric array: {exc}") from None
+    _check_finite(arr, name, allow_inf=allow_inf)
+    return arr
+
+
+def _check_tol(value: float, name: str) -> float:
+    tol = float(value)
+    if not np.isfinite(tol) or tol < 0.0:
+        raise ScrewInputError(f"{name}: expected a finite tolerance >= 0, got {value!r}")
+    return tol
+
+
+def _flat(arr: np.ndarray, shape: tuple[int, ...], trailing: tuple[int, ...]) -> np.ndarray:
+    """Flatten to (n, *trailing) for the kernels; a batch-less input stays a single row."""
+    if arr.shape[: arr.ndim - len(trailing)] == shape:
+        return np.ascontiguousarray(arr.reshape((-1, *trailing)))
+    if arr.ndim == len(trailing):
+        return np.ascontiguousarray(arr.reshape((1, *trailing)))
+    return np.ascontiguousarray(np.broadcast_to(arr, shape + trailing).reshape((-1, *trailing)))
+
+
+def _batch_shape(args: Sequence[tuple[str, np.ndarray, int]]) -> tuple[int, ...]:
+    try:
+        return np.broadcast_shapes(*(a.shape[: a.ndim - nt] for _, a, nt in args))
+    except ValueError:
+        shapes = ", ".join(f"{n} {a.shape}" for n, a, _ in args)
+        raise ScrewInputError(f"batch shapes do not broadcast: {shapes}") from None
+
+
+def _empty(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    return np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n)
+
+
+def _raise_kernel(code: int, names: Sequence[str], shape: tuple[int, ...], what: str) -> None:
+    index, arg = divmod(int(code), 8)
+    where = np.unravel_index(index, shape) if shape else ()
+    where_txt = f" at batch index {tuple(int(i) for i in where)}" if shape else ""
+    raise ScrewInputError(f"{names[arg]}: {what}{where_txt}")
+
+
+# --------------------------------------------------------------------------- ScrewAxis
+@dataclass(frozen=True, eq=False)
+class ScrewAxis:
+    """A batch of instantaneous screw axes.
+
+    Parameters
+    ----------
+    direction : ndarray, shape (..., 3)
+        Unit direction n of the axis (sense of the rotation, right hand). For a pure
+        translation the unit translation direction; for rest ``(0, 0, 0)``.
+    point : ndarray, shape (..., 3)
+        A point of the axis (the one closest to the frame origin for results of this module).
+        For a pure translation or rest: the reference point of the input.
+    pitch : ndarray, shape (...)
+        Pitch h, length per radian; ``inf`` for a pure translation, ``0`` at rest.
+    magnitude : ndarray, shape (...)
+        |ψ| (rad/s, or rad for displacements); the speed for a pure translation; 0 at rest.
+
+    Notes
+    -----
+    The twist is recovered at any point Q as ``ψ = magnitude·direction`` and
+    ``v_Q = ψ × (Q − point) + pitch·ψ`` (see :meth:`twist_at`).
+    """
+
+    direction: np.ndarray
+    point: np.ndarray
+    pitch: np.ndarray
+    magnitude: np.ndarray
+
+    def __post_init__(self) -> None:
+        d = check_vectors(self.direction, "direction")
+        p = check_vectors(self.point, "point")
+        h = _check_scalars(self.pitch, "pitch", allow_inf=True)
+        m = _check_scalars(self.magnitude, "magnitude")
+        try:
+            shape = np.broadcast_shapes(d.shape[:-1], p.shape[:-1], h.shape, m.shape)
+        except ValueError:
+            raise ScrewInputError(
+                f"ScrewAxis fields do not broadcast: direction {d.shape}, point {p.shape}, "
+                f"pitch {h.shape}, magnitude {m.shape}"
+            ) from None
+        if np.any(m < 0):
+            raise ScrewInputError("magnitude: must be >= 0")
+        norm = np.linalg.norm(d, axis=-1)
+        moving = np.broadcast_to(m > 0, shape)
+        if np.any(np.abs(np.broadcast_to(norm, shape)[moving] - 1.0) > 1e-9):
+            raise ScrewInputError("direction: must be a unit vector where magnitude > 0")
+        object.__setattr__(self, "direction", np.broadcast_to(d, (*shape, 3)))
+        object.__setattr__(self, "point", np.broadcast_to(p, (*shape, 3)))
+        object.__setattr__(self, "pitch", np.broadcast_to(h, shape))
+        object.__setattr__(self, "magnitude", np.broadcast_to(m, shape))
+
+    @classmethod
+    def _trusted(
+        cls, direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray
+    ) -> ScrewAxis:
+        """Wrap kernel output without re-validating it (internal fast path)."""
+        obj = object.__new__(cls)
+        object.__setattr__(obj, "direction", direction)
+        object.__setattr__(obj, "point", point)
+        object.__setattr__(obj, "pitch", pitch)
+        object.__setattr__(obj, "magnitude", magnitude)
+        return obj
+
+    # ----------------------------------------------------------------- batch protocol
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Batch shape ``(...)``."""
+        return self.pitch.shape
+
+    @property
+    def ndim(self) -> int:
+        """Number of batch dimensions."""
+        return self.pitch.ndim
+
+    def __len__(self) -> int:
+        if not self.shape:
+            raise TypeError("len() of an unbatched ScrewAxis")
+        return self.shape[0]
+
+    def __getitem__(self, index: Any) -> ScrewAxis:
+        idx = index if isinstance(index, tuple) else (index,)
+        return ScrewAxis._trusted(
+            self.direction[(*idx, slice(None))],
+            self.point[(*idx, slice(None))],
+            self.pitch[idx],
+            self.magnitude[idx],
+        )
+
+    def __iter__(self):
+        for i in range(len(self)):
+            yield self[i]
+
+    def reshape(self, *shape: int) -> ScrewAxis:
+        """Return the same axes with batch shape ``shape``."""
+        shp = shape[0] if len(shape) == 1 and isinstance(shape[0], tuple) else shape
+        return ScrewAxis._trusted(
+            self.direction.reshape((*shp, 3)),
+            self.point.reshape((*shp, 3)),
+            self.pitch.reshape(shp),
+            self.magnitude.reshape(shp),
+        )
+
+    @classmethod
+    def stack(cls, axes: Sequence[ScrewAxis], axis: int = 0) -> ScrewAxis:
+        """Stack equally shaped batches along a new batch dimension ``axis``."""
+        if not axes:
+            raise ScrewInputError("axes: need at least one ScrewAxis to stack")
+        nd = axes[0].ndim
+        ax = axis if axis >= 0 else axis + nd + 1
+        return cls._trusted(
+            np.stack([a.direction for a in axes], axis=ax),
+            np.stack([a.point for a in axes], axis=ax),
+            np.stack([a.pitch for a in axes], axis=ax),
+            np.stack([a.magnitude for a in axes], axis=ax),
+        )
+
+    # ----------------------------------------------------------------- kinematics
+    @property
+    def is_rest(self) -> np.ndarray:
+        """Bool array, shape (...): zero twist."""
+        return self.magnitude == 0.0
+
+    @property
+    def is_translation(self) -> np.ndarray:
+        """Bool array, shape (...): pure translation (pitch = inf)."""
+        return np.isinf(self.pitch)
+
+    @property
+    def is_rotation(self) -> np.ndarray:
+        """Bool array, shape (...): finite axis (rotation, possibly with translation)."""
+        return ~self.is_rest & ~self.is_translation
+
+    @property
+    def angular_velocity(self) -> np.ndarray:
+        """ψ, shape (..., 3): zero for a pure translation and at rest."""
+        rate = np.where(self.is_rotation, self.magnitude, 0.0)
+        return rate[..., None] * self.direction
+
+    def twist_at(self, point: Any) -> tuple[np.ndarray, np.ndarray]:
+        """The twist (ψ, v_Q) with the velocity of the body point located at ``point``.
+
+        Parameters
+        ----------
+        point : array-like, shape (..., 3)
+            Points Q (broadcast against the batch).
+
+        Returns
+        -------
+        omega : ndarray, shape (..., 3)
+            Angular velocity ψ.
+        velocity : ndarray, shape (..., 3)
+            v_Q = ψ × (Q − X) + h ψ; the translation velocity for a pure translation.
+        """
+        q = check_vectors(point, "point")
+        try:
+            np.broadcast_shapes(q.shape[:-1], self.shape)
+        except ValueError:
+            raise ScrewInputError(
+                f"point: batch shape {q.shape[:-1]} does not broadcast with {self.shape}"
+            ) from None
+        omega = self.angular_velocity
+        rot = self.is_rotation
+        h = np.where(rot, self.pitch, 0.0)[..., None]
+        v = np.cross(omega, q - self.point) + h * omega
+        trans = np.where(self.is_translation, self.magnitude, 0.0)[..., None] * self.direction
+        return np.broadcast_to(omega, v.shape).copy(), v + trans
+
+    def transform(self, rotation: Any, translation: Any) -> ScrewAxis:
+        """The same motion seen in another frame (target_from_source rigid transformation).
+
+        Parameters
+        ----------
+        rotation : array-like, shape (..., 3, 3)
+            Rotation matrix R (target_from_source).
+        translation : array-like, shape (..., 3)
+            Position of the source origin in the target frame.
+
+        Returns
+        -------
+        axes : ScrewAxis
+            Direction ``R n``, points ``R X + t`` (re-projected to the point closest to the
+            new origin for rotations), pitch and magnitude unchanged.
+        """
+        rot = np.asarray(rotation, dtype=np.float64)
+        if rot.ndim < 2 or rot.shape[-2:] != (3, 3):
+            raise ScrewInputError(f"rotation: expected shape (..., 3, 3), got {rot.shape}")
+        _check_finite(rot, "rotation")
+        eye = np.eye(3)
+        if np.max(np.abs(np.swapaxes(rot, -1, -2) @ rot - eye), initial=0.0) > 1e-9 or np.any(
+            np.linalg.det(rot) < 0
+        ):
+            raise ScrewInputError("rotation: not a proper rotation matrix")
+        t = check_vectors(translation, "translation")
+        try:
+            np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], self.shape)
+        except ValueError:
+            raise ScrewInputError(
+                f"rotation {rot.shape[:-2]} and translation {t.shape[:-1]}: batch shapes do "
+                f"not broadcast with the axes {self.shape}"
+            ) from None
+        d = np.einsum("...ij,...j->...i", rot, self.direction)
+        p = np.einsum("...ij,...j->...i", rot, self.point) + t
+        rotating = self.is_rotation[..., None]
+        p = np.where(rotating, p - np.sum(p * d, axis=-1, keepdims=True) * d, p)
+        shape = np.broadcast_shapes(d.shape, p.shape)
+        h = np.broadcast_to(self.pitch, shape[:-1])
+        m = np.broadcast_to(self.magnitude, shape[:-1])
+        return ScrewAxis._trusted(
+            np.broadcast_to(d, shape), np.broadcast_to(p, shape), h, m
+        )
+
+    def reversed(self) -> ScrewAxis:
+        """The opposite motion (−ψ, −v): body i relative to j from j relative to i."""
+        return ScrewAxis._trusted(-self.direction, self.point, self.pitch, self.magnitude)
+
+    def __repr__(self) -> str:
+        if self.shape:
+            return f"ScrewAxis(shape={self.shape})"
+        return (
+            f"ScrewAxis(direction={np.array2string(self.direction, precision=6)}, "
+            f"point={np.array2string(self.point, precision=6)}, pitch={float(self.pitch):.6g}, "
+            f"magnitude={float(self.magnitude):.6g})"
+        )
+
+
+# --------------------------------------------------------------------------- comparisons
+def axis_angle(axis_a: ScrewAxis, axis_b: ScrewAxis) -> np.ndarray:
+    """Angle between the directions of two axis batches, shape (...), in [0, π].
+
+    Parameters
+    ----------
+    axis_a, axis_b : ScrewAxis
+
+    Returns
+    -------
+    angle : ndarray, shape (...)
+        Computed as atan2(|a × b|, a·b) (accurate for small angles).
+    """
+    a, b = axis_a.direction, axis_b.direction
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+def axis_distance(axis_a: ScrewAxis, axis_b: ScrewAxis) -> np.ndarray:
+    """Distance of axis a's stored point from the line of axis b, shape (...).
+
+    Parameters
+    ----------
+    axis_a, axis_b : ScrewAxis
+
+    Returns
+    -------
+    distance : ndarray, shape (...)
+        Zero when a's point lies on b's line; together with :func:`axis_angle` it measures
+        how far two axes are apart near a's point.
+    """
+    r = axis_a.point - axis_b.point
+    n = axis_b.direction
+    return np.linalg.norm(r - np.sum(r * n, axis=-1, keepdims=True) * n, axis=-1)

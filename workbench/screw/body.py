@@ -1,0 +1,230 @@
+"""One body's ISA: from its twist, and from the velocities of three of its points (eq. 3).
+
+Internal module: use :mod:`workbench.screw`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from workbench import _screw_kernels as _k
+from workbench.errors import ScrewInputError
+from workbench.screw.axis import (
+    ScrewAxis,
+    _batch_shape,
+    _check_finite,
+    _check_tol,
+    _empty,
+    _flat,
+    _raise_kernel,
+    check_point_triples,
+)
+
+__all__ = [
+    "axis_from_twist",
+    "axis_from_point_velocities",
+    "angular_velocity_from_point_velocities",
+    "helper_matrices",
+    "check_vectors_shape",
+    "COLLINEAR_TOL",
+]
+
+
+# --------------------------------------------------------------------------- constructors
+def axis_from_twist(
+    omega: Any, velocity: Any, point: Any = (0.0, 0.0, 0.0), *, atol: float = 0.0
+) -> ScrewAxis:
+    """Instantaneous screw axis of a twist (paper eq. 1).
+
+    Parameters
+    ----------
+    omega : array-like, shape (..., 3)
+        Angular velocity ψ.
+    velocity : array-like, shape (..., 3)
+        Velocity v_P of the body point located at ``point``.
+    point : array-like, shape (..., 3), default origin
+        The reference point P.
+    atol : float, default 0
+        |ψ| <= atol is treated as ψ = 0 (pure translation or rest).
+
+    Returns
+    -------
+    axes : ScrewAxis
+        Batch shape: the broadcast of the inputs' batch shapes.
+
+    Notes
+    -----
+    ``n = ψ/|ψ|``, ``h = ψ·v_P/|ψ|²``, ``X = ψ × v_O/|ψ|²`` with ``v_O = v_P − ψ × P``.
+    A rotation whose axis point would overflow is reported as a translation.
+    """
+    w = check_vectors_shape(omega, "omega")
+    v = check_vectors_shape(velocity, "velocity")
+    p = check_vectors_shape(point, "point")
+    tol = _check_tol(atol, "atol")
+    shape = _batch_shape([("omega", w, 1), ("velocity", v, 1), ("point", p, 1)])
+    n = int(np.prod(shape))
+    out = _empty(n)
+    code = _k.axis_from_twist_kernel(
+        _flat(w, shape, (3,)), _flat(v, shape, (3,)), _flat(p, shape, (3,)), tol, *out
+    )
+    if code >= 0:
+        _raise_kernel(code, ("omega", "velocity", "point"), shape, "non-finite value")
+    return _reshape(out, shape)
+
+
+def check_vectors_shape(value: Any, name: str) -> np.ndarray:
+    """Like :func:`check_vectors` without the finiteness pass (the kernels check that).
+
+    Parameters
+    ----------
+    value : array-like, shape (..., 3)
+    name : str
+
+    Returns
+    -------
+    array : ndarray, shape (..., 3)
+    """
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        arr = value
+    else:
+        try:
+            arr = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ScrewInputError(
+                f"{name}: expected numeric array of shape (..., 3): {exc}"
+            ) from None
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise ScrewInputError(f"{name}: expected shape (..., 3), got {arr.shape}")
+    return arr
+
+
+def _reshape(
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], shape: tuple[int, ...]
+) -> ScrewAxis:
+    d, p, h, m = out
+    return ScrewAxis._trusted(
+        d.reshape((*shape, 3)), p.reshape((*shape, 3)), h.reshape(shape), m.reshape(shape)
+    )
+
+
+def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's helper matrices T and R of eq. 3 (ψ = T·R·u).
+
+    Parameters
+    ----------
+    points : array-like, shape (..., 3, 3)
+        Body points X_1, X_2, X_α (rows), not collinear.
+
+    Returns
+    -------
+    T : ndarray, shape (..., 3, 6)
+        ``T = (AᵀA)⁻¹Aᵀ`` with ``A = [−[a]×; −[b]×]``, ``a = X_2 − X_1``, ``b = X_α − X_1``.
+    R : ndarray, shape (6, 9)
+        Difference operator ``[[−I, I, 0], [−I, 0, I]]`` acting on ``[u_1; u_2; u_α]``.
+    """
+    x = check_point_triples(points, "points")
+    _check_finite(x, "points")
+    _check_not_collinear(x)
+    a = x[..., 1, :] - x[..., 0, :]
+    b = x[..., 2, :] - x[..., 0, :]
+    amat = np.concatenate([-_skew(a), -_skew(b)], axis=-2)
+    ata = np.swapaxes(amat, -1, -2) @ amat
+    t = np.linalg.solve(ata, np.swapaxes(amat, -1, -2))
+    eye = np.eye(3)
+    zero = np.zeros((3, 3))
+    r = np.block([[-eye, eye, zero], [-eye, zero, eye]])
+    return t, r
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+#: Points count as collinear when |a × b| <= COLLINEAR_TOL·|a|·|b| (sine of the angle).
+COLLINEAR_TOL = 1e-9
+
+
+def _check_not_collinear(x: np.ndarray) -> None:
+    a = x[..., 1, :] - x[..., 0, :]
+    b = x[..., 2, :] - x[..., 0, :]
+    c = np.linalg.norm(np.cross(a, b), axis=-1)
+    bad = ~(c > COLLINEAR_TOL * np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
+    if np.any(bad):
+        where = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0]) if bad.ndim else ()
+        raise ScrewInputError(f"points: the three points are collinear (batch index {where})")
+
+
+def angular_velocity_from_point_velocities(points: Any, velocities: Any) -> np.ndarray:
+    """ψ = T·R·u of paper eq. 3, literally, with the helper matrices of :func:`helper_matrices`.
+
+    Parameters
+    ----------
+    points : array-like, shape (..., 3, 3)
+        Body points X_1, X_2, X_α (rows).
+    velocities : array-like, shape (..., 3, 3)
+        Their velocities (or small displacements) u_1, u_2, u_α (rows).
+
+    Returns
+    -------
+    omega : ndarray, shape (..., 3)
+        Angular velocity (rotation) ψ; the least-squares fit for a non-rigid field.
+    """
+    t, r = helper_matrices(points)
+    u = check_point_triples(velocities, "velocities")
+    _check_finite(u, "velocities")
+    _batch_shape([("points", t, 2), ("velocities", u, 2)])
+    flat_u = u.reshape((*u.shape[:-2], 9))
+    return np.einsum("...ij,jk,...k->...i", t, r, flat_u)
+
+
+def axis_from_point_velocities(points: Any, velocities: Any, *, rtol: float = 1e-10) -> ScrewAxis:
+    """Body ISA from the velocities (or small displacements) of three body points (eq. 3).
+
+    Parameters
+    ----------
+    points : array-like, shape (..., 3, 3)
+        Non-collinear body points X_1, X_2, X_α (rows).
+    velocities : array-like, shape (..., 3, 3)
+        Velocities or displacements u_1, u_2, u_α of those points (rows).
+    rtol : float, default 1e-10
+        ψ is treated as zero when ``|ψ|·L <= rtol·max|u_k|`` (L: the larger of |a|, |b|),
+        and the motion as rest when ``|u_1| <= rtol·max|u_k|``.
+
+    Returns
+    -------
+    axes : ScrewAxis
+
+    Notes
+    -----
+    ``ψ = T·R·u`` reduces to ``ψ = M⁻¹(a × (u_2 − u_1) + b × (u_α − u_1))`` with
+    ``M = (|a|² + |b|²)I − aaᵀ − bbᵀ`` (symmetric positive definite for non-collinear
+    points). Unlike ψ ∝ (u_2 − u_1) × (u_α − u_1), this is exact when the three vectors are
+    linearly dependent (rotation about a line through two of the points, an axis in the plane
+    of the points, pure translation). Then ``n = ψ/|ψ|``, the pitch ``h = n·u_1/|ψ|`` (the
+    printed ``h = n·u_1`` is the translation along the axis, equal to the pitch only for
+    |ψ| = 1), and the axis point from ``X_S = X_1 + n × u_1/|ψ|``, stored as the point of the
+    axis closest to the origin.
+    """
+    x = check_point_triples(points, "points")
+    u = check_point_triples(velocities, "velocities")
+    tol = _check_tol(rtol, "rtol")
+    shape = _batch_shape([("points", x, 2), ("velocities", u, 2)])
+    n = int(np.prod(shape))
+    out = _empty(n)
+    code = _k.point_velocities_kernel(
+        _flat(x, shape, (3, 3)), _flat(u, shape, (3, 3)), tol, COLLINEAR_TOL, *out
+    )
+    if code >= 0:
+        what = "non-finite value" if code % 8 < 2 else "the three points are collinear"
+        names = ("points", "velocities", "points")
+        _raise_kernel(code, names, shape, what)
+    return _reshape(out, shape)

@@ -1,0 +1,194 @@
+"""Relative ISA of two bodies: the modified three-axes theorem (paper eqs. 4–10).
+
+Internal module: use :mod:`workbench.screw`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from workbench import _screw_kernels as _k
+from workbench.errors import ScrewInputError
+from workbench.screw.axis import (
+    ScrewAxis,
+    _batch_shape,
+    _check_scalars,
+    _check_tol,
+    _empty,
+    _flat,
+    _raise_kernel,
+)
+from workbench.screw.body import _reshape, check_vectors_shape
+
+__all__ = [
+    "RelativeBranch",
+    "relative_axis",
+    "relative_axis_from_twists",
+    "rest_below",
+    "NEAR_PARALLEL",
+]
+
+#: |n_i × n_j| below which :func:`relative_axis` leaves the general closed form (whose error
+#: grows like ε_machine/ε² for an angle ε between the axes) for the exact relative twist.
+#: Chosen from the measured error curve in ``tests/test_screw_relative.py``.
+NEAR_PARALLEL = 1e-4
+
+
+class RelativeBranch:
+    """Codes of the branch :func:`relative_axis` took for each sample (``return_branch``)."""
+
+    GENERAL = 0  #: eqs. 5–10, corrected eq. 7
+    AT_REST = 1  #: one body at rest
+    BOTH_TRANSLATING = 2  #: relative translation t_j − t_i (or rest)
+    ONE_TRANSLATING = 3  #: one body translating, the other rotating
+    EQUAL_RATES = 4  #: ψ_i = ψ_j: relative translation or rest (identical motions)
+    PARALLEL = 5  #: exactly parallel axes: the planar relative centre
+    NEAR_PARALLEL = 6  #: near-parallel axes: exact relative twist formed directly
+
+
+def relative_axis(
+    axis_i: ScrewAxis,
+    axis_j: ScrewAxis,
+    *,
+    rtol: float = 1e-10,
+    near_parallel: float = NEAR_PARALLEL,
+    return_branch: bool = False,
+) -> ScrewAxis | tuple[ScrewAxis, np.ndarray]:
+    """Relative ISA of body j with respect to body i from their ISAs (paper eqs. 4–10).
+
+    Parameters
+    ----------
+    axis_i, axis_j : ScrewAxis
+        ISAs of bodies i and j in one frame (batch shapes broadcast).
+    rtol : float, default 1e-10
+        |ψ_j − ψ_i| <= rtol·(|ψ_i| + |ψ_j|) counts as equal rates (relative translation or,
+        when also the relative velocity is below rtol times its scale, relative rest).
+    near_parallel : float, default :data:`NEAR_PARALLEL`
+        Below this |n_i × n_j| (and above zero) the exact relative twist is formed directly
+        instead of the general closed form.
+    return_branch : bool, default False
+        Also return the :class:`RelativeBranch` code taken per sample.
+
+    Returns
+    -------
+    axes : ScrewAxis
+        ψ_ij = ψ_j − ψ_i and the axis/pitch of the relative motion.
+    branch : ndarray of int8, shape (...)
+        Only when ``return_branch``.
+
+    Notes
+    -----
+    With γ = arccos(−n_i·n_j) (eq. 5), δ = atan2(|ψ_j| sin γ, |ψ_i| + |ψ_j| cos γ) (eq. 6),
+    e = n_j × n_i / |n_i × n_j| and the corrected eq. 7
+    ``[n_i n_j e]·[α, β, Δ]ᵀ = X_Sj − X_Si`` (the printed right-hand side X_Si does not
+    reproduce the relative twist; e has the opposite sign of the printed one), H = h_i − h_j:
+
+    * eq. 8: ``z = (Δ cot γ − H) sin δ cos δ + (Δ + H cot γ) sin² δ``
+    * eq. 9: ``h_ij = h_i + (Δ cot γ − H) sin² δ − (Δ + H cot γ) sin δ cos δ``
+    * eq. 10: ``X_Sij = X_Si + α n_i + z e``
+
+    Special cases (own branches): a body at rest, one or both translating, equal rates,
+    exactly parallel axes (planar relative centre ``(a_j P_j − a_i P_i)/(a_j − a_i)`` with
+    signed rates a = ψ·n_i) and near-parallel axes.
+    """
+    for name, ax in (("axis_i", axis_i), ("axis_j", axis_j)):
+        if not isinstance(ax, ScrewAxis):
+            raise ScrewInputError(f"{name}: expected a ScrewAxis, got {type(ax).__name__}")
+    tol = _check_tol(rtol, "rtol")
+    par = _check_tol(near_parallel, "near_parallel")
+    try:
+        shape = np.broadcast_shapes(axis_i.shape, axis_j.shape)
+    except ValueError:
+        raise ScrewInputError(
+            f"axis_i {axis_i.shape} and axis_j {axis_j.shape}: batch shapes do not broadcast"
+        ) from None
+    n = int(np.prod(shape))
+    out = _empty(n)
+    branch = np.empty(n, dtype=np.int8)
+    args = []
+    for ax in (axis_i, axis_j):
+        args += [
+            _flat(ax.direction, shape, (3,)),
+            _flat(ax.point, shape, (3,)),
+            _flat(ax.pitch, shape, ()),
+            _flat(ax.magnitude, shape, ()),
+        ]
+    _k.relative_axis_kernel(*args, tol, par, *out, branch)
+    result = _reshape(out, shape)
+    if return_branch:
+        return result, branch.reshape(shape)
+    return result
+
+
+def relative_axis_from_twists(
+    omega_i: Any,
+    velocity_i: Any,
+    omega_j: Any,
+    velocity_j: Any,
+    point: Any = (0.0, 0.0, 0.0),
+    *,
+    rtol: float = 1e-10,
+) -> ScrewAxis:
+    """Relative ISA of body j w.r.t. body i from the direct relative twist.
+
+    Parameters
+    ----------
+    omega_i, omega_j : array-like, shape (..., 3)
+        Angular velocities of bodies i and j.
+    velocity_i, velocity_j : array-like, shape (..., 3)
+        Velocities of the body points of i and j located at the common ``point``.
+    point : array-like, shape (..., 3), default origin
+        The common reference point P.
+    rtol : float, default 1e-10
+        |ψ_j − ψ_i| <= rtol·(|ψ_i| + |ψ_j|) counts as zero, and the relative velocity as
+        zero when <= rtol·(|v_i| + |v_j|).
+
+    Returns
+    -------
+    axes : ScrewAxis
+        The ISA of the twist (ψ_j − ψ_i, v_j(P) − v_i(P)): the independent cross-check of
+        :func:`relative_axis`, and its robust alternative.
+    """
+    names = ("omega_i", "velocity_i", "omega_j", "velocity_j", "point")
+    arrs = [check_vectors_shape(a, nm) for a, nm in zip(
+        (omega_i, velocity_i, omega_j, velocity_j, point), names, strict=True)]
+    tol = _check_tol(rtol, "rtol")
+    shape = _batch_shape([(nm, a, 1) for nm, a in zip(names, arrs, strict=True)])
+    n = int(np.prod(shape))
+    out = _empty(n)
+    code = _k.relative_twist_kernel(*(_flat(a, shape, (3,)) for a in arrs), tol, *out)
+    if code >= 0:
+        _raise_kernel(code, names, shape, "non-finite value")
+    return _reshape(out, shape)
+
+
+def rest_below(axes: ScrewAxis, speed_tol: Any) -> ScrewAxis:
+    """Turn pure translations slower than ``speed_tol`` into rest.
+
+    Round-off of a motion whose parts move together (two links turning as one, a body that
+    stands still in a mode) leaves translations of ~1e-16 that no relative test inside this
+    module can tell from real ones without a length scale; the caller knows the scale.
+
+    Parameters
+    ----------
+    axes : ScrewAxis
+    speed_tol : float or array-like, shape (...)
+        Speed [m/s] at or below which a translation counts as rest.
+
+    Returns
+    -------
+    axes : ScrewAxis
+        The same axes with those translations replaced by rest (point kept).
+    """
+    tol = _check_scalars(speed_tol, "speed_tol")
+    slow = axes.is_translation & (axes.magnitude <= tol)
+    if not np.any(slow):
+        return axes
+    return ScrewAxis._trusted(
+        np.where(slow[..., None], 0.0, axes.direction),
+        axes.point,
+        np.where(slow, 0.0, axes.pitch),
+        np.where(slow, 0.0, axes.magnitude),
+    )
