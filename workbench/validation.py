@@ -49,7 +49,9 @@ class ValidationReport:
         The same for the relative axes (eqs. 4–10) of every pair of moving bodies sharing a
         joint, keyed ``"body_i/body_j"`` (body j w.r.t. body i): against the relative
         twists ``(ω_j − ω_i, v_j − v_i)`` of the numerical and of the mode twists, taken at
-        the midpoint of the two centres of mass.
+        the midpoint of the two centres of mass. Steps where the relative rate is below
+        ``min_rate`` times ``|ω_i| + |ω_j|`` (a small difference of two large rates, whose
+        axis is ill-conditioned: the door's U1/U2 near θ = π/4) are excluded too.
     position_residual : float
         Largest joint position violation over the run [m] (translations).
     rotation_residual : float
@@ -176,8 +178,12 @@ def validate(
             axes = relative_axis_from_twists(w_i, v_i, w_j, v_j, centre)
             rel_refs[label] = (axes, mask, (w_j - w_i, v_j - v_i))
         centre, w_i, v_i, w_j, v_j = pair_twists_kernel(*twist, traj.positions, ii, jj)
+        # a relative motion that is a small difference of two large ones is conditioned by
+        # the bodies' own rates: compared only where it is not negligible against them
+        scales = (np.linalg.norm(w_i, axis=-1) + np.linalg.norm(w_j, axis=-1),
+                  np.linalg.norm(v_i, axis=-1) + np.linalg.norm(v_j, axis=-1))
         pair_cmp = _compare(closed_rel, rel_refs, (w_j - w_i, v_j - v_i), centre, size,
-                            min_rate, far, traj.REST_RTOL)
+                            min_rate, far, traj.REST_RTOL, scales)
         pair_records = {f"{i}/{j}": _records(pair_cmp, k, traj.n_steps, n_singular)
                         for k, (i, j) in enumerate(pairs)}
     parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
@@ -209,7 +215,7 @@ def validate(
 def _compare(
     closed: ScrewAxis, refs: dict[str, tuple[ScrewAxis, np.ndarray, tuple]],
     twist: tuple[np.ndarray, np.ndarray], point: np.ndarray, size: float, min_rate: float,
-    far: float, rest_rtol: float,
+    far: float, rest_rtol: float, scales: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> dict[str, tuple[np.ndarray, ...]]:
     """Largest differences of N closed-form axis series against each reference.
 
@@ -223,6 +229,9 @@ def _compare(
         The closed form's twists (ω, v at ``point``).
     point : ndarray, shape (M, N, 3)
         Where the twists' velocities are taken (near the bodies).
+    scales : (ndarray, ndarray), each (M, N), optional
+        Rates [rad/s] and speeds [m/s] the closed form's |ω| and translation speed must
+        also exceed ``min_rate`` times, step by step (relative axes: the bodies' own).
 
     Returns
     -------
@@ -233,6 +242,8 @@ def _compare(
     # turning: above min_rate of its own peak and not negligible against the run
     peak = np.maximum(w.max(axis=0, initial=0.0), 1e-300)
     turning = (w > min_rate * peak) & (w > rest_rtol * run_rate)
+    if scales is not None:
+        turning &= w > min_rate * scales[0]
     # an axis far from the body (a near-translation) has an ill-conditioned position
     off = closed.point - point
     turning &= np.einsum("mbi,mbi->mb", off, off) <= (far * size) ** 2
@@ -242,6 +253,8 @@ def _compare(
     sliding = translating & (
         speed > min_rate * np.maximum(speed.max(axis=0, initial=0.0), 1e-300)
     )
+    if scales is not None:
+        sliding &= speed > min_rate * scales[1]
     results = {}
     for label, (other, mask, (wo, vo)) in refs.items():
         mk = mask[:, None]
