@@ -78,3 +78,19 @@ def test_relative_axes_against_numerical_twists_converge_with_order_two():
         report = simulate(door, t_end=1.0, step=h, stroke=(0.0, 0.5)).validate()
         errors.append(report.worst("numerical", pairs=True)["twist"])
     assert 3.0 < errors[0] / errors[1] < 5.0, errors
+
+
+def test_relative_motion_small_against_the_bodies_is_excluded_and_counted():
+    # through θ = π/4 the door's U1 and U2 turn together: their relative rate passes 1e-3 of
+    # theirs, where the relative axis is a small difference of two large rates; those steps
+    # are excluded, the relative twists still agree (well conditioned at every step)
+    door = mechanisms.build("evolution_door", opening=0.08)
+    traj = simulate(door, t_end=1.0, step=5e-4, stroke=(0.0, 1.2))
+    report = traj.validate()
+    together = report.pairs["U1/U2"]["modes"]
+    hinge = report.pairs["U2/L2"]["modes"]
+    assert together["excluded"] > hinge["excluded"]
+    assert together["twist"] < 1e-7
+    loose = traj.validate(min_rate=1e-6).pairs["U1/U2"]["modes"]
+    assert loose["excluded"] < together["excluded"]
+    assert loose["angle"] > together["angle"]  # what the exclusion keeps out
