@@ -107,3 +107,19 @@ def test_mode_projection_bad_input():
     blocks = jacobian_blocks(big, pos, np.eye(3)[None, None].repeat(nb, axis=1))
     with pytest.raises(WorkbenchError, match="rank"):
         mode_projection(blocks, np.zeros((1, nb, 6)), rank=3)
+
+
+@pytest.mark.parametrize("rank", [None, 18])
+def test_more_rows_asked_than_independent_stay_finite_and_are_flagged(rank):
+    # the planar four-bar has 20 rows of rank 17: asking for 18 (or all 20) independent
+    # rows is what a configuration singularity looks like to the dense path; the result
+    # stays finite, in the null space, and the step is flagged (conditioning ~1e-15)
+    mech = mechanisms.build("four_bar")
+    nb = len(mech.bodies)
+    pos = np.array([b.center_of_mass for b in mech.bodies])[None]
+    blocks = jacobian_blocks(mech, pos, np.eye(3)[None, None].repeat(nb, axis=1))
+    x = np.random.default_rng(3).normal(size=(1, nb, 6))
+    res = mode_projection(blocks, x, rank=rank)
+    assert np.all(np.isfinite(res.twists))
+    assert res.conditioning[0] < Trajectory.SINGULAR_RATIO
+    np.testing.assert_allclose(res.twists, svd_projection(blocks, x), atol=1e-8)

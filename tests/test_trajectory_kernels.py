@@ -165,6 +165,8 @@ def reference_joint_residuals(pos, rot, sides, arms, frames, locked, codes, pitc
         offs.append(np.abs(d[:, lk[:3]]).max(axis=1, initial=0.0))
         if codes[j] == UNIVERSAL:
             rots.append(np.abs(np.einsum("mi,mi->m", fp[:, :, 0], fc[:, :, 1])))
+        elif not lk[5] and (lk[3] or lk[4]):  # free turn: the tilt of the z axes
+            rots.append(np.linalg.norm(np.cross(fp[:, :, 2], fc[:, :, 2]), axis=-1))
         else:
             rots.append(np.abs(so3_log(rel)[:, lk[3:]]).max(axis=1, initial=0.0))
     return np.stack(offs, axis=1), np.stack(rots, axis=1)
@@ -227,3 +229,23 @@ def test_pair_twists_at_the_midpoint(seed):
         np.testing.assert_array_equal(wo, w[:, idx])
         ref_v = v[:, idx] + np.cross(w[:, idx], ref_c - pos[:, idx])
         np.testing.assert_allclose(vo, ref_v, rtol=1e-12, atol=1e-12 * np.abs(ref_v).max())
+
+
+@pytest.mark.parametrize("gap", [1e-3, 1e-6, 0.0])
+def test_revolute_residual_is_exact_near_a_half_turn(gap):
+    """A revolute joint turned to π − gap, its stored rotation off orthonormal by 1e-6 (as
+    integrators store them): the residual is the tilt (≤ 1e-6), not 1e-6 / sin(turn)."""
+    turn = np.pi - gap
+    rot = Rotation.from_rotvec([0.0, 0.0, turn]).as_matrix() + 1e-6 * np.array(
+        [[0.3, -0.2, 0.0], [0.1, 0.4, 0.0], [0.0, 0.0, -0.5]])
+    off, res = joint_residuals_kernel(
+        np.zeros((1, 1, 3)), rot[None, None], np.array([[-1, 0]]), np.zeros((1, 2, 3)),
+        np.eye(3)[None], np.array([[1, 1, 1, 1, 1, 0]], dtype=bool), np.array([GENERIC]),
+        np.zeros(1))
+    assert res[0, 0] < 1e-9 and off[0, 0] == 0.0
+    tilted = Rotation.from_rotvec([2e-7, 0.0, 0.0]).as_matrix() @ rot
+    _, res = joint_residuals_kernel(
+        np.zeros((1, 1, 3)), tilted[None, None], np.array([[-1, 0]]), np.zeros((1, 2, 3)),
+        np.eye(3)[None], np.array([[1, 1, 1, 1, 1, 0]], dtype=bool), np.array([GENERIC]),
+        np.zeros(1))
+    assert res[0, 0] == pytest.approx(2e-7, rel=1e-2)

@@ -94,3 +94,17 @@ def test_relative_motion_small_against_the_bodies_is_excluded_and_counted():
     loose = traj.validate(min_rate=1e-6).pairs["U1/U2"]["modes"]
     assert loose["excluded"] < together["excluded"]
     assert loose["angle"] > together["angle"]  # what the exclusion keeps out
+
+
+def test_cached_results_are_read_only(four_bar_run):
+    # results come from the cache without copies: writing into one must fail loudly instead
+    # of silently changing every later result (validate() included)
+    traj = four_bar_run
+    w, _, _ = traj.numerical_twists()
+    before = traj.validate().to_dict()
+    for arr in (w, traj.velocity_residual(), traj.projected_twists()[0],
+                traj.body_axes()["crank"].pitch, traj.characteristic_points(),
+                traj.relative_axes([("crank", "coupler")])[("crank", "coupler")].direction):
+        with pytest.raises(ValueError, match="read-only"):
+            arr[...] = 0.0
+    assert traj.validate().to_dict() == before

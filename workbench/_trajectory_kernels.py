@@ -271,8 +271,10 @@ def joint_residuals_kernel(
     offset : ndarray, shape (M, J)
         Largest locked translation component in the parent's joint frame [m].
     rotation : ndarray, shape (M, J)
-        Largest locked rotation-vector component of the child's joint frame relative to the
-        parent's [rad].
+        Rotation residual [rad]: with the turn about z free (revolute, cylindrical, helical,
+        planar) the tilt ``|(x_p·z_c, y_p·z_c)|`` of the child's joint axis from the
+        parent's; otherwise the largest locked rotation-vector component of the child's
+        joint frame relative to the parent's (a small rotation).
     """
     m = positions.shape[0]
     nj = sides.shape[0]
@@ -334,6 +336,11 @@ def joint_residuals_kernel(
             if codes[j] == UNIVERSAL:
                 rotation[k, j] = abs(fp[0, 0] * fc[0, 1] + fp[1, 0] * fc[1, 1]
                                      + fp[2, 0] * fc[2, 1])
+            elif not locked[j, 5] and (locked[j, 3] or locked[j, 4]):
+                # free turn about z: the tilt of the child's z axis in the parent's joint
+                # frame (sine of the misalignment), exact at any turn; the rotation vector
+                # of rel divides by sin(turn) and would blow up rounding near a half turn
+                rotation[k, j] = math.sqrt(rel[0, 2] * rel[0, 2] + rel[1, 2] * rel[1, 2])
             else:
                 rx, ry, rz = _so3_log(rel[0, 0], rel[0, 1], rel[0, 2], rel[1, 0], rel[1, 1],
                                       rel[1, 2], rel[2, 0], rel[2, 1], rel[2, 2])

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workbench._sparse_projection import analyse, project_sparse
+from workbench._sparse_projection import PIVOT_FLOOR, analyse, project_sparse
 from workbench.errors import WorkbenchError
 from workbench.joint_constraints import JacobianBlocks, _row_times
 
@@ -91,6 +91,12 @@ def _project_small(
             a[r, q] += acc
         lo = np.inf
         hi = 0.0
+        # pivot floor, relative to the step's largest diagonal (as the sparse path): keeps a
+        # step where the rows lose rank (a singular configuration) finite
+        top_diag = 0.0
+        for r in range(nr):
+            top_diag = max(top_diag, a[r, r])
+        tiny = max(PIVOT_FLOOR * top_diag, 1e-300)
         if r_use == nr:
             # independent rows: plain left-looking Cholesky (no pivot search), rows of L
             # contiguous so the inner products vectorise (fastmath reassociation)
@@ -99,7 +105,7 @@ def _project_small(
                 acc = a[j, j]
                 for q in range(j):
                     acc -= lmat[j, q] * lmat[j, q]
-                d = np.sqrt(max(acc, 1e-300))
+                d = np.sqrt(max(acc, tiny))
                 lo = min(lo, d)
                 hi = max(hi, d)
                 lmat[j, j] = d
@@ -123,7 +129,7 @@ def _project_small(
                         best = t
                 perm[j], perm[best] = perm[best], perm[j]
                 p = perm[j]
-                d = np.sqrt(max(diag[p], 1e-300))
+                d = np.sqrt(max(diag[p], tiny))
                 lo = min(lo, d)
                 hi = max(hi, d)
                 inv_d = 1.0 / d
@@ -135,6 +141,7 @@ def _project_small(
                     for q in range(j):
                         acc -= lmat[r, q] * lmat[p, q]
                     lmat[r, j] = acc * inv_d
+                lmat[p, j] = d  # the (floored) pivot itself
                 for t in range(j + 1, nr):
                     diag[perm[t]] -= lmat[perm[t], j] ** 2
         ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0

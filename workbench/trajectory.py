@@ -46,6 +46,33 @@ __all__ = ["Trajectory", "ValidationReport"]  # the report lives in workbench.va
 FORMAT_VERSION = 1
 
 
+class _ReadOnlyCache(dict):
+    """The analysis cache of a :class:`Trajectory`: what is stored becomes read-only.
+
+    Results are returned from the cache without copies; a caller writing into one would
+    silently change every later result (``validate()`` included), so numpy raises instead.
+    """
+
+    def __setitem__(self, key: Any, value: Any) -> None:
+        _freeze(value)
+        super().__setitem__(key, value)
+
+
+def _freeze(value: Any) -> None:
+    """Make the arrays in ``value`` (arrays, ScrewAxis, blocks, tuples of them) read-only."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, screw.ScrewAxis):
+        for arr in (value.direction, value.point, value.pitch, value.magnitude):
+            _freeze(arr)
+    elif isinstance(value, tuple | list):
+        for item in value:
+            _freeze(item)
+    elif hasattr(value, "coeffs") and hasattr(value, "bodies"):  # JacobianBlocks
+        _freeze(value.coeffs)
+        _freeze(value.bodies)
+
+
 # --------------------------------------------------------------------------- Trajectory
 class Trajectory:
     """The recorded motion of a mechanism.
@@ -94,7 +121,7 @@ class Trajectory:
                 raise WorkbenchError(f"{name}: non-finite values")
             setattr(self, name, a)
         self.metadata = dict(metadata or {})
-        self._cache: dict[Any, Any] = {}
+        self._cache: dict[Any, Any] = _ReadOnlyCache()
 
     @property
     def mobility(self) -> int:
@@ -278,6 +305,7 @@ class Trajectory:
             # bodies moving together leave round-off relative translations
             scale = float(self._point_kinematics()[2].max(initial=0.0))
             rel = screw.rest_below(rel, self.REST_RTOL * scale)
+            _freeze(rel)
             done.update({pair: rel[:, k] for k, pair in enumerate(todo)})
         return {pair: done[pair] for pair in plist}
 

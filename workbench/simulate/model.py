@@ -354,8 +354,13 @@ def _helical_constraint(
     )
 
 
-def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n_kept=None):
-    """One Exudyn run; returns (trajectory or None, model, error or None)."""
+def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n_kept=None,
+                 t0: float = 0.0, t_total: float | None = None):
+    """One Exudyn run; returns (trajectory or None, model, error or None).
+
+    ``t0`` and ``t_total``: where this segment starts in the whole run and the run's length
+    [s], for the error message (the solver's own clock starts at 0 in every segment).
+    """
     exu, _ = _exudyn()
     model = build_model(mech, drive=drive, gravity=gravity, forces=forces, initial_twists=twists,
                         n_kept=n_kept)
@@ -392,9 +397,10 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
     finally:
         exu.config.printToConsole = previous
     if not ok:
+        total = n_steps * step if t_total is None else t_total
         error = SimulationError(
-            f"Exudyn solver failed for {mech.name!r} at t = {_solver_time(model)} s of "
-            f"{n_steps * step:g} s ({reason})"
+            f"Exudyn solver failed for {mech.name!r} at t = {_solver_time(model, t0)} s of "
+            f"{total:g} s ({reason})"
         )
     try:
         traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
@@ -405,11 +411,11 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
     return traj, model, error
 
 
-def _solver_time(model: ExudynModel) -> str:
-    """Time the solver reached, from the stored sensor data (formatted)."""
+def _solver_time(model: ExudynModel, t0: float = 0.0) -> str:
+    """Time the solver reached, from the stored sensor data, plus ``t0`` (formatted)."""
     try:
         data = model.mbs.GetSensorStoredData(model.sensors["position"][0])
-        return f"{float(data[-1, 0]):.6g}" if len(data) else "0"
+        return f"{t0 + (float(data[-1, 0]) if len(data) else 0.0):.6g}"
     except Exception:  # pragma: no cover - best effort for the message
         return "?"
 

@@ -177,7 +177,8 @@ def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options
     n_kept = None
     while True:
         traj, model, error = _run_segment(mech, drv, gravity, _shift_forces(forces, t0), tw,
-                                          step, remaining, options, n_kept)
+                                          step, remaining, options, n_kept, t0=t0,
+                                          t_total=n_steps * step)
         n_kept = len(model.kept_rows)
         switch = _switch_step(traj, model) if traj is not None else None
         if switch is None or switch < 2 or len(segments) >= MAX_SEGMENTS:
@@ -195,9 +196,10 @@ def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options
             drv = _ShiftedStroke(drv.start, drv.stop, drv.duration, t0=t0)
         rot_acc = new_rot
         remaining -= k
-    traj = _join(mechanism, segments)
-    _check_reduced_model(traj, segments[-1][3], step)
-    return traj
+    # each segment against its own model, in its own (re-posed) mechanism's joint frames
+    for seg_t0, seg_traj, _, seg_model in segments:
+        _check_reduced_model(seg_traj, seg_model, step, t0=seg_t0)
+    return _join(mechanism, segments)
 
 
 def _shift_forces(forces, t0: float):
@@ -298,7 +300,9 @@ def _numeric(value: Any) -> bool:
     return True
 
 
-def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> None:
+def _check_reduced_model(
+    traj: Trajectory, model: ExudynModel, step: float, *, t0: float = 0.0
+) -> None:
     """Raise when the reduced loops did not stay closed along the run.
 
     The released components are re-chosen where their conditioning degrades (see
@@ -328,7 +332,8 @@ def _check_reduced_model(traj: Trajectory, model: ExudynModel, step: float) -> N
     if bad.size:
         k = int(bad[0])
         raise SimulationError(
-            f"{traj.mechanism.name!r}: the loop opened at t = {traj.time[k]:.4g} s (residual "
+            f"{traj.mechanism.name!r}: the loop opened at t = {t0 + traj.time[k]:.4g} s "
+            f"(residual "
             f"{released[k]:.2e} relative in the constraints released as redundant, "
             f"{', '.join(r.label for r in model.released_rows)}, against {drift[k]:.2e} in "
             "the enforced ones): they do not close the loop there (near a singular "
