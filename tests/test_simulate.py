@@ -308,14 +308,22 @@ def test_redundant_constraints_are_rechosen_where_the_first_choice_fails():
 def test_bennett_driven_through_theta1_pi_continues_and_stays_closed():
     # through the near-singular θ1 ≈ π the released rows are re-chosen (a second segment);
     # the closure of benchmarks.md holds all along: θ3 = −θ1, θ4 = −θ2 (changes from the
-    # assembly), to the index-2 drift, which peaks near the singular configuration
+    # assembly), to the index-2 drift
     traj = simulate(mechanisms.build("bennett"), t_end=3.0, step=1e-3, stroke=(0.0, 3.0))
     assert len(traj.metadata["segments"]) == 2
     q = traj.joint_coordinates()
     assert np.ptp(q["J1"]) > 2.9  # the input turns by 3 rad, through θ1 = π
     assert np.max(np.abs(q["J3"] + q["J1"])) < 1e-4
     assert np.max(np.abs(q["J4"] + q["J2"])) < 1e-4
-    assert traj.validate().rotation_residual < 1e-3
+    assert traj.validate().rotation_residual < 1e-4
+
+
+def test_a_run_whose_loop_opens_is_refused_with_a_clear_error():
+    # driven through 0.6 turn in 3 s the Bennett linkage needs three segments; in one of
+    # them the released J1 components separate by ~1e-4 while the enforced ones drift 2e-6
+    with pytest.raises(SimulationError, match="loop opened.*J1"):
+        simulate(mechanisms.build("bennett"), t_end=3.0, step=1e-3,
+                 stroke=(0.0, 0.6 * 2 * np.pi))
 
 
 def test_an_opened_loop_is_refused_and_enforced_drift_is_not():
