@@ -181,3 +181,21 @@ def test_cli_view_image_and_headless_refusal(saved, tmp_path, monkeypatch, capsy
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.startswith("workbench: error:") and proc.stderr.count("\n") == 1
     assert "DISPLAY" in proc.stderr and proc.stdout == ""
+
+
+def test_a_display_variable_without_a_server_is_refused(monkeypatch):
+    # DISPLAY set but nothing listening: Start() would abort the process (SIGABRT, measured)
+    from workbench.simulate.view import require_display
+
+    for n in range(97, 60, -1):
+        if not os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            break
+    monkeypatch.setenv("DISPLAY", f":{n}")
+    monkeypatch.delenv("EXUDYN_SUPPRESS_UI_WINDOW_OPEN", raising=False)
+    if sys.platform.startswith("linux"):
+        with pytest.raises(SimulationError, match="no X server listens"):
+            require_display()
+    monkeypatch.setenv("DISPLAY", "not-a-display")
+    if sys.platform.startswith("linux"):
+        with pytest.raises(SimulationError, match="not of the form"):
+            require_display()

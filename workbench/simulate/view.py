@@ -105,6 +105,51 @@ def require_display() -> None:
             "Exudyn's renderer is suppressed (EXUDYN_SUPPRESS_UI_WINDOW_OPEN is set); render "
             "a frame headless instead: `workbench view ... --image FILE.png --step K`"
         )
+    if linux:
+        problem = _unreachable_display()
+        if problem:
+            raise SimulationError(
+                f"no usable display for Exudyn's renderer ({problem}); render a frame "
+                "headless instead: `workbench view ... --image FILE.png --step K`"
+            )
+
+
+def _unreachable_display() -> str | None:
+    """Why the display in the environment cannot be reached, or None if it can.
+
+    A ``DISPLAY`` naming no running X server makes ``SC.renderer.Start()`` abort the process
+    as well ("X11: Failed to open display", SIGABRT), so the server's socket is tried first:
+    ``[host]:n`` is ``/tmp/.X11-unix/Xn`` (or its abstract twin) locally, TCP port 6000 + n
+    on a host. ``WAYLAND_DISPLAY`` alone: its socket in ``XDG_RUNTIME_DIR``.
+    """
+    import socket
+
+    display = os.environ.get("DISPLAY", "")
+    if not display:
+        name = os.environ.get("WAYLAND_DISPLAY", "")
+        path = name if os.path.isabs(name) else os.path.join(
+            os.environ.get("XDG_RUNTIME_DIR", ""), name)
+        return None if os.path.exists(path) else f"WAYLAND_DISPLAY={name!r}: no socket {path}"
+    host, _, rest = display.rpartition(":")
+    number = rest.split(".")[0]
+    if not number.isdigit():
+        return f"DISPLAY={display!r} is not of the form [host]:n"
+    try:
+        if host in ("", "unix"):
+            candidates = [f"/tmp/.X11-unix/X{number}", f"\0/tmp/.X11-unix/X{number}"]
+            for path in candidates:
+                with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as sock:
+                    sock.settimeout(1.0)
+                    try:
+                        sock.connect(path)
+                        return None
+                    except OSError:
+                        continue
+            return f"DISPLAY={display!r}: no X server listens on /tmp/.X11-unix/X{number}"
+        with socket.create_connection((host, 6000 + int(number)), timeout=1.0):
+            return None
+    except OSError as exc:
+        return f"DISPLAY={display!r}: {exc}"
 
 
 # --------------------------------------------------------------------------- geometry
