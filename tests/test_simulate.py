@@ -83,10 +83,11 @@ def test_helical_joint_between_moving_bodies_is_a_clear_error():
 # --------------------------------------------------------------------------- SE(3) helpers
 def test_so3_se3_log_against_closed_forms():
     rng = np.random.default_rng(5)
-    for _ in range(50):
+    near_pi = [math.pi - g for g in (1e-3, 1e-5, 1e-7, 1e-9)]
+    for i in range(60):
         axis = rng.normal(size=3)
         axis /= np.linalg.norm(axis)
-        ang = rng.uniform(1e-9, 3.0)
+        ang = near_pi[i % 4] if i >= 50 else rng.uniform(1e-9, 3.0)
         k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
         rot = np.eye(3) + math.sin(ang) * k + (1 - math.cos(ang)) * k @ k  # Rodrigues
         np.testing.assert_allclose(so3_log(rot), ang * axis, atol=1e-12)

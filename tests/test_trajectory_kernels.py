@@ -53,7 +53,7 @@ def test_points_and_velocities_are_rigid_body_kinematics(seed):
     np.testing.assert_allclose(speed, np.linalg.norm(ref_vel, axis=-1).max(axis=-1), rtol=1e-12)
 
 
-@given(seeds, st.sampled_from([1e-9, 1e-4, 0.3, 2.0, 3.0]))
+@given(seeds, st.sampled_from([1e-9, 1e-4, 0.3, 2.0, 3.0, np.pi / 2 - 1e-7]))
 def test_se3_difference_is_the_batched_log(seed, angle):
     """Against lie.se3_log of H_lo⁻¹ H_hi, rotated to the frame of step k."""
     rng, rot, pos, _, _ = random_motion(seed, m=5, nb=2)

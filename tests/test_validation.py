@@ -108,3 +108,23 @@ def test_cached_results_are_read_only(four_bar_run):
         with pytest.raises(ValueError, match="read-only"):
             arr[...] = 0.0
     assert traj.validate().to_dict() == before
+
+
+def test_orthonormality_of_the_stored_rotations_is_reported(four_bar_run):
+    traj = four_bar_run
+    assert 0.0 <= traj.validate().orthonormality < 1e-4
+    rot = traj.rotations.copy()
+    rot[5, 0] *= 1.0 + 3e-3  # scaled by 1 + ε: RᵀR − I = 2ε + ε² on the diagonal
+    from workbench.trajectory import Trajectory
+
+    bent = Trajectory(traj.mechanism, time=traj.time, positions=traj.positions, rotations=rot,
+                      velocities=traj.velocities, angular_velocities=traj.angular_velocities)
+    assert bent.validate().orthonormality == pytest.approx(6e-3 + 9e-6, rel=1e-6)
+
+
+def test_forward_differences_need_two_steps_central_three(four_bar_run):
+    two = four_bar_run.slice(0, 2)
+    w, _, valid = two.numerical_twists(1)
+    assert w.shape == (2, len(two.body_names), 3) and valid.tolist() == [True, False]
+    with pytest.raises(WorkbenchError, match="order 2 need at least 3 steps"):
+        two.numerical_twists(2)

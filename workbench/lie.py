@@ -21,7 +21,9 @@ def so3_log(rot: np.ndarray) -> np.ndarray:
     Returns
     -------
     phi : ndarray, shape (..., 3)
-        Accurate for small angles (series), valid up to π (not beyond).
+        Angle in [0, π]. Accurate for small angles (series) and near π, where the axis is
+        taken from the symmetric part ``(R + I) / 2 ≈ n nᵀ`` (the antisymmetric part,
+        ``sin θ n``, vanishes there and only fixes the sign).
     """
     w = 0.5 * np.stack(
         [rot[..., 2, 1] - rot[..., 1, 2], rot[..., 0, 2] - rot[..., 2, 0],
@@ -32,7 +34,19 @@ def so3_log(rot: np.ndarray) -> np.ndarray:
     ang = np.arctan2(s, c)
     small = s < 1e-8
     scale = np.where(small, 1.0 + ang**2 / 6.0, ang / np.where(small, 1.0, s))
-    return w * scale[..., None]
+    phi = w * scale[..., None]
+    # near π (c < 0): sin θ is small and w / s loses the axis; use the symmetric part
+    flip = (c < 0.0) & (s < 1e-4)
+    if np.any(flip):
+        # sym(R) = cos θ I + (1 − cos θ) n nᵀ, so b = sym(R) − cos θ I = (1 − cos θ) n nᵀ:
+        # its column of the largest diagonal is n up to its sign
+        b = 0.5 * (rot[flip] + np.swapaxes(rot[flip], -1, -2)) - c[flip][:, None, None] * np.eye(3)
+        i = np.argmax(np.diagonal(b, axis1=-2, axis2=-1), axis=-1)
+        col = np.take_along_axis(b, i[:, None, None].repeat(3, axis=1), axis=-1)[..., 0]
+        n = col / np.linalg.norm(col, axis=-1, keepdims=True)
+        sign = np.where(np.sum(n * w[flip], axis=-1) < 0.0, -1.0, 1.0)
+        phi[flip] = (sign * ang[flip])[:, None] * n
+    return phi
 
 
 def se3_log(rot: np.ndarray, trans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -337,8 +337,10 @@ class Trajectory:
     def _numerical_twists(self, order: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r, x, t = self.rotations, self.positions, self.time
         m = self.n_steps
-        if m < 3:
-            raise WorkbenchError("numerical twists need at least 3 steps")
+        if m < (3 if order == 2 else 2):
+            raise WorkbenchError(
+                f"numerical twists of order {order} need at least {3 if order == 2 else 2} "
+                f"steps, got {m}")
         k = np.arange(m)
         lo = np.clip(k - (1 if order == 2 else 0), 0, m - 2)
         hi = np.clip(k + 1, 1, m - 1)

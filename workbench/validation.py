@@ -63,6 +63,9 @@ class ValidationReport:
         change of the total over its initial value), for conservative (free) runs.
     settings : dict
         Thresholds used to exclude steps.
+    orthonormality : float
+        Largest ``|Rᵀ R − I|`` of the stored rotations (integrators keep them orthonormal
+        to ~1e-6, not to round-off: a floor for every rotation-based comparison).
     """
 
     bodies: dict[str, dict[str, dict[str, float]]]
@@ -72,6 +75,7 @@ class ValidationReport:
     velocity_residual: float
     energy: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, float] = field(default_factory=dict)
+    orthonormality: float = 0.0
 
     def worst(self, against: str = "numerical", *, pairs: bool = False) -> dict[str, float]:
         """Largest twist error, angle, distance and pitch difference over all bodies.
@@ -96,6 +100,7 @@ class ValidationReport:
             "velocity_residual": self.velocity_residual,
             "energy": energy,
             "settings": self.settings,
+            "orthonormality": self.orthonormality,
         }
 
     def __str__(self) -> str:
@@ -112,7 +117,8 @@ class ValidationReport:
                 )
         lines.append(
             f"constraint residuals: position {self.position_residual:.2e} m, rotation "
-            f"{self.rotation_residual:.2e} rad, velocity {self.velocity_residual:.2e}"
+            f"{self.rotation_residual:.2e} rad, velocity {self.velocity_residual:.2e}; "
+            f"rotations orthonormal to {self.orthonormality:.1e}"
         )
         if "relative_drift" in self.energy:
             lines.append(f"energy drift (free run): {self.energy['relative_drift']:.2e}")
@@ -209,6 +215,9 @@ def validate(
         velocity_residual=float(traj.velocity_residual().max(initial=0.0)),
         energy=energy,
         settings={"min_rate": min_rate, "far": far, "size": size, "order": order},
+        orthonormality=float(np.abs(
+            np.einsum("mbji,mbjk->mbik", traj.rotations, traj.rotations) - np.eye(3)
+        ).max(initial=0.0)),
     )
 
 
