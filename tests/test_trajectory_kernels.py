@@ -23,6 +23,7 @@ from workbench._trajectory_kernels import (
     body_points_kernel,
     energies_kernel,
     joint_residuals_kernel,
+    orthonormality_kernel,
     pair_twists_kernel,
     se3_difference_kernel,
     twist_errors_kernel,
@@ -249,3 +250,11 @@ def test_revolute_residual_is_exact_near_a_half_turn(gap):
         np.eye(3)[None], np.array([[1, 1, 1, 1, 1, 0]], dtype=bool), np.array([GENERIC]),
         np.zeros(1))
     assert res[0, 0] == pytest.approx(2e-7, rel=1e-2)
+
+
+@given(seeds)
+def test_orthonormality(seed):
+    rng, rot, _, _, _ = random_motion(seed)
+    rot = rot + 1e-5 * rng.normal(size=rot.shape)
+    ref = np.abs(np.einsum("mbji,mbjk->mbik", rot, rot) - np.eye(3)).max()
+    assert orthonormality_kernel(rot) == pytest.approx(ref, rel=1e-12)

@@ -454,3 +454,19 @@ def pair_twists_kernel(
     wi, wj = w_out[0], w_out[1]
     vi, vj = v_out[0], v_out[1]
     return centre, wi, vi, wj, vj
+
+
+@numba.njit(**_NJIT)
+def orthonormality_kernel(rotations: np.ndarray) -> float:  # pragma: no cover - compiled
+    """Largest entry of ``|Rᵀ R − I|`` over all stored rotations (M, B, 3, 3)."""
+    m, nb = rotations.shape[0], rotations.shape[1]
+    worst = 0.0
+    for k in range(m):
+        for b in range(nb):
+            for i in range(3):
+                for j in range(i, 3):
+                    d = (rotations[k, b, 0, i] * rotations[k, b, 0, j]
+                         + rotations[k, b, 1, i] * rotations[k, b, 1, j]
+                         + rotations[k, b, 2, i] * rotations[k, b, 2, j])
+                    worst = max(worst, abs(d - (1.0 if i == j else 0.0)))
+    return worst

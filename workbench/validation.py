@@ -17,6 +17,7 @@ import numpy as np
 
 from workbench._trajectory_kernels import (
     axis_differences_kernel,
+    orthonormality_kernel,
     pair_twists_kernel,
     twist_errors_kernel,
 )
@@ -215,9 +216,7 @@ def validate(
         velocity_residual=float(traj.velocity_residual().max(initial=0.0)),
         energy=energy,
         settings={"min_rate": min_rate, "far": far, "size": size, "order": order},
-        orthonormality=float(np.abs(
-            np.einsum("mbji,mbjk->mbik", traj.rotations, traj.rotations) - np.eye(3)
-        ).max(initial=0.0)),
+        orthonormality=float(orthonormality_kernel(traj.rotations)),
     )
 
 
