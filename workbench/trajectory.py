@@ -501,20 +501,8 @@ class Trajectory:
     ) -> ValidationReport:
         """Compare closed-form axes with numerical twists and with the kinematic modes.
 
-        Parameters
-        ----------
-        min_rate : float, default 1e-3
-            Steps where a body's |ω| is below ``min_rate`` times its largest |ω| over the run
-            (it barely turns: no meaningful axis point) are excluded and counted, as are the
-            first and last steps (no central stencil) for the numerical comparison.
-        far : float, default 10
-            Steps where the closed-form axis lies farther than ``far`` times the mechanism
-            size (:meth:`size`) from the body's centre of mass (a near-translation, whose axis
-            position is ill-conditioned) are excluded and counted too.
-        order : {2, 1}
-            Order of the numerical differentiation.
-        gravity : array-like, shape (3,), optional
-            For the energy balance; default: the gravity recorded in the metadata.
+        The same as :func:`workbench.validation.validate` ``(self, ...)``, which documents
+        the parameters and the exclusions.
 
         Returns
         -------
