@@ -128,3 +128,26 @@ def test_forward_differences_need_two_steps_central_three(four_bar_run):
     assert w.shape == (2, len(two.body_names), 3) and valid.tolist() == [True, False]
     with pytest.raises(WorkbenchError, match="order 2 need at least 3 steps"):
         two.numerical_twists(2)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"min_rate": -1}, "min_rate"),
+        ({"min_rate": 1.0}, "min_rate"),
+        ({"min_rate": float("nan")}, "min_rate"),
+        ({"min_rate": "a"}, "min_rate"),
+        ({"far": 0}, "far"),
+        ({"far": -2.0}, "far"),
+        ({"far": True}, "far"),
+        ({"order": 3}, "order"),
+        ({"gravity": [0.0, 1.0]}, "gravity"),
+    ],
+)
+def test_bad_validation_arguments_name_themselves(four_bar_run, kwargs, match):
+    with pytest.raises(WorkbenchError, match=match):
+        four_bar_run.validate(**kwargs)
+
+
+def test_far_may_be_infinite(four_bar_run):
+    assert four_bar_run.validate(far=np.inf).settings["far"] == np.inf

@@ -21,6 +21,7 @@ from workbench._trajectory_kernels import (
     pair_twists_kernel,
     twist_errors_kernel,
 )
+from workbench.errors import WorkbenchError
 from workbench.joint_constraints import position_residual_parts
 from workbench.mechanism import GROUND
 from workbench.screw import ScrewAxis, relative_axis_from_twists
@@ -136,13 +137,14 @@ def validate(
     ----------
     traj : Trajectory
     min_rate : float, default 1e-3
-        Steps where a body's |ω| is below ``min_rate`` times its largest |ω| over the run
-        (it barely turns: no meaningful axis point) are excluded and counted, as are the
-        first and last steps (no central stencil) for the numerical comparison.
+        In [0, 1). Steps where a body's |ω| is below ``min_rate`` times its largest |ω|
+        over the run (it barely turns: no meaningful axis point) are excluded and counted,
+        as are the first and last steps (no central stencil) for the numerical comparison.
     far : float, default 10
-        Steps where the closed-form axis lies farther than ``far`` times the mechanism
-        size (:meth:`Trajectory.size`) from the body's centre of mass (a near-translation,
-        whose axis position is ill-conditioned) are excluded and counted too.
+        Positive (``inf``: no such exclusion). Steps where the closed-form axis lies farther
+        than ``far`` times the mechanism size (:meth:`Trajectory.size`) from the body's
+        centre of mass (a near-translation, whose axis position is ill-conditioned) are
+        excluded and counted too.
     order : {2, 1}
         Order of the numerical differentiation.
     gravity : array-like, shape (3,), optional
@@ -152,6 +154,12 @@ def validate(
     -------
     report : ValidationReport
     """
+    min_rate = _number(min_rate, "min_rate")
+    if not 0.0 <= min_rate < 1.0:
+        raise WorkbenchError(f"min_rate: expected a fraction in [0, 1), got {min_rate!r}")
+    far = _number(far, "far", allow_inf=True)
+    if not far > 0.0:
+        raise WorkbenchError(f"far: expected a positive multiple of the size, got {far!r}")
     # batched over all bodies at once: (M, B)
     closed = traj.batched_axes("closed")
     size = traj.size()
@@ -304,3 +312,16 @@ def _records(
             "singular": n_singular,
         }
     return rec
+
+
+def _number(value: Any, name: str, *, allow_inf: bool = False) -> float:
+    """``value`` as a float, else a :class:`WorkbenchError` naming ``name``."""
+    if isinstance(value, bool):
+        raise WorkbenchError(f"{name}: expected a number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise WorkbenchError(f"{name}: expected a number, got {value!r}") from None
+    if np.isnan(out) or (np.isinf(out) and not allow_inf):
+        raise WorkbenchError(f"{name}: expected a finite number, got {value!r}")
+    return out
