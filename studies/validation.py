@@ -10,6 +10,9 @@ computed three ways from the same trajectory:
   ``Trajectory.numerical_axes``; their error must fall as ``h²`` (and ``h``);
 * kinematic modes (the velocity projected on the mode space at each stored configuration):
   ``Trajectory.mode_axes``; agreement at solver tolerance (plus the index-2 position drift);
+* the relative axes of every pair of moving bodies sharing a joint (eqs. 4–10 from the
+  closed-form body axes) against the relative twists of the numerical and mode twists
+  (``Trajectory.validate(min_rate=MIN_RATE)``'s ``pairs``): ``relative_*`` columns;
 * and, independently of the trajectory module, the nodal-displacement modes of
   ``workbench.kinematics.analyze_configuration`` at six simulated configurations (mobility-1
   mechanisms only; the mode's sign is arbitrary, so axis lines are compared unsigned).
@@ -75,8 +78,9 @@ OUTPUT = "results/validation"
 RESULTS = [
     "bodies", "mobility", "size",
     "numerical2_axis", "numerical2_pitch", "numerical1_axis", "numerical1_pitch",
-    "modes_axis", "modes_pitch", "kinematics_axis", "kinematics_pitch", "velocity_residual",
-    "compared_steps",
+    "modes_axis", "modes_pitch", "kinematics_axis", "kinematics_pitch",
+    "relative_numerical2_axis", "relative_numerical2_pitch", "relative_modes_axis",
+    "relative_modes_pitch", "velocity_residual", "compared_steps",
 ]
 parameters = {"mechanism": mechanisms.names(), "step": STEPS}
 
@@ -191,6 +195,15 @@ def evaluate(params: dict) -> dict:
         out[f"{label}_axis"] = worst_axis
         out[f"{label}_pitch"] = worst_pitch
     out["kinematics_axis"], out["kinematics_pitch"] = _kinematics_check(traj, closed, size)
+    # relative axes (eqs. 4–10) of the joined pairs against the relative twists of the
+    # references (Trajectory.validate's own exclusions): axis error max(d, L·angle)
+    report = traj.validate(order=2, min_rate=MIN_RATE)
+    for label in ("numerical", "modes"):
+        worst = report.worst(label, pairs=True)
+        key = "relative_numerical2" if label == "numerical" else "relative_modes"
+        out[f"{key}_axis"] = max(worst["distance"], size * worst["angle"]) if report.pairs \
+            else math.nan
+        out[f"{key}_pitch"] = worst["pitch"] if report.pairs else math.nan
     return {
         "bodies": len(closed),
         "mobility": int(traj.mobility),
@@ -222,11 +235,12 @@ def convergence_table(results_csv: Path, out: Path) -> list[dict[str, Any]]:
                                  "reason": failed[0]["error"] if failed else ""}
         ok = [r for r in mine if r["status"] == "ok"]
         h = np.array([float(r["step"]) for r in ok])
-        for label in ("numerical2", "numerical1", "modes", "kinematics"):
-            e = np.array([float(r[f"{label}_axis"] or "nan") for r in ok])
+        for label in ("numerical2", "numerical1", "modes", "kinematics", "relative_numerical2",
+                      "relative_modes"):
+            e = np.array([float(r.get(f"{label}_axis") or "nan") for r in ok])
             for r, val in zip(ok, e, strict=True):
                 entry[f"{label}_axis@{float(r['step']):g}"] = f"{val:.3e}"
-            if label.startswith("numerical"):
+            if "numerical" in label:
                 entry[f"order_{label}"] = round(fitted_order(h, e), 3) if len(h) else math.nan
         table.append(entry)
     columns: list[str] = []
