@@ -15,9 +15,9 @@ from PIL import Image
 import mechanisms
 from workbench.cli import main
 from workbench.errors import SimulationError, WorkbenchError
-from workbench.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR
+from workbench.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR, rgba
 from workbench.simulate import render_image, show, simulate, view_model
-from workbench.simulate.view import STEP_VARIABLE, ViewError, _build, _rgba
+from workbench.simulate.view import STEP_VARIABLE, ViewError, _build
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = (80, 160)  # steps where every axis of the run passes near the bodies (all drawn)
@@ -69,7 +69,7 @@ def test_axis_lines_lie_on_the_closed_form_axes(four_bar):
     sc, mbs, user_function = _build(four_bar, True, STEPS[0])
     body_axes = four_bar.body_axes()
     rel_axes = four_bar.relative_axes([p for p in four_bar.joined_pairs() if "ground" not in p])
-    blue, red = _rgba(BODY_AXIS_COLOR), _rgba(RELATIVE_AXIS_COLOR)
+    blue, red = rgba(BODY_AXIS_COLOR), rgba(RELATIVE_AXIS_COLOR)
     for k in STEPS:
         mbs.variables[STEP_VARIABLE] = k
         # what the user function hands to Exudyn (double precision): on the axis to 1e-9

@@ -27,6 +27,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from workbench.errors import MechanismError
+from workbench.lie import skew
 from workbench.mechanism import CONSTRAINT_COUNT, GROUND, Joint, Mechanism
 
 __all__ = [
@@ -399,11 +400,8 @@ def twist_to_nodes(mechanism: Mechanism, node_positions: np.ndarray | None = Non
     body_of = np.repeat(np.arange(lay.n_bodies), np.diff(lay.node_start))
     r = x - x[lay.node_start[:-1]][body_of]
     # rows of node p: [I, -[r]x]
-    skew = np.zeros((lay.n_nodes, 3, 3))
-    skew[:, 0, 1], skew[:, 0, 2] = -r[:, 2], r[:, 1]
-    skew[:, 1, 0], skew[:, 1, 2] = r[:, 2], -r[:, 0]
-    skew[:, 2, 0], skew[:, 2, 1] = -r[:, 1], r[:, 0]
-    block = np.concatenate([np.broadcast_to(np.eye(3), skew.shape), -skew], axis=2)  # (N,3,6)
+    hat = skew(r)
+    block = np.concatenate([np.broadcast_to(np.eye(3), hat.shape), -hat], axis=2)  # (N,3,6)
     rows = np.repeat(np.arange(3 * lay.n_nodes), 6)
     cols = (6 * body_of[:, None, None] + np.arange(6)[None, None, :]).repeat(3, axis=1).ravel()
     return sp.csr_matrix((block.ravel(), (rows, cols)), shape=(3 * lay.n_nodes, 6 * lay.n_bodies))
@@ -417,14 +415,6 @@ def _psi_operators(points3: np.ndarray) -> np.ndarray:
     m = (np.sum(a * a, 1) + np.sum(b * b, 1))[:, None, None] * eye
     m = m - a[:, :, None] * a[:, None, :] - b[:, :, None] * b[:, None, :]
     minv = np.linalg.inv(m)
-
-    def skew(v: np.ndarray) -> np.ndarray:
-        s = np.zeros((len(v), 3, 3))
-        s[:, 0, 1], s[:, 0, 2] = -v[:, 2], v[:, 1]
-        s[:, 1, 0], s[:, 1, 2] = v[:, 2], -v[:, 0]
-        s[:, 2, 0], s[:, 2, 1] = -v[:, 1], v[:, 0]
-        return s
-
     sa, sb = skew(a), skew(b)
     # psi = M^-1 (a x (u2 - u1) + b x (u3 - u1))
     op = np.concatenate([-(sa + sb), sa, sb], axis=2)  # (B, 3, 9)
@@ -477,8 +467,7 @@ def rigidity_matrix(
             for p in range(3, int(counts[b])):
                 r = x[n0 + p] - x[n0]
                 # u_p - u_1 + [r]x psi  (since -psi x r = r x psi = [r]x psi)
-                skew = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
-                block = skew @ ops[e]  # (3, 9) on u_123
+                block = skew(r) @ ops[e]  # (3, 9) on u_123
                 block[:, 0:3] -= np.eye(3)
                 full = np.concatenate([block, np.eye(3)], axis=1)  # (3, 12)
                 node_cols = np.concatenate([3 * (n0 + i) + np.arange(3) for i in (0, 1, 2, p)])

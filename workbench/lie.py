@@ -1,4 +1,4 @@
-"""Logarithms on SO(3) and SE(3), batched (pure numpy).
+"""Cross-product matrices and logarithms on SO(3) and SE(3), batched (pure numpy).
 
 Used for twists differentiated from stored poses (:mod:`workbench.trajectory`) and for joint
 orientation residuals (:mod:`workbench.joint_constraints`).
@@ -8,7 +8,29 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["so3_log", "se3_log"]
+__all__ = ["skew", "so3_log", "se3_log"]
+
+
+def skew(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrices ``[v]×`` (``[v]× w = v × w``).
+
+    Parameters
+    ----------
+    v : ndarray, shape (..., 3)
+
+    Returns
+    -------
+    hat : ndarray, shape (..., 3, 3)
+    """
+    v = np.asarray(v, dtype=float)
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
 
 
 def so3_log(rot: np.ndarray) -> np.ndarray:

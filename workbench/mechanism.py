@@ -504,10 +504,7 @@ class Mechanism:
         MechanismError
             No such joint (names it).
         """
-        try:
-            return self._joints[self._joint_index[name]]
-        except KeyError:
-            raise MechanismError(f"no joint named {name!r}") from None
+        return self._joints[self.joint_index(name)]
 
     def body_index(self, name: str) -> int:
         """Position of the moving body ``name`` in :attr:`bodies`.

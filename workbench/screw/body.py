@@ -11,6 +11,7 @@ import numpy as np
 
 from workbench import _screw_kernels as _k
 from workbench.errors import ScrewInputError
+from workbench.lie import skew
 from workbench.screw.axis import (
     ScrewAxis,
     _batch_shape,
@@ -129,7 +130,7 @@ def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
     _check_not_collinear(x)
     a = x[..., 1, :] - x[..., 0, :]
     b = x[..., 2, :] - x[..., 0, :]
-    amat = np.concatenate([-_skew(a), -_skew(b)], axis=-2)
+    amat = np.concatenate([-skew(a), -skew(b)], axis=-2)
     ata = np.swapaxes(amat, -1, -2) @ amat
     t = np.linalg.solve(ata, np.swapaxes(amat, -1, -2))
     eye = np.eye(3)
@@ -138,15 +139,6 @@ def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
     return t, r
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
-    out = np.zeros((*v.shape[:-1], 3, 3))
-    out[..., 0, 1] = -v[..., 2]
-    out[..., 0, 2] = v[..., 1]
-    out[..., 1, 0] = v[..., 2]
-    out[..., 1, 2] = -v[..., 0]
-    out[..., 2, 0] = -v[..., 1]
-    out[..., 2, 1] = v[..., 0]
-    return out
 
 
 #: Points count as collinear when |a × b| <= COLLINEAR_TOL·|a|·|b| (sine of the angle).

@@ -41,6 +41,16 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import SimulationError, WorkbenchError
+from workbench.scene import (
+    BODY_AXIS_COLOR,
+    RELATIVE_AXIS_COLOR,
+    body_color,
+    joint_positions,
+    prepare_scene,
+    rgba,
+    scene_limits,
+    step_primitives,
+)
 
 __all__ = ["STEP_VARIABLE", "ViewError", "view_model", "render_image", "show",
            "require_display"]
@@ -153,12 +163,6 @@ def _unreachable_display() -> str | None:
 
 
 # --------------------------------------------------------------------------- geometry
-def _rgba(color: str, alpha: float = 1.0) -> list[float]:
-    from workbench.scene import rgba
-
-    return rgba(color, alpha)
-
-
 def _shape_graphics(g: Any, body: Any, color: list[float]) -> dict:
     """Exudyn graphics data of a body's shape in the assembled configuration (global frame)."""
     shape = body.shape
@@ -195,19 +199,13 @@ class _Frames:
     def __init__(self, traj: Any, relative: bool) -> None:
         import exudyn.graphics as g
 
-        from workbench.scene import (
-            BODY_AXIS_COLOR,
-            RELATIVE_AXIS_COLOR,
-            body_color,
-            prepare_scene,
-        )
 
         self.g = g
         self.traj = traj
         steps = np.arange(traj.n_steps)
         self.scene = prepare_scene(traj, steps, None, "joined" if relative else None, None, None)
-        self.colors = {"body": _rgba(BODY_AXIS_COLOR), "relative": _rgba(RELATIVE_AXIS_COLOR)}
-        self.body_colors = [_rgba(body_color(b), _BODY_ALPHA)
+        self.colors = {"body": rgba(BODY_AXIS_COLOR), "relative": rgba(RELATIVE_AXIS_COLOR)}
+        self.body_colors = [rgba(body_color(b), _BODY_ALPHA)
                             for b in range(len(traj.body_names))]
         self.bodies = [_shape_graphics(g, body, self.body_colors[b])
                        for b, body in enumerate(traj.mechanism.bodies)]
@@ -225,7 +223,6 @@ class _Frames:
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Corners (3,), (3,) of a box around the bodies and the drawn axes over the run."""
-        from workbench.scene import scene_limits, step_primitives
 
         prims = [p for k in range(self.traj.n_steps) for p in step_primitives(self.scene, k)]
         return scene_limits(self.scene, prims)
@@ -239,7 +236,6 @@ class _Frames:
 
     def graphics(self, k: int) -> list[dict]:
         """Exudyn graphics data of frame ``k``: bodies, axes, joints and labels."""
-        from workbench.scene import joint_positions, step_primitives
 
         g, traj = self.g, self.traj
         out = []
