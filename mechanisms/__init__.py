@@ -6,7 +6,7 @@
 True
 
 A builder is a function with keyword parameters (each with a default) that returns a
-:class:`workbench.mechanism.Mechanism` assembled at its input coordinate. It is registered
+:class:`workbench.model.mechanism.Mechanism` assembled at its input coordinate. It is registered
 with the :func:`register` decorator, in any submodule of this package (every submodule is
 imported when the package is, so a new file ``mechanisms/foo.py`` needs no edit here).
 Its numpydoc ``Parameters`` section documents each parameter; the first line of a
@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import MechanismError
-from workbench.mechanism import DEFAULT_DENSITY, Body, Mechanism, Shape
+from workbench.model import DEFAULT_DENSITY, Body, Mechanism, Shape
 
 __all__ = ["register", "build", "names", "describe", "builder", "rod_body"]
 

@@ -36,7 +36,7 @@ import numpy as np
 
 from mechanisms import register
 from workbench.errors import MechanismError
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model import Body, Joint, Mechanism, Shape
 
 __all__ = [
     "DEAD_POINTS",

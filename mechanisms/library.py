@@ -16,7 +16,7 @@ import numpy as np
 
 from mechanisms import register, rod_body
 from workbench.errors import MechanismError
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model import Body, Joint, Mechanism, Shape
 
 __all__ = [
     "slider_crank_points",

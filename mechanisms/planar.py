@@ -8,7 +8,7 @@ import numpy as np
 
 from mechanisms import register, rod_body
 from workbench.errors import MechanismError
-from workbench.mechanism import Joint, Mechanism
+from workbench.model import Joint, Mechanism
 
 __all__ = ["four_bar", "four_bar_points"]
 

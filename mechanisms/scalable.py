@@ -8,7 +8,7 @@ import numpy as np
 
 from mechanisms import register
 from workbench.errors import MechanismError
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model import Body, Joint, Mechanism, Shape
 
 __all__ = ["chain", "rotating_squares", "square_corners"]
 

@@ -8,7 +8,7 @@ import numpy as np
 
 from mechanisms import register, rod_body
 from workbench.errors import MechanismError
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model import Body, Joint, Mechanism, Shape
 
 __all__ = ["spherical_four_bar", "bennett", "bennett_theta2", "dh_frames", "sarrus"]
 

@@ -30,7 +30,7 @@ import numpy as np  # noqa: E402
 import mechanisms  # noqa: E402
 from workbench.kinematics import analyze  # noqa: E402
 from workbench.mainjob import run  # noqa: E402
-from workbench.trajectory import Trajectory  # noqa: E402
+from workbench.motion.trajectory import Trajectory  # noqa: E402
 
 
 def pitch_table(n: int = 181, side: float = 1.0) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -20,7 +20,7 @@ from mechanisms.spatial import dh_frames
 from workbench import screw
 from workbench.errors import MechanismError
 from workbench.kinematics import analyze, analyze_configuration, analyze_trajectory
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model import Body, Joint, Mechanism, Shape
 
 # (name, params, mobility, redundant) -- physical facts (benchmarks.md)
 CASES = [
@@ -111,10 +111,10 @@ def test_modes_satisfy_constraints_and_eq2_form(name, params, mobility, redundan
     scale = np.abs(modes).max(axis=0)
     assert np.all(np.abs(c @ modes).max(axis=0) <= 1e-10 * scale)
     # eq. 2: mode k is 1 in independent coordinate k and 0 in the others
-    twists = analysis.modes.twists().reshape(mobility, -1)  # (k, 6B)
+    twists = analysis.modes.twists_node1().reshape(mobility, -1)  # (k, 6B)
     free = [
         analysis.layout.body_names.index(b) * 6
-        + list(("u1x", "u1y", "u1z", "psix", "psiy", "psiz")).index(lab)
+        + list(("psix", "psiy", "psiz", "u1x", "u1y", "u1z")).index(lab)
         for b, lab in analysis.free_coordinates
     ]
     np.testing.assert_allclose(twists[:, free], np.eye(mobility), atol=1e-9)
@@ -531,8 +531,8 @@ def all_kinds_mechanism() -> Mechanism:
 
 def test_joint_rows_are_derivatives_of_the_position_residuals() -> None:
     """The second-order test needs residuals whose derivative is exactly J (every kind)."""
-    from workbench.kinematics_constraints import joint_matrix
-    from workbench.kinematics_residuals import joint_residuals
+    from workbench.kinematics.constraints import joint_matrix
+    from workbench.kinematics.second_order import joint_residuals
 
     mech = all_kinds_mechanism()
     jm, _ = joint_matrix(mech)

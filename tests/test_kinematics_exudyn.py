@@ -15,8 +15,7 @@ import scipy.linalg as la
 
 import mechanisms
 from workbench.kinematics import analyze
-from workbench.kinematics_constraints import ROW_KINDS, joint_frame
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model import LOCKED_COMPONENTS, Body, Joint, Mechanism, Shape
 
 exu = pytest.importorskip("exudyn")
 from exudyn.rigidBodyUtilities import RigidBodyInertia  # noqa: E402
@@ -40,14 +39,12 @@ def rssr() -> Mechanism:
     return Mechanism(bodies, joints, input="R1")
 
 
-_AXIS_INDEX = {"tx": 0, "ty": 1, "tz": 2, "rx": 3, "ry": 4, "rz": 5}
-
-
 def exudyn_model(mechanism: Mechanism, relax: dict[str, list[str]] | None = None):
     """The same mechanism in Exudyn; returns (mbs, node index per body).
 
     ``relax`` maps joint names to row kinds to leave out: such a joint becomes a generic
-    joint in its joint frame that constrains only the remaining rows.
+    joint in its production joint frame (``Joint.frame``, what the Exudyn model of
+    :mod:`workbench.simulate` consumes) that constrains only the remaining rows.
     """
     relax = relax or {}
     sc = exu.SystemContainer()
@@ -70,13 +67,14 @@ def exudyn_model(mechanism: Mechanism, relax: dict[str, list[str]] | None = None
         items = [objects[joint.parent], objects[joint.child]]
         if joint.name in relax:
             axes = [0] * 6
-            for kind in ROW_KINDS[joint.kind]:
-                if kind not in relax[joint.name]:
-                    axes[_AXIS_INDEX[kind]] = 1
+            labels = ("tx", "ty", "tz", "rx", "ry", "rz")
+            for comp in LOCKED_COMPONENTS[joint.kind]:
+                if labels[comp] not in relax[joint.name]:
+                    axes[comp] = 1
             mbs.CreateGenericJoint(
                 itemNumbers=items,
                 position=list(joint.point),
-                rotationMatrixAxes=joint_frame(joint),
+                rotationMatrixAxes=joint.frame,
                 constrainedAxes=axes,
                 useGlobalFrame=True,
                 show=False,
@@ -187,9 +185,9 @@ def test_mode_space_equals_exudyn_null_space(name: str, method: str) -> None:
     theirs = exudyn_twists(mbs, nodes, null)
     # our modes as (velocity of the body point at the centre of mass, omega)
     ours = []
-    for twist in analysis.modes.twists():  # (B, 6) per mode
+    for twist in analysis.modes.twists_node1():  # (B, 6) per mode: [psi, u1]
         row = []
-        for body, (u1, psi) in zip(
+        for body, (psi, u1) in zip(
             mech.bodies, zip(twist[:, :3], twist[:, 3:], strict=True), strict=True
         ):
             row.append(np.r_[u1 + np.cross(psi, body.center_of_mass - body.points[0]), psi])

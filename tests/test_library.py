@@ -17,7 +17,7 @@ import pytest
 import mechanisms
 from mechanisms.library import free_body_rotation, rssr_points, slider_crank_points
 from workbench.errors import MechanismError
-from workbench.mechanism import GROUND, Body, Joint, Mechanism, Shape
+from workbench.model import GROUND, Body, Joint, Mechanism, Shape
 from workbench.screw import ScrewAxis
 
 kinematics = pytest.importorskip("workbench.kinematics")
@@ -57,13 +57,13 @@ class ModeTwists:
 
     def __init__(self, result, mode: int) -> None:
         mech = result.mechanism
-        t = result.modes.twists(mode)[0]  # (B, 6): node-1 displacement, rotation
+        t = result.modes.twists_node1(mode)[0]  # (B, 6): rotation, node-1 displacement
         self.omega = {GROUND: np.zeros(3)}
         self.v0 = {GROUND: np.zeros(3)}
         for b, body in enumerate(mech.bodies):
-            w = t[b, 3:]
+            w = t[b, :3]
             self.omega[body.name] = w
-            self.v0[body.name] = t[b, :3] - np.cross(w, body.points[0])
+            self.v0[body.name] = t[b, 3:] - np.cross(w, body.points[0])
         self.size = max(float(np.abs(b.points).max()) for b in mech.bodies)
         self.scale = max(
             float(np.linalg.norm(self.omega[n]) * self.size + np.linalg.norm(self.v0[n]))
@@ -331,8 +331,8 @@ def test_rssr_mobility_two_with_the_idle_spin():
         result = analyze(mech)
         assert result.mobility == 2 and result.redundant == 0
         assert result.idle == ("coupler",) and result.effective_mobility == 1
-        twists = result.modes.twists()  # (2, B, 6)
-        crank_rate = twists[:, 0, 5]  # ψ_z of the crank per mode
+        twists = result.modes.twists_node1()  # (2, B, 6)
+        crank_rate = twists[:, 0, 2]  # ψ_z of the crank per mode
         # the combination with the crank at rest is the idle spin
         c = np.array([crank_rate[1], -crank_rate[0]])
         spin = np.tensordot(c, twists, axes=1)  # (B, 6)
@@ -340,14 +340,14 @@ def test_rssr_mobility_two_with_the_idle_spin():
         scale = np.abs(spin).max()
         assert np.abs(spin[[0, 2]]).max() < 1e-9 * scale  # crank and rocker at rest
         coupler = mech.body("coupler")
-        omega = spin[1, 3:]
-        v_b = spin[1, :3] + np.cross(omega, b - coupler.points[0])
+        omega = spin[1, :3]
+        v_b = spin[1, 3:] + np.cross(omega, b - coupler.points[0])
         assert np.linalg.norm(v_b) < 1e-9 * scale  # rotation about a line through B ...
         assert _parallel(omega / np.linalg.norm(omega), (c_point - b) / 0.4, 1e-9)  # ... to C
         # input-output: the rocker rate per crank rate is the closure's dχ/dφ in any mode
         k = int(np.argmax(np.abs(crank_rate)))
         u = mech.joint("D").axis
-        ratio = float(twists[k, 2, 3:] @ u) / crank_rate[k]
+        ratio = float(twists[k, 2, :3] @ u) / crank_rate[k]
         assert math.isclose(ratio, _rocker_rate(phi), rel_tol=1e-6, abs_tol=1e-8), phi
 
 
@@ -396,7 +396,7 @@ def test_free_body_is_a_free_asymmetric_body():
     assert len(set(np.round(np.diag(principal), 12))) == 3  # asymmetric
     result = analyze(mech)
     assert result.mobility == 6 and result.redundant == 0
-    twists = result.modes.twists().reshape(6, 6)
+    twists = result.modes.twists_node1().reshape(6, 6)
     assert np.linalg.matrix_rank(twists) == 6  # every twist is a motion
 
 

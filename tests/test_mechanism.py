@@ -9,7 +9,7 @@ import pytest
 
 import mechanisms
 from workbench.errors import MechanismError
-from workbench.mechanism import (
+from workbench.model import (
     CONSTRAINT_COUNT,
     DEFAULT_DENSITY,
     Body,

@@ -56,16 +56,16 @@ def _loaded_packages(imports: str, packages: tuple[str, ...]) -> list[str]:
 
 
 def test_screw_core_imports_neither_exudyn_nor_mechanism_types():
-    assert _loaded_packages("workbench.screw, workbench.mechanism, workbench.kinematics",
+    assert _loaded_packages("workbench.screw, workbench.model.mechanism, workbench.kinematics",
                             ("exudyn",)) == []
     source = "".join(p.read_text() for p in (ROOT / "workbench" / "screw").glob("*.py"))
-    assert "workbench.mechanism" not in source and "import exudyn" not in source
+    assert "workbench.model.mechanism" not in source and "import exudyn" not in source
 
 
 def test_scene_geometry_is_library_free_and_simulate_never_imports_plot():
-    # arrows point down the list: the Exudyn view and the figures share workbench.scene,
+    # arrows point down the list: the Exudyn view and the figures share workbench.motion.scene,
     # neither imports the other
-    assert _loaded_packages("workbench.scene, workbench.simulate, workbench.simulate.view",
+    assert _loaded_packages("workbench.motion.scene, workbench.simulate, workbench.simulate.view",
                             ("matplotlib", "exudyn")) == []
     for path in (ROOT / "workbench" / "simulate").glob("*.py"):
         assert not re.search(r"^\s*(from|import) workbench\.plot", path.read_text(), re.M), (

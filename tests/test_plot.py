@@ -1,4 +1,4 @@
-"""workbench.plot: every figure and the animation are written, drawn and checked by pixels."""
+"""workbench.draw: every figure and the animation are written, drawn and checked by pixels."""
 
 from __future__ import annotations
 
@@ -10,8 +10,7 @@ import pytest
 from PIL import Image
 
 import mechanisms
-from workbench.errors import WorkbenchError
-from workbench.plot import (
+from workbench.draw import (
     PlotError,
     animate,
     plot_axodes,
@@ -19,6 +18,7 @@ from workbench.plot import (
     plot_time_series,
     save_figure,
 )
+from workbench.errors import WorkbenchError
 from workbench.simulate import simulate
 
 

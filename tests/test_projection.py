@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 import mechanisms
-from workbench import projection, trajectory
 from workbench.errors import WorkbenchError
-from workbench.joint_constraints import constraint_rows, jacobian_blocks, mode_row_indices
-from workbench.projection import DENSE_PROJECTION_ROWS, mode_projection
+from workbench.motion import projection, trajectory
+from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
+from workbench.motion.trajectory import Trajectory
+from workbench.motion.twist_constraints import constraint_rows, jacobian_blocks, mode_row_indices
 from workbench.simulate import simulate
-from workbench.trajectory import Trajectory
 
 
 def svd_projection(blocks, x):

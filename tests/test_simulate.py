@@ -15,9 +15,9 @@ import pytest
 import mechanisms
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
-from workbench.lie import se3_log, so3_log
+from workbench.motion.trajectory import Trajectory
+from workbench.screw.lie import se3_log, so3_log
 from workbench.simulate import FreeMotion, SmoothStroke, build_model, simulate
-from workbench.trajectory import Trajectory
 
 DOOR_OPENING = 0.08  # away from the closed dead point
 DOOR_STROKE = (0.0, 0.5)
@@ -65,7 +65,7 @@ def test_helical_joint_advances_one_lead_per_turn(lead):
 
 
 def test_helical_joint_between_moving_bodies_is_a_clear_error():
-    from workbench.mechanism import Body, Joint, Mechanism, Shape
+    from workbench.model import Body, Joint, Mechanism, Shape
 
     shape = Shape.box([0, 0, 0], [0.1, 0.1, 0.1])
     a = Body("a", np.eye(3) * 0.05, shape=shape)
@@ -333,7 +333,7 @@ def test_an_opened_loop_is_refused_and_enforced_drift_is_not():
     # closed, a loop whose released component separates is refused
     from types import SimpleNamespace
 
-    from workbench.joint_constraints import constraint_rows
+    from workbench.motion.twist_constraints import constraint_rows
     from workbench.simulate.run import _check_reduced_model
 
     mech = mechanisms.build("four_bar")
@@ -391,7 +391,7 @@ def test_validate_excludes_and_counts_configuration_singularities(path, monkeypa
     # the dense path (all rows, re-pivoted per step) and the sparse one (independent rows,
     # one elimination order)
     if path == "sparse":
-        from workbench import projection, trajectory
+        from workbench.motion import projection, trajectory
 
         monkeypatch.setattr(trajectory, "DENSE_PROJECTION_ROWS", 0)
         monkeypatch.setattr(projection, "DENSE_PROJECTION_ROWS", 0)
@@ -409,7 +409,7 @@ def test_validate_excludes_and_counts_configuration_singularities(path, monkeypa
             rot[k, b] = r
             pos[k, b] = mech.bodies[b].points.mean(axis=0) + r @ (
                 ref.bodies[b].center_of_mass - ref.bodies[b].points.mean(axis=0))
-    from workbench.trajectory import Trajectory
+    from workbench.motion.trajectory import Trajectory
 
     traj = Trajectory(ref, time=np.linspace(0, 1, len(phis)), positions=pos, rotations=rot,
                       velocities=np.zeros_like(pos), angular_velocities=np.zeros_like(pos))
@@ -425,7 +425,7 @@ def test_validate_excludes_and_counts_configuration_singularities(path, monkeypa
      ("fixed", {})],
 )
 def test_every_joint_kind_maps_to_exudyn(kind, extra):
-    from workbench.mechanism import CONSTRAINT_COUNT, Body, Joint, Mechanism, Shape
+    from workbench.model import CONSTRAINT_COUNT, Body, Joint, Mechanism, Shape
 
     pts = np.array([[0.3, 0.2, 0.1], [0.5, 0.2, 0.1], [0.3, 0.4, 0.1]])
     axis = [1.0, 0.0, 0.0] if kind == "universal" else [0.0, 0.0, 1.0]

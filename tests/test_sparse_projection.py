@@ -1,4 +1,4 @@
-"""Per-step sparse Cholesky projection (:mod:`workbench._sparse_projection`).
+"""Per-step sparse Cholesky projection (:mod:`workbench.motion._sparse_projection`).
 
 References are independent of the code under test: the dense SVD projector of
 ``JacobianBlocks.dense()`` per step, a dense Cholesky of a random matrix with A's pattern
@@ -18,21 +18,21 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import mechanisms
-from workbench._sparse_projection import (
+from workbench.errors import WorkbenchError
+from workbench.motion._sparse_projection import (
     PIVOT_FLOOR,
     SparsePattern,
     analyse,
     independent_rows,
     project_sparse,
 )
-from workbench.errors import WorkbenchError
-from workbench.joint_constraints import (
+from workbench.motion.projection import project_onto_modes
+from workbench.motion.twist_constraints import (
     JacobianBlocks,
     constraint_rows,
     jacobian_blocks,
     mode_row_indices,
 )
-from workbench.projection import project_onto_modes
 
 # ----------------------------------------------------------------------------- helpers
 

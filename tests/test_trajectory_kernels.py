@@ -1,7 +1,7 @@
 """The compiled trajectory kernels against independent numpy forms and closed forms.
 
 Every reference here is written out in plain numpy (or comes from scipy's rotations), not
-taken from the kernels: the batched SO(3)/SE(3) logarithms of :mod:`workbench.lie`, the
+taken from the kernels: the batched SO(3)/SE(3) logarithms of :mod:`workbench.screw.lie`, the
 screw comparisons of :mod:`workbench.screw`, and the textbook formulas for point velocities,
 joint offsets and energies.
 """
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from workbench import screw
-from workbench._trajectory_kernels import (
+from workbench.motion._kernels import (
     GENERIC,
     HELICAL,
     UNIVERSAL,
@@ -28,7 +28,7 @@ from workbench._trajectory_kernels import (
     se3_difference_kernel,
     twist_errors_kernel,
 )
-from workbench.lie import se3_log, so3_log
+from workbench.screw.lie import se3_log, so3_log
 
 seeds = st.integers(min_value=0, max_value=2**31 - 1)
 

@@ -9,8 +9,8 @@ import pytest
 
 import mechanisms
 from workbench.errors import WorkbenchError
+from workbench.motion.validation import ValidationReport, validate
 from workbench.simulate import simulate
-from workbench.validation import ValidationReport, validate
 
 
 @pytest.fixture(scope="module")
@@ -115,7 +115,7 @@ def test_orthonormality_of_the_stored_rotations_is_reported(four_bar_run):
     assert 0.0 <= traj.validate().orthonormality < 1e-4
     rot = traj.rotations.copy()
     rot[5, 0] *= 1.0 + 3e-3  # scaled by 1 + ε: RᵀR − I = 2ε + ε² on the diagonal
-    from workbench.trajectory import Trajectory
+    from workbench.motion.trajectory import Trajectory
 
     bent = Trajectory(traj.mechanism, time=traj.time, positions=traj.positions, rotations=rot,
                       velocities=traj.velocities, angular_velocities=traj.angular_velocities)

@@ -15,7 +15,7 @@ from PIL import Image
 import mechanisms
 from workbench.cli import main
 from workbench.errors import SimulationError, WorkbenchError
-from workbench.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR, rgba
+from workbench.motion.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR, rgba
 from workbench.simulate import render_image, show, simulate, view_model
 from workbench.simulate.view import STEP_VARIABLE, ViewError, _build
 
@@ -143,7 +143,7 @@ def test_show_refuses_without_a_display_instead_of_aborting(four_bar, saved, mon
         "import sys\n"
         "from workbench.errors import SimulationError\n"
         "from workbench.simulate import show\n"
-        "from workbench.trajectory import Trajectory\n"
+        "from workbench.motion.trajectory import Trajectory\n"
         f"traj = Trajectory.load({str(saved)!r})\n"
         "try:\n"
         "    show(traj)\n"

@@ -1,16 +1,68 @@
 """Screw-axis workbench: instantaneous screw axes of rigid multibody systems.
 
-Modules, in pipeline order (imports point down the list only):
+The packages, in pipeline order (imports point down the pipeline only; :mod:`workbench.screw`
+depends on nothing of the house but :mod:`workbench.errors` and :mod:`workbench.checks`):
 
-* :mod:`workbench.screw` -- closed-form screw axes of twists (pure numerical code)
-* :mod:`workbench.mechanism` -- the mechanism description (bodies, joints)
-* :mod:`workbench.kinematics` -- C·u = 0: mobility, redundancy, singularities, modes
-* :mod:`workbench.simulate` -- Exudyn models, trajectories, numerical twists, validation
-* :mod:`workbench.cli` -- the ``workbench`` command
+========================  ==============================================================
+:mod:`workbench.model`    the description: :class:`Mechanism`, :class:`Body`,
+                          :class:`Joint`, :class:`Shape`, the joint table
+:mod:`workbench.kinematics` the paper's nodal method ``C · u = 0``: :func:`analyze`
+                          (mobility, redundancy, singularities, modes of eq. 2)
+:mod:`workbench.screw`    closed-form screw axes (eq. 3, eqs. 4–10), batched
+:mod:`workbench.simulate` the only package that speaks Exudyn: :func:`simulate`, drives,
+                          the renderer view
+:mod:`workbench.motion`   a recorded motion: :class:`Trajectory`, numerical twists,
+                          mode projection, validation
+:mod:`workbench.draw`     every figure (matplotlib, headless)
+:mod:`workbench.study`    parameter studies (serial, processes, MPI)
+``workbench.cli``,        the application: the ``workbench`` command and the main job;
+``workbench.mainjob``     the only modules that import the library ``mechanisms``
+========================  ==============================================================
+
+The names below are importable from ``workbench`` directly; they are loaded on first use,
+so ``import workbench.screw`` stays light.
 """
 
 from __future__ import annotations
 
+from importlib import import_module
+from typing import Any
+
 __version__ = "0.1.0"
 
-__all__ = ["__version__"]
+_EXPORTS: dict[str, str] = {
+    "Mechanism": "workbench.model",
+    "Body": "workbench.model",
+    "Joint": "workbench.model",
+    "Shape": "workbench.model",
+    "GROUND": "workbench.model",
+    "analyze": "workbench.kinematics",
+    "KinematicAnalysis": "workbench.kinematics",
+    "ScrewAxis": "workbench.screw",
+    "simulate": "workbench.simulate",
+    "SmoothStroke": "workbench.simulate",
+    "FreeMotion": "workbench.simulate",
+    "Trajectory": "workbench.motion",
+    "ValidationReport": "workbench.motion",
+    "WorkbenchError": "workbench.errors",
+    "ScrewInputError": "workbench.errors",
+    "MechanismError": "workbench.errors",
+    "SimulationError": "workbench.errors",
+    "PlotError": "workbench.errors",
+    "ViewError": "workbench.errors",
+}
+
+__all__ = ["__version__", *_EXPORTS]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'workbench' has no attribute {name!r}")
+    value = getattr(import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))

@@ -194,7 +194,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from workbench.mainjob import write_figures
-    from workbench.trajectory import Trajectory
+    from workbench.motion.trajectory import Trajectory
 
     traj = Trajectory.load(args.result)
     out = Path(args.out)
@@ -215,7 +215,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
     if args.image is None:
         view.require_display()  # before the simulation: refuse at once
     if args.source.lower().endswith(".npz"):
-        from workbench.trajectory import Trajectory
+        from workbench.motion.trajectory import Trajectory
 
         if not Path(args.source).is_file():
             raise WorkbenchError(f"{args.source}: no such trajectory file")

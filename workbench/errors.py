@@ -1,13 +1,16 @@
 """Exception types of the workbench.
 
 Every error raised for bad input at a public boundary is a :class:`ValueError`
-subclass whose message names the offending argument, body or joint.
+subclass whose message names the offending argument, body or joint; the validators that
+raise them are the ``check_*`` family of :mod:`workbench.checks`. A solver that fails on
+valid input raises :class:`SimulationError`. Every exception type of the workbench is here.
 """
 
 from __future__ import annotations
 
 __all__ = [
     "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
+    "ViewError",
 ]
 
 
@@ -29,3 +32,7 @@ class SimulationError(RuntimeError):
 
 class PlotError(WorkbenchError):
     """Invalid argument to a figure or view function (the message names it)."""
+
+
+class ViewError(WorkbenchError):
+    """Invalid argument to the Exudyn renderer view (:mod:`workbench.simulate.view`)."""

@@ -30,8 +30,8 @@ import numpy as np
 
 import mechanisms
 from workbench.kinematics import analyze
+from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
-from workbench.trajectory import Trajectory
 
 __all__ = ["run", "DEFAULTS", "summarize"]
 
@@ -112,7 +112,7 @@ def summarize(traj: Trajectory, report, analysis) -> dict[str, Any]:
             {"min": float(finite.min()), "max": float(finite.max())} if finite.size
             else {"min": None, "max": None}
         )
-    from workbench.trajectory import _versions
+    from workbench.motion.trajectory import _versions
 
     return {
         "mechanism": traj.mechanism.name,
@@ -201,7 +201,7 @@ def run(
 def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
                   say: Callable[[str], None] | None = None) -> dict[str, Path]:
     """Write the scene, animation, axodes and validation figures of a run."""
-    from workbench import plot
+    from workbench import draw as plot
 
     say = say or (lambda _m: None)
     files = {}

@@ -15,8 +15,8 @@ from __future__ import annotations
 import time
 
 import mechanisms
+from workbench.motion.trajectory import Trajectory
 from workbench.simulate import simulate
-from workbench.trajectory import Trajectory
 
 
 def fresh(traj: Trajectory) -> Trajectory:

@@ -54,7 +54,7 @@ import numpy as np  # noqa: E402
 
 import mechanisms  # noqa: E402
 from workbench.kinematics import analyze  # noqa: E402
-from workbench.mechanism import Mechanism  # noqa: E402
+from workbench.model import Mechanism  # noqa: E402
 
 
 def _peak_mb() -> float:

@@ -24,19 +24,14 @@ X_{S_{b_i}} → ``point``, h^{b_i} → ``pitch``.
 Rooms: :mod:`workbench.screw.axis` (the batch type, validators, comparisons),
 :mod:`workbench.screw.body` (one body: from a twist, eq. 3 from three points),
 :mod:`workbench.screw.relative` (two bodies: eqs. 4–10); the fused kernels are in
-:mod:`workbench._screw_kernels`.
+:mod:`workbench.screw._kernels`.
 """
 
 from __future__ import annotations
 
+from workbench.checks import check_point_triples, check_vectors
 from workbench.errors import ScrewInputError
-from workbench.screw.axis import (
-    ScrewAxis,
-    axis_angle,
-    axis_distance,
-    check_point_triples,
-    check_vectors,
-)
+from workbench.screw.axis import ScrewAxis, axis_angle, axis_distance
 from workbench.screw.body import (
     angular_velocity_from_point_velocities,
     axis_from_point_velocities,

@@ -11,96 +11,10 @@ from typing import Any
 
 import numpy as np
 
+from workbench.checks import check_finite, check_point_triples, check_scalars, check_vectors
 from workbench.errors import ScrewInputError
 
 __all__ = ["ScrewAxis", "check_vectors", "check_point_triples", "axis_angle", "axis_distance"]
-
-
-# --------------------------------------------------------------------------- validation
-def check_vectors(value: Any, name: str, *, allow_inf: bool = False) -> np.ndarray:
-    """Return ``value`` as a float64 array of shape ``(..., 3)`` or raise.
-
-    Parameters
-    ----------
-    value : array-like, shape (..., 3)
-        Vectors to check.
-    name : str
-        Argument name used in the error message.
-    allow_inf : bool, default False
-        Accept infinite entries (never NaN).
-
-    Returns
-    -------
-    array : ndarray, shape (..., 3)
-        The vectors as float64 (a view when possible).
-
-    Raises
-    ------
-    ScrewInputError
-        Wrong trailing dimension, not numeric, or non-finite entries.
-    """
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ScrewInputError(f"{name}: expected numeric array of shape (..., 3): {exc}") from None
-    if arr.ndim == 0 or arr.shape[-1] != 3:
-        raise ScrewInputError(f"{name}: expected shape (..., 3), got {arr.shape}")
-    _check_finite(arr, name, allow_inf=allow_inf)
-    return arr
-
-
-def check_point_triples(value: Any, name: str) -> np.ndarray:
-    """Return ``value`` as a float64 array of shape ``(..., 3, 3)`` (three rows) or raise.
-
-    Parameters
-    ----------
-    value : array-like, shape (..., 3, 3)
-        Three points (or velocities) per sample, one per row.
-    name : str
-        Argument name used in the error message.
-
-    Returns
-    -------
-    array : ndarray, shape (..., 3, 3)
-
-    Raises
-    ------
-    ScrewInputError
-        Wrong trailing shape or not numeric (finiteness is checked by the kernel).
-    """
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ScrewInputError(
-            f"{name}: expected numeric array of shape (..., 3, 3): {exc}"
-        ) from None
-    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
-        raise ScrewInputError(f"{name}: expected shape (..., 3, 3) (three rows), got {arr.shape}")
-    return arr
-
-
-def _check_finite(arr: np.ndarray, name: str, *, allow_inf: bool = False) -> None:
-    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
-    if bad.any():
-        idx = np.argwhere(bad)[0]
-        what = "NaN" if allow_inf else "non-finite"
-        raise ScrewInputError(f"{name}: {what} value at index {tuple(int(i) for i in idx)}")
-
-
-def _check_scalars(value: Any, name: str, *, allow_inf: bool = False) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ScrewInputError(f"{name}: expected a numeric array: {exc}") from None
-    _check_finite(arr, name, allow_inf=allow_inf)
-    return arr
-
-
-def _check_tol(value: float, name: str) -> float:
-    tol = float(value)
-    if not np.isfinite(tol) or tol < 0.0:
-        raise ScrewInputError(f"{name}: expected a finite tolerance >= 0, got {value!r}")
-    return tol
 
 
 def _flat(arr: np.ndarray, shape: tuple[int, ...], trailing: tuple[int, ...]) -> np.ndarray:
@@ -161,10 +75,10 @@ class ScrewAxis:
     magnitude: np.ndarray
 
     def __post_init__(self) -> None:
-        d = check_vectors(self.direction, "direction")
-        p = check_vectors(self.point, "point")
-        h = _check_scalars(self.pitch, "pitch", allow_inf=True)
-        m = _check_scalars(self.magnitude, "magnitude")
+        d = check_vectors(self.direction, "direction", error=ScrewInputError)
+        p = check_vectors(self.point, "point", error=ScrewInputError)
+        h = check_scalars(self.pitch, "pitch", allow_inf=True, error=ScrewInputError)
+        m = check_scalars(self.magnitude, "magnitude", error=ScrewInputError)
         try:
             shape = np.broadcast_shapes(d.shape[:-1], p.shape[:-1], h.shape, m.shape)
         except ValueError:
@@ -285,7 +199,7 @@ class ScrewAxis:
         velocity : ndarray, shape (..., 3)
             v_Q = ψ × (Q − X) + h ψ; the translation velocity for a pure translation.
         """
-        q = check_vectors(point, "point")
+        q = check_vectors(point, "point", error=ScrewInputError)
         try:
             np.broadcast_shapes(q.shape[:-1], self.shape)
         except ValueError:
@@ -318,13 +232,13 @@ class ScrewAxis:
         rot = np.asarray(rotation, dtype=np.float64)
         if rot.ndim < 2 or rot.shape[-2:] != (3, 3):
             raise ScrewInputError(f"rotation: expected shape (..., 3, 3), got {rot.shape}")
-        _check_finite(rot, "rotation")
+        check_finite(rot, "rotation", error=ScrewInputError)
         eye = np.eye(3)
         if np.max(np.abs(np.swapaxes(rot, -1, -2) @ rot - eye), initial=0.0) > 1e-9 or np.any(
             np.linalg.det(rot) < 0
         ):
             raise ScrewInputError("rotation: not a proper rotation matrix")
-        t = check_vectors(translation, "translation")
+        t = check_vectors(translation, "translation", error=ScrewInputError)
         try:
             np.broadcast_shapes(rot.shape[:-2], t.shape[:-1], self.shape)
         except ValueError:

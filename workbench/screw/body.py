@@ -9,26 +9,17 @@ from typing import Any
 
 import numpy as np
 
-from workbench import _screw_kernels as _k
+from workbench.checks import check_finite, check_point_triples, check_tolerance, check_vectors
 from workbench.errors import ScrewInputError
-from workbench.lie import skew
-from workbench.screw.axis import (
-    ScrewAxis,
-    _batch_shape,
-    _check_finite,
-    _check_tol,
-    _empty,
-    _flat,
-    _raise_kernel,
-    check_point_triples,
-)
+from workbench.screw import _kernels as _k
+from workbench.screw.axis import ScrewAxis, _batch_shape, _empty, _flat, _raise_kernel
+from workbench.screw.lie import skew
 
 __all__ = [
     "axis_from_twist",
     "axis_from_point_velocities",
     "angular_velocity_from_point_velocities",
     "helper_matrices",
-    "check_vectors_shape",
     "COLLINEAR_TOL",
 ]
 
@@ -60,10 +51,10 @@ def axis_from_twist(
     ``n = ψ/|ψ|``, ``h = ψ·v_P/|ψ|²``, ``X = ψ × v_O/|ψ|²`` with ``v_O = v_P − ψ × P``.
     A rotation whose axis point would overflow is reported as a translation.
     """
-    w = check_vectors_shape(omega, "omega")
-    v = check_vectors_shape(velocity, "velocity")
-    p = check_vectors_shape(point, "point")
-    tol = _check_tol(atol, "atol")
+    w = check_vectors(omega, "omega", finite=False, error=ScrewInputError)
+    v = check_vectors(velocity, "velocity", finite=False, error=ScrewInputError)
+    p = check_vectors(point, "point", finite=False, error=ScrewInputError)
+    tol = check_tolerance(atol, "atol", error=ScrewInputError)
     shape = _batch_shape([("omega", w, 1), ("velocity", v, 1), ("point", p, 1)])
     n = int(np.prod(shape))
     out = _empty(n)
@@ -73,32 +64,6 @@ def axis_from_twist(
     if code >= 0:
         _raise_kernel(code, ("omega", "velocity", "point"), shape, "non-finite value")
     return _reshape(out, shape)
-
-
-def check_vectors_shape(value: Any, name: str) -> np.ndarray:
-    """Like :func:`check_vectors` without the finiteness pass (the kernels check that).
-
-    Parameters
-    ----------
-    value : array-like, shape (..., 3)
-    name : str
-
-    Returns
-    -------
-    array : ndarray, shape (..., 3)
-    """
-    if isinstance(value, np.ndarray) and value.dtype == np.float64:
-        arr = value
-    else:
-        try:
-            arr = np.asarray(value, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ScrewInputError(
-                f"{name}: expected numeric array of shape (..., 3): {exc}"
-            ) from None
-    if arr.ndim == 0 or arr.shape[-1] != 3:
-        raise ScrewInputError(f"{name}: expected shape (..., 3), got {arr.shape}")
-    return arr
 
 
 def _reshape(
@@ -125,8 +90,8 @@ def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
     R : ndarray, shape (6, 9)
         Difference operator ``[[−I, I, 0], [−I, 0, I]]`` acting on ``[u_1; u_2; u_α]``.
     """
-    x = check_point_triples(points, "points")
-    _check_finite(x, "points")
+    x = check_point_triples(points, "points", error=ScrewInputError)
+    check_finite(x, "points", error=ScrewInputError)
     _check_not_collinear(x)
     a = x[..., 1, :] - x[..., 0, :]
     b = x[..., 2, :] - x[..., 0, :]
@@ -171,8 +136,8 @@ def angular_velocity_from_point_velocities(points: Any, velocities: Any) -> np.n
         Angular velocity (rotation) ψ; the least-squares fit for a non-rigid field.
     """
     t, r = helper_matrices(points)
-    u = check_point_triples(velocities, "velocities")
-    _check_finite(u, "velocities")
+    u = check_point_triples(velocities, "velocities", error=ScrewInputError)
+    check_finite(u, "velocities", error=ScrewInputError)
     _batch_shape([("points", t, 2), ("velocities", u, 2)])
     flat_u = u.reshape((*u.shape[:-2], 9))
     return np.einsum("...ij,jk,...k->...i", t, r, flat_u)
@@ -206,9 +171,9 @@ def axis_from_point_velocities(points: Any, velocities: Any, *, rtol: float = 1e
     |ψ| = 1), and the axis point from ``X_S = X_1 + n × u_1/|ψ|``, stored as the point of the
     axis closest to the origin.
     """
-    x = check_point_triples(points, "points")
-    u = check_point_triples(velocities, "velocities")
-    tol = _check_tol(rtol, "rtol")
+    x = check_point_triples(points, "points", error=ScrewInputError)
+    u = check_point_triples(velocities, "velocities", error=ScrewInputError)
+    tol = check_tolerance(rtol, "rtol", error=ScrewInputError)
     shape = _batch_shape([("points", x, 2), ("velocities", u, 2)])
     n = int(np.prod(shape))
     out = _empty(n)

@@ -9,18 +9,11 @@ from typing import Any
 
 import numpy as np
 
-from workbench import _screw_kernels as _k
+from workbench.checks import check_scalars, check_tolerance, check_vectors
 from workbench.errors import ScrewInputError
-from workbench.screw.axis import (
-    ScrewAxis,
-    _batch_shape,
-    _check_scalars,
-    _check_tol,
-    _empty,
-    _flat,
-    _raise_kernel,
-)
-from workbench.screw.body import _reshape, check_vectors_shape
+from workbench.screw import _kernels as _k
+from workbench.screw.axis import ScrewAxis, _batch_shape, _empty, _flat, _raise_kernel
+from workbench.screw.body import _reshape
 
 __all__ = [
     "RelativeBranch",
@@ -96,8 +89,8 @@ def relative_axis(
     for name, ax in (("axis_i", axis_i), ("axis_j", axis_j)):
         if not isinstance(ax, ScrewAxis):
             raise ScrewInputError(f"{name}: expected a ScrewAxis, got {type(ax).__name__}")
-    tol = _check_tol(rtol, "rtol")
-    par = _check_tol(near_parallel, "near_parallel")
+    tol = check_tolerance(rtol, "rtol", error=ScrewInputError)
+    par = check_tolerance(near_parallel, "near_parallel", error=ScrewInputError)
     try:
         shape = np.broadcast_shapes(axis_i.shape, axis_j.shape)
     except ValueError:
@@ -152,9 +145,9 @@ def relative_axis_from_twists(
         :func:`relative_axis`, and its robust alternative.
     """
     names = ("omega_i", "velocity_i", "omega_j", "velocity_j", "point")
-    arrs = [check_vectors_shape(a, nm) for a, nm in zip(
+    arrs = [check_vectors(a, nm, finite=False, error=ScrewInputError) for a, nm in zip(
         (omega_i, velocity_i, omega_j, velocity_j, point), names, strict=True)]
-    tol = _check_tol(rtol, "rtol")
+    tol = check_tolerance(rtol, "rtol", error=ScrewInputError)
     shape = _batch_shape([(nm, a, 1) for nm, a in zip(names, arrs, strict=True)])
     n = int(np.prod(shape))
     out = _empty(n)
@@ -182,7 +175,7 @@ def rest_below(axes: ScrewAxis, speed_tol: Any) -> ScrewAxis:
     axes : ScrewAxis
         The same axes with those translations replaced by rest (point kept).
     """
-    tol = _check_scalars(speed_tol, "speed_tol")
+    tol = check_scalars(speed_tol, "speed_tol", error=ScrewInputError)
     slow = axes.is_translation & (axes.magnitude <= tol)
     if not np.any(slow):
         return axes

@@ -1,10 +1,10 @@
-"""Exudyn time integration of a :class:`~workbench.mechanism.Mechanism`.
+"""Exudyn time integration of a :class:`~workbench.model.mechanism.Mechanism`.
 
 The only package that speaks Exudyn. :func:`build_model` turns a mechanism into an Exudyn
 rigid-body model (one rigid body per body, each joint a generic joint locking the
-components listed in :mod:`workbench.joint_constraints`), with the redundant constraints of
+components listed in :mod:`workbench.motion.twist_constraints`), with the redundant constraints of
 closed loops released so that Exudyn's default sparse solver works; :func:`simulate` runs it
-with a fixed step and returns a :class:`~workbench.trajectory.Trajectory`.
+with a fixed step and returns a :class:`~workbench.motion.trajectory.Trajectory`.
 
 Rooms
 -----

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import WorkbenchError
-from workbench.mechanism import Mechanism
+from workbench.model import Mechanism
 
 __all__ = ["SmoothStroke", "FreeMotion", "Drive", "default_stroke"]
 

@@ -1,10 +1,10 @@
 """The Exudyn model of a mechanism: build it, solve one segment, read the trajectory back.
 
 :func:`build_model` turns a mechanism into an Exudyn rigid-body model (one rigid body per
-body, each joint a generic joint locking the components listed in
-:mod:`workbench.joint_constraints`), with the redundant constraints of closed loops released
+body, each joint a generic joint in its joint frame locking the components of the joint
+table, :mod:`workbench.model.joints`), with the redundant constraints of closed loops released
 so that Exudyn's default sparse solver works. ``_run_segment`` integrates one such model with
-a fixed step and returns what the sensors stored as a :class:`~workbench.trajectory.Trajectory`
+a fixed step and returns what the sensors stored as a :class:`~workbench.motion.trajectory.Trajectory`
 (the segmented run around it is :mod:`workbench.simulate.run`).
 
 Bodies: the node sits at the centre of mass with the global axes of the assembled
@@ -30,18 +30,11 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import MechanismError, SimulationError
-from workbench.joint_constraints import (
-    DRIVEN_COMPONENT,
-    HELIX,
-    ConstraintRow,
-    assembled_jacobian,
-    constraint_rows,
-    independent_rows,
-    joint_frame,
-)
-from workbench.mechanism import GROUND, Mechanism
+from workbench.kinematics import independent_rows
+from workbench.model import DRIVEN_COMPONENT, GROUND, HELIX, Mechanism
+from workbench.motion import Trajectory
+from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian, constraint_rows
 from workbench.simulate.drives import Drive, SmoothStroke, _drive_meta
-from workbench.trajectory import Trajectory
 
 __all__ = ["ExudynModel", "build_model"]
 
@@ -129,7 +122,7 @@ def build_model(
     if n_kept is None:
         keep = set(independent_rows(jac).tolist())
     else:
-        keep = set(_best_rows(jac, n_kept, first=prescribed).tolist())
+        keep = set(independent_rows(jac, count=n_kept, pinned=int(prescribed)).tolist())
     if prescribed and 0 not in keep:
         raise SimulationError(
             f"input joint {mechanism.input!r} cannot drive {mechanism.name!r} in the assembled "
@@ -152,14 +145,14 @@ def build_model(
             )
         body = joint.child if joint.parent == GROUND else joint.parent
         if aligned.get(body, joint.name) != joint.name and not np.allclose(
-            joint_frame(joint)[:, 2], joint_frame(mechanism.joint(aligned[body]))[:, 2]
+            joint.frame[:, 2], mechanism.joint(aligned[body]).frame[:, 2]
         ):
             raise MechanismError(
                 f"body {body!r}: joints {aligned[body]!r} and {joint.name!r} would both need "
                 "its node aligned with their axes"
             )
         aligned.setdefault(body, joint.name)
-        ref_rot[mechanism.body_index(body)] = joint_frame(mechanism.joint(aligned[body]))
+        ref_rot[mechanism.body_index(body)] = mechanism.joint(aligned[body]).frame
         return body
 
     for joint in mechanism.joints:
@@ -231,7 +224,7 @@ def build_model(
             name=joint.name,
             itemNumbers=[item_of(joint.parent), item_of(joint.child)],
             position=list(map(float, joint.point)),
-            rotationMatrixAxes=joint_frame(joint).tolist(),
+            rotationMatrixAxes=joint.frame.tolist(),
             constrainedAxes=axes,
             useGlobalFrame=True,
             offsetUserFunction=offset_fn,
@@ -281,22 +274,6 @@ def build_model(
         drive_kind=drive_kind,
         sensors=sensors,
     )
-
-
-def _best_rows(jac: np.ndarray, count: int, *, first: bool) -> np.ndarray:
-    """``count`` best-conditioned rows (QR with column pivoting on Jᵀ); row 0 kept if ``first``."""
-    import scipy.linalg as sla
-
-    rows = np.arange(jac.shape[0])
-    head: list[int] = []
-    a = jac.copy()
-    if first:
-        q = a[0] / np.linalg.norm(a[0])
-        a = a[1:] - np.outer(a[1:] @ q, q)
-        rows = rows[1:]
-        head, count = [0], count - 1
-    _, _, perm = sla.qr(a.T, mode="economic", pivoting=True)
-    return np.array(head + sorted(rows[perm[:count]].tolist()), dtype=int)
 
 
 def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> None:

@@ -20,13 +20,10 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import SimulationError, WorkbenchError
-from workbench.joint_constraints import (
-    DRIVEN_COMPONENT,
-    ConstraintRow,
-    assembled_jacobian,
-    mode_basis,
-)
-from workbench.mechanism import GROUND, Mechanism
+from workbench.kinematics import analyze
+from workbench.model import DRIVEN_COMPONENT, GROUND, Mechanism
+from workbench.motion import Trajectory
+from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian
 from workbench.simulate.drives import (
     Drive,
     FreeMotion,
@@ -35,7 +32,6 @@ from workbench.simulate.drives import (
     default_stroke,
 )
 from workbench.simulate.model import ExudynModel, _exudyn, _run_segment
-from workbench.trajectory import Trajectory
 
 __all__ = ["simulate", "reposed", "MAX_SEGMENTS", "SWITCH_RATIO"]
 
@@ -210,8 +206,8 @@ def _shift_forces(forces, t0: float):
 
 def _switch_step(traj: Trajectory, model: ExudynModel) -> int | None:
     """First step where Exudyn's independent rows become ill-conditioned, or None."""
-    from workbench.joint_constraints import jacobian_blocks
-    from workbench.projection import mode_projection
+    from workbench.motion.projection import mode_projection
+    from workbench.motion.twist_constraints import jacobian_blocks
 
     if not model.released_rows:
         return None
@@ -239,7 +235,7 @@ def reposed(mechanism: Mechanism, traj: Trajectory, k: int) -> Mechanism:
         Same names and kinds; points, shapes, mass properties and joint frames moved with
         their bodies (a joint's point and axis with its parent, ``axis2`` with its child).
     """
-    from workbench.mechanism import Body, Joint
+    from workbench.model import Body, Joint
 
     def pose(name: str):
         if name == GROUND:
@@ -314,7 +310,7 @@ def _check_reduced_model(
     """
     if not model.released_rows:
         return
-    from workbench.joint_constraints import position_residual_parts
+    from workbench.motion.twist_constraints import position_residual_parts
 
     size = traj.size()
 
@@ -349,9 +345,24 @@ def _project_twists(mechanism: Mechanism, twists: Any) -> np.ndarray:
         raise WorkbenchError(
             f"FreeMotion.initial_twists: expected finite shape ({nb}, 6), got {x.shape}"
         )
-    row, _ = mode_basis(mechanism)
+    modes = _mode_space_com(mechanism)
     flat = x.reshape(-1)
-    return (flat - row.T @ (row @ flat)).reshape(nb, 6)
+    return (modes @ (modes.T @ flat)).reshape(nb, 6)
+
+
+def _mode_space_com(mechanism: Mechanism) -> np.ndarray:
+    """Orthonormal basis (6B, mobility) of the modes' ``twist_com`` at assembly.
+
+    The mode space is the kinematic analysis' (:func:`workbench.kinematics.analyze`), moved
+    to the centre of mass and orthonormalised.
+    """
+    nb = len(mechanism.bodies)
+    ana = analyze(mechanism)
+    if ana.mobility == 0:
+        return np.zeros((6 * nb, 0))
+    twists = ana.twists_com().reshape(ana.mobility, 6 * nb).T  # (6B, mobility)
+    q, _ = np.linalg.qr(twists)
+    return q
 
 
 def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
@@ -361,7 +372,7 @@ def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
     assembled configuration) whose input-joint rate is ``input_rate``.
     """
     nb = len(mechanism.bodies)
-    _, modes = mode_basis(mechanism)  # (6B, mobility)
+    modes = _mode_space_com(mechanism)  # (6B, mobility)
     if modes.shape[1] == 0:
         raise SimulationError(f"{mechanism.name!r} has mobility 0: nothing can move")
     if mechanism.input is None:

@@ -1,10 +1,10 @@
 """Exudyn's renderer view of a recorded motion with its instantaneous screw axes.
 
-A :class:`~workbench.trajectory.Trajectory` (fresh or loaded from NPZ) is played back in
+A :class:`~workbench.motion.trajectory.Trajectory` (fresh or loaded from NPZ) is played back in
 Exudyn's own renderer: no solver runs, the model is one ``ObjectGround`` whose graphics user
 function draws, for the frame index stored in ``mbs.variables[STEP_VARIABLE]``,
 
-* each body from its :class:`~workbench.shape.Shape` (box, cylinder, sphere; a polygon as a
+* each body from its :class:`~workbench.model.shape.Shape` (box, cylinder, sphere; a polygon as a
   plate extruded by its thickness; no shape: the triangle of its first three points), moved
   by ``traj.positions[k]`` and ``traj.rotations[k]``;
 * each body's ISA as a blue line (``traj.body_axes()``) and, with ``relative=True``, the
@@ -14,7 +14,7 @@ function draws, for the frame index stored in ``mbs.variables[STEP_VARIABLE]``,
 * the joint points (small spheres), body names and the time.
 
 The geometry (segments, triangles, arrows, pitch scale, which axes are significant) is
-:mod:`workbench.scene`, shared with the matplotlib scene (:mod:`workbench.plot_scene3d`,
+:mod:`workbench.motion.scene`, shared with the matplotlib scene (:mod:`workbench.draw.scene3d`,
 whose module docstring states the drawing rules); here it is only turned into Exudyn
 graphics data. Every axis line is an
 Exudyn line (exact, what ``SC.renderer.GetGraphicsData()`` reports under ``lines``) drawn
@@ -40,8 +40,9 @@ from typing import Any
 
 import numpy as np
 
-from workbench.errors import SimulationError, WorkbenchError
-from workbench.scene import (
+from workbench.checks import check_index
+from workbench.errors import SimulationError, ViewError
+from workbench.motion.scene import (
     BODY_AXIS_COLOR,
     RELATIVE_AXIS_COLOR,
     body_color,
@@ -66,19 +67,10 @@ _MARGIN = 1.15  # visible size over the size of the run's box
 _BODY_ALPHA = 0.7  # bodies translucent: an axis inside a body (a screw's nut) stays visible
 
 
-class ViewError(WorkbenchError):
-    """Invalid argument to a :mod:`workbench.simulate.view` function (the message names it)."""
-
-
 # --------------------------------------------------------------------------- arguments
 def _check_step(traj: Any, step: Any) -> int:
     """``step`` as an index into the trajectory, or :class:`ViewError` naming ``step``."""
-    m = int(traj.n_steps)
-    if isinstance(step, bool) or not isinstance(step, (int, np.integer)):
-        raise ViewError(f"step: expected an integer step index in [0, {m - 1}], got {step!r}")
-    if not 0 <= int(step) < m:
-        raise ViewError(f"step: expected an index in [0, {m - 1}] ({m} steps), got {step!r}")
-    return int(step)
+    return check_index(step, "step", int(traj.n_steps), error=ViewError)
 
 
 def _check_size(size: Any) -> tuple[int, int]:
@@ -181,7 +173,7 @@ def _shape_graphics(g: Any, body: Any, color: list[float]) -> dict:
                         color=color)
         return g.Move(brick, np.asarray(shape.centre), np.asarray(shape.rotation))
     # polygon: a plate of its thickness, centred on the polygon's plane
-    from workbench.shape import polygon_frame
+    from workbench.model.shape import polygon_frame
 
     verts = np.asarray(shape.vertices, dtype=float)
     origin, frame = polygon_frame(verts)  # rows e1, e2, n; vertices counter-clockwise about n
@@ -277,7 +269,7 @@ class _Frames:
         return self.centre + self.rotation[:, :2] @ (self.half * np.array([-1.0, 1.0]))
 
     def _primitive(self, p: Any) -> list[dict]:
-        """One axis of :mod:`workbench.scene` as Exudyn graphics data."""
+        """One axis of :mod:`workbench.motion.scene` as Exudyn graphics data."""
         g, length = self.g, self.length
         color = self.colors[p.kind]
         if p.arrow is not None:
@@ -314,7 +306,7 @@ def _view_rotation(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     Exudyn maps a world point x to view coordinates ``Rᵀ x`` (measured), so the columns of
     R are the screen's right, up and toward-the-viewer directions in world coordinates.
 
-    As :func:`workbench.plot_common.default_view` (the matplotlib camera): a mechanism in the
+    As :func:`workbench.draw.common.default_view` (the matplotlib camera): a mechanism in the
     x–y plane is seen from +z, tilted so that axes normal to the plane show as lines;
     otherwise z is up.
     """

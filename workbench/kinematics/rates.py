@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.kinematics_constraints import (
+from workbench.kinematics.constraints import (
     _node1_positions,
     body_poses,
     joint_geometry,
     layout,
 )
-from workbench.mechanism import Mechanism
+from workbench.model import Mechanism
 
 __all__ = ["joint_rate_rows", "spin_candidates"]
 
@@ -25,8 +25,9 @@ def joint_rate_rows(
     """Linear functionals (rows on the body twists) of a joint's free relative rates.
 
     Revolute, helical: ``a · omega_r``; prismatic: ``a · v_r``; cylindrical: both;
-    spherical: ``omega_r`` (3); universal: ``a · omega_r, axis2 · omega_r``; planar:
-    ``a · omega_r, w1 · v_r, w2 · v_r``; fixed: none (``v_r`` at the joint point).
+    spherical: ``omega_r`` (3); universal: ``axis · omega_r, axis2 · omega_r``; planar:
+    ``a · omega_r, x · v_r, y · v_r`` (joint frame); fixed: none (``v_r`` at the joint
+    point).
 
     Parameters
     ----------
@@ -40,7 +41,8 @@ def joint_rate_rows(
     Returns
     -------
     rows : ndarray, shape (k, 6 B)
-        The functionals, rotation rates first.
+        The functionals on the twists at node 1 (``[psi, u_1]`` per body), rotation rates
+        first.
     n_rotation : int
         How many of the rows are rotation rates (the rest are translation rates).
     """
@@ -51,7 +53,7 @@ def joint_rate_rows(
         geo = joint_geometry(mechanism)
     else:
         geo = joint_geometry(mechanism, *body_poses(mechanism, node_positions))
-    w1, w2, a = geo.frame[j, :, 0], geo.frame[j, :, 1], geo.frame[j, :, 2]
+    x, y, a = geo.frame[j, :, 0], geo.frame[j, :, 1], geo.frame[j, :, 2]
     rot_dirs: list[np.ndarray] = []
     trans_dirs: list[np.ndarray] = []
     if kind in ("revolute", "helical", "cylindrical", "planar"):
@@ -60,10 +62,10 @@ def joint_rate_rows(
         trans_dirs.append(a)
     if kind == "spherical":
         rot_dirs += list(np.eye(3))
-    if kind == "universal":
-        rot_dirs += [a, w1]  # w1 = axis2
+    if kind == "universal":  # x = axis (parent), y = axis2 (child)
+        rot_dirs += [x, geo.child_frame[j, :, 1]]
     if kind == "planar":
-        trans_dirs += [w1, w2]
+        trans_dirs += [x, y]
     node1 = _node1_positions(mechanism, lay, node_positions)
     rows = np.zeros((len(rot_dirs) + len(trans_dirs), 6 * lay.n_bodies))
     for body, sign in ((lay.child[j], 1.0), (lay.parent[j], -1.0)):
@@ -71,10 +73,10 @@ def joint_rate_rows(
             continue
         cols = slice(6 * body, 6 * body + 6)
         for k, d in enumerate(rot_dirs):
-            rows[k, cols] += sign * np.r_[0.0, 0.0, 0.0, d]
+            rows[k, cols] += sign * np.r_[d, 0.0, 0.0, 0.0]
         r = geo.point[j] - node1[body]
         for k, d in enumerate(trans_dirs, start=len(rot_dirs)):
-            rows[k, cols] += sign * np.r_[d, np.cross(r, d)]
+            rows[k, cols] += sign * np.r_[np.cross(r, d), d]
     return rows, len(rot_dirs)
 
 
@@ -93,8 +95,8 @@ def spin_candidates(
     Returns
     -------
     list of (int, ndarray of shape (6,))
-        Body index and the body twist ``(u_1, psi)`` of a unit-rate spin about the line
-        through its (at least two, distinct, collinear) joint points.
+        Body index and the body twist at node 1, ``[psi, u_1]``, of a unit-rate spin about
+        the line through its (at least two, distinct, collinear) joint points.
     """
     lay = layout(mechanism)
     if node_positions is None:
@@ -122,5 +124,5 @@ def spin_candidates(
         off = pts - p - np.outer((pts - p) @ e, e)
         if np.abs(off).max() > 1e-9 * length:
             continue
-        out.append((b, np.r_[np.cross(e, node1[b] - p), e]))
+        out.append((b, np.r_[e, np.cross(e, node1[b] - p)]))
     return out

@@ -30,17 +30,21 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
+from workbench.checks import check_matrix
+from workbench.errors import WorkbenchError
+
 __all__ = [
     "NullSpace",
     "Step",
     "dense_null_space",
-    "greedy_dependent_rows",
+    "independent_rows",
     "joint_blocks",
     "sparse_null_space",
 ]
@@ -254,37 +258,104 @@ def dense_null_space(matrix: np.ndarray, tol: float) -> NullSpace:
     return NullSpace(n, rank, free, modes, u[:, rank:], s)
 
 
-def greedy_dependent_rows(matrix: np.ndarray, threshold: float) -> np.ndarray:
-    """Rows that depend on the rows before them (Gram-Schmidt in row order, done twice).
+def independent_rows(
+    matrix: np.ndarray, *, rtol: float = 1e-9, count: int | None = None, pinned: int = 0
+) -> np.ndarray:
+    """The one rule for choosing independent constraint rows: greedily, in row order.
+
+    Modified Gram–Schmidt over the rows in order (twice per row): a row is kept when its
+    component orthogonal to the rows kept before it exceeds ``rtol`` times its norm, so
+    earlier rows win. List the rows that must stay whole first (the drive, tree joints) and
+    the loop-closing ones last: the rows left out are the redundant ones, reported on the
+    joints listed last (the planar four-bar from spatial revolutes: 3 rows of its last
+    joint). Zero rows are never kept.
+
+    With ``count`` (a configuration that has drifted off the overconstrained manifold, where
+    a threshold cannot tell redundant from independent), exactly ``count`` rows are kept:
+    the first ``pinned`` rows, then the best-conditioned of the others (QR with column
+    pivoting of their parts orthogonal to the pinned rows).
 
     Parameters
     ----------
-    matrix : ndarray, shape (m, n)
-        Rows of comparable (unit) norm.
-    threshold : float
-        A row whose component orthogonal to the kept rows has norm ``<= threshold`` is
-        dependent.
+    matrix : array-like, shape (R, N)
+        One configuration's constraint rows.
+    rtol : float, default 1e-9
+        Relative threshold of the greedy rule, in (0, 1).
+    count : int or None
+        Keep exactly this many rows (0 <= count <= R) instead of the greedy rule.
+    pinned : int, default 0
+        With ``count``: the number of leading rows always kept.
 
     Returns
     -------
-    ndarray of int, shape (k,)
-        Indices of the dependent rows; removing them leaves full row rank.
+    ndarray of int64, shape (K,)
+        Indices of the kept rows, ascending.
+
+    Raises
+    ------
+    ValueError
+        (:class:`~workbench.errors.WorkbenchError`) for a matrix that is not 2-D and finite,
+        ``rtol`` outside (0, 1), ``count`` or ``pinned`` out of range.
     """
-    m, n = matrix.shape
-    basis = np.zeros((n, min(n, m)))
-    kept = 0
-    dropped = []
-    for i, row in enumerate(matrix):
-        q = basis[:, :kept]
-        res = row - q @ (q.T @ row)
-        res = res - q @ (q.T @ res)
-        norm = float(np.linalg.norm(res))
-        if norm > threshold and kept < basis.shape[1]:
-            basis[:, kept] = res / norm
-            kept += 1
-        else:
-            dropped.append(i)
-    return np.array(dropped, dtype=np.int64)
+    jac = check_matrix(matrix, "matrix")
+    if not 0.0 < float(rtol) < 1.0:
+        raise WorkbenchError(f"rtol must be in (0, 1), got {rtol!r}")
+    if count is None:
+        return _greedy_rows(jac, float(rtol))
+    n_rows = jac.shape[0]
+    count = int(count)
+    pinned = int(pinned)
+    if not 0 <= pinned <= count <= n_rows:
+        raise WorkbenchError(
+            f"count and pinned must satisfy 0 <= pinned <= count <= {n_rows}, "
+            f"got count={count}, pinned={pinned}"
+        )
+    head = list(range(pinned))
+    rest = jac[pinned:].copy()
+    if pinned:
+        q, _ = np.linalg.qr(jac[:pinned].T)
+        rest -= (rest @ q) @ q.T
+    if count == pinned:
+        return np.array(head, dtype=np.int64)
+    _, _, perm = la.qr(rest.T, mode="economic", pivoting=True)
+    chosen = sorted(pinned + int(i) for i in perm[: count - pinned])
+    return np.array(head + chosen, dtype=np.int64)
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
+def _greedy_rows(jac: np.ndarray, rtol: float) -> np.ndarray:  # pragma: no cover - compiled
+    """Modified Gram–Schmidt over the rows in order, twice per row; dependent rows skipped."""
+    nr, n = jac.shape
+    basis = np.empty((min(nr, n), n))
+    keep = np.empty(nr, dtype=np.int64)
+    nk = 0
+    r = np.empty(n)
+    for i in range(nr):
+        norm = 0.0
+        for c in range(n):
+            norm += jac[i, c] * jac[i, c]
+        norm = np.sqrt(norm)
+        if norm == 0.0:
+            continue
+        for c in range(n):
+            r[c] = jac[i, c] / norm
+        for _ in range(2):  # twice is enough (re-orthogonalisation)
+            for q in range(nk):
+                d = 0.0
+                for c in range(n):
+                    d += basis[q, c] * r[c]
+                for c in range(n):
+                    r[c] -= d * basis[q, c]
+        res = 0.0
+        for c in range(n):
+            res += r[c] * r[c]
+        res = np.sqrt(res)
+        if res > rtol and nk < basis.shape[0]:
+            for c in range(n):
+                basis[nk, c] = r[c] / res
+            keep[nk] = i
+            nk += 1
+    return keep[:nk].copy()
 
 
 # ------------------------------------------------------------------------ sparse path

@@ -1,6 +1,6 @@
 """The 3D scene of the paper's Fig. 1 (bodies, screw axes, pitch triangles) and its animation.
 
-Internal module: use :func:`workbench.plot.plot_scene` and :func:`workbench.plot.animate`.
+Internal module: use :func:`workbench.draw.plot_scene` and :func:`workbench.draw.animate`.
 
 Drawing rules (the legend and caption of every figure repeat them)
 -----------------------------------------------------------------
@@ -18,7 +18,7 @@ Drawing rules (the legend and caption of every figure repeat them)
   1-2-5 number mapping the largest |h| drawn (at least 1 % of ``axis_length`` per rad, so
   that round-off pitches stay invisible) to 0.3·``axis_length``.
 * A pure translation is an arrow at the body's centre of mass; rest is drawn as nothing, and
-  so is the axis of a body whose rate is below ``workbench.scene.MIN_RATE`` (1e-3) of its
+  so is the axis of a body whose rate is below ``workbench.motion.scene.MIN_RATE`` (1e-3) of its
   largest over the run (its axis is round-off; see ``significant_motion``).
 """
 
@@ -37,7 +37,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from workbench.plot_common import (
+from workbench.draw.common import (
     BODY_AXIS_COLOR,
     RELATIVE_AXIS_COLOR,
     PlotError,
@@ -50,7 +50,7 @@ from workbench.plot_common import (
     set_equal_3d,
     transform_points,
 )
-from workbench.scene import (
+from workbench.motion.scene import (
     SMALL_BASE,
     AxisPrimitive,
     Scene,
@@ -191,7 +191,7 @@ def plot_scene(
 
     The paper's Fig. 1: bodies drawn from their shapes, each ISA a line, each axis linked
     to its body by a triangle whose base shows the pitch (rules: module docstring of
-    :mod:`workbench.plot_scene3d`, repeated in the legend and caption).
+    :mod:`workbench.draw.scene3d`, repeated in the legend and caption).
 
     Parameters
     ----------

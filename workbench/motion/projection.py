@@ -1,16 +1,16 @@
 """Projection of body twists onto the mode space along a motion (compiled, per step).
 
 At every stored configuration the mode space is the null space of the constraint rows
-``J(q)`` on body twists (:mod:`workbench.joint_constraints`); the orthogonal projection
+``J(q)`` on body twists (:mod:`workbench.motion.twist_constraints`); the orthogonal projection
 ``x − Jᵀ (J Jᵀ)⁻¹ J x`` turns an integrated velocity into the kinematic-method answer
-(:meth:`workbench.trajectory.Trajectory.mode_axes`). Two paths:
+(:meth:`workbench.motion.trajectory.Trajectory.mode_axes`). Two paths:
 
 * up to :data:`DENSE_PROJECTION_ROWS` rows: per-step pivoted Cholesky of ``J Jᵀ`` over all
   rows, keeping the ``rank`` best of them at every step (redundancies that move from one
   joint component to another along the motion are handled); a plain Cholesky when every
   row is independent;
 * more rows: the rows independent at assembly, with a per-step sparse Cholesky whose
-  ordering and symbolic factorisation are computed once (:mod:`workbench._sparse_projection`).
+  ordering and symbolic factorisation are computed once (:mod:`workbench.motion._sparse_projection`).
 
 Both report the per-step conditioning ``(smallest / largest pivot)²`` (configuration
 singularities) and ``‖J x‖∞`` (the velocity residual, free since ``J x`` is formed anyway).
@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workbench._sparse_projection import PIVOT_FLOOR, analyse, project_sparse
 from workbench.errors import WorkbenchError
-from workbench.joint_constraints import JacobianBlocks, _row_times
+from workbench.motion._sparse_projection import PIVOT_FLOOR, analyse, project_sparse
+from workbench.motion.twist_constraints import JacobianBlocks, _row_times
 
 __all__ = ["DENSE_PROJECTION_ROWS", "ModeProjection", "mode_projection", "project_onto_modes"]
 

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import MechanismError
-from workbench.mechanism import Body, Joint, Mechanism, Shape
+from workbench.model.mechanism import Body, Joint, Mechanism, Shape
 
 __all__ = ["mechanism_to_dict", "mechanism_from_dict"]
 

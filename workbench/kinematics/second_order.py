@@ -1,6 +1,6 @@
 """Position-level joint residuals: the second-order singularity test of the kinematics.
 
-Each joint row of :mod:`workbench.kinematics_constraints` has a position-level residual
+Each joint row of :mod:`workbench.kinematics.constraints` has a position-level residual
 that vanishes on the joint's finite motion and whose first derivative is the row itself;
 central differences of these along a mode give the second-order constraint term Φ''.
 """
@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.kinematics_constraints import (
-    _AXIS_OF,
-    ROW_KINDS,
+from workbench.kinematics.constraints import (
     _node1_positions,
     body_poses,
     joint_geometry,
     layout,
 )
-from workbench.mechanism import Mechanism
+from workbench.model import COMPONENTS, LOCKED, Mechanism
+from workbench.model.joints import frame_column
 
 __all__ = ["joint_residuals"]
 
@@ -55,12 +54,12 @@ def joint_residuals(
     mechanism : Mechanism
         The mechanism in its assembled configuration.
     twists : ndarray, shape (B, 6)
-        Body twists ``(u_1, psi)``.
+        Body twists at node 1, ``[psi, u_1]``.
     scale : float
         Step along the twists.
     node_positions : ndarray, shape (n_nodes, 3), or None
         Configuration moved from (None: the assembled one); joint points and frames move
-        with the bodies as in :func:`workbench.kinematics_constraints.joint_matrix`.
+        with the bodies as in :func:`workbench.kinematics.constraints.joint_matrix`.
 
     Returns
     -------
@@ -77,10 +76,10 @@ def joint_residuals(
     # R - I kept separately: the joint gap is formed from lever arms P - X_1 (body-sized),
     # never from absolute positions, so round-off scales with the bodies, not the mechanism
     rot_minus_eye = np.concatenate(
-        [_rodrigues(scale * twists[:, 3:], minus_identity=True), np.zeros((1, 3, 3))], axis=0
+        [_rodrigues(scale * twists[:, :3], minus_identity=True), np.zeros((1, 3, 3))], axis=0
     )
     rot = rot_minus_eye + np.eye(3)
-    disp = np.concatenate([scale * twists[:, :3], np.zeros((1, 3))], axis=0)
+    disp = np.concatenate([scale * twists[:, 3:], np.zeros((1, 3))], axis=0)
     origin = np.concatenate([node1, np.zeros((1, 3))], axis=0)
     p_idx = np.where(lay.parent >= 0, lay.parent, n_b)
     c_idx = np.where(lay.child >= 0, lay.child, n_b)
@@ -94,11 +93,12 @@ def joint_residuals(
     rp, rc = rot[p_idx], rot[c_idx]
     fp = rp @ geometry.frame  # parent-attached frames (J, 3, 3)
     fc = rc @ geometry.frame
+    fc_child = rc @ geometry.child_frame  # a universal joint's y = axis2 is the child's
     # row table: joint, axis index and the formula of every row
     joint_of = np.repeat(np.arange(len(mechanism.joints)), np.diff(lay.joint_rows))
-    labels = [lab for jt in mechanism.joints for lab in ROW_KINDS[jt.kind]]
-    kinds = [jt.kind for jt in mechanism.joints for _ in ROW_KINDS[jt.kind]]
-    axis_of = np.array([_AXIS_OF[lab] for lab in labels], dtype=np.int64)
+    labels = [lab for jt in mechanism.joints for lab in LOCKED[jt.kind]]
+    kinds = [jt.kind for jt in mechanism.joints for _ in LOCKED[jt.kind]]
+    axis_of = np.array([frame_column(COMPONENTS.index(lab)) for lab in labels], dtype=np.int64)
     is_t = np.array([lab[0] == "t" for lab in labels], dtype=bool)
     is_helix = np.array([lab == "helix" for lab in labels], dtype=bool)
     is_lock = np.array(
@@ -124,9 +124,9 @@ def joint_residuals(
         jl = joint_of[is_lock]
         axial = 0.5 * np.cross(rp[jl], rc[jl], axis=1).sum(axis=2)  # (rows, 3)
         out[is_lock] = np.sum(frame_p[is_lock] * axial, axis=1)
-    if is_universal.any():  # ry: -(R_p a) . (R_c axis2), axis2 = w1
+    if is_universal.any():  # rz: -(R_p x) . (R_c y), x = axis (parent), y = axis2 (child)
         ju = joint_of[is_universal]
-        out[is_universal] = -np.sum(fp[ju, :, 2] * fc[ju, :, 0], axis=1)
+        out[is_universal] = -np.sum(fp[ju, :, 0] * fc_child[ju, :, 1], axis=1)
     jx, jy = joint_of[is_rx], joint_of[is_ry]
     out[is_rx] = -np.sum(fp[jx, :, 1] * fc[jx, :, 2], axis=1)
     out[is_ry] = np.sum(fp[jy, :, 0] * fc[jy, :, 2], axis=1)

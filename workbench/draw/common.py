@@ -1,9 +1,9 @@
-"""Shared pieces of :mod:`workbench.plot`: argument checks, 3D views, saving figures.
+"""Shared pieces of :mod:`workbench.draw`: argument checks, 3D views, saving figures.
 
-Internal module: use :mod:`workbench.plot`. Everything here reads a
-:class:`~workbench.trajectory.Trajectory`; nothing builds or simulates a model. The
+Internal module: use :mod:`workbench.draw`. Everything here reads a
+:class:`~workbench.motion.trajectory.Trajectory`; nothing builds or simulates a model. The
 library-free geometry (colours, body faces, which axes are drawn) lives in
-:mod:`workbench.scene` and is re-exported here for the plot modules.
+:mod:`workbench.motion.scene` and is re-exported here for the plot modules.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from workbench.errors import PlotError
-from workbench.scene import (
+from workbench.motion.scene import (
     BODY_AXIS_COLOR,
     MIN_RATE,
     RELATIVE_AXIS_COLOR,

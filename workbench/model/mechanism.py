@@ -1,4 +1,4 @@
-"""The mechanism description: bodies and joints (shapes in :mod:`workbench.shape`).
+"""The mechanism description: bodies and joints (shapes in :mod:`workbench.model.shape`).
 
 A :class:`Mechanism` is the single source of truth from which both the kinematic model
 (:mod:`workbench.kinematics`) and the Exudyn model (:mod:`workbench.simulate`) are built.
@@ -28,8 +28,10 @@ planar        3            ``omega_r`` parallel to the normal ``a`` (2), ``v_r .
 fixed         6            ``omega_r = 0`` (3), ``v_r = 0`` (3)
 ============  ===========  ==========================================================
 
-See :data:`CONSTRAINT_COUNT`. A universal joint's ``axis`` is fixed in the parent and its
-``axis2`` in the child (a Cardan cross); they must be perpendicular.
+The counts come from the joint table (:mod:`workbench.model.joints`: the components each
+kind locks, their frame); :data:`CONSTRAINT_COUNT` is re-exported here. A universal joint's
+``axis`` is fixed in the parent and its ``axis2`` in the child (a Cardan cross); they must be
+perpendicular.
 """
 
 from __future__ import annotations
@@ -42,15 +44,15 @@ from typing import Any
 
 import numpy as np
 
+from workbench.checks import check_unit_vector, check_vector
 from workbench.errors import MechanismError
-from workbench.shape import (
+from workbench.model.joints import CONSTRAINT_COUNT, JOINT_KINDS, joint_frames
+from workbench.model.shape import (
     DEFAULT_DENSITY,
     SHAPE_KINDS,
     Shape,
     _cross,
     _readonly,
-    _unit,
-    _vector,
 )
 
 __all__ = [
@@ -67,21 +69,6 @@ __all__ = [
 
 GROUND = "ground"
 """Name of the implicit fixed body."""
-
-CONSTRAINT_COUNT: dict[str, int] = {
-    "revolute": 5,
-    "prismatic": 5,
-    "cylindrical": 4,
-    "spherical": 3,
-    "universal": 4,
-    "helical": 5,
-    "planar": 3,
-    "fixed": 6,
-}
-"""Number of scalar velocity constraints each joint kind imposes on the relative twist."""
-
-JOINT_KINDS: tuple[str, ...] = tuple(CONSTRAINT_COUNT)
-"""The supported joint kinds."""
 
 _COLLINEAR_RTOL = 1e-9
 _PERPENDICULAR_ATOL = 1e-6
@@ -181,7 +168,7 @@ class Body:
         mass = float(mass)
         if not (mass > 0 and math.isfinite(mass)):
             raise MechanismError(f"body {name!r}: mass must be positive, got {mass!r}")
-        com = _vector(com, f"body {name!r}: center_of_mass")
+        com = check_vector(com, f"body {name!r}: center_of_mass", error=MechanismError)
         inertia = np.asarray(inertia, dtype=float)
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
             raise MechanismError(f"body {name!r}: inertia must be a finite (3, 3) matrix")
@@ -259,15 +246,17 @@ class Joint:
             raise MechanismError(
                 f"joint {name!r}: parent and child are the same body {self.parent!r}"
             )
-        object.__setattr__(self, "point", _readonly(_vector(self.point, f"joint {name!r}: point")))
+        point = check_vector(self.point, f"joint {name!r}: point", error=MechanismError)
+        object.__setattr__(self, "point", _readonly(point))
         axis = (0.0, 0.0, 1.0) if self.axis is None else self.axis
         if self.axis is None and self.kind not in ("spherical", "fixed"):
             raise MechanismError(f"joint {name!r}: a {self.kind} joint needs an axis")
-        object.__setattr__(self, "axis", _readonly(_unit(axis, f"joint {name!r}: axis")))
+        axis = check_unit_vector(axis, f"joint {name!r}: axis", error=MechanismError)
+        object.__setattr__(self, "axis", _readonly(axis))
         if self.kind == "universal":
             if self.axis2 is None:
                 raise MechanismError(f"joint {name!r}: a universal joint needs axis2")
-            axis2 = _unit(self.axis2, f"joint {name!r}: axis2")
+            axis2 = check_unit_vector(self.axis2, f"joint {name!r}: axis2", error=MechanismError)
             if abs(float(axis2 @ self.axis)) > _PERPENDICULAR_ATOL:
                 raise MechanismError(
                     f"joint {name!r}: axis2 must be perpendicular to axis "
@@ -275,8 +264,9 @@ class Joint:
                 )
             object.__setattr__(self, "axis2", _readonly(axis2))
         elif self.axis2 is not None:
-            axis2 = _unit(self.axis2, f"joint {name!r}: axis2")
-            object.__setattr__(self, "axis2", _readonly(axis2))
+            raise MechanismError(
+                f"joint {name!r}: axis2 is only for universal joints, not {self.kind}"
+            )
         if self.kind == "helical":
             lead = self.lead
             if lead is None or not math.isfinite(float(lead)) or float(lead) == 0.0:
@@ -294,6 +284,11 @@ class Joint:
     def n_constraints(self) -> int:
         """Number of scalar constraints of this joint (:data:`CONSTRAINT_COUNT`)."""
         return CONSTRAINT_COUNT[self.kind]
+
+    @property
+    def frame(self) -> np.ndarray:
+        """Joint frame at assembly, global_from_joint, shape (3, 3) (the joint table's)."""
+        return joint_frames(self.axis, self.axis2)
 
     @property
     def pitch(self) -> float:

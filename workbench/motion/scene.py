@@ -1,10 +1,10 @@
 """What a picture of a moving mechanism shows, independent of the drawing library.
 
-The geometry behind the matplotlib figures (:mod:`workbench.plot`) and the Exudyn renderer
+The geometry behind the matplotlib figures (:mod:`workbench.draw`) and the Exudyn renderer
 view (:mod:`workbench.simulate.view`): body faces from their shapes, moved to a step; which
 screw axes are drawn at a step and how (the segment through the foot of the perpendicular
 from the body, the pitch triangle, the translation arrow); the colours. The drawing rules
-are stated in :mod:`workbench.plot_scene3d`, which draws them with matplotlib. No
+are stated in :mod:`workbench.draw.scene3d`, which draws them with matplotlib. No
 matplotlib and no Exudyn here: both front ends import this module, not each other.
 """
 
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import PlotError
-from workbench.mechanism import GROUND, Body
+from workbench.model import GROUND, Body
 
 __all__ = [
     "BODY_AXIS_COLOR",

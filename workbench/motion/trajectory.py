@@ -24,24 +24,19 @@ from typing import Any
 import numpy as np
 
 from workbench import screw
-from workbench._trajectory_kernels import (
+from workbench.errors import WorkbenchError
+from workbench.kinematics import analyze
+from workbench.model import GROUND, Mechanism, mechanism_from_dict, mechanism_to_dict
+from workbench.motion._kernels import (
     body_points_kernel,
     energies_kernel,
     se3_difference_kernel,
 )
-from workbench.errors import WorkbenchError
-from workbench.joint_constraints import (
-    jacobian_blocks,
-    joint_frame,
-    mode_basis,
-    mode_row_indices,
-)
-from workbench.mechanism import GROUND, Mechanism
-from workbench.projection import DENSE_PROJECTION_ROWS, mode_projection
-from workbench.serialize import mechanism_from_dict, mechanism_to_dict
-from workbench.validation import ValidationReport
+from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
+from workbench.motion.twist_constraints import jacobian_blocks, mode_row_indices
+from workbench.motion.validation import ValidationReport, validate
 
-__all__ = ["Trajectory", "ValidationReport"]  # the report lives in workbench.validation
+__all__ = ["Trajectory"]
 
 FORMAT_VERSION = 1
 
@@ -125,9 +120,9 @@ class Trajectory:
 
     @property
     def mobility(self) -> int:
-        """Mobility of the mechanism at its assembled configuration."""
+        """Mobility of the mechanism at its assembled configuration (the kinematic analysis')."""
         if "mobility" not in self._cache:
-            self._cache["mobility"] = twist_mobility(self.mechanism)
+            self._cache["mobility"] = analyze(self.mechanism).mobility
         return self._cache["mobility"]
 
     def slice(self, start: int, stop: int) -> Trajectory:
@@ -205,7 +200,7 @@ class Trajectory:
         for joint in self.mechanism.joints:
             if joint.kind not in ("revolute", "helical", "prismatic"):
                 continue
-            frame = joint_frame(joint)
+            frame = joint.frame
 
             def pose(name: str):
                 if name == GROUND:
@@ -411,7 +406,7 @@ class Trajectory:
         Independent constraint rows at assembly that become (nearly) dependent mark a
         configuration singularity along the run (the mobility rises there): the smallest
         Cholesky pivot of ``J Jᵀ`` collapses (see
-        :class:`workbench.projection.ModeProjection`). Small systems re-pivot at every
+        :class:`workbench.motion.projection.ModeProjection`). Small systems re-pivot at every
         step; large ones (sparse path) keep one elimination order, where
         the last row of a dependent set gets the vanishing pivot.
         """
@@ -501,15 +496,13 @@ class Trajectory:
     ) -> ValidationReport:
         """Compare closed-form axes with numerical twists and with the kinematic modes.
 
-        The same as :func:`workbench.validation.validate` ``(self, ...)``, which documents
+        The same as :func:`workbench.motion.validation.validate` ``(self, ...)``, which documents
         the parameters and the exclusions.
 
         Returns
         -------
         report : ValidationReport
         """
-        from workbench.validation import validate
-
         return validate(self, min_rate=min_rate, far=far, order=order, gravity=gravity)
 
     # ----------------------------------------------------------------- I/O
@@ -570,11 +563,6 @@ class Trajectory:
             with open(path, "w", encoding="utf-8") as fh:
                 fh.write(text)
         return text
-
-
-def twist_mobility(mechanism: Mechanism) -> int:
-    """Mobility from the twist Jacobian at the assembled configuration (SVD rank)."""
-    return mode_basis(mechanism)[1].shape[1]
 
 
 def _versions() -> dict[str, str]:

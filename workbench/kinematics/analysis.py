@@ -9,14 +9,14 @@ freedoms and the instantaneous screw axes (ISA) of every body and pair of bodies
 Method
 ------
 The rigidity rows are block-local and eliminated exactly: every rigid nodal field of body
-b is ``u = G_b · t_b`` with the body twist ``t_b = (u_1, psi)`` (displacement of its node 1
-and its rotation ``psi = T·R·u``), so ``rank C = sum_b (3 K_b - 6) + rank J`` and
+b is ``u = G_b · t_b`` with the body twist at node 1, ``t_b = [psi, u_1]`` (its rotation
+``psi = T·R·u`` and the displacement of its node 1; the house order ``[omega, v]``), so ``rank C = sum_b (3 K_b - 6) + rank J`` and
 ``null C = G · null J`` where ``J = C_joint · G`` are the joint rows in twist coordinates
-(:mod:`workbench.kinematics_constraints`). ``J`` is scaled (translations by the body size,
-rows to unit norm) and factorized (:mod:`workbench.kinematics_rank`): a dense SVD up to
+(:mod:`workbench.kinematics.constraints`). ``J`` is scaled (translations by the body size,
+rows to unit norm) and factorized (:mod:`workbench.kinematics.rank`): a dense SVD up to
 ``dense_limit`` coordinates, else a sparse multifrontal QR with column pivoting per body.
 The pivoting chooses the independent coordinates ``ū_2`` (the columns of C̄2 in eq. 2:
-node-1 displacement components and rotation components of the bodies); mode k is
+rotation and node-1 displacement components of the bodies); mode k is
 ``[ū_1; ū_2] = [-C̄1⁻¹ C̄2 e_k; e_k]``, mapped to all nodal displacements by G.
 
 Rules
@@ -52,35 +52,32 @@ import scipy.sparse as sp
 
 from workbench import screw
 from workbench.errors import MechanismError
-from workbench.kinematics_constraints import (
+from workbench.kinematics.constraints import (
     Layout,
+    body_poses,
     constraint_matrix,
     joint_matrix,
     row_labels,
     twist_to_nodes,
 )
-from workbench.kinematics_joints import joint_rate_rows, spin_candidates
-from workbench.kinematics_modes import TWIST_LABELS, ModeBasis
-from workbench.kinematics_rank import (
+from workbench.kinematics.modes import TWIST_LABELS, ModeBasis
+from workbench.kinematics.rank import (
     NullSpace,
     dense_null_space,
-    greedy_dependent_rows,
+    independent_rows,
     joint_blocks,
     sparse_null_space,
 )
-from workbench.kinematics_residuals import joint_residuals
-from workbench.mechanism import GROUND, Mechanism
+from workbench.kinematics.rates import joint_rate_rows, spin_candidates
+from workbench.kinematics.second_order import joint_residuals
+from workbench.model import GROUND, Mechanism
 
 __all__ = [
     "DEFAULT_TOL",
     "KinematicAnalysis",
-    "ModeBasis",
     "analyze",
     "analyze_configuration",
     "analyze_trajectory",
-    "constraint_matrix",
-    "joint_matrix",
-    "TWIST_LABELS",
 ]
 
 DEFAULT_TOL = 1e-9
@@ -109,7 +106,7 @@ class KinematicAnalysis:
     layout : Layout
         Node and row offsets (``layout.node_slice(b)``, ``layout.joint_rows``).
     joint_matrix : scipy.sparse.csr_matrix, shape (n_rows, 6 B)
-        Joint rows in body twist coordinates (SI units).
+        Joint rows on the body twists at node 1, ``[psi, u_1]`` per body (SI units).
     rank : int
         Rank of the joint rows (``rank of C = n_rigidity_rows + rank``).
     mobility : int
@@ -155,7 +152,7 @@ class KinematicAnalysis:
             spread = np.maximum(spread, np.linalg.norm(nodes[first + i] - nodes[first], axis=1))
         self.body_scale = spread  # (B,) length per body
         col_scale = np.ones((n_b, 6))
-        col_scale[:, :3] = spread[:, None]
+        col_scale[:, 3:] = spread[:, None]  # translations per body size
         self._col_scale = col_scale.ravel()  # t = D t'
         scaled = jm @ sp.diags(self._col_scale)
         norms = np.sqrt(np.asarray(scaled.multiply(scaled).sum(axis=1)).ravel())
@@ -208,8 +205,8 @@ class KinematicAnalysis:
     def free_coordinates(self) -> list[tuple[str, str]]:
         """The independent coordinates chosen by pivoting: (body name, label) per mode.
 
-        Labels are :data:`TWIST_LABELS` (node-1 displacement ``u1x..`` or rotation
-        ``psix..``).
+        Labels are :data:`TWIST_LABELS` (rotation ``psix..`` or node-1 displacement
+        ``u1x..``).
         """
         names = self.layout.body_names
         return [(names[c // 6], TWIST_LABELS[c % 6]) for c in self._null.free]
@@ -241,10 +238,43 @@ class KinematicAnalysis:
         -------
         slice
             Its rows (in C: shifted by :attr:`n_rigidity_rows`), ordered as
-            ``ROW_KINDS[kind]`` of :mod:`workbench.kinematics_constraints`.
+            ``ROW_KINDS[kind]`` of :mod:`workbench.kinematics.constraints`.
         """
         j = self.mechanism.joint_index(joint)
         return slice(int(self.layout.joint_rows[j]), int(self.layout.joint_rows[j + 1]))
+
+    @cached_property
+    def center_of_mass_positions(self) -> np.ndarray:
+        """Centre of mass of every body in the analysed configuration, shape (B, 3) [m]."""
+        com = np.array([b.center_of_mass for b in self.mechanism.bodies]).reshape(-1, 3)
+        if self._reference:
+            return com
+        rot, trans = body_poses(self.mechanism, self.node_positions)
+        return np.einsum("bij,bj->bi", rot, com) + trans
+
+    def twists_com(self, modes: Any = None) -> np.ndarray:
+        """Body twists at the centre of mass, ``[omega, v_com]``, of modes.
+
+        The modes' twists at node 1 (:meth:`ModeBasis.twists_node1`) moved to the centre
+        of mass: ``v_com = u_1 + psi × (c - X_1)``. These are the coordinates of a
+        recorded motion (:class:`~workbench.motion.Trajectory`) and of the Exudyn model.
+
+        Parameters
+        ----------
+        modes : int, sequence of int or None
+            Mode indices (None: all).
+
+        Returns
+        -------
+        ndarray, shape (k, B, 6)
+            Per mode and body: ``omega``, then the velocity of the centre of mass.
+        """
+        t = self.modes.twists_node1(modes)
+        first = self.layout.node_start[:-1]
+        arm = self.center_of_mass_positions - self.node_positions[first]  # (B, 3)
+        out = t.copy()
+        out[..., 3:] += np.cross(t[..., :3], arm)
+        return out
 
     def _twist_columns(self, ks: np.ndarray) -> np.ndarray:
         """SI twist modes (6B, k) for mode indices ks."""
@@ -276,7 +306,8 @@ class KinematicAnalysis:
             raise MechanismError(
                 f"redundant_rows: {n} twist coordinates is too large for the dense selection"
             )
-        return greedy_dependent_rows(self._scaled.toarray(), 10 * self.tol)
+        keep = independent_rows(self._scaled.toarray(), rtol=min(10 * self.tol, 0.5))
+        return np.setdiff1d(np.arange(self.layout.n_rows), keep).astype(np.int64)
 
     @property
     def redundant_joints(self) -> dict[str, list[str]]:
@@ -329,7 +360,7 @@ class KinematicAnalysis:
         """Relative rates of the input joint's free coordinates in modes.
 
         Revolute, helical: ``a · omega_r``; prismatic: ``a · v_r``; cylindrical: both;
-        spherical: ``omega_r`` (3); universal: ``a · omega_r, axis2 · omega_r``; planar:
+        spherical: ``omega_r`` (3); universal: ``axis · omega_r, axis2 · omega_r``; planar:
         ``a · omega_r, w1 · v_r, w2 · v_r``; fixed: none.
 
         Parameters

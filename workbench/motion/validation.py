@@ -1,6 +1,6 @@
 """Validation of a recorded motion: closed form vs numerical twists vs kinematic modes.
 
-:func:`validate` (also :meth:`workbench.trajectory.Trajectory.validate`) compares, per body
+:func:`validate` (also :meth:`workbench.motion.trajectory.Trajectory.validate`) compares, per body
 and step, the closed-form screw axes of the integrated motion (paper eq. 3 from the node
 velocities) with the axes of twists differentiated numerically from the stored poses and
 with the axes of the twists projected onto the mode space at each stored configuration. It
@@ -15,19 +15,19 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from workbench._trajectory_kernels import (
+from workbench.errors import WorkbenchError
+from workbench.model import GROUND
+from workbench.motion._kernels import (
     axis_differences_kernel,
     orthonormality_kernel,
     pair_twists_kernel,
     twist_errors_kernel,
 )
-from workbench.errors import WorkbenchError
-from workbench.joint_constraints import position_residual_parts
-from workbench.mechanism import GROUND
+from workbench.motion.twist_constraints import position_residual_parts
 from workbench.screw import ScrewAxis, relative_axis_from_twists
 
 if TYPE_CHECKING:
-    from workbench.trajectory import Trajectory
+    from workbench.motion.trajectory import Trajectory
 
 __all__ = ["ValidationReport", "validate"]
 

@@ -1,6 +1,6 @@
 """Time plots of a run: pitch, axis position and validation errors per body.
 
-Internal module: use :func:`workbench.plot.plot_time_series`.
+Internal module: use :func:`workbench.draw.plot_time_series`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from workbench import screw
-from workbench.plot_common import PlotError, check_bodies
+from workbench.draw.common import PlotError, check_bodies
 
 __all__ = ["plot_time_series"]
 

@@ -5,18 +5,20 @@ Two coordinate sets are used (batch dimensions first, as everywhere):
 * **nodal displacements** ``u`` (3 per node; the nodes of a body are its characteristic
   points, the ground's are fixed and eliminated): the paper's ``C · u = 0``
   (:func:`constraint_matrix`), with the rigidity rows of every body and the joint rows;
-* **body twists** ``t_b = (u_1, psi)`` (6 per moving body: the displacement of the body's
-  node 1 and its rotation ``psi = T·R·u`` of eq. 3): every rigid nodal field is
-  ``u = G · t`` (:func:`twist_to_nodes`), and the joint rows become ``J · t = 0``
-  (:func:`joint_matrix`), ``J = C_joint · G``. The rigidity rows are eliminated exactly this
-  way, body by body: ``rank C = sum(3 K_b - 6) + rank J`` and ``null C = G · null J``.
+* **body twists at node 1**, ``twist_node1 = [psi, u_1]`` (6 per moving body, in the
+  house order ``[omega, v]``: the rotation ``psi = T·R·u`` of eq. 3, then the displacement
+  of the body's node 1): every rigid nodal field is ``u = G · t`` (:func:`twist_to_nodes`),
+  and the joint rows become ``J · t = 0`` (:func:`joint_matrix`), ``J = C_joint · G``. The
+  rigidity rows are eliminated exactly this way, body by body:
+  ``rank C = sum(3 K_b - 6) + rank J`` and ``null C = G · null J``.
 
-Joint rows are written in the joint frame ``(w1, w2, a)`` (:func:`joint_frame`): for each
-kind, translations ``tx, ty, tz`` of the child's point relative to the parent's point at
-the joint point along ``w1, w2, a``, rotations ``rx, ry, rz`` of the relative rotation
-about those axes, and the helical row ``helix = tz - pitch * rz``. The rows of a joint are
-contiguous and in the order of :data:`ROW_KINDS`, so they map 1:1 onto the constrained
-axes of an Exudyn generic joint whose ``rotationMatrixAxes`` is the joint frame.
+Joint rows come from the joint table (:mod:`workbench.model.joints`): for each joint the
+components it locks (:data:`~workbench.model.joints.LOCKED`, in index order), along the
+columns of its joint frame (:func:`~workbench.model.joints.joint_frames`, moved with the
+parent; a universal joint's ``rz`` along the normal of its cross). These are the rows of
+the per-step twist Jacobian of :mod:`workbench.motion.twist_constraints` too, written at
+node 1 instead of the centre of mass, and the ``constrainedAxes`` of the generic joints of
+the Exudyn model.
 """
 
 from __future__ import annotations
@@ -27,14 +29,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from workbench.errors import MechanismError
-from workbench.lie import skew
-from workbench.mechanism import CONSTRAINT_COUNT, GROUND, Joint, Mechanism
+from workbench.model import GROUND, HELIX, LOCKED, LOCKED_COMPONENTS, Mechanism
+from workbench.model.joints import frame_column
+from workbench.screw.lie import skew
 
 __all__ = [
-    "ROW_KINDS",
     "Layout",
     "layout",
-    "joint_frame",
     "body_poses",
     "joint_geometry",
     "joint_matrix",
@@ -43,23 +44,6 @@ __all__ = [
     "constraint_matrix",
     "row_labels",
 ]
-
-ROW_KINDS: dict[str, tuple[str, ...]] = {
-    "revolute": ("tx", "ty", "tz", "rx", "ry"),
-    "prismatic": ("tx", "ty", "rx", "ry", "rz"),
-    "cylindrical": ("tx", "ty", "rx", "ry"),
-    "spherical": ("tx", "ty", "tz"),
-    "universal": ("tx", "ty", "tz", "ry"),
-    "helical": ("tx", "ty", "rx", "ry", "helix"),
-    "planar": ("tz", "rx", "ry"),
-    "fixed": ("tx", "ty", "tz", "rx", "ry", "rz"),
-}
-"""Constraint rows of each joint kind, in order (see the module docstring)."""
-
-assert all(len(v) == CONSTRAINT_COUNT[k] for k, v in ROW_KINDS.items())
-
-_AXIS_OF = {"tx": 0, "ty": 1, "tz": 2, "rx": 0, "ry": 1, "rz": 2, "helix": 2}
-
 
 @dataclass(frozen=True)
 class Layout:
@@ -135,41 +119,6 @@ def layout(mechanism: Mechanism) -> Layout:
     )
 
 
-def joint_frame(joint: Joint) -> np.ndarray:
-    """The joint frame: columns ``w1, w2, a`` (right-handed, ``a`` = the joint axis).
-
-    ``w1`` is ``axis2`` when given (universal: the child's axis), else the global x-axis
-    (y-axis if ``a`` is close to x) made perpendicular to ``a``; ``w2 = a x w1``.
-
-    Parameters
-    ----------
-    joint : Joint
-        The joint.
-
-    Returns
-    -------
-    ndarray, shape (3, 3)
-        global_from_joint rotation matrix.
-    """
-    return _frames(joint.axis[None], None if joint.axis2 is None else joint.axis2[None])[0]
-
-
-def _frames(axes: np.ndarray, axis2: np.ndarray | None) -> np.ndarray:
-    """Joint frames (J, 3, 3) for axes (J, 3) and optional preferred w1 (J, 3)."""
-    a = axes
-    guess = np.zeros_like(a)
-    near_x = np.abs(a[:, 0]) > 0.9
-    guess[~near_x, 0] = 1.0
-    guess[near_x, 1] = 1.0
-    if axis2 is not None:
-        use = np.isfinite(axis2[:, 0])
-        guess[use] = axis2[use]
-    w1 = guess - a * np.sum(guess * a, axis=1, keepdims=True)
-    w1 /= np.linalg.norm(w1, axis=1, keepdims=True)
-    w2 = np.cross(a, w1)
-    return np.stack([w1, w2, a], axis=2)
-
-
 def body_poses(
     mechanism: Mechanism, node_positions: np.ndarray | None
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -220,13 +169,18 @@ class JointGeometry:
     point : ndarray, shape (J, 3)
         Joint points (moved with the parent body).
     frame : ndarray, shape (J, 3, 3)
-        Joint frames (columns w1, w2, a; moved with the parent; ``axis2`` with the child).
+        Joint frames (:func:`~workbench.model.joints.joint_frames` at assembly) moved with
+        the parent body.
+    child_frame : ndarray, shape (J, 3, 3)
+        The same frames moved with the child body (a universal joint's ``y = axis2`` is
+        the child's).
     pitch : ndarray, shape (J,)
         Helical pitch per radian (0 for other kinds).
     """
 
     point: np.ndarray
     frame: np.ndarray
+    child_frame: np.ndarray
     pitch: np.ndarray
 
 
@@ -250,31 +204,30 @@ def joint_geometry(
     joints = mechanism.joints
     lay = layout(mechanism)
     points = np.array([j.point for j in joints]).reshape(-1, 3)
-    axes = np.array([j.axis for j in joints]).reshape(-1, 3)
-    axis2 = np.array(
-        [j.axis2 if j.axis2 is not None else (np.nan, np.nan, np.nan) for j in joints]
-    ).reshape(-1, 3)
+    frames = np.array([j.frame for j in joints]).reshape(-1, 3, 3)
     pitch = np.array([j.pitch for j in joints], dtype=float)
+    child_frames = frames
     if rotation is not None:
-        p = lay.parent
-        moving = p >= 0
         points = points.copy()
-        axes = axes.copy()
+        p, c = lay.parent, lay.child
+        moving = p >= 0
         points[moving] = (
-            np.einsum("jab,jb->ja", rotation[p[moving]], points[moving]) + (translation[p[moving]])
+            np.einsum("jab,jb->ja", rotation[p[moving]], points[moving]) + translation[p[moving]]
         )
-        axes[moving] = np.einsum("jab,jb->ja", rotation[p[moving]], axes[moving])
-        c = lay.child
-        has2 = np.isfinite(axis2[:, 0]) & (c >= 0)
-        axis2[has2] = np.einsum("jab,jb->ja", rotation[c[has2]], axis2[has2])
-        # axis2 of a universal joint stays perpendicular to the axis for consistent data;
-        # re-orthogonalise against small inconsistencies.
-    frames = _frames(axes, axis2)
-    return JointGeometry(points, frames, pitch)
+        child_frames = frames.copy()
+        frames = frames.copy()
+        frames[moving] = rotation[p[moving]] @ frames[moving]
+        child_frames[c >= 0] = rotation[c[c >= 0]] @ child_frames[c >= 0]
+    return JointGeometry(points, frames, child_frames, pitch)
 
 
 def _row_table(mechanism: Mechanism, geometry: JointGeometry) -> tuple[np.ndarray, ...]:
-    """Per row: joint index, translation direction (3,), rotation direction (3,)."""
+    """Per row: joint index, translation direction (3,), rotation direction (3,).
+
+    A row ``n · v_r + m · omega_r``: ``tx..tz`` put the frame column in ``n``, ``rx..rz``
+    in ``m``, the helix ``n = z``, ``m = -p z``; a universal joint's ``rz`` is about
+    ``normalize(x_parent × y_child)``.
+    """
     lay = layout(mechanism)
     n_rows = lay.n_rows
     joint_of = np.repeat(np.arange(len(mechanism.joints)), np.diff(lay.joint_rows))
@@ -283,15 +236,18 @@ def _row_table(mechanism: Mechanism, geometry: JointGeometry) -> tuple[np.ndarra
     row = 0
     for j, joint in enumerate(mechanism.joints):
         frame = geometry.frame[j]
-        for label in ROW_KINDS[joint.kind]:
-            axis = frame[:, _AXIS_OF[label]]
-            if label[0] == "t":
+        for comp in LOCKED_COMPONENTS[joint.kind]:
+            axis = frame[:, frame_column(comp)]
+            if comp < 3:
                 trans_dir[row] = axis
-            elif label[0] == "r":
-                rot_dir[row] = axis
-            else:  # helix: tz - pitch * rz
+            elif comp == HELIX:  # z · v_r - p z · omega_r
                 trans_dir[row] = axis
                 rot_dir[row] = -geometry.pitch[j] * axis
+            elif joint.kind == "universal":  # rz: the normal of the cross
+                normal = np.cross(frame[:, 0], geometry.child_frame[j][:, 1])
+                rot_dir[row] = normal / np.linalg.norm(normal)
+            else:
+                rot_dir[row] = axis
             row += 1
     return joint_of, trans_dir, rot_dir
 
@@ -307,19 +263,19 @@ def row_labels(mechanism: Mechanism) -> list[tuple[str, str]]:
     Returns
     -------
     list of (str, str)
-        E.g. ``("D", "tz")``.
+        E.g. ``("D", "tz")``: the joint's locked components of the joint table.
     """
-    return [(j.name, label) for j in mechanism.joints for label in ROW_KINDS[j.kind]]
+    return [(j.name, label) for j in mechanism.joints for label in LOCKED[j.kind]]
 
 
 def joint_matrix(
     mechanism: Mechanism, node_positions: np.ndarray | None = None
 ) -> tuple[sp.csr_matrix, Layout]:
-    """Joint constraint rows in body twist coordinates, ``J · t = 0``.
+    """Joint constraint rows on the body twists at node 1, ``J · twist_node1 = 0``.
 
-    Column ``6 b + (0, 1, 2)`` is the displacement of body b's node 1, ``6 b + (3, 4, 5)``
-    its rotation psi. A row ``n · v_r + m · omega_r`` of a joint at P puts
-    ``+-[n, (P - X_1) x n + m]`` on the child (+) and parent (-) columns.
+    Column ``6 b + (0, 1, 2)`` is body b's rotation psi, ``6 b + (3, 4, 5)`` the
+    displacement of its node 1 (``[omega, v]`` order). A row ``n · v_r + m · omega_r`` of a
+    joint at P puts ``+-[(P - X_1) x n + m, n]`` on the child (+) and parent (-) columns.
 
     Parameters
     ----------
@@ -352,7 +308,7 @@ def joint_matrix(
         body = side[joint_of]
         moving = body >= 0
         r = p_row[moving] - node1[body[moving]]
-        coef = np.concatenate([n[moving], np.cross(r, n[moving]) + m[moving]], axis=1) * sign
+        coef = np.concatenate([np.cross(r, n[moving]) + m[moving], n[moving]], axis=1) * sign
         blocks.append(coef.ravel())
         rows_idx.append(np.repeat(np.nonzero(moving)[0], 6))
         cols_idx.append((6 * body[moving][:, None] + np.arange(6)).ravel())
@@ -379,9 +335,9 @@ def _all_nodes(mechanism: Mechanism, node_positions: np.ndarray | None) -> np.nd
 
 
 def twist_to_nodes(mechanism: Mechanism, node_positions: np.ndarray | None = None) -> sp.csr_matrix:
-    """The matrix G with ``u = G · t``: nodal displacements of rigid body motions.
+    """The matrix G with ``u = G · twist_node1``: nodal displacements of rigid motions.
 
-    Node p of body b moves by ``u_1 + psi x (X_p - X_1)``.
+    Node p of body b moves by ``u_1 + psi x (X_p - X_1)``; columns ``[psi, u_1]`` per body.
 
     Parameters
     ----------
@@ -399,9 +355,9 @@ def twist_to_nodes(mechanism: Mechanism, node_positions: np.ndarray | None = Non
     x = _all_nodes(mechanism, node_positions)
     body_of = np.repeat(np.arange(lay.n_bodies), np.diff(lay.node_start))
     r = x - x[lay.node_start[:-1]][body_of]
-    # rows of node p: [I, -[r]x]
+    # rows of node p: [-[r]x, I]
     hat = skew(r)
-    block = np.concatenate([np.broadcast_to(np.eye(3), hat.shape), -hat], axis=2)  # (N,3,6)
+    block = np.concatenate([-hat, np.broadcast_to(np.eye(3), hat.shape)], axis=2)  # (N,3,6)
     rows = np.repeat(np.arange(3 * lay.n_nodes), 6)
     cols = (6 * body_of[:, None, None] + np.arange(6)[None, None, :]).repeat(3, axis=1).ravel()
     return sp.csr_matrix((block.ravel(), (rows, cols)), shape=(3 * lay.n_nodes, 6 * lay.n_bodies))
@@ -508,10 +464,10 @@ def constraint_matrix(
     first = lay.node_start[:-1]
     p3 = np.stack([x[first + i] for i in range(3)], axis=1)
     ops = _psi_operators(p3)  # (B, 3, 9)
-    # twist_from_nodes: t_b = [u_1; psi] = S_b u_123, (6, 9)
+    # twist_from_nodes: t_b = [psi; u_1] = S_b u_123, (6, 9)
     s_blocks = np.zeros((lay.n_bodies, 6, 9))
-    s_blocks[:, 0:3, 0:3] = np.eye(3)
-    s_blocks[:, 3:6, :] = ops
+    s_blocks[:, 0:3, :] = ops
+    s_blocks[:, 3:6, 0:3] = np.eye(3)
     rows = np.repeat(np.arange(6 * lay.n_bodies), 9)
     cols = (3 * first[:, None, None] + np.arange(9)[None, None, :]).repeat(6, axis=1).ravel()
     twist_from_nodes = sp.csr_matrix(

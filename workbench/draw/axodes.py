@@ -1,6 +1,6 @@
 """Axodes: the ruled surfaces swept by a body's instantaneous screw axis.
 
-Internal module: use :func:`workbench.plot.plot_axodes`.
+Internal module: use :func:`workbench.draw.plot_axodes`.
 
 Fixed axode: the lines ``X_S(t) + s n(t)`` in the ground frame. Moving axode: the same
 lines in the body frame, ``y = Rᵀ(X_S − r)`` and ``m = Rᵀ n`` (R = rotations, r = positions,
@@ -20,7 +20,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from workbench.plot_common import (
+from workbench.draw.common import (
     BODY_AXIS_COLOR,
     PlotError,
     body_color,

@@ -1,11 +1,11 @@
-"""Compiled per-step kernels behind :mod:`workbench.trajectory` (numba, ``cache=True``).
+"""Compiled per-step kernels behind :mod:`workbench.motion.trajectory` (numba, ``cache=True``).
 
 Each kernel walks the stored motion once, step by step and body by body, instead of the
 dozens of temporary (M, B, 3) arrays the equivalent numpy expressions make. They compute the
-same quantities as the numpy forms documented in :mod:`workbench.lie` and
-:mod:`workbench.joint_constraints`; ``tests/test_trajectory_kernels.py`` compares them.
+same quantities as the numpy forms documented in :mod:`workbench.screw.lie` and
+:mod:`workbench.motion.twist_constraints`; ``tests/test_trajectory_kernels.py`` compares them.
 
-Inputs are trusted (the :class:`~workbench.trajectory.Trajectory` validates its arrays once).
+Inputs are trusted (the :class:`~workbench.motion.trajectory.Trajectory` validates its arrays once).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ def _so3_log(
     r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
     r20: float, r21: float, r22: float,
 ) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    """Rotation vector of one rotation matrix (the formula of :func:`workbench.lie.so3_log`)."""
+    """Rotation vector of one rotation matrix (the formula of :func:`workbench.screw.lie.so3_log`)."""
     wx = 0.5 * (r21 - r12)
     wy = 0.5 * (r02 - r20)
     wz = 0.5 * (r10 - r01)

@@ -1,6 +1,6 @@
 """Per-step sparse Cholesky projection onto the null space of body-twist constraints.
 
-The constraint Jacobian of :class:`workbench.joint_constraints.JacobianBlocks` couples a
+The constraint Jacobian of :class:`workbench.motion.twist_constraints.JacobianBlocks` couples a
 row only to the (at most two) bodies of its joint, so ``A = J Jᵀ`` is sparse:
 ``A[r, q] ≠ 0`` iff rows r and q share a moving body. This pattern depends on ``bodies``
 only, not on the configuration, so everything symbolic is done **once** by
@@ -656,7 +656,7 @@ def independent_rows(
     A row is kept when its component orthogonal to the rows kept before it (in
     ``pattern.perm`` order) is above ``rtol`` times its norm, i.e. when its Schur
     complement in ``J Jᵀ`` exceeds ``rtol² · A[r, r]``. With ``ordering="natural"`` this is
-    the rule of :func:`workbench.joint_constraints.independent_rows` (earlier rows win) at
+    the rule of :func:`workbench.motion.twist_constraints.independent_rows` (earlier rows win) at
     sparse cost, but less sharp: the Schur complements come from the normal equations,
     with errors of ~``eps · A[r, r]`` times the growth, so a row whose residual is below
     ~1e-6 of its norm cannot be told from a dependent one (the rotating-squares lattices

@@ -12,8 +12,8 @@ from workbench.errors import MechanismError
 
 __all__ = ["TWIST_LABELS", "ModeBasis"]
 
-TWIST_LABELS = ("u1x", "u1y", "u1z", "psix", "psiy", "psiz")
-"""Names of the 6 twist coordinates of a body: node-1 displacement and rotation."""
+TWIST_LABELS = ("psix", "psiy", "psiz", "u1x", "u1y", "u1z")
+"""Names of the 6 twist coordinates of a body at node 1: rotation, node-1 displacement."""
 
 
 class ModeBasis:
@@ -47,8 +47,8 @@ class ModeBasis:
         """Number of rows (n_dof), as for an array."""
         return self.shape[0]
 
-    def twists(self, modes: Any = None) -> np.ndarray:
-        """Body twists ``(u_1, psi)`` of modes.
+    def twists_node1(self, modes: Any = None) -> np.ndarray:
+        """Body twists at node 1, ``[psi, u_1]`` (house order ``[omega, v]``), of modes.
 
         Parameters
         ----------
@@ -58,7 +58,7 @@ class ModeBasis:
         Returns
         -------
         ndarray, shape (k, B, 6)
-            Per mode and body: node-1 displacement and rotation psi.
+            Per mode and body: rotation psi, then the displacement of node 1.
         """
         ks = self.indices(modes)
         t = self._twist_columns(ks)  # (6B, k)

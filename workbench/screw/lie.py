@@ -1,7 +1,7 @@
 """Cross-product matrices and logarithms on SO(3) and SE(3), batched (pure numpy).
 
-Used for twists differentiated from stored poses (:mod:`workbench.trajectory`) and for joint
-orientation residuals (:mod:`workbench.joint_constraints`).
+Used for twists differentiated from stored poses (:mod:`workbench.motion.trajectory`) and for joint
+orientation residuals (:mod:`workbench.motion.twist_constraints`).
 """
 
 from __future__ import annotations

@@ -2,8 +2,8 @@
 
 matplotlib only, headless: figures are created without pyplot (no window is ever opened)
 and work with the Agg backend. Every function reads a
-:class:`~workbench.trajectory.Trajectory` (and optionally its
-:class:`~workbench.trajectory.ValidationReport`); none builds or simulates a model.
+:class:`~workbench.motion.trajectory.Trajectory` (and optionally its
+:class:`~workbench.motion.trajectory.ValidationReport`); none builds or simulates a model.
 
 ========================  ==============================================================
 :func:`plot_scene`        several configurations with body (blue) and relative (red) ISAs
@@ -22,10 +22,10 @@ for h < 0, a line with a dot for h = 0. Bad arguments raise :class:`PlotError` (
 
 from __future__ import annotations
 
-from workbench.plot_common import PlotError, save_figure
-from workbench.plot_ruled import plot_axodes
-from workbench.plot_scene3d import animate, plot_scene
-from workbench.plot_series import plot_time_series
+from workbench.draw.axodes import plot_axodes
+from workbench.draw.common import PlotError, save_figure
+from workbench.draw.scene3d import animate, plot_scene
+from workbench.draw.series import plot_time_series
 
 __all__ = ["PlotError", "plot_scene", "animate", "plot_axodes", "plot_time_series",
            "save_figure"]

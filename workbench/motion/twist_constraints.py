@@ -1,28 +1,19 @@
-"""Joint constraints in body-twist coordinates, along a motion (pure numpy, no Exudyn).
+"""Joint constraints on the body twists at the centre of mass, along a motion (no Exudyn).
 
 The kinematic method (:mod:`workbench.kinematics`) writes the constraints on nodal
-displacements of the assembled configuration. Along a simulated motion it is cheaper and
-just as exact to write the same constraints on the **body twists**: for each moving body b
-the six coordinates ``[ω_b, v_b]`` (angular velocity and velocity of its centre of mass,
-global frame), ordered body by body. Each joint locks components of the relative twist in
-its *joint frame* (columns x, y, z; z = the joint axis), attached to the parent body:
+displacements of one configuration. Along a recorded motion it is cheaper and just as exact
+to write the same rows on the **body twists at the centre of mass**, ``twist_com``: for each
+moving body b the six coordinates ``[omega_b, v_b]`` (angular velocity, velocity of its
+centre of mass; global frame), body by body.
 
-============  =======================  =========================================
-kind          locked (t: translation,  joint frame
-              r: rotation components)
-============  =======================  =========================================
-revolute      tx ty tz rx ry           z = axis
-prismatic     tx ty rx ry rz           z = slide direction
-cylindrical   tx ty rx ry              z = axis
-spherical     tx ty tz                 any
-universal     tx ty tz rz              x = axis (parent), y = axis2 (child)
-helical       tx ty rx ry + helix      z = axis; helix: v·z − p ω·z = 0
-planar        tz rx ry                 z = plane normal
-fixed         tx ty tz rx ry rz        any
-============  =======================  =========================================
-
-The same component layout is what :mod:`workbench.simulate` hands to Exudyn's generic
-joints, so the rows chosen here as independent are exactly the constraints Exudyn gets.
+The rows are those of the joint table (:mod:`workbench.model.joints`): each joint's locked
+components, in index order, along its joint frame moved with the parent (a universal
+joint's ``rz`` about the normal of its cross), with the helical coupling as a row of its
+own. At a configuration they equal the nodal assembler's joint rows
+(:func:`workbench.kinematics.joint_matrix`) after the change of reference point from node 1
+to the centre of mass, row by row with the same labels; they are also the components handed
+to Exudyn's generic joints (:mod:`workbench.simulate.model`), so the rows chosen here as
+independent are exactly the constraints Exudyn gets.
 """
 
 from __future__ import annotations
@@ -32,48 +23,29 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from workbench._trajectory_kernels import GENERIC as GENERIC_JOINT
-from workbench._trajectory_kernels import HELICAL as HELICAL_JOINT
-from workbench._trajectory_kernels import UNIVERSAL as UNIVERSAL_JOINT
-from workbench._trajectory_kernels import joint_residuals_kernel, load_side
-from workbench.errors import WorkbenchError
-from workbench.mechanism import GROUND, Joint, Mechanism
+from workbench.kinematics import independent_rows
+from workbench.model import DRIVEN_COMPONENT, GROUND, HELIX, LOCKED_COMPONENTS, Mechanism
+from workbench.model.joints import component_label
+from workbench.motion._kernels import GENERIC as GENERIC_JOINT
+from workbench.motion._kernels import HELICAL as HELICAL_JOINT
+from workbench.motion._kernels import UNIVERSAL as UNIVERSAL_JOINT
+from workbench.motion._kernels import joint_residuals_kernel, load_side
 
 __all__ = [
-    "LOCKED",
     "ConstraintRow",
-    "joint_frame",
     "constraint_rows",
     "twist_jacobian",
     "JacobianBlocks",
     "jacobian_blocks",
     "assembled_jacobian",
-    "mode_basis",
     "mode_row_indices",
-    "independent_rows",
+    "position_residual_parts",
 ]
-
-#: Locked components per joint kind, order (tx, ty, tz, rx, ry, rz); helical adds a helix row.
-LOCKED: dict[str, tuple[int, int, int, int, int, int]] = {
-    "revolute": (1, 1, 1, 1, 1, 0),
-    "prismatic": (1, 1, 0, 1, 1, 1),
-    "cylindrical": (1, 1, 0, 1, 1, 0),
-    "spherical": (1, 1, 1, 0, 0, 0),
-    "universal": (1, 1, 1, 0, 0, 1),
-    "helical": (1, 1, 0, 1, 1, 0),
-    "planar": (0, 0, 1, 1, 1, 0),
-    "fixed": (1, 1, 1, 1, 1, 1),
-}
-
-#: Component index of the free coordinate an input drive prescribes, per joint kind.
-DRIVEN_COMPONENT: dict[str, int] = {"revolute": 5, "prismatic": 2, "helical": 5, "cylindrical": 5}
-
-HELIX = 6  # component code of the helical coupling row
 
 
 @dataclass(frozen=True)
 class ConstraintRow:
-    """One scalar constraint: ``component`` 0–2 translation, 3–5 rotation, 6 helix."""
+    """One scalar constraint: a joint and a component of the joint table (0–6)."""
 
     joint: str
     component: int
@@ -81,40 +53,7 @@ class ConstraintRow:
     @property
     def label(self) -> str:
         """E.g. ``"J1.tx"``."""
-        names = ("tx", "ty", "tz", "rx", "ry", "rz", "helix")
-        return f"{self.joint}.{names[self.component]}"
-
-
-def joint_frame(joint: Joint) -> np.ndarray:
-    """Joint frame at assembly, global_from_joint rotation (columns x, y, z).
-
-    Parameters
-    ----------
-    joint : Joint
-
-    Returns
-    -------
-    frame : ndarray, shape (3, 3)
-        z is the joint axis (universal: x = axis, y = axis2); x, y complete a right-handed
-        frame deterministically.
-    """
-    if joint.kind == "universal":
-        x = np.asarray(joint.axis, dtype=float)
-        y = np.asarray(joint.axis2, dtype=float)
-        y = y - (y @ x) * x
-        y /= np.linalg.norm(y)
-        return np.column_stack([x, y, _cross(x, y)])
-    z = np.asarray(joint.axis, dtype=float)
-    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
-    x = _cross(helper, z)
-    x /= np.linalg.norm(x)
-    return np.column_stack([x, _cross(z, x), z])
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two 3-vectors (np.cross costs ~20 µs per call on single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
+        return f"{self.joint}.{component_label(self.component)}"
 
 
 def constraint_rows(
@@ -141,11 +80,7 @@ def constraint_rows(
             raise ValueError(f"input joint {joint.name!r} ({joint.kind}) cannot be driven")
         rows.append(ConstraintRow(joint.name, DRIVEN_COMPONENT[joint.kind]))
     for joint in mechanism.joints:
-        for comp, locked in enumerate(LOCKED[joint.kind]):
-            if locked:
-                rows.append(ConstraintRow(joint.name, comp))
-        if joint.kind == "helical":
-            rows.append(ConstraintRow(joint.name, HELIX))
+        rows.extend(ConstraintRow(joint.name, comp) for comp in LOCKED_COMPONENTS[joint.kind])
     return rows
 
 
@@ -254,7 +189,7 @@ def jacobian_blocks(
         pitch[i] = joint.pitch
         universal[i] = joint.kind == "universal"
         if joint.name not in frame_of:
-            frame_of[joint.name] = joint_frame(joint)
+            frame_of[joint.name] = joint.frame
         frames[i] = frame_of[joint.name]
         for side, name in enumerate((joint.child, joint.parent)):
             if name != GROUND:
@@ -354,34 +289,11 @@ def assembled_jacobian(mechanism: Mechanism, rows: list[ConstraintRow] | None = 
     return twist_jacobian(mechanism, com, eye, rows)[0]
 
 
-def mode_basis(mechanism: Mechanism, *, rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
-    """Row space and mode space of the twist Jacobian at the assembled configuration.
-
-    Parameters
-    ----------
-    mechanism : Mechanism
-    rtol : float, default 1e-9
-        Singular values below ``rtol`` times the largest count as zero.
-
-    Returns
-    -------
-    rows : ndarray, shape (rank, 6 B)
-        Orthonormal basis of the constrained twist directions.
-    modes : ndarray, shape (6 B, mobility)
-        Orthonormal basis of the admissible twists (the kinematic modes).
-    """
-    nb = len(mechanism.bodies)
-    if not mechanism.joints:
-        return np.zeros((0, 6 * nb)), np.eye(6 * nb)
-    _, s, vt = np.linalg.svd(assembled_jacobian(mechanism))
-    rank = int(np.sum(s > rtol * (s[0] if s.size else 1.0)))
-    return vt[:rank], vt[rank:].T
-
-
 def mode_row_indices(mechanism: Mechanism) -> np.ndarray:
     """Indices into :func:`constraint_rows` of the independent rows at assembly.
 
-    Kept greedily in joint order (redundant ones out), as :mod:`workbench.simulate` hands
+    Kept greedily in joint order (redundant ones out;
+    :func:`workbench.kinematics.independent_rows`), as :mod:`workbench.simulate` hands
     them to Exudyn.
     """
     return independent_rows(assembled_jacobian(mechanism, constraint_rows(mechanism)))
@@ -438,14 +350,13 @@ def position_residual_parts(
         parent's (universal ``rz``: ``|x_parent · y_child|``).
     """
     if rows is None:
-        chosen = {j.name: {c for c, lk in enumerate(LOCKED[j.kind]) if lk}
-                  | ({HELIX} if j.kind == "helical" else set()) for j in mechanism.joints}
+        chosen = {j.name: set(LOCKED_COMPONENTS[j.kind]) for j in mechanism.joints}
     else:
         chosen = {}
         for row in rows:
             joint = mechanism.joint(row.joint)
             # a driven (free) component, e.g. the input's rotation, is no constraint
-            if row.component == HELIX or LOCKED[joint.kind][row.component]:
+            if row.component in LOCKED_COMPONENTS[joint.kind]:
                 chosen.setdefault(row.joint, set()).add(row.component)
     joints = [j for j in mechanism.joints if chosen.get(j.name)]
     nj = len(joints)
@@ -464,7 +375,7 @@ def position_residual_parts(
                     b].center_of_mass
             else:
                 arms[j, s] = np.asarray(joint.point, dtype=float)
-        frames[j] = joint_frame(joint)
+        frames[j] = joint.frame
         comps = chosen[joint.name]
         locked[j] = [c in comps for c in range(6)]
         if joint.kind == "helical" and HELIX in comps:
@@ -481,65 +392,3 @@ def position_residual_parts(
         sides, arms, frames, locked, codes, pitch,
     )
     return {joint.name: (offset[:, j], rotation[:, j]) for j, joint in enumerate(joints)}
-
-
-def independent_rows(jacobian: np.ndarray, *, rtol: float = 1e-9) -> np.ndarray:
-    """Indices of a maximal set of independent rows, chosen greedily in row order.
-
-    Parameters
-    ----------
-    jacobian : ndarray, shape (R, N)
-        One configuration's constraint Jacobian.
-    rtol : float, default 1e-9
-        A row is dependent when its component orthogonal to the kept rows is below
-        ``rtol`` times its norm.
-
-    Returns
-    -------
-    keep : ndarray of int, shape (K,)
-        Rows kept; earlier rows win, so list the joints that must stay whole first
-        (tree joints, the drive) and the loop-closing ones last.
-    """
-    jac = np.ascontiguousarray(jacobian, dtype=np.float64)
-    if jac.ndim != 2:
-        raise WorkbenchError(f"jacobian: expected shape (R, N), got {jac.shape}")
-    if not np.all(np.isfinite(jac)):
-        raise WorkbenchError("jacobian: non-finite values")
-    return _greedy_rows(jac, float(rtol))
-
-
-@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})
-def _greedy_rows(jac: np.ndarray, rtol: float) -> np.ndarray:  # pragma: no cover - compiled
-    """Modified Gram–Schmidt over the rows in order, twice per row; dependent rows skipped."""
-    nr, n = jac.shape
-    basis = np.empty((min(nr, n), n))
-    keep = np.empty(nr, dtype=np.int64)
-    nk = 0
-    r = np.empty(n)
-    for i in range(nr):
-        norm = 0.0
-        for c in range(n):
-            norm += jac[i, c] * jac[i, c]
-        norm = np.sqrt(norm)
-        if norm == 0.0:
-            continue
-        for c in range(n):
-            r[c] = jac[i, c] / norm
-        for _ in range(2):  # twice is enough (re-orthogonalisation)
-            for q in range(nk):
-                d = 0.0
-                for c in range(n):
-                    d += basis[q, c] * r[c]
-                for c in range(n):
-                    r[c] -= d * basis[q, c]
-        res = 0.0
-        for c in range(n):
-            res += r[c] * r[c]
-        res = np.sqrt(res)
-        if res > rtol and nk < basis.shape[0]:
-            for c in range(n):
-                basis[nk, c] = r[c] / res
-            keep[nk] = i
-            nk += 1
-    return keep[:nk].copy()
-

@@ -1,7 +1,7 @@
 """Body shapes: geometry for drawing and default mass properties (global frame).
 
 A :class:`Shape` is given in the global frame of the assembled configuration, like every
-other part of a :class:`~workbench.mechanism.Mechanism`; :meth:`Shape.inertia` fills a
+other part of a :class:`~workbench.model.mechanism.Mechanism`; :meth:`Shape.inertia` fills a
 body's mass properties from it and a density.
 """
 
@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.checks import check_vector
 from workbench.errors import MechanismError
 
 __all__ = ["SHAPE_KINDS", "DEFAULT_DENSITY", "Shape"]
@@ -22,28 +23,6 @@ SHAPE_KINDS: tuple[str, ...] = ("polygon", "box", "cylinder", "sphere")
 
 DEFAULT_DENSITY = 1000.0
 """Default density of a body made from its shape [kg/m^3] (water; plates too: per volume)."""
-
-
-def _vector(value: Any, what: str, length: int = 3) -> np.ndarray:
-    """Return ``value`` as a finite float vector of ``length`` or raise naming ``what``."""
-    try:
-        array = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise MechanismError(f"{what} must be a vector of {length} numbers, got {value!r}") from exc
-    if array.shape != (length,):
-        raise MechanismError(f"{what} must have shape ({length},), got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise MechanismError(f"{what} must be finite, got {array.tolist()}")
-    return array
-
-
-def _unit(value: Any, what: str) -> np.ndarray:
-    """Return ``value`` normalised to unit length or raise naming ``what`` if it is zero."""
-    array = _vector(value, what)
-    norm = float(np.linalg.norm(array))
-    if norm < 1e-12:
-        raise MechanismError(f"{what} must be non-zero, got {array.tolist()}")
-    return array / norm
 
 
 def _readonly(array: np.ndarray) -> np.ndarray:
@@ -177,8 +156,8 @@ class Shape:
         Shape
             A ``"box"`` shape.
         """
-        c = _vector(centre, "box centre")
-        s = _vector(size, "box size")
+        c = check_vector(centre, "box centre", error=MechanismError)
+        s = check_vector(size, "box size", error=MechanismError)
         if np.any(s <= 0):
             raise MechanismError(f"box size must be positive, got {s.tolist()}")
         r = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
@@ -206,8 +185,8 @@ class Shape:
         Shape
             A ``"cylinder"`` shape.
         """
-        a = _vector(start, "cylinder start")
-        b = _vector(end, "cylinder end")
+        a = check_vector(start, "cylinder start", error=MechanismError)
+        b = check_vector(end, "cylinder end", error=MechanismError)
         if np.linalg.norm(b - a) < 1e-12:
             raise MechanismError("cylinder start and end must differ")
         if not (radius > 0 and math.isfinite(radius)):
@@ -230,7 +209,7 @@ class Shape:
         Shape
             A ``"sphere"`` shape.
         """
-        c = _vector(centre, "sphere centre")
+        c = check_vector(centre, "sphere centre", error=MechanismError)
         if not (radius > 0 and math.isfinite(radius)):
             raise MechanismError(f"sphere radius must be positive, got {radius!r}")
         return cls("sphere", centre=_readonly(c), radius=float(radius))

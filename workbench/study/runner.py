@@ -43,9 +43,9 @@ mpi4py.futures ...``), collecting with ``wait(FIRST_COMPLETED)``. Each worker pr
 study file itself (by its absolute path), so the study needs no pickling.
 
 Modules: this one is the public entry point (:func:`run_study`, :func:`run_script` and the
-resumable ``results.csv``); :mod:`workbench.study_file` loads and validates study files (the
+resumable ``results.csv``); :mod:`workbench.study.files` loads and validates study files (the
 grid, run keys, result checks; its public names are re-exported here);
-:mod:`workbench.study_exec` holds the engines and the function a worker runs.
+:mod:`workbench.study.engines` holds the engines and the function a worker runs.
 
 Example
 -------
@@ -63,8 +63,8 @@ from pathlib import Path
 from typing import Any
 
 from workbench.errors import WorkbenchError
-from workbench.study_exec import make_executor, resolve_workers, run_one, run_parallel
-from workbench.study_file import (
+from workbench.study.engines import make_executor, resolve_workers, run_one, run_parallel
+from workbench.study.files import (
     STATUS_COLUMNS,
     Study,
     check_results,
@@ -72,7 +72,7 @@ from workbench.study_file import (
     parameter_grid,
     run_key,
 )
-from workbench.study_file import Scalar as Scalar  # re-exported: the type of parameter values
+from workbench.study.files import Scalar as Scalar  # re-exported: the type of parameter values
 
 __all__ = [
     "Study", "load_study", "parameter_grid", "run_key", "run_study", "run_script",

@@ -1,0 +1,276 @@
+"""The ``check_*`` validators: every public boundary checks its input with these.
+
+Each returns the value as a float64 array (or a Python number) or raises ``error``, a
+:class:`~workbench.errors.WorkbenchError` subclass (hence a ``ValueError``) chosen by the
+caller's room (:class:`~workbench.errors.ScrewInputError` in :mod:`workbench.screw`,
+:class:`~workbench.errors.MechanismError` in :mod:`workbench.model`, ...), with a one-line
+message that starts with the argument's name. Like :mod:`workbench.errors`, this module
+depends on nothing else of the house, so :mod:`workbench.screw` stays usable on its own.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+
+__all__ = [
+    "check_finite",
+    "check_vectors",
+    "check_point_triples",
+    "check_scalars",
+    "check_tolerance",
+    "check_vector",
+    "check_unit_vector",
+    "check_matrix",
+    "check_index",
+]
+
+ErrorType = type[WorkbenchError]
+
+
+def _numeric(value: Any, name: str, expected: str, error: ErrorType) -> np.ndarray:
+    if isinstance(value, np.ndarray) and value.dtype == np.float64:
+        return value
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name}: expected numeric array{expected}: {exc}") from None
+
+
+def check_finite(
+    array: np.ndarray, name: str, *, allow_inf: bool = False, error: ErrorType = WorkbenchError
+) -> None:
+    """Raise unless every entry is finite (or, with ``allow_inf``, not NaN).
+
+    Parameters
+    ----------
+    array : ndarray, shape (...)
+        Values to check.
+    name : str
+        Argument name for the message (which gives the first bad index).
+    allow_inf : bool, default False
+        Accept infinite entries.
+    error : type, default WorkbenchError
+        Exception type raised.
+    """
+    bad = np.isnan(array) if allow_inf else ~np.isfinite(array)
+    if bad.any():
+        idx = np.argwhere(bad)[0]
+        what = "NaN" if allow_inf else "non-finite"
+        raise error(f"{name}: {what} value at index {tuple(int(i) for i in idx)}")
+
+
+def check_vectors(
+    value: Any, name: str, *, allow_inf: bool = False, finite: bool = True,
+    error: ErrorType = WorkbenchError,
+) -> np.ndarray:
+    """Return ``value`` as a float64 array of shape ``(..., 3)`` or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (..., 3)
+        Vectors to check.
+    name : str
+        Argument name used in the error message.
+    allow_inf : bool, default False
+        Accept infinite entries (never NaN).
+    finite : bool, default True
+        Check the entries (False: shape only, for compiled kernels that check on the fly).
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    array : ndarray, shape (..., 3)
+        The vectors as float64 (a view when possible).
+    """
+    arr = _numeric(value, name, " of shape (..., 3)", error)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise error(f"{name}: expected shape (..., 3), got {arr.shape}")
+    if finite:
+        check_finite(arr, name, allow_inf=allow_inf, error=error)
+    return arr
+
+
+def check_point_triples(
+    value: Any, name: str, *, finite: bool = False, error: ErrorType = WorkbenchError
+) -> np.ndarray:
+    """Return ``value`` as a float64 array of shape ``(..., 3, 3)`` (three rows) or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (..., 3, 3)
+        Three points (or velocities) per sample, one per row.
+    name : str
+        Argument name used in the error message.
+    finite : bool, default False
+        Also check that every entry is finite.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    array : ndarray, shape (..., 3, 3)
+    """
+    arr = _numeric(value, name, " of shape (..., 3, 3)", error)
+    if arr.ndim < 2 or arr.shape[-2:] != (3, 3):
+        raise error(f"{name}: expected shape (..., 3, 3) (three rows), got {arr.shape}")
+    if finite:
+        check_finite(arr, name, error=error)
+    return arr
+
+
+def check_scalars(
+    value: Any, name: str, *, allow_inf: bool = False, error: ErrorType = WorkbenchError
+) -> np.ndarray:
+    """Return ``value`` as a float64 array of any shape with finite entries, or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (...)
+        Numbers.
+    name : str
+        Argument name used in the error message.
+    allow_inf : bool, default False
+        Accept infinite entries (never NaN).
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
+    arr = _numeric(value, name, "", error)
+    check_finite(arr, name, allow_inf=allow_inf, error=error)
+    return arr
+
+
+def check_tolerance(value: Any, name: str, *, error: ErrorType = WorkbenchError) -> float:
+    """Return a finite tolerance ``>= 0`` as a float, or raise.
+
+    Parameters
+    ----------
+    value : float
+        The tolerance.
+    name : str
+        Argument name used in the error message.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    float
+    """
+    try:
+        tol = float(value)
+    except (TypeError, ValueError):
+        raise error(f"{name}: expected a finite tolerance >= 0, got {value!r}") from None
+    if not np.isfinite(tol) or tol < 0.0:
+        raise error(f"{name}: expected a finite tolerance >= 0, got {value!r}")
+    return tol
+
+
+def check_vector(
+    value: Any, name: str, *, length: int = 3, error: ErrorType = WorkbenchError
+) -> np.ndarray:
+    """Return one finite vector of ``length`` numbers, shape (length,), or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (length,)
+        The vector.
+    name : str
+        What it is, for the message (e.g. ``"joint 'A': point"``).
+    length : int, default 3
+        Expected length.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    ndarray, shape (length,)
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise error(f"{name} must be a vector of {length} numbers, got {value!r}") from exc
+    if array.shape != (length,):
+        raise error(f"{name} must have shape ({length},), got {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise error(f"{name} must be finite, got {array.tolist()}")
+    return array
+
+
+def check_unit_vector(value: Any, name: str, *, error: ErrorType = WorkbenchError) -> np.ndarray:
+    """Return a finite non-zero 3-vector normalised to unit length, shape (3,), or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (3,)
+        The direction.
+    name : str
+        What it is, for the message.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
+    array = check_vector(value, name, error=error)
+    norm = float(np.linalg.norm(array))
+    if norm < 1e-12:
+        raise error(f"{name} must be non-zero, got {array.tolist()}")
+    return array / norm
+
+
+def check_matrix(value: Any, name: str, *, error: ErrorType = WorkbenchError) -> np.ndarray:
+    """Return a finite 2-D float64 array (C-contiguous), shape (R, N), or raise.
+
+    Parameters
+    ----------
+    value : array-like, shape (R, N)
+        The matrix.
+    name : str
+        Argument name used in the error message.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    ndarray, shape (R, N)
+    """
+    arr = np.ascontiguousarray(_numeric(value, name, " of shape (R, N)", error))
+    if arr.ndim != 2:
+        raise error(f"{name}: expected shape (R, N), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise error(f"{name}: non-finite values")
+    return arr
+
+
+def check_index(value: Any, name: str, size: int, *, error: ErrorType = WorkbenchError) -> int:
+    """Return an integer index in ``[0, size)`` (no negative indices, no bools), or raise.
+
+    Parameters
+    ----------
+    value : int
+        The index.
+    name : str
+        Argument name used in the error message.
+    size : int
+        Number of items indexed.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    int
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise error(f"{name}: expected an integer index in [0, {size - 1}], got {value!r}")
+    if not 0 <= int(value) < size:
+        raise error(f"{name}: expected an index in [0, {size - 1}] ({size} in all), got {value!r}")
+    return int(value)

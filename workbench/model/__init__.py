@@ -1,0 +1,37 @@
+"""The description of a mechanism: bodies, shapes, named parent/child joints, the joint table.
+
+The first room of the pipeline; everything downstream (the nodal kinematics, the Exudyn
+model, a recorded motion) is built from a :class:`Mechanism` and reads joint kinds only
+through the joint table.
+
+========================  ==============================================================
+:mod:`.mechanism`         :class:`Body`, :class:`Joint`, :class:`Mechanism`, ``GROUND``
+:mod:`.shape`             :class:`Shape`: drawing geometry and default mass properties
+:mod:`.joints`            the joint table: locked components, driven component, helix
+                          coupling, :func:`joint_frames` (the one frame convention)
+:mod:`.serialize`         a mechanism to and from plain JSON-ready dicts
+========================  ==============================================================
+"""
+
+from __future__ import annotations
+
+from workbench.model.joints import (
+    COMPONENTS,
+    CONSTRAINT_COUNT,
+    DRIVEN_COMPONENT,
+    HELIX,
+    JOINT_KINDS,
+    LOCKED,
+    LOCKED_COMPONENTS,
+    joint_frames,
+)
+from workbench.model.mechanism import GROUND, Body, Joint, Mechanism
+from workbench.model.serialize import mechanism_from_dict, mechanism_to_dict
+from workbench.model.shape import DEFAULT_DENSITY, SHAPE_KINDS, Shape
+
+__all__ = [
+    "GROUND", "Body", "Joint", "Mechanism", "Shape", "SHAPE_KINDS", "DEFAULT_DENSITY",
+    "JOINT_KINDS", "CONSTRAINT_COUNT", "COMPONENTS", "HELIX", "LOCKED", "LOCKED_COMPONENTS",
+    "DRIVEN_COMPONENT",
+    "joint_frames", "mechanism_to_dict", "mechanism_from_dict",
+]

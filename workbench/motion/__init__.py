@@ -1,0 +1,45 @@
+"""A recorded or measured motion and its screw analysis (no Exudyn).
+
+:class:`Trajectory` holds the state of every moving body at every step (centre-of-mass
+position and velocity, rotation, angular velocity), whoever produced it: the Exudyn bridge
+(:mod:`workbench.simulate`), another simulator, or measured data. From it come the closed-form
+axes per step, numerically differentiated twists on SE(3), the twists projected onto the
+mode space at every configuration, and the validation report comparing them.
+
+========================  ==============================================================
+:mod:`.trajectory`        :class:`Trajectory`: per-step axes, numerical twists, NPZ / CSV
+:mod:`.validation`        :func:`validate`, :class:`ValidationReport`
+:mod:`.twist_constraints` the joint-table rows on ``twist_com`` along the motion
+                          (:func:`jacobian_blocks`), position residuals per joint
+:mod:`.projection`        :func:`mode_projection`: twists onto the mode space per step
+                          (dense pivoted Cholesky; per-step sparse Cholesky for large
+                          systems in ``_sparse_projection``)
+:mod:`.scene`             the library-free scene of a motion, shared by the figures
+                          (:mod:`workbench.draw`) and the Exudyn view
+``_kernels``              the compiled per-step loops
+========================  ==============================================================
+"""
+
+from __future__ import annotations
+
+from workbench.motion.projection import ModeProjection, mode_projection
+from workbench.motion.trajectory import Trajectory
+from workbench.motion.twist_constraints import (
+    ConstraintRow,
+    JacobianBlocks,
+    constraint_rows,
+    jacobian_blocks,
+)
+from workbench.motion.validation import ValidationReport, validate
+
+__all__ = [
+    "Trajectory",
+    "ValidationReport",
+    "validate",
+    "ModeProjection",
+    "mode_projection",
+    "ConstraintRow",
+    "JacobianBlocks",
+    "constraint_rows",
+    "jacobian_blocks",
+]

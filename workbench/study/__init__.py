@@ -1,0 +1,29 @@
+"""Parameter studies: study files, a grid of parameter sets, serial / process / MPI engines.
+
+The room of the pipeline after the figures: a study file builds mechanisms, runs and
+analyses them; this package runs it over a parameter grid and keeps the resumable
+``results.csv``.
+
+========================  ==============================================================
+:mod:`.runner`            :func:`run_study`, :func:`run_script`, the results file, resume
+:mod:`.files`             loading and checking study files, the grid, run keys
+:mod:`.engines`           the engines (serial, local processes, MPI) and a worker's run
+========================  ==============================================================
+
+See :mod:`workbench.study.runner` for the study-file format and the resume rules.
+
+Example
+-------
+>>> from workbench.study import run_study
+>>> path = run_study("studies/door_parametric.py", workers=2)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from workbench.study.files import STATUS_COLUMNS, Scalar, Study, load_study, parameter_grid, run_key
+from workbench.study.runner import run_script, run_study
+
+__all__ = [
+    "Study", "Scalar", "load_study", "parameter_grid", "run_key", "run_study", "run_script",
+    "STATUS_COLUMNS",
+]
