@@ -23,7 +23,6 @@ from workbench.motion._sparse_projection import (
     PIVOT_FLOOR,
     SparsePattern,
     analyse,
-    independent_rows,
     project_sparse,
 )
 from workbench.motion.projection import project_onto_modes
@@ -388,15 +387,17 @@ def test_chain_random_rotations_against_superlu() -> None:
     [("chain", {"links": 12}), ("rotating_squares", {"rows": 3, "cols": 3}),
      ("rotating_squares", {"rows": 6, "cols": 5})],
 )
-def test_independent_rows_natural_order_is_mode_row_indices(name: str, params: dict) -> None:
+def test_the_one_row_rule_keeps_a_basis_of_the_row_space(name: str, params: dict) -> None:
+    # mode_row_indices (what the sparse path projects with) is the greedy rule of
+    # workbench.kinematics.independent_rows: as many rows as the SVD rank, independent
     mech = mechanisms.build(name, **params)
     blocks = assembled_blocks(mech)
-    keep = independent_rows(analyse(blocks.bodies, ordering="natural"), blocks.coeffs[0])
-    np.testing.assert_array_equal(keep, mode_row_indices(mech))
-    # in a fill-reducing order: another selection, of the same size, independent
-    other = independent_rows(analyse(blocks.bodies), blocks.coeffs[0])
-    assert other.size == keep.size
-    s = np.linalg.svd(blocks.select(other).dense()[0], compute_uv=False)
+    keep = mode_row_indices(mech)
+    dense = blocks.dense()[0]
+    s_all = np.linalg.svd(dense, compute_uv=False)
+    rank = int(np.sum(s_all > 1e-9 * s_all[0]))
+    assert keep.size == rank
+    s = np.linalg.svd(blocks.select(keep).dense()[0], compute_uv=False)
     assert s.min() > 1e-6 * s.max()
 
 
@@ -424,8 +425,6 @@ def test_bad_inputs_raise_naming_the_argument() -> None:
         (lambda: project_sparse(pat, blocks.coeffs, x[..., :3]), "x"),
         (lambda: project_sparse(pat, blocks.coeffs, x[0]), "x"),
         (lambda: project_sparse(pat, blocks.coeffs, x, tikhonov=-1.0), "tikhonov"),
-        (lambda: independent_rows(pat, blocks.coeffs), "coeffs"),
-        (lambda: independent_rows(pat, blocks.coeffs[0], rtol=0.0), "rtol"),
     ]
     for call, name in cases:
         with pytest.raises(WorkbenchError, match=f"^{name} "):

@@ -10,8 +10,9 @@ Method
 ------
 The rigidity rows are block-local and eliminated exactly: every rigid nodal field of body
 b is ``u = G_b · t_b`` with the body twist at node 1, ``t_b = [psi, u_1]`` (its rotation
-``psi = T·R·u`` and the displacement of its node 1; the house order ``[omega, v]``), so ``rank C = sum_b (3 K_b - 6) + rank J`` and
-``null C = G · null J`` where ``J = C_joint · G`` are the joint rows in twist coordinates
+``psi = T·R·u`` and the displacement of its node 1; the house order ``[omega, v]``), so
+``rank C = sum_b (3 K_b - 6) + rank J`` and ``null C = G · null J`` where
+``J = C_joint · G`` are the joint rows on these twists
 (:mod:`workbench.kinematics.constraints`). ``J`` is scaled (translations by the body size,
 rows to unit norm) and factorized (:mod:`workbench.kinematics.rank`): a dense SVD up to
 ``dense_limit`` coordinates, else a sparse multifrontal QR with column pivoting per body.

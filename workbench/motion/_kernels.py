@@ -26,7 +26,7 @@ def _so3_log(
     r00: float, r01: float, r02: float, r10: float, r11: float, r12: float,
     r20: float, r21: float, r22: float,
 ) -> tuple[float, float, float]:  # pragma: no cover - compiled
-    """Rotation vector of one rotation matrix (the formula of :func:`workbench.screw.lie.so3_log`)."""
+    """Rotation vector of one rotation matrix (as :func:`workbench.screw.lie.so3_log`)."""
     wx = 0.5 * (r21 - r12)
     wy = 0.5 * (r02 - r20)
     wz = 0.5 * (r10 - r01)

@@ -41,7 +41,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["PIVOT_FLOOR", "SparsePattern", "analyse", "project_sparse", "independent_rows"]
+__all__ = ["PIVOT_FLOOR", "SparsePattern", "analyse", "project_sparse"]
 
 #: Relative Tikhonov term and floor of the Cholesky pivots (times the step's max diag J Jᵀ).
 PIVOT_FLOOR = 1e-15
@@ -448,7 +448,6 @@ def _assemble(terms: np.ndarray, cf: np.ndarray, lx: np.ndarray) -> None:  # pra
 def _cholesky(
     l_colptr: np.ndarray, l_rowidx: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray,
     row_slot: np.ndarray, lx: np.ndarray, dinv: np.ndarray, w: np.ndarray, tikhonov: float,
-    drop_rtol2: float, dropped: np.ndarray,
 ) -> tuple[float, float]:  # pragma: no cover - compiled
     """In-place up-looking Cholesky of ``A + μ I`` (A assembled in ``lx``).
 
@@ -457,9 +456,7 @@ def _cholesky(
     the pivot ``d_k = A[k, k] + μ − Σ_j L[k, j]²`` and ``L[k, k] = sqrt(max(d_k, μ))``,
     with ``μ = tikhonov · max_r A[r, r]`` (at least 1e-300): the exact pivots of A + μ I
     are >= μ, so the floor only absorbs rounding. ``dinv`` receives ``1 / L[k, k]``.
-    With ``drop_rtol2 > 0`` (row selection) row k is instead dropped when
-    ``d_k <= drop_rtol2 · (A[k, k] + μ)``: ``dropped[k]``, column k of L zero,
-    ``dinv[k] = 0``. Returns (min, max) of the pivots ``d_k`` used.
+    Returns (min, max) of the pivots ``d_k`` used.
     """
     n = l_colptr.shape[0] - 1
     scale = 0.0
@@ -476,17 +473,12 @@ def _cholesky(
         d = akk
         for p in range(row_ptr[k], row_ptr[k + 1]):
             j = row_col[p]
-            lkj = w[j] * dinv[j]  # 0 for a dropped column j
+            lkj = w[j] * dinv[j]
             end = row_slot[p]
             for q in range(l_colptr[j] + 1, end):
                 w[l_rowidx[q]] -= lx[q] * lkj
             lx[end] = lkj
             d -= lkj * lkj
-        if drop_rtol2 > 0.0 and not d > drop_rtol2 * akk:  # NaN: dropped too
-            dropped[k] = True
-            lx[l_colptr[k]] = 1.0
-            dinv[k] = 0.0
-            continue
         if not d > floor:  # NaN: floored too
             d = floor
         lo = min(lo, d)
@@ -513,12 +505,11 @@ def _project_kernel(
     dinv = np.empty(n)
     w = np.zeros(n)
     y = np.empty(n)
-    dropped = np.zeros(n, dtype=np.bool_)  # stays False: no row dropping here
     for k in range(m):
         cf = flat[k]
         _assemble(terms, cf, lx)
         lo, hi = _cholesky(l_colptr, l_rowidx, row_ptr, row_col, row_slot, lx, dinv, w,
-                           tikhonov, 0.0, dropped)
+                           tikhonov)
         ratio[k] = lo / hi
         # y = (J x) in elimination order
         big = 0.0
@@ -556,23 +547,6 @@ def _project_kernel(
                     for c in range(6):
                         out[k, b, c] -= cf[o + c] * lam
     return out, ratio, jx_max
-
-
-@numba.njit(cache=True, nogil=True)
-def _independent_kernel(
-    l_colptr: np.ndarray, l_rowidx: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray,
-    row_slot: np.ndarray, terms: np.ndarray, cf: np.ndarray, rtol2: float,
-) -> np.ndarray:  # pragma: no cover - compiled
-    """Dropped flags (R,) in elimination order of a one-step greedy Cholesky."""
-    n = l_colptr.shape[0] - 1
-    lx = np.empty(l_rowidx.shape[0])
-    dinv = np.empty(n)
-    w = np.zeros(n)
-    dropped = np.zeros(n, dtype=np.bool_)
-    _assemble(terms, cf, lx)
-    _cholesky(l_colptr, l_rowidx, row_ptr, row_col, row_slot, lx, dinv, w, 0.0, rtol2,
-              dropped)
-    return dropped
 
 
 def _check_coeffs(pattern: SparsePattern, coeffs: np.ndarray, ndim: int) -> np.ndarray:
@@ -646,46 +620,3 @@ def project_sparse(
         pattern.bodies, pattern.perm, pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr,
         pattern.row_col, pattern.row_slot, pattern.terms, cf, xs, float(tikhonov),
     )
-
-
-def independent_rows(
-    pattern: SparsePattern, coeffs: np.ndarray, *, rtol: float = 1e-4
-) -> np.ndarray:
-    """A maximal set of independent rows of one configuration, greedy in elimination order.
-
-    A row is kept when its component orthogonal to the rows kept before it (in
-    ``pattern.perm`` order) is above ``rtol`` times its norm, i.e. when its Schur
-    complement in ``J Jᵀ`` exceeds ``rtol² · A[r, r]``. With ``ordering="natural"`` this is
-    the rule of :func:`workbench.motion.twist_constraints.independent_rows` (earlier rows win) at
-    sparse cost, but less sharp: the Schur complements come from the normal equations,
-    with errors of ~``eps · A[r, r]`` times the growth, so a row whose residual is below
-    ~1e-6 of its norm cannot be told from a dependent one (the rotating-squares lattices
-    need ``rtol >= 1e-5`` (10 x 10) and ``1e-4`` (30 x 30) to find the exact rank).
-
-    Parameters
-    ----------
-    pattern : SparsePattern
-    coeffs : ndarray, shape (R, 2, 6)
-        One step of :attr:`JacobianBlocks.coeffs`.
-    rtol : float, default 1e-4
-
-    Returns
-    -------
-    keep : ndarray of int64, shape (K,)
-        Original indices of the kept rows, ascending.
-
-    Raises
-    ------
-    WorkbenchError
-        If ``coeffs`` does not have the shape above or ``rtol`` is not in (0, 1).
-    """
-    cf = _check_coeffs(pattern, coeffs, 3)
-    if not 0.0 < rtol < 1.0:
-        raise WorkbenchError(f"rtol must be in (0, 1), got {rtol!r}")
-    if pattern.n_rows == 0:
-        return np.zeros(0, dtype=np.int64)
-    dropped = _independent_kernel(
-        pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr, pattern.row_col,
-        pattern.row_slot, pattern.terms, cf.reshape(-1), float(rtol) ** 2,
-    )
-    return np.sort(pattern.perm[~dropped])

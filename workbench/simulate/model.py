@@ -2,10 +2,11 @@
 
 :func:`build_model` turns a mechanism into an Exudyn rigid-body model (one rigid body per
 body, each joint a generic joint in its joint frame locking the components of the joint
-table, :mod:`workbench.model.joints`), with the redundant constraints of closed loops released
-so that Exudyn's default sparse solver works. ``_run_segment`` integrates one such model with
-a fixed step and returns what the sensors stored as a :class:`~workbench.motion.trajectory.Trajectory`
-(the segmented run around it is :mod:`workbench.simulate.run`).
+table, :mod:`workbench.model.joints`), with the redundant constraints of closed loops
+released so that Exudyn's default sparse solver works. ``_run_segment`` integrates one such
+model with a fixed step and returns what the sensors stored as a
+:class:`~workbench.motion.Trajectory` (the segmented run around it is
+:mod:`workbench.simulate.run`).
 
 Bodies: the node sits at the centre of mass with the global axes of the assembled
 configuration (the body's *reference frame*); the input body of a revolute input joint to
