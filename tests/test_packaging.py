@@ -55,18 +55,132 @@ def _loaded_packages(imports: str, packages: tuple[str, ...]) -> list[str]:
     return json.loads(out)
 
 
-def test_screw_core_imports_neither_exudyn_nor_mechanism_types():
-    assert _loaded_packages("workbench.screw, workbench.model.mechanism, workbench.kinematics",
+#: The rooms of the house, in pipeline order: a module may import only rooms of a lower rank
+#: (and its own room). ``screw`` and ``model`` are independent of each other, as are
+#: ``simulate`` and ``draw``.
+RANK = {
+    "errors": 0,
+    "checks": 1,
+    "screw": 2, "model": 2,
+    "kinematics": 3,
+    "motion": 4,
+    "simulate": 5, "draw": 5,
+    "study": 6,
+    "cli": 7, "mainjob": 7, "__main__": 7, "__init__": 7,
+}
+APPLICATION = {"cli", "mainjob", "__main__", "__init__"}
+
+
+def _room(module: str) -> str:
+    """``workbench.motion.scene`` -> ``motion``; ``workbench`` -> ``__init__``."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def _imports(path: Path) -> set[str]:
+    """Every workbench or mechanisms module a file imports, at any depth of the file."""
+    import ast
+
+    tree = ast.parse(path.read_text(), filename=str(path))
+    out: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            if node.module == "workbench":  # from workbench import screw; __version__: no room
+                out.update(f"workbench.{a.name}" for a in node.names if a.name in RANK)
+            else:
+                out.add(node.module)
+    return {m for m in out if m.split(".")[0] in ("workbench", "mechanisms")}
+
+
+def _house() -> dict[str, set[str]]:
+    """Room -> rooms (and ``mechanisms``) it imports."""
+    graph: dict[str, set[str]] = {}
+    for path in sorted((ROOT / "workbench").rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        module = ".".join(rel.parts)
+        room = "__init__" if module == "workbench.__init__" else _room(module)
+        targets = graph.setdefault(room, set())
+        for imported in _imports(path):
+            if imported.split(".")[0] == "mechanisms":
+                targets.add("mechanisms")
+            else:
+                targets.add(_room(imported))
+    for room, targets in graph.items():
+        targets.discard(room)
+    return graph
+
+
+def test_every_room_of_the_house_has_a_rank():
+    assert set(_house()) == set(RANK)
+
+
+def test_imports_point_down_the_pipeline_only():
+    graph = _house()
+    for room, targets in graph.items():
+        for target in targets - {"mechanisms"}:
+            within_application = room in APPLICATION and target in APPLICATION
+            assert RANK[target] < RANK[room] or within_application, (room, target)
+    # hence no cycle; and the library of builders is the application's alone
+    users = {room for room, targets in graph.items() if "mechanisms" in targets}
+    assert users <= APPLICATION and users, users
+
+
+def test_screw_core_imports_neither_exudyn_nor_the_rest_of_the_house():
+    assert _loaded_packages("workbench.screw, workbench.model, workbench.kinematics",
                             ("exudyn",)) == []
+    assert _house()["screw"] <= {"errors", "checks"}
     source = "".join(p.read_text() for p in (ROOT / "workbench" / "screw").glob("*.py"))
-    assert "workbench.model.mechanism" not in source and "import exudyn" not in source
+    assert "import exudyn" not in source
 
 
-def test_scene_geometry_is_library_free_and_simulate_never_imports_plot():
+def test_only_simulate_imports_exudyn():
+    for path in (ROOT / "workbench").rglob("*.py"):
+        if path.parent.name == "simulate":
+            continue
+        assert not re.search(r"^\s*(from|import) exudyn", path.read_text(), re.M), path
+
+
+def test_the_public_face_exports_what_a_user_needs():
+    import workbench
+
+    for name in ("Mechanism", "Body", "Joint", "Shape", "GROUND", "analyze", "simulate",
+                 "SmoothStroke", "FreeMotion", "Trajectory", "ScrewAxis", "WorkbenchError",
+                 "MechanismError", "ScrewInputError", "SimulationError", "PlotError",
+                 "ViewError"):
+        assert name in workbench.__all__ and getattr(workbench, name) is not None, name
+    from workbench.kinematics import analyze
+    from workbench.model import Mechanism
+    from workbench.motion import Trajectory
+
+    assert workbench.analyze is analyze and workbench.Mechanism is Mechanism
+    assert workbench.Trajectory is Trajectory
+    with pytest.raises(AttributeError):
+        workbench.no_such_name  # noqa: B018
+    # importing the screw core stays light: the face loads nothing on its own
+    assert _loaded_packages("workbench.screw", ("exudyn", "matplotlib", "mechanisms")) == []
+
+
+def test_every_exception_type_lives_in_errors():
+    import inspect
+
+    import workbench.errors as errors
+
+    for path in (ROOT / "workbench").rglob("*.py"):
+        if path.name == "errors.py":
+            continue
+        source = path.read_text()
+        for match in re.finditer(r"^class (\w+)\((\w*(Error|Exception|Warning))\)", source, re.M):
+            pytest.fail(f"{path.relative_to(ROOT)} defines exception {match.group(1)}")
+    names = [n for n, obj in inspect.getmembers(errors, inspect.isclass)
+             if issubclass(obj, Exception) and obj.__module__ == errors.__name__]
+    assert set(names) == set(errors.__all__)
+
+
+def test_scene_geometry_is_library_free_and_simulate_never_imports_draw():
     # arrows point down the list: the Exudyn view and the figures share workbench.motion.scene,
     # neither imports the other
     assert _loaded_packages("workbench.motion.scene, workbench.simulate, workbench.simulate.view",
                             ("matplotlib", "exudyn")) == []
-    for path in (ROOT / "workbench" / "simulate").glob("*.py"):
-        assert not re.search(r"^\s*(from|import) workbench\.plot", path.read_text(), re.M), (
-            path.name)
+    assert "draw" not in _house()["simulate"] and "simulate" not in _house()["draw"]
