@@ -1,6 +1,6 @@
 """The Evolution Door (Klemens Torggler, 2012): the paper's flagship example.
 
-Exact geometry and closure relation of ``shared/reference/evolution-door.md``.
+Exact geometry and closure relation, derived below.
 
 Frame: x along the wall, y up, z the wall normal toward the user; side ``a``. Closed, the
 leaf fills [0, a] x [0, 2a] (upper square on top of the lower one); open, [a, 2a] x [0, 2a].

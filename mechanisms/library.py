@@ -1,7 +1,7 @@
 """Classic test cases with known answers: slider-crank, RSSR, helical joint, free body.
 
 Each builder documents its frame, input coordinate and the properties that the tests
-assert (``shared/reference/benchmarks.md``); the exact closure of each loop is exported
+assert (closed forms of each mechanism); the exact closure of each loop is exported
 (:func:`slider_crank_points`, :func:`rssr_points`) so that tests and studies can form
 reference velocities by differentiating it.
 """

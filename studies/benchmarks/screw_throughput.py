@@ -4,9 +4,9 @@ Times ``axis_from_twist`` and ``relative_axis`` on 2·10⁶ inputs and, in the s
 contiguous memory copy of the same number of bytes into a warm destination (the strict
 limit; the functions also pay for allocating their results) and, for information, into a
 freshly allocated one. Prints axes per second and the ratio to the copy, for the
-byte counts the issue defines (48 bytes in, 56 out per axis) and for the bytes the functions
-really move (``axis_from_twist``: ω and v in, 48 bytes; direction, point, pitch, magnitude
-out, 64 bytes; ``relative_axis``: two axes of 64 bytes in, 64 out).
+minimal byte counts (48 bytes in: ω and v; 56 out: direction, point, pitch) and for the
+bytes the functions really move (``axis_from_twist``: ω and v in, 48 bytes; direction,
+point, pitch, magnitude out, 64 bytes; ``relative_axis``: two axes of 64 bytes in, 64 out).
 
 Run: ``python studies/benchmarks/screw_throughput.py [N]``. Best of 7 repetitions each.
 """

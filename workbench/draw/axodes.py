@@ -5,7 +5,8 @@ Internal module: use :func:`workbench.draw.plot_axodes`.
 Fixed axode: the lines ``X_S(t) + s n(t)`` in the ground frame. Moving axode: the same
 lines in the body frame, ``y = Rᵀ(X_S − r)`` and ``m = Rᵀ n`` (R = rotations, r = positions,
 the centre of mass), drawn attached to the body at one configuration k*:
-``x = r(k*) + R(k*) y``. The two surfaces touch along the ISA at k* (formulas.md, Axodes).
+``x = r(k*) + R(k*) y``. The two surfaces touch along the ISA at k* (they roll and slide
+on each other there).
 """
 
 from __future__ import annotations

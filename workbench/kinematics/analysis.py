@@ -628,7 +628,7 @@ def analyze_trajectory(
     Returns
     -------
     list of KinematicAnalysis
-        One analysis per step (about 1-2 ms each for a four-bar).
+        One analysis per step.
     """
     positions = np.asarray(node_positions, dtype=float)
     if positions.ndim != 3:

@@ -19,8 +19,7 @@ chosen by pivoting, and the kinematic modes of eq. 2 on demand):
   with a perturbation of size ``tol`` in the scaled matrix (rows of unit norm,
   translations per body size): the guarantee of SuiteSparseQR's rank detection. Work and
   memory ~ those of a sparse Cholesky of JᵀJ: O(N) for chains, ~N^1.5 flops for planar
-  lattices (measured time ~N^1.2-1.4 up to 10^4 bodies, where per-front overhead still
-  dominates).
+  lattices (``studies/benchmarks/kinematics_scaling.py`` measures the times).
 
 Both return modes in the eq. 2 form ``t^(k) = [-C̄1⁻¹ C̄2 e_k; e_k]``: coordinate k of the
 independent set is 1, the other independent ones 0.

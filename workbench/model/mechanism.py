@@ -554,7 +554,11 @@ class Mechanism:
 
     @property
     def grubler(self) -> int:
-        """Spatial Grübler–Kutzbach count ``6 B - sum of joint constraints``."""
+        """Spatial Grübler–Kutzbach count ``6 B - sum of joint constraints`` (joint table).
+
+        A count, not the mobility: the mobility is the rank-based one of the kinematic
+        analysis (:func:`workbench.kinematics.analyze`), ``mobility = grubler + redundant``.
+        """
         return 6 * len(self._bodies) - sum(j.n_constraints for j in self._joints)
 
     def renamed(self, name: str, parameters: Mapping[str, Any] | None = None) -> Mechanism:

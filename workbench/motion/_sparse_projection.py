@@ -393,9 +393,8 @@ def analyse(bodies: np.ndarray, *, ordering: str | np.ndarray = "mmd") -> Sparse
     lattice 10 x 10, R = 599: 12012 / 27096 / 33848 (6295); 30 x 30, R = 5399: 152359 /
     677756 / 949508 (56255). Hence minimum degree by default. A row-group (joint)
     compressed minimum degree was tried too and fills more (784k vs 649k on a 30 x 30
-    lattice with all rows). Cost: R = 2·10⁵ rows take ~0.7 s (chain) to ~4 s (lattice,
-    nnz(L) = 2.3·10⁷), mostly SuperLU's ordering and throw-away factorisation; the
-    symbolic part itself is O(nnz(L)) compiled code.
+    lattice with all rows). Cost: mostly SuperLU's ordering and throw-away factorisation;
+    the symbolic part itself is O(nnz(L)) compiled code.
     """
     arr = _as_bodies(bodies)
     n = arr.shape[0]
