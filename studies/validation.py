@@ -161,7 +161,7 @@ def evaluate(params: dict) -> dict:
         # a free body: spin mostly about the intermediate principal axis (Poinsot motion)
         twists = np.zeros((len(mech.bodies), 6))
         twists[:, :3] = cfg.get("omega", (0.2, 3.0, 0.1))
-        traj = simulate(mech, T_END, params["step"], drive=FreeMotion(initial_twists=twists))
+        traj = simulate(mech, T_END, params["step"], drive=FreeMotion(initial_twists_com=twists))
     else:
         traj = simulate(mech, T_END, params["step"], stroke=cfg.get("stroke"))
     pts = traj.characteristic_points()

@@ -39,7 +39,7 @@ __all__ = ["run", "DEFAULTS", "summarize"]
 DEFAULTS: dict[str, dict[str, Any]] = {
     "evolution_door": {"params": {"opening": 0.08}, "t_end": 2.0, "step": 2.5e-4},
     # no input: torque-free spin close to the intermediate principal axis (Poinsot)
-    "free_body": {"drive": FreeMotion(initial_twists=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]),
+    "free_body": {"drive": FreeMotion(initial_twists_com=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]),
                   "t_end": 4.0},
 }
 
@@ -51,7 +51,7 @@ def default_drive(name: str, mechanism) -> FreeMotion | None:
         n = len(mechanism.bodies)
         twists = np.zeros((n, 6))
         twists[:, :3] = (0.2, 3.0, 0.1)
-        drive = FreeMotion(initial_twists=twists)
+        drive = FreeMotion(initial_twists_com=twists)
     return drive
 
 

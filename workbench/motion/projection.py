@@ -28,7 +28,7 @@ from workbench.errors import WorkbenchError
 from workbench.motion._sparse_projection import PIVOT_FLOOR, analyse, project_sparse
 from workbench.motion.twist_constraints import JacobianBlocks, _row_times
 
-__all__ = ["DENSE_PROJECTION_ROWS", "ModeProjection", "mode_projection", "project_onto_modes"]
+__all__ = ["DENSE_PROJECTION_ROWS", "ModeProjection", "mode_projection"]
 
 #: Up to this many independent rows per step the projection uses dense per-step algebra.
 DENSE_PROJECTION_ROWS = 64
@@ -173,8 +173,8 @@ class ModeProjection:
 
     Attributes
     ----------
-    twists : ndarray, shape (M, B, 6)
-        ``x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x`` per step.
+    twists_com : ndarray, shape (M, B, 6)
+        ``x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x`` per step: projected ``[omega, v_com]`` per body.
     conditioning : ndarray, shape (M,)
         ``(smallest / largest Cholesky pivot of J_S J_Sᵀ)²``, about ``1/cond(J_S J_Sᵀ)``: small
         at configuration singularities, where the rows used become dependent.
@@ -182,7 +182,7 @@ class ModeProjection:
         ``‖J x‖∞`` over the rows given (the velocity-level constraint residual of x).
     """
 
-    twists: np.ndarray
+    twists_com: np.ndarray
     conditioning: np.ndarray
     residual: np.ndarray
 
@@ -198,7 +198,8 @@ def mode_projection(
         Constraint rows along the motion, M steps: independent ones (:func:`mode_row_indices`),
         or, up to ``DENSE_PROJECTION_ROWS`` rows, all of them with ``rank`` given.
     x : ndarray, shape (M, B, 6)
-        Twists ``[ω, v]`` per body.
+        Twists at the centre of mass, ``[omega, v_com]``, per body (``twist_com``: the
+        coordinates of the rows, :mod:`workbench.motion.twist_constraints`).
     rank : int, optional
         Rank of J (6 B − mobility): the projection then uses the ``rank`` best rows of
         every step (pivoted Cholesky), robust to redundancies that move along the motion.
@@ -237,28 +238,3 @@ def mode_projection(
         np.ascontiguousarray(x, dtype=np.float64),
     )
     return ModeProjection(out, ratio, residual)
-
-
-def project_onto_modes(
-    blocks: JacobianBlocks, x: np.ndarray, *, return_conditioning: bool = False,
-    rank: int | None = None,
-) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-    """Orthogonal projection of twists onto the null space of the constraint rows.
-
-    Parameters
-    ----------
-    blocks : JacobianBlocks
-    x : ndarray, shape (M, B, 6)
-    return_conditioning : bool, default False
-        Also return :attr:`ModeProjection.conditioning`.
-    rank : int, optional
-        See :func:`mode_projection`.
-
-    Returns
-    -------
-    projected : ndarray, shape (M, B, 6)
-    conditioning : ndarray, shape (M,)
-        Only with ``return_conditioning``.
-    """
-    res = mode_projection(blocks, x, rank=rank)
-    return (res.twists, res.conditioning) if return_conditioning else res.twists

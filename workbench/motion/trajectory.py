@@ -392,7 +392,7 @@ class Trajectory:
                 res = mode_projection(rows, x)
                 if rows is every:  # no redundant rows: the residual is over all of them
                     self._cache["velocity_residual"] = res.residual
-            self._cache["projected"] = (res.twists[..., :3], res.twists[..., 3:])
+            self._cache["projected"] = (res.twists_com[..., :3], res.twists_com[..., 3:])
             self._cache["conditioning"] = res.conditioning
         return self._cache["projected"]
 

@@ -114,7 +114,7 @@ class JacobianBlocks:
         return jac
 
     def apply(self, x: np.ndarray) -> np.ndarray:
-        """J·x for twists x of shape (M, B, 6); returns (M, R)."""
+        """J·x for twists at the centre of mass ``x`` (``twist_com``), (M, B, 6); returns (M, R)."""
         return _apply_blocks(
             self.bodies.astype(np.int64), np.ascontiguousarray(self.coeffs),
             np.ascontiguousarray(x, dtype=np.float64),

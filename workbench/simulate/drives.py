@@ -63,17 +63,17 @@ class FreeMotion:
     input_rate : float, optional
         Initial rate of the designated input [rad/s or m/s]; the initial body velocities are
         the least-norm combination of the kinematic modes with this input rate.
-    initial_twists : array-like, shape (B, 6), optional
+    initial_twists_com : array-like, shape (B, 6), optional
         Instead: initial ``[ω, v_com]`` of every body (global frame); they are projected
         onto the mode space, so that they satisfy the velocity constraints.
     """
 
     input_rate: float | None = None
-    initial_twists: Any = None
+    initial_twists_com: Any = None
 
     def __post_init__(self) -> None:
-        if (self.input_rate is None) == (self.initial_twists is None):
-            raise WorkbenchError("FreeMotion: give exactly one of input_rate, initial_twists")
+        if (self.input_rate is None) == (self.initial_twists_com is None):
+            raise WorkbenchError("FreeMotion: give exactly one of input_rate, initial_twists_com")
         if self.input_rate is not None and not math.isfinite(float(self.input_rate)):
             raise WorkbenchError(f"FreeMotion: input_rate must be finite, got {self.input_rate}")
 
@@ -125,5 +125,6 @@ def _drive_meta(drive) -> dict[str, Any]:
     if isinstance(drive, SmoothStroke):
         return {"kind": "smooth_stroke", "start": drive.start, "stop": drive.stop,
                 "duration": drive.duration}
-    twists = None if drive.initial_twists is None else np.asarray(drive.initial_twists).tolist()
-    return {"kind": "free", "input_rate": drive.input_rate, "initial_twists": twists}
+    twists = drive.initial_twists_com
+    twists = None if twists is None else np.asarray(twists).tolist()
+    return {"kind": "free", "input_rate": drive.input_rate, "initial_twists_com": twists}

@@ -77,7 +77,7 @@ def build_model(
     drive: Drive | None = None,
     gravity: Any = None,
     forces: Mapping[str, Any] | None = None,
-    initial_twists: np.ndarray | None = None,
+    initial_twists_com: np.ndarray | None = None,
     n_kept: int | None = None,
 ) -> ExudynModel:
     """Build the Exudyn model of a mechanism.
@@ -91,7 +91,7 @@ def build_model(
         Gravitational acceleration [m/s²] (e.g. ``(0, -9.81, 0)`` for y up).
     forces : mapping of str to array-like (3,) or callable, optional
         Force at a body's centre of mass [N], constant or ``f(t) -> (3,)``.
-    initial_twists : ndarray, shape (B, 6), optional
+    initial_twists_com : ndarray, shape (B, 6), optional
         Initial ``[ω, v_com]`` per body (global).
     n_kept : int, optional
         Keep exactly this many rows, the best-conditioned set (pivoted QR; the drive row
@@ -172,7 +172,7 @@ def build_model(
             drive_kind = "joint-offset"
 
     grav = [0.0, 0.0, 0.0] if gravity is None else [float(g) for g in np.asarray(gravity)]
-    twists = np.zeros((nb, 6)) if initial_twists is None else np.asarray(initial_twists)
+    twists = np.zeros((nb, 6)) if initial_twists_com is None else np.asarray(initial_twists_com)
     body_numbers, nodes = [], []
     for b, body in enumerate(bodies):
         rot = ref_rot[b]
@@ -340,8 +340,8 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
     [s], for the error message (the solver's own clock starts at 0 in every segment).
     """
     exu, _ = _exudyn()
-    model = build_model(mech, drive=drive, gravity=gravity, forces=forces, initial_twists=twists,
-                        n_kept=n_kept)
+    model = build_model(mech, drive=drive, gravity=gravity, forces=forces,
+                        initial_twists_com=twists, n_kept=n_kept)
     use_index2 = bool(options["index2"]) and model.drive_kind != "joint-offset"
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration

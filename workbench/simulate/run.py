@@ -128,13 +128,13 @@ def simulate(
         if mechanism.input is None:
             raise WorkbenchError(
                 f"mechanism {mechanism.name!r} has no input joint: give "
-                "drive=FreeMotion(initial_twists=...)"
+                "drive=FreeMotion(initial_twists_com=...)"
             )
         s0, s1 = default_stroke(mechanism) if stroke is None else stroke
         drive = SmoothStroke(float(s0), float(s1), float(t_end))
     if isinstance(drive, FreeMotion):
-        if drive.initial_twists is not None:
-            twists = _project_twists(mechanism, drive.initial_twists)
+        if drive.initial_twists_com is not None:
+            twists = _project_twists(mechanism, drive.initial_twists_com)
         else:
             twists = _mode_twists(mechanism, drive.input_rate)
     elif not isinstance(drive, SmoothStroke):
@@ -343,7 +343,7 @@ def _project_twists(mechanism: Mechanism, twists: Any) -> np.ndarray:
     x = np.asarray(twists, dtype=float)
     if x.shape != (nb, 6) or not np.all(np.isfinite(x)):
         raise WorkbenchError(
-            f"FreeMotion.initial_twists: expected finite shape ({nb}, 6), got {x.shape}"
+            f"FreeMotion.initial_twists_com: expected finite shape ({nb}, 6), got {x.shape}"
         )
     modes = _mode_space_com(mechanism)
     flat = x.reshape(-1)
