@@ -185,16 +185,16 @@ class JointGeometry:
 
 
 def joint_geometry(
-    mechanism: Mechanism, rotation: np.ndarray | None = None, translation: np.ndarray | None = None
+    mechanism: Mechanism, node_positions: np.ndarray | None = None
 ) -> JointGeometry:
-    """Joint points and frames, moved with the bodies' poses.
+    """Joint points and frames, moved with the bodies' best-fit poses (:func:`body_poses`).
 
     Parameters
     ----------
     mechanism : Mechanism
         The mechanism.
-    rotation, translation : ndarray, shape (B, 3, 3) and (B, 3), or None
-        Body poses from :func:`body_poses` (None: the assembled configuration).
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Current node positions in node order; None: the assembled configuration.
 
     Returns
     -------
@@ -207,7 +207,8 @@ def joint_geometry(
     frames = np.array([j.frame for j in joints]).reshape(-1, 3, 3)
     pitch = np.array([j.pitch for j in joints], dtype=float)
     child_frames = frames
-    if rotation is not None:
+    if node_positions is not None:
+        rotation, translation = body_poses(mechanism, node_positions)
         points = points.copy()
         p, c = lay.parent, lay.child
         moving = p >= 0
@@ -292,12 +293,7 @@ def joint_matrix(
         Index bookkeeping.
     """
     lay = layout(mechanism)
-    rot, trans = body_poses(mechanism, node_positions)
-    geometry = joint_geometry(
-        mechanism,
-        None if node_positions is None else rot,
-        None if node_positions is None else trans,
-    )
+    geometry = joint_geometry(mechanism, node_positions)
     joint_of, n, m = _row_table(mechanism, geometry)
     node1 = _node1_positions(mechanism, lay, node_positions)
     p_row = geometry.point[joint_of]

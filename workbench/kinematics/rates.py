@@ -10,7 +10,6 @@ import numpy as np
 
 from workbench.kinematics.constraints import (
     _node1_positions,
-    body_poses,
     joint_geometry,
     layout,
 )
@@ -49,10 +48,7 @@ def joint_rate_rows(
     lay = layout(mechanism)
     j = mechanism.joint_index(joint)
     kind = mechanism.joints[j].kind
-    if node_positions is None:
-        geo = joint_geometry(mechanism)
-    else:
-        geo = joint_geometry(mechanism, *body_poses(mechanism, node_positions))
+    geo = joint_geometry(mechanism, node_positions)
     x, y, a = geo.frame[j, :, 0], geo.frame[j, :, 1], geo.frame[j, :, 2]
     rot_dirs: list[np.ndarray] = []
     trans_dirs: list[np.ndarray] = []
@@ -99,10 +95,7 @@ def spin_candidates(
         the line through its (at least two, distinct, collinear) joint points.
     """
     lay = layout(mechanism)
-    if node_positions is None:
-        geo = joint_geometry(mechanism)
-    else:
-        geo = joint_geometry(mechanism, *body_poses(mechanism, node_positions))
+    geo = joint_geometry(mechanism, node_positions)
     node1 = _node1_positions(mechanism, lay, node_positions)
     joints_of: dict[int, list[int]] = {}
     for j in range(len(mechanism.joints)):

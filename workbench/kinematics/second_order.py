@@ -11,7 +11,6 @@ import numpy as np
 
 from workbench.kinematics.constraints import (
     _node1_positions,
-    body_poses,
     joint_geometry,
     layout,
 )
@@ -67,10 +66,7 @@ def joint_residuals(
         Residuals in joint-row order (lengths for translation rows, radians for rotation).
     """
     lay = layout(mechanism)
-    if node_positions is None:
-        geometry = joint_geometry(mechanism)
-    else:
-        geometry = joint_geometry(mechanism, *body_poses(mechanism, node_positions))
+    geometry = joint_geometry(mechanism, node_positions)
     node1 = _node1_positions(mechanism, lay, node_positions)
     n_b = lay.n_bodies
     # R - I kept separately: the joint gap is formed from lever arms P - X_1 (body-sized),
