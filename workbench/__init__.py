@@ -1,18 +1,20 @@
 """Screw-axis workbench: instantaneous screw axes of rigid multibody systems.
 
-The packages, in pipeline order (imports point down the pipeline only; :mod:`workbench.screw`
-depends on nothing of the house but :mod:`workbench.errors` and :mod:`workbench.checks`):
+The packages, in pipeline order: a package imports only packages above it in this table
+(``model`` and ``screw`` are independent of each other, as are ``simulate`` and ``draw``;
+:mod:`workbench.screw` depends on nothing of the house but :mod:`workbench.errors` and
+:mod:`workbench.checks`, the base of every room):
 
 ========================  ==============================================================
 :mod:`workbench.model`    the description: :class:`Mechanism`, :class:`Body`,
                           :class:`Joint`, :class:`Shape`, the joint table
+:mod:`workbench.screw`    closed-form screw axes (eq. 3, eqs. 4–10), batched
 :mod:`workbench.kinematics` the paper's nodal method ``C · u = 0``: :func:`analyze`
                           (mobility, redundancy, singularities, modes of eq. 2)
-:mod:`workbench.screw`    closed-form screw axes (eq. 3, eqs. 4–10), batched
-:mod:`workbench.simulate` the only package that speaks Exudyn: :func:`simulate`, drives,
-                          the renderer view
 :mod:`workbench.motion`   a recorded motion: :class:`Trajectory`, numerical twists,
                           mode projection, validation
+:mod:`workbench.simulate` the only package that speaks Exudyn: :func:`simulate`, drives,
+                          the renderer view
 :mod:`workbench.draw`     every figure (matplotlib, headless)
 :mod:`workbench.study`    parameter studies (serial, processes, MPI)
 ``workbench.cli``,        the application: the ``workbench`` command and the main job;

@@ -35,4 +35,5 @@ class PlotError(WorkbenchError):
 
 
 class ViewError(WorkbenchError):
-    """Invalid argument to the Exudyn renderer view (:mod:`workbench.simulate.view`)."""
+    """The Exudyn renderer view cannot do what was asked: an invalid argument, or no display
+    to open a window on (:mod:`workbench.simulate.view`); never a :class:`SimulationError`."""

@@ -1,10 +1,10 @@
 """Exudyn time integration of a :class:`~workbench.model.mechanism.Mechanism`.
 
 The only package that speaks Exudyn. :func:`build_model` turns a mechanism into an Exudyn
-rigid-body model (one rigid body per body, each joint a generic joint locking the
-components listed in :mod:`workbench.motion.twist_constraints`), with the redundant constraints of
-closed loops released so that Exudyn's default sparse solver works; :func:`simulate` runs it
-with a fixed step and returns a :class:`~workbench.motion.trajectory.Trajectory`.
+rigid-body model (one rigid body per body, each joint a generic joint in its joint frame
+locking the components of the joint table, :mod:`workbench.model.joints`), with the redundant
+constraints of closed loops released so that Exudyn's default sparse solver works;
+:func:`simulate` runs it with a fixed step and returns a :class:`~workbench.motion.Trajectory`.
 
 Rooms
 -----

@@ -9,10 +9,12 @@ model with a fixed step and returns what the sensors stored as a
 :mod:`workbench.simulate.run`).
 
 Bodies: the node sits at the centre of mass with the global axes of the assembled
-configuration (the body's *reference frame*); the input body of a revolute input joint to
-the ground uses a Tait–Bryan (Rxyz) node whose local z is the joint axis, so that the drive
-is a coordinate constraint on its last rotation coordinate (valid with index-2 constraints).
-All other bodies use Euler parameters (no singular orientation).
+configuration (the body's *reference frame*); a body on a revolute or helical input joint to
+the ground, and a body on any helical joint to the ground, uses a Tait–Bryan (Rxyz) node
+whose local frame is the joint frame (local z = the joint axis), so that the drive is a
+coordinate constraint on its last rotation coordinate (valid with index-2 constraints) and
+the helix a linear constraint on its coordinates. All other bodies use Euler parameters (no
+singular orientation).
 
 Redundancy: the locked components of all joints are written as rows of the twist Jacobian
 at the assembled configuration; rows are kept greedily in joint order (the drive first), so
@@ -107,8 +109,9 @@ def build_model(
     Raises
     ------
     MechanismError
-        A joint the Exudyn layer cannot represent (helical joint between two moving
-        bodies or about an axis that is not a global coordinate axis).
+        A joint the Exudyn layer cannot represent (a helical joint between two moving bodies;
+        a body that two joints would both need its node aligned with, about different
+        axes); an unknown body in ``forces``.
     """
     exu, eu = _exudyn()
     sc = exu.SystemContainer()

@@ -25,7 +25,7 @@ Public functions
 * :func:`view_model` -- the Exudyn scene ``(SC, mbs)`` at a step (set another step with
   ``mbs.variables[STEP_VARIABLE] = k``; read back with ``SC.renderer.GetGraphicsData()``).
 * :func:`render_image` -- one frame with Exudyn's software raytracer to a PNG, headless.
-* :func:`show` -- interactive playback; refuses with :class:`SimulationError` without a
+* :func:`show` -- interactive playback; refuses with :class:`ViewError` without a
   display, because ``SC.renderer.Start()`` aborts the process (SIGABRT) when there is none.
 """
 
@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from workbench.checks import check_index
-from workbench.errors import SimulationError, ViewError
+from workbench.errors import ViewError
 from workbench.motion.scene import (
     BODY_AXIS_COLOR,
     RELATIVE_AXIS_COLOR,
@@ -85,7 +85,7 @@ def _check_size(size: Any) -> tuple[int, int]:
 
 
 def require_display() -> None:
-    """Raise :class:`SimulationError` unless a window can be opened.
+    """Raise :class:`ViewError` unless a window can be opened (a display problem).
 
     On Linux a display needs ``DISPLAY`` or ``WAYLAND_DISPLAY``; without one
     ``SC.renderer.Start()`` aborts the whole process. ``EXUDYN_SUPPRESS_UI_WINDOW_OPEN``
@@ -93,24 +93,24 @@ def require_display() -> None:
 
     Raises
     ------
-    SimulationError
+    ViewError
         No display (one line, with the headless alternative).
     """
     linux = sys.platform.startswith("linux")
     if linux and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise SimulationError(
+        raise ViewError(
             "no display for Exudyn's renderer (neither DISPLAY nor WAYLAND_DISPLAY is set); "
             "render a frame headless instead: `workbench view ... --image FILE.png --step K`"
         )
     if os.environ.get("EXUDYN_SUPPRESS_UI_WINDOW_OPEN"):
-        raise SimulationError(
+        raise ViewError(
             "Exudyn's renderer is suppressed (EXUDYN_SUPPRESS_UI_WINDOW_OPEN is set); render "
             "a frame headless instead: `workbench view ... --image FILE.png --step K`"
         )
     if linux:
         problem = _unreachable_display()
         if problem:
-            raise SimulationError(
+            raise ViewError(
                 f"no usable display for Exudyn's renderer ({problem}); render a frame "
                 "headless instead: `workbench view ... --image FILE.png --step K`"
             )
@@ -457,12 +457,11 @@ def show(traj: Any, *, relative: bool = False, speed: float = 1.0) -> None:
 
     Raises
     ------
-    SimulationError
-        No display (Linux: neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` set), the renderer
-        suppressed, or the window could not be opened; checked before
-        ``SC.renderer.Start()``, which would abort the process.
     ViewError
-        ``speed`` not a positive number.
+        ``speed`` not a positive number; no display (Linux: neither ``DISPLAY`` nor
+        ``WAYLAND_DISPLAY`` set, or no X server at it), the renderer suppressed, or the
+        window could not be opened; checked before ``SC.renderer.Start()``, which would
+        abort the process.
     """
     if isinstance(speed, bool) or not isinstance(speed, (int, float, np.floating)) or not (
             math.isfinite(speed) and speed > 0):
@@ -470,7 +469,7 @@ def show(traj: Any, *, relative: bool = False, speed: float = 1.0) -> None:
     require_display()
     sc, mbs = view_model(traj, relative=relative, step=0)
     if not sc.renderer.Start():
-        raise SimulationError("Exudyn's renderer could not open a window")
+        raise ViewError("Exudyn's renderer could not open a window")
     try:
         times = np.asarray(traj.time, dtype=float)
         start = time.perf_counter()
