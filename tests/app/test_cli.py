@@ -84,6 +84,7 @@ def test_bad_arguments_end_with_one_line_and_exit_code_2(args, message, tmp_path
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow  # a fresh process integrates the run (see pyproject.toml: markers)
 def test_simulate_writes_trajectory_csv_and_report(tmp_path):
     out = tmp_path / "sim"
     proc = run_cli("simulate", "four_bar", "--t-end", "0.2", "--step", "1e-3", "--out", str(out))
@@ -99,6 +100,7 @@ def _not_blank(path: Path) -> float:
     return float(np.mean(np.abs(img - img[0, 0]).sum(axis=-1) > 30))
 
 
+@pytest.mark.slow  # the whole main job: run, figures, animation
 def test_main_job_writes_every_documented_file(tmp_path):
     from workbench.mainjob import run
 
@@ -124,6 +126,7 @@ def test_main_job_writes_every_documented_file(tmp_path):
     assert summary["singular_points_met"] == []  # the default stroke avoids the dead points
 
 
+@pytest.mark.slow  # a fresh process integrates the run (see pyproject.toml: markers)
 def test_main_job_prints_where_the_files_are(tmp_path):
     proc = run_cli("run", "four_bar", "--t-end", "0.2", "--step", "2e-3", "--out",
                    str(tmp_path / "r"), "--quiet")
@@ -155,6 +158,7 @@ def test_output_path_that_is_a_file_is_a_one_line_error(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow  # a fresh process integrates the run (see pyproject.toml: markers)
 def test_free_body_runs_from_the_command_line(tmp_path):
     proc = run_cli("simulate", "free_body", "--t-end", "0.5", "--step", "1e-3", "--out",
                    str(tmp_path))

@@ -1,4 +1,4 @@
-"""Run a study under MPI through ``run_study(..., mpi=True)`` (tests/test_study.py).
+"""Run a study under MPI through ``run_study(..., mpi=True)`` (tests/study/test_study.py).
 
 ``mpiexec -n 2 python -m mpi4py.futures tests/data/mpi_driver.py STUDY OUT``
 """

@@ -352,6 +352,17 @@ def test_rssr_idle_coupler_spin() -> None:
     assert analyze(mechanisms.build("four_bar")).idle == ()
 
 
+def test_rest_bodies_in_a_mode_are_rest_not_noise():
+    # at the door's closed dead point the pivot panels stand still: only folding moves
+    ana = analyze(mechanisms.build("evolution_door", opening=0.0))
+    axes = ana.body_axes(0)
+    assert bool(axes["U1"].is_rest) and bool(axes["L1"].is_rest)
+    assert bool(axes["U2"].is_rotation)
+    # and the relative axis of the two pivot panels is rest too
+    rel = ana.relative_axes(0, pairs=[("U1", "L1")])[("U1", "L1")]
+    assert bool(rel.is_rest)
+
+
 # ----------------------------------------------------------------- redundant rows, configs
 def test_redundant_rows_are_the_out_of_plane_rows_of_the_closing_joint() -> None:
     analysis = analyze(mechanisms.build("four_bar"))

@@ -174,7 +174,12 @@ def test_describe_gives_a_line_and_documented_parameters_with_units():
             assert doc.endswith("]."), (name, parameter, doc)  # the unit in brackets
 
 
-@pytest.mark.parametrize("name", sorted(INPUT_RANGES))
+@pytest.mark.parametrize(
+    "name",
+    # the 4 x 4 lattice of squares: every pair of bodies at 50 poses
+    [pytest.param(n, marks=pytest.mark.slow) if n == "rotating_squares" else n
+     for n in sorted(INPUT_RANGES)],
+)
 def test_analysis_along_the_input_range(name):
     """No NaN, joints' relative axes = joint motion, three-axes theorem, every mode."""
     if name not in mechanisms.names():

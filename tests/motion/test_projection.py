@@ -39,6 +39,7 @@ def lattice_run():
     return simulate(mech, t_end=0.5, step=1e-3, stroke=(0.0, 0.3))
 
 
+@pytest.mark.slow  # the 3 x 4 lattice run
 def test_large_systems_take_the_sparse_path_and_match_the_svd(lattice_run):
     traj = lattice_run
     rows = constraint_rows(traj.mechanism)
@@ -53,6 +54,7 @@ def test_large_systems_take_the_sparse_path_and_match_the_svd(lattice_run):
     assert np.all(res.conditioning > 1e-8)
 
 
+@pytest.mark.slow  # the 3 x 4 lattice run
 def test_lattice_report_on_the_sparse_path(lattice_run):
     """Modes and closed form agree to the integration's velocity drift; a body fixed to the
     ground is at rest in every comparison (defined zeros, not round-off ratios)."""

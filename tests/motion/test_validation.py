@@ -56,10 +56,10 @@ def test_report_is_the_same_from_the_function_and_the_method(four_bar_run):
         ("evolution_door", {"opening": 0.08}, (0.0, 0.5), 2.5e-4),
     ],
 )
-def test_relative_axes_match_the_relative_mode_twists(name, params, stroke, step):
+def test_relative_axes_match_the_relative_mode_twists(name, params, stroke, step, stroke_run):
     # eqs. 4–10 (corrected eq. 7) from the closed-form body axes, against the ISA of the
     # direct relative twist of the projected (mode) twists: an independent path
-    traj = simulate(mechanisms.build(name, **params), t_end=1.0, step=step, stroke=stroke)
+    traj = stroke_run(name, params, t_end=1.0, step=step, stroke=stroke)
     report = traj.validate()
     moving = [(i, j) for i, j in traj.joined_pairs() if "ground" not in (i, j)]
     assert sorted(report.pairs) == sorted(f"{i}/{j}" for i, j in moving)
@@ -71,11 +71,11 @@ def test_relative_axes_match_the_relative_mode_twists(name, params, stroke, step
     assert all(key in str(report) for key in report.pairs)
 
 
-def test_relative_axes_against_numerical_twists_converge_with_order_two():
-    door = mechanisms.build("evolution_door", opening=0.08)
+def test_relative_axes_against_numerical_twists_converge_with_order_two(stroke_run):
     errors = []
     for h in (1e-3, 5e-4):
-        report = simulate(door, t_end=1.0, step=h, stroke=(0.0, 0.5)).validate()
+        report = stroke_run("evolution_door", {"opening": 0.08}, t_end=1.0, step=h,
+                            stroke=(0.0, 0.5)).validate()
         errors.append(report.worst("numerical", pairs=True)["twist"])
     assert 3.0 < errors[0] / errors[1] < 5.0, errors
 
@@ -151,3 +151,45 @@ def test_bad_validation_arguments_name_themselves(four_bar_run, kwargs, match):
 
 def test_far_may_be_infinite(four_bar_run):
     assert four_bar_run.validate(far=np.inf).settings["far"] == np.inf
+
+
+def _kabsch(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """Rotation taking the centred rows of p0 onto those of p1 (SVD; independent of code)."""
+    a, b = p0 - p0.mean(axis=0), p1 - p1.mean(axis=0)
+    u, _, vt = np.linalg.svd(b.T @ a)
+    d = np.sign(np.linalg.det(u @ vt))
+    return u @ np.diag([1.0, 1.0, d]) @ vt
+
+
+@pytest.mark.parametrize("path", ["dense", "sparse"])
+def test_validate_excludes_and_counts_configuration_singularities(path, monkeypatch):
+    # a parallelogram four-bar posed by its builder through its flat change point (φ = 0,
+    # mobility 2 there): the stored configurations alone must reveal the singular step, on
+    # the dense path (all rows, re-pivoted per step) and the sparse one (independent rows,
+    # one elimination order)
+    if path == "sparse":
+        from workbench.motion import projection, trajectory
+
+        monkeypatch.setattr(trajectory, "DENSE_PROJECTION_ROWS", 0)
+        monkeypatch.setattr(projection, "DENSE_PROJECTION_ROWS", 0)
+    params = dict(ground=1.0, crank=0.5, coupler=1.0, rocker=0.5)
+    phis = np.linspace(0.3, -0.3, 61)  # passes φ = 0 at index 30
+    ref = mechanisms.build("four_bar", crank_angle=0.3, **params)
+    poses = [mechanisms.build("four_bar", crank_angle=float(p), branch=1, **params)
+             for p in phis]
+    nb = len(ref.bodies)
+    pos = np.zeros((len(phis), nb, 3))
+    rot = np.zeros((len(phis), nb, 3, 3))
+    for k, mech in enumerate(poses):
+        for b in range(nb):
+            r = _kabsch(ref.bodies[b].points, mech.bodies[b].points)
+            rot[k, b] = r
+            pos[k, b] = mech.bodies[b].points.mean(axis=0) + r @ (
+                ref.bodies[b].center_of_mass - ref.bodies[b].points.mean(axis=0))
+    from workbench.motion.trajectory import Trajectory
+
+    traj = Trajectory(ref, time=np.linspace(0, 1, len(phis)), positions=pos, rotations=rot,
+                      velocities=np.zeros_like(pos), angular_velocities=np.zeros_like(pos))
+    singular = traj.singular_steps()
+    assert singular[30] and singular.sum() <= 3
+    assert traj.validate().bodies["coupler"]["modes"]["singular"] == singular.sum()

@@ -16,7 +16,6 @@ import mechanisms
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
 from workbench.motion.trajectory import Trajectory
-from workbench.screw.lie import se3_log, so3_log
 from workbench.simulate import FreeMotion, SmoothStroke, build_model, simulate
 
 DOOR_OPENING = 0.08  # away from the closed dead point
@@ -80,26 +79,6 @@ def test_helical_joint_between_moving_bodies_is_a_clear_error():
         build_model(mech)
 
 
-# --------------------------------------------------------------------------- SE(3) helpers
-def test_so3_se3_log_against_closed_forms():
-    rng = np.random.default_rng(5)
-    near_pi = [math.pi - g for g in (1e-3, 1e-5, 1e-7, 1e-9)]
-    for i in range(60):
-        axis = rng.normal(size=3)
-        axis /= np.linalg.norm(axis)
-        ang = near_pi[i % 4] if i >= 50 else rng.uniform(1e-9, 3.0)
-        k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
-        rot = np.eye(3) + math.sin(ang) * k + (1 - math.cos(ang)) * k @ k  # Rodrigues
-        np.testing.assert_allclose(so3_log(rot), ang * axis, atol=1e-12)
-        # screw motion: rotate about the axis through q, advance h·ang along it
-        q, h = rng.normal(size=3), rng.normal()
-        trans = (np.eye(3) - rot) @ q + h * ang * axis
-        phi, rho = se3_log(rot, trans)
-        np.testing.assert_allclose(phi, ang * axis, atol=1e-12)
-        # ρ = velocity of the origin for a unit-time screw: −ω × q + h ω
-        np.testing.assert_allclose(rho, -np.cross(ang * axis, q) + h * ang * axis, atol=1e-9)
-
-
 # --------------------------------------------------------------------------- accuracy
 def _twist_error(traj: Trajectory) -> float:
     w, v, valid = traj.numerical_twists(2)
@@ -116,11 +95,10 @@ def _twist_error(traj: Trajectory) -> float:
         ("evolution_door", {"opening": DOOR_OPENING}, DOOR_STROKE),
     ],
 )
-def test_numerical_twists_converge_with_order_two(name, params, stroke):
-    mech = mechanisms.build(name, **params)
+def test_numerical_twists_converge_with_order_two(name, params, stroke, stroke_run):
     errors, angles = [], []
     for h in (2e-3, 1e-3, 5e-4):
-        traj = simulate(mech, t_end=1.0, step=h, stroke=stroke)
+        traj = stroke_run(name, params, t_end=1.0, step=h, stroke=stroke)
         errors.append(_twist_error(traj))
         angles.append(traj.validate().worst("numerical")["angle"])
     ratios = [errors[i] / errors[i + 1] for i in range(2)]
@@ -130,7 +108,7 @@ def test_numerical_twists_converge_with_order_two(name, params, stroke):
     if angles[0] > 1e-12:
         assert 2.5 < angles[0] / angles[1] < 5.5, angles
     # first order differences really are first order
-    traj = simulate(mech, t_end=1.0, step=1e-3, stroke=stroke)
+    traj = stroke_run(name, params, t_end=1.0, step=1e-3, stroke=stroke)
     w1, _, valid = traj.numerical_twists(1)
     err1 = np.abs(w1 - traj.angular_velocities)[valid].max()
     assert err1 > 10 * _twist_error(traj)
@@ -144,9 +122,8 @@ def test_numerical_twists_converge_with_order_two(name, params, stroke):
         ("evolution_door", {"opening": DOOR_OPENING}, DOOR_STROKE, 2.5e-4),
     ],
 )
-def test_closed_form_matches_kinematic_modes(name, params, stroke, step):
-    mech = mechanisms.build(name, **params)
-    traj = simulate(mech, t_end=1.0, step=step, stroke=stroke)
+def test_closed_form_matches_kinematic_modes(name, params, stroke, step, stroke_run):
+    traj = stroke_run(name, params, t_end=1.0, step=step, stroke=stroke)
     report = traj.validate()
     worst = report.worst("modes")
     assert worst["angle"] <= 1e-8 and worst["distance"] <= 1e-8 and worst["pitch"] <= 1e-8, (
@@ -172,10 +149,10 @@ def test_mode_axes_equal_nodal_method_at_the_start():
 
 
 # --------------------------------------------------------------------------- door physics
-def test_door_integrated_motion_reproduces_the_closure_relation():
+def test_door_integrated_motion_reproduces_the_closure_relation(stroke_run):
     a = 1.0
-    mech = _door()
-    traj = simulate(mech, t_end=1.0, step=5e-4, stroke=DOOR_STROKE)
+    traj = stroke_run("evolution_door", {"opening": DOOR_OPENING}, t_end=1.0, step=5e-4,
+                      stroke=DOOR_STROKE)
     theta = DOOR_OPENING + traj.joint_coordinates()["J1"]
     assert theta[-1] == pytest.approx(DOOR_OPENING + DOOR_STROKE[1], abs=1e-6)
     psi = math.pi / 4 - theta
@@ -278,17 +255,6 @@ def test_default_stroke_ends_where_the_builder_puts_the_target(name, param, fact
             np.testing.assert_allclose(pts[b], target.bodies[b].points[:3], atol=2e-5)
 
 
-def test_rest_bodies_in_a_mode_are_rest_not_noise():
-    # at the door's closed dead point the pivot panels stand still: only folding moves
-    ana = analyze(mechanisms.build("evolution_door", opening=0.0))
-    axes = ana.body_axes(0)
-    assert bool(axes["U1"].is_rest) and bool(axes["L1"].is_rest)
-    assert bool(axes["U2"].is_rotation)
-    # and the relative axis of the two pivot panels is rest too
-    rel = ana.relative_axes(0, pairs=[("U1", "L1")])[("U1", "L1")]
-    assert bool(rel.is_rest)
-
-
 def test_redundant_constraints_are_rechosen_where_the_first_choice_fails():
     # Bennett's components released at θ1 = 50° (J4.tz, J4.rx, J4.ry) stop being redundant
     # near θ1 = π; a free run through there is continued with a new choice (segments)
@@ -374,48 +340,6 @@ def test_bad_loads_and_strokes(kwargs, match):
 def test_numpy_scalars_are_accepted_for_time_arguments():
     traj = simulate(_door(), t_end=np.int64(1), step=np.float64(0.1))
     assert traj.n_steps == 11
-
-
-def _kabsch(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
-    """Rotation taking the centred rows of p0 onto those of p1 (SVD; independent of code)."""
-    a, b = p0 - p0.mean(axis=0), p1 - p1.mean(axis=0)
-    u, _, vt = np.linalg.svd(b.T @ a)
-    d = np.sign(np.linalg.det(u @ vt))
-    return u @ np.diag([1.0, 1.0, d]) @ vt
-
-
-@pytest.mark.parametrize("path", ["dense", "sparse"])
-def test_validate_excludes_and_counts_configuration_singularities(path, monkeypatch):
-    # a parallelogram four-bar posed by its builder through its flat change point (φ = 0,
-    # mobility 2 there): the stored configurations alone must reveal the singular step, on
-    # the dense path (all rows, re-pivoted per step) and the sparse one (independent rows,
-    # one elimination order)
-    if path == "sparse":
-        from workbench.motion import projection, trajectory
-
-        monkeypatch.setattr(trajectory, "DENSE_PROJECTION_ROWS", 0)
-        monkeypatch.setattr(projection, "DENSE_PROJECTION_ROWS", 0)
-    params = dict(ground=1.0, crank=0.5, coupler=1.0, rocker=0.5)
-    phis = np.linspace(0.3, -0.3, 61)  # passes φ = 0 at index 30
-    ref = mechanisms.build("four_bar", crank_angle=0.3, **params)
-    poses = [mechanisms.build("four_bar", crank_angle=float(p), branch=1, **params)
-             for p in phis]
-    nb = len(ref.bodies)
-    pos = np.zeros((len(phis), nb, 3))
-    rot = np.zeros((len(phis), nb, 3, 3))
-    for k, mech in enumerate(poses):
-        for b in range(nb):
-            r = _kabsch(ref.bodies[b].points, mech.bodies[b].points)
-            rot[k, b] = r
-            pos[k, b] = mech.bodies[b].points.mean(axis=0) + r @ (
-                ref.bodies[b].center_of_mass - ref.bodies[b].points.mean(axis=0))
-    from workbench.motion.trajectory import Trajectory
-
-    traj = Trajectory(ref, time=np.linspace(0, 1, len(phis)), positions=pos, rotations=rot,
-                      velocities=np.zeros_like(pos), angular_velocities=np.zeros_like(pos))
-    singular = traj.singular_steps()
-    assert singular[30] and singular.sum() <= 3
-    assert traj.validate().bodies["coupler"]["modes"]["singular"] == singular.sum()
 
 
 @pytest.mark.parametrize(

@@ -19,7 +19,7 @@ from workbench.motion.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR, rgba
 from workbench.simulate import render_image, show, simulate, view_model
 from workbench.simulate.view import STEP_VARIABLE, ViewError, _build
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 STEPS = (80, 160)  # steps where every axis of the run passes near the bodies (all drawn)
 
 

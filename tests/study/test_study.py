@@ -16,7 +16,8 @@ import pytest
 from workbench.errors import WorkbenchError
 from workbench.study import load_study, parameter_grid, run_key, run_study
 
-DATA = Path(__file__).parent / "data"
+ROOT = Path(__file__).resolve().parents[2]
+DATA = ROOT / "tests" / "data"
 ARITH = DATA / "study_arith.py"
 N_ARITH = 18  # 3 x 3 x 2
 ENV_VARS = ("STUDY_TEST_LOG", "STUDY_TEST_EXIT_AFTER")
@@ -406,7 +407,7 @@ def test_output_declared_by_the_study(tmp_path, monkeypatch):
 
 
 # --------------------------------------------------------------------------- shipped studies
-STUDIES = Path(__file__).parent.parent / "studies"
+STUDIES = ROOT / "studies"
 SHIPPED = ["validation.py", "door_parametric.py", "bennett_parametric.py",
            "four_bar_grashof.py", "benchmarks/study_scaling.py"]
 
