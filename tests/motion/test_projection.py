@@ -50,7 +50,7 @@ def test_large_systems_take_the_sparse_path_and_match_the_svd(lattice_run):
     x = x + rng.normal(size=x.shape)  # far off the mode space: the projection must work
     res = mode_projection(every.select(mode_row_indices(traj.mechanism)), x)
     ref = svd_projection(every, x)
-    np.testing.assert_allclose(res.twists, ref, atol=1e-10 * np.abs(x).max())
+    np.testing.assert_allclose(res.twists_com, ref, atol=1e-10 * np.abs(x).max())
     assert np.all(res.conditioning > 1e-8)
 
 
@@ -122,6 +122,6 @@ def test_more_rows_asked_than_independent_stay_finite_and_are_flagged(rank):
     blocks = jacobian_blocks(mech, pos, np.eye(3)[None, None].repeat(nb, axis=1))
     x = np.random.default_rng(3).normal(size=(1, nb, 6))
     res = mode_projection(blocks, x, rank=rank)
-    assert np.all(np.isfinite(res.twists))
+    assert np.all(np.isfinite(res.twists_com))
     assert res.conditioning[0] < Trajectory.SINGULAR_RATIO
-    np.testing.assert_allclose(res.twists, svd_projection(blocks, x), atol=1e-8)
+    np.testing.assert_allclose(res.twists_com, svd_projection(blocks, x), atol=1e-8)

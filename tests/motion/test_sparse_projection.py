@@ -3,7 +3,7 @@
 References are independent of the code under test: the dense SVD projector of
 ``JacobianBlocks.dense()`` per step, a dense Cholesky of a random matrix with A's pattern
 (for the symbolic factorisation), the block-diagonal SuperLU solve that
-``project_onto_modes`` used for large systems (re-implemented here), and the greedy
+the large-system projection used before (re-implemented here), and the greedy
 Gram-Schmidt row selection of :func:`mode_row_indices`.
 """
 
@@ -25,7 +25,7 @@ from workbench.motion._sparse_projection import (
     analyse,
     project_sparse,
 )
-from workbench.motion.projection import project_onto_modes
+from workbench.motion.projection import mode_projection
 from workbench.motion.twist_constraints import (
     JacobianBlocks,
     constraint_rows,
@@ -353,7 +353,7 @@ def test_tikhonov_zero_is_plain_cholesky() -> None:
     "name, params", [("chain", {"links": 50}), ("rotating_squares", {"rows": 3, "cols": 3})]
 )
 def test_mechanisms_at_and_near_assembly(name: str, params: dict) -> None:
-    """Independent rows of real mechanisms, against SVD, SuperLU and project_onto_modes."""
+    """Independent rows of real mechanisms, against SVD, SuperLU and mode_projection."""
     mech = mechanisms.build(name, **params)
     keep = mode_row_indices(mech)
     blocks = moved_blocks(mech, keep, m=6, spread=0.05, seed=1)
@@ -363,7 +363,7 @@ def test_mechanisms_at_and_near_assembly(name: str, params: dict) -> None:
     out, ratio, jx_max = project_sparse(pat, blocks.coeffs, x)
     assert rel_err(out, svd_projection(blocks, x), x) < 1e-10
     assert rel_err(out, superlu_projection(blocks, x), x) < 1e-10
-    assert rel_err(out, project_onto_modes(blocks, x), x) < 1e-10
+    assert rel_err(out, mode_projection(blocks, x).twists_com, x) < 1e-10
     assert np.all(ratio > 1e-8)
     np.testing.assert_allclose(jx_max, np.abs(blocks.apply(x)).max(axis=1), rtol=1e-12)
 

@@ -362,7 +362,7 @@ def test_every_joint_kind_maps_to_exudyn(kind, extra):
     if expected == 0:
         return
     twist = np.random.default_rng(3).normal(size=(1, 6))  # projected onto the joint's modes
-    traj = simulate(mech, t_end=0.5, step=1e-3, drive=FreeMotion(initial_twists=twist))
+    traj = simulate(mech, t_end=0.5, step=1e-3, drive=FreeMotion(initial_twists_com=twist))
     report = traj.validate()
     # index-2 integration: velocities exact, positions drift O(h²) (~1e-7 here)
     assert report.position_residual < 1e-6 and report.rotation_residual < 1e-6

@@ -14,7 +14,7 @@ from PIL import Image
 
 import mechanisms
 from workbench.cli import main
-from workbench.errors import SimulationError, WorkbenchError
+from workbench.errors import WorkbenchError
 from workbench.motion.scene import BODY_AXIS_COLOR, RELATIVE_AXIS_COLOR, rgba
 from workbench.simulate import render_image, show, simulate, view_model
 from workbench.simulate.view import STEP_VARIABLE, ViewError, _build
@@ -141,13 +141,15 @@ def test_bad_step_names_step(four_bar, tmp_path, step):
 def test_show_refuses_without_a_display_instead_of_aborting(four_bar, saved, monkeypatch):
     code = (
         "import sys\n"
-        "from workbench.errors import SimulationError\n"
+        "from workbench.errors import SimulationError, ViewError\n"
         "from workbench.simulate import show\n"
         "from workbench.motion.trajectory import Trajectory\n"
         f"traj = Trajectory.load({str(saved)!r})\n"
         "try:\n"
         "    show(traj)\n"
-        "except SimulationError as exc:\n"
+        "except SimulationError:\n"
+        "    sys.exit(4)  # a display problem is not a solver failure\n"
+        "except ViewError as exc:\n"
         "    print(exc)\n"
         "    sys.exit(3)\n"
     )
@@ -159,7 +161,7 @@ def test_show_refuses_without_a_display_instead_of_aborting(four_bar, saved, mon
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     if sys.platform.startswith("linux"):
-        with pytest.raises(SimulationError, match="display"):
+        with pytest.raises(ViewError, match="display"):
             show(four_bar, relative=True)
     with pytest.raises(ViewError, match="speed"):
         show(four_bar, speed=0.0)
@@ -193,9 +195,9 @@ def test_a_display_variable_without_a_server_is_refused(monkeypatch):
     monkeypatch.setenv("DISPLAY", f":{n}")
     monkeypatch.delenv("EXUDYN_SUPPRESS_UI_WINDOW_OPEN", raising=False)
     if sys.platform.startswith("linux"):
-        with pytest.raises(SimulationError, match="no X server listens"):
+        with pytest.raises(ViewError, match="no X server listens"):
             require_display()
     monkeypatch.setenv("DISPLAY", "not-a-display")
     if sys.platform.startswith("linux"):
-        with pytest.raises(SimulationError, match="not of the form"):
+        with pytest.raises(ViewError, match="not of the form"):
             require_display()

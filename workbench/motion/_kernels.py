@@ -3,7 +3,7 @@
 Each kernel walks the stored motion once, step by step and body by body, instead of the
 dozens of temporary (M, B, 3) arrays the equivalent numpy expressions make. They compute the
 same quantities as the numpy forms documented in :mod:`workbench.screw.lie` and
-:mod:`workbench.motion.twist_constraints`; ``tests/test_trajectory_kernels.py`` compares them.
+:mod:`workbench.motion.twist_constraints`; ``tests/motion/test_kernels.py`` compares them.
 
 Inputs are trusted (the :class:`~workbench.motion.trajectory.Trajectory` validates its arrays once).
 """

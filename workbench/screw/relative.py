@@ -25,7 +25,7 @@ __all__ = [
 
 #: |n_i × n_j| below which :func:`relative_axis` leaves the general closed form (whose error
 #: grows like ε_machine/ε² for an angle ε between the axes) for the exact relative twist.
-#: Chosen from the measured error curve in ``tests/test_screw_relative.py``.
+#: Chosen from the measured error curve in ``tests/screw/test_relative.py``.
 NEAR_PARALLEL = 1e-4
 
 
