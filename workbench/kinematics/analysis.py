@@ -224,7 +224,7 @@ class KinematicAnalysis:
 
     @property
     def row_labels(self) -> list[tuple[str, str]]:
-        """(joint name, row kind) of each joint row (see ``kinematics_constraints``)."""
+        """(joint name, component label) of each joint row (the joint table's ``LOCKED``)."""
         return row_labels(self.mechanism)
 
     def joint_row_slice(self, joint: str) -> slice:
@@ -239,7 +239,7 @@ class KinematicAnalysis:
         -------
         slice
             Its rows (in C: shifted by :attr:`n_rigidity_rows`), ordered as
-            ``ROW_KINDS[kind]`` of :mod:`workbench.kinematics.constraints`.
+            ``LOCKED[kind]`` of the joint table (:mod:`workbench.model.joints`).
         """
         j = self.mechanism.joint_index(joint)
         return slice(int(self.layout.joint_rows[j]), int(self.layout.joint_rows[j + 1]))
@@ -362,7 +362,7 @@ class KinematicAnalysis:
 
         Revolute, helical: ``a · omega_r``; prismatic: ``a · v_r``; cylindrical: both;
         spherical: ``omega_r`` (3); universal: ``axis · omega_r, axis2 · omega_r``; planar:
-        ``a · omega_r, w1 · v_r, w2 · v_r``; fixed: none.
+        ``a · omega_r, x · v_r, y · v_r`` (joint frame); fixed: none.
 
         Parameters
         ----------

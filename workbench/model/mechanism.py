@@ -267,6 +267,9 @@ class Joint:
             raise MechanismError(
                 f"joint {name!r}: axis2 is only for universal joints, not {self.kind}"
             )
+        frame = joint_frames(self.axis, self.axis2)  # read-only, computed once
+        frame.setflags(write=False)
+        object.__setattr__(self, "_frame", frame)
         if self.kind == "helical":
             lead = self.lead
             if lead is None or not math.isfinite(float(lead)) or float(lead) == 0.0:
@@ -288,7 +291,7 @@ class Joint:
     @property
     def frame(self) -> np.ndarray:
         """Joint frame at assembly, global_from_joint, shape (3, 3) (the joint table's)."""
-        return joint_frames(self.axis, self.axis2)
+        return self._frame
 
     @property
     def pitch(self) -> float:
