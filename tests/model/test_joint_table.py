@@ -231,3 +231,24 @@ def test_joint_frame_moves_to_the_axis_not_to_a_label():
     for comp, label in ((3, "K.rx"), (4, "K.ry")):
         np.testing.assert_allclose(nodal[label][6 * b : 6 * b + 3], joint.frame[:, comp - 3],
                                    atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [(([0.0, 0.0, 0.0],), "axis"), (([np.nan, 0.0, 1.0],), "axis"), (([1.0, 0.0],), "axis"),
+     (("z",), "axis"), (([0.0, 0.0, 1.0], [0.0, 0.0, 2.0]), "axis2"),
+     (([0.0, 0.0, 1.0], [0.0, 0.0, 0.0]), "axis2"),
+     ((np.eye(3), np.ones((2, 3))), "axis2")],
+)
+def test_joint_frames_refuse_bad_axes_naming_them(args, name):
+    from workbench.errors import MechanismError
+
+    with pytest.raises(MechanismError, match=f"^{name}"):
+        joint_frames(*args)
+
+
+def test_axis2_is_refused_on_joints_that_are_not_universal():
+    from workbench.errors import MechanismError
+
+    with pytest.raises(MechanismError, match="'K'.*axis2 is only for universal"):
+        Joint("K", "revolute", "ground", "b", [0, 0, 0], [0, 0, 1], axis2=[1, 0, 0])

@@ -57,6 +57,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from workbench.checks import check_vectors
+from workbench.errors import MechanismError
+
 __all__ = [
     "COMPONENTS",
     "HELIX",
@@ -148,6 +151,12 @@ def joint_frames(axis: np.ndarray, axis2: np.ndarray | None = None) -> np.ndarra
         Universal joints: the child's axis, perpendicular to ``axis``. Rows of NaN (or None
         for all) mark joints that are not universal.
 
+    Raises
+    ------
+    MechanismError
+        Axes not of shape (..., 3), non-finite or zero; ``axis2`` of another shape, or
+        parallel to its axis.
+
     Returns
     -------
     ndarray, shape (..., 3, 3)
@@ -155,21 +164,31 @@ def joint_frames(axis: np.ndarray, axis2: np.ndarray | None = None) -> np.ndarra
         ``k = argmin |axis_k|``, ``y = z × x``; where ``axis2`` is given: ``x = axis``,
         ``y = axis2`` (made perpendicular to ``x``), ``z = x × y``.
     """
-    a = np.asarray(axis, dtype=float)
-    if a.shape[-1:] != (3,):
-        raise ValueError(f"axis: expected shape (..., 3), got {a.shape}")
-    a = a / np.linalg.norm(a, axis=-1, keepdims=True)
+    a = check_vectors(axis, "axis", error=MechanismError)
+    norm = np.linalg.norm(a, axis=-1, keepdims=True)
+    if np.any(norm < 1e-12):
+        raise MechanismError("axis: zero vector, a joint axis needs a direction")
+    a = a / norm
     helper = np.zeros_like(a)
     np.put_along_axis(helper, np.argmin(np.abs(a), axis=-1)[..., None], 1.0, axis=-1)
     x = np.cross(helper, a)
     x /= np.linalg.norm(x, axis=-1, keepdims=True)
     frames = np.stack([x, np.cross(a, x), a], axis=-1)
     if axis2 is not None:
-        b = np.broadcast_to(np.asarray(axis2, dtype=float), a.shape)
+        b = check_vectors(axis2, "axis2", allow_inf=True, finite=False, error=MechanismError)
+        try:
+            b = np.broadcast_to(b, a.shape)
+        except ValueError:
+            raise MechanismError(
+                f"axis2: shape {b.shape} does not match the axes' shape {a.shape}"
+            ) from None
         use = np.isfinite(b).all(axis=-1)
         if np.any(use):
             xu = a[use]
             yu = b[use] - xu * np.sum(b[use] * xu, axis=-1, keepdims=True)
-            yu = yu / np.linalg.norm(yu, axis=-1, keepdims=True)
+            ynorm = np.linalg.norm(yu, axis=-1, keepdims=True)
+            if np.any(ynorm <= 1e-9 * np.linalg.norm(b[use], axis=-1, keepdims=True)):
+                raise MechanismError("axis2: parallel to axis (or zero); it must be across it")
+            yu = yu / ynorm
             frames[use] = np.stack([xu, yu, np.cross(xu, yu)], axis=-1)
     return frames
