@@ -10,7 +10,7 @@ from __future__ import annotations
 
 __all__ = [
     "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
-    "ViewError",
+    "ViewError", "DescriptionError", "ExudynImportError", "ExudynImportWarning",
 ]
 
 
@@ -37,3 +37,21 @@ class PlotError(WorkbenchError):
 class ViewError(WorkbenchError):
     """The Exudyn renderer view cannot do what was asked: an invalid argument, or no display
     to open a window on (:mod:`workbench.simulate.view`); never a :class:`SimulationError`."""
+
+
+class DescriptionError(MechanismError):
+    """A mechanism description file (JSON or Python) that cannot be read; the message names
+    the file and the place in it, e.g. ``rsur.json: bodies[2].points: expected shape (K>=3,
+    3), got (2, 3)``."""
+
+
+class ExudynImportError(MechanismError):
+    """An Exudyn model item that the workbench cannot represent as a rigid-body mechanism
+    (:func:`workbench.simulate.mechanism_from_exudyn`); the message names the item number and
+    type."""
+
+
+class ExudynImportWarning(UserWarning):
+    """Items of an imported Exudyn model that were skipped because they do not constrain
+    rigid-body kinematics (loads, springs, dampers, sensors, inactive joints); the message
+    lists them."""
