@@ -149,7 +149,7 @@ def test_body_explicit_mass_properties_override_shape() -> None:
         ({"mass": -1.0, "inertia": np.eye(3)}, "mass"),
         ({"mass": 1.0, "inertia": np.diag([1.0, 1, -1])}, "positive definite"),
         ({"mass": 1.0, "inertia": [[1.0, 0.5, 0], [0, 1, 0], [0, 0, 1]]}, "symmetric"),
-        ({"shape": None}, "give a shape"),
+        ({"shape": None, "mass": 1.0}, "give both mass and inertia"),
     ],
 )
 def test_bad_bodies_name_the_body(kwargs: dict, fragment: str) -> None:

@@ -29,7 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from workbench.errors import MechanismError
-from workbench.model import GROUND, HELIX, LOCKED, LOCKED_COMPONENTS, Mechanism
+from workbench.model import GROUND, HELIX, Mechanism
 from workbench.model.joints import frame_column
 from workbench.screw.lie import skew
 
@@ -237,7 +237,7 @@ def _row_table(mechanism: Mechanism, geometry: JointGeometry) -> tuple[np.ndarra
     row = 0
     for j, joint in enumerate(mechanism.joints):
         frame = geometry.frame[j]
-        for comp in LOCKED_COMPONENTS[joint.kind]:
+        for comp in joint.locked_components:
             axis = frame[:, frame_column(comp)]
             if comp < 3:
                 trans_dir[row] = axis
@@ -266,7 +266,7 @@ def row_labels(mechanism: Mechanism) -> list[tuple[str, str]]:
     list of (str, str)
         E.g. ``("D", "tz")``: the joint's locked components of the joint table.
     """
-    return [(j.name, label) for j in mechanism.joints for label in LOCKED[j.kind]]
+    return [(j.name, label) for j in mechanism.joints for label in j.locked]
 
 
 def joint_matrix(

@@ -14,7 +14,7 @@ from workbench.kinematics.constraints import (
     joint_geometry,
     layout,
 )
-from workbench.model import COMPONENTS, LOCKED, Mechanism
+from workbench.model import COMPONENTS, Mechanism
 from workbench.model.joints import frame_column
 
 __all__ = ["joint_residuals"]
@@ -92,8 +92,13 @@ def joint_residuals(
     fc_child = rc @ geometry.child_frame  # a universal joint's y = axis2 is the child's
     # row table: joint, axis index and the formula of every row
     joint_of = np.repeat(np.arange(len(mechanism.joints)), np.diff(lay.joint_rows))
-    labels = [lab for jt in mechanism.joints for lab in LOCKED[jt.kind]]
-    kinds = [jt.kind for jt in mechanism.joints for _ in LOCKED[jt.kind]]
+    labels = [lab for jt in mechanism.joints for lab in jt.locked]
+    # a generic joint locking rz uses the rotation-lock form for its rotation rows (with rz
+    # free, the tilt forms of a revolute's rx/ry are exact)
+    kinds = [
+        "fixed" if jt.kind == "generic" and "rz" in jt.locked else jt.kind
+        for jt in mechanism.joints for _ in jt.locked
+    ]
     axis_of = np.array([frame_column(COMPONENTS.index(lab)) for lab in labels], dtype=np.int64)
     is_t = np.array([lab[0] == "t" for lab in labels], dtype=bool)
     is_helix = np.array([lab == "helix" for lab in labels], dtype=bool)

@@ -19,6 +19,8 @@ from workbench.model.joints import (
     COMPONENTS,
     CONSTRAINT_COUNT,
     DRIVEN_COMPONENT,
+    GENERIC,
+    GENERIC_COMPONENTS,
     HELIX,
     JOINT_KINDS,
     LOCKED,
@@ -32,6 +34,6 @@ from workbench.model.shape import DEFAULT_DENSITY, SHAPE_KINDS, Shape
 __all__ = [
     "GROUND", "Body", "Joint", "Mechanism", "Shape", "SHAPE_KINDS", "DEFAULT_DENSITY",
     "JOINT_KINDS", "CONSTRAINT_COUNT", "COMPONENTS", "HELIX", "LOCKED", "LOCKED_COMPONENTS",
-    "DRIVEN_COMPONENT",
+    "DRIVEN_COMPONENT", "GENERIC", "GENERIC_COMPONENTS",
     "joint_frames", "mechanism_to_dict", "mechanism_from_dict",
 ]

@@ -51,6 +51,16 @@ fixed           tx ty tz rx ry rz           z = axis (unused)         --
 ==============  ==========================  ========================  =============
 
 *Driven*: the free component an input drive prescribes (:data:`DRIVEN_COMPONENT`).
+
+Generic joints
+--------------
+Kind ``"generic"`` (:data:`GENERIC`) is outside the table: each such joint names its own
+locked components among ``tx ty tz rx ry rz`` (``Joint.locked``) and may give its whole frame
+(``Joint.orientation``, global_from_joint), like Exudyn's ``ObjectJointGeneric`` with its
+``constrainedAxes`` and ``rotationMatrixAxes``. A loop closed with a reduced joint (a planar
+four-bar's last revolute locking only ``tx ty``) is the typical use. Its rows are the plain
+components of the frame (no helix, no universal cross); it can be an input only when exactly
+one component is free (that one is driven).
 """
 
 from __future__ import annotations
@@ -67,6 +77,8 @@ __all__ = [
     "LOCKED_COMPONENTS",
     "CONSTRAINT_COUNT",
     "JOINT_KINDS",
+    "GENERIC",
+    "GENERIC_COMPONENTS",
     "DRIVEN_COMPONENT",
     "component_label",
     "frame_column",
@@ -100,7 +112,13 @@ CONSTRAINT_COUNT: dict[str, int] = {kind: len(labels) for kind, labels in LOCKED
 """Number of scalar constraints each joint kind imposes on the relative twist."""
 
 JOINT_KINDS: tuple[str, ...] = tuple(LOCKED)
-"""The supported joint kinds."""
+"""The joint kinds of the table (besides them, :data:`GENERIC`)."""
+
+GENERIC = "generic"
+"""The kind of a joint that names its own locked components (module docstring)."""
+
+GENERIC_COMPONENTS: tuple[str, ...] = COMPONENTS[:6]
+"""The components a generic joint may lock (Exudyn's ``constrainedAxes`` order)."""
 
 DRIVEN_COMPONENT: dict[str, int] = {"revolute": 5, "prismatic": 2, "helical": 5,
                                     "cylindrical": 5}

@@ -26,6 +26,8 @@ helical       5            ``omega_r``, ``v_r`` parallel to ``a`` (4),
                            ``v_r . a = pitch * omega_r . a`` (1), ``pitch = lead / 2 pi``
 planar        3            ``omega_r`` parallel to the normal ``a`` (2), ``v_r . a = 0`` (1)
 fixed         6            ``omega_r = 0`` (3), ``v_r = 0`` (3)
+generic       1-6          the components named in ``locked`` (``tx``: ``x . v_r = 0``,
+                           ``rx``: ``x . omega_r = 0``, ...) in the frame ``orientation``
 ============  ===========  ==========================================================
 
 The counts come from the joint table (:mod:`workbench.model.joints`: the components each
@@ -46,7 +48,16 @@ import numpy as np
 
 from workbench.checks import check_unit_vector, check_vector
 from workbench.errors import MechanismError
-from workbench.model.joints import CONSTRAINT_COUNT, JOINT_KINDS, joint_frames
+from workbench.model.joints import (
+    COMPONENTS,
+    CONSTRAINT_COUNT,
+    DRIVEN_COMPONENT,
+    GENERIC,
+    GENERIC_COMPONENTS,
+    JOINT_KINDS,
+    LOCKED,
+    joint_frames,
+)
 from workbench.model.shape import (
     DEFAULT_DENSITY,
     SHAPE_KINDS,
@@ -89,7 +100,11 @@ class Body:
     """A rigid body of the mechanism (a moving one; the ground is implicit).
 
     Mass properties default from ``shape`` filled with ``density``; explicit ``mass`` and
-    ``inertia`` (and optionally ``center_of_mass``) override them.
+    ``inertia`` (and optionally ``center_of_mass``) override them. A body with neither a
+    shape nor mass properties is a *kinematic* body: its ``mass`` and ``inertia`` are None
+    (:attr:`has_mass_properties` is False), which the kinematic analysis and every screw
+    axis of a recorded motion do not need; only what integrates motion
+    (:func:`workbench.simulate.simulate`) or weighs it (energies) refuses it, naming the body.
 
     Attributes
     ----------
@@ -99,13 +114,14 @@ class Body:
         K >= 3 characteristic points (the nodes of the kinematic method) in the assembled
         configuration [m]. The first three must not be collinear: they are the points
         ``X_1, X_2, X_alpha`` of the paper's eq. 3.
-    mass : float
-        Mass [kg], > 0.
+    mass : float or None
+        Mass [kg], > 0 (None: a kinematic body).
     center_of_mass : ndarray, shape (3,)
-        Centre of mass [m] (default: the shape's centroid, else the mean of ``points``).
-    inertia : ndarray, shape (3, 3)
+        Centre of mass [m] (default: the shape's centroid, else the mean of ``points``); the
+        body's reference point in a recorded motion, also for a kinematic body.
+    inertia : ndarray, shape (3, 3), or None
         Inertia tensor about the centre of mass in global axes [kg m^2], symmetric positive
-        definite.
+        definite (None: a kinematic body).
     shape : Shape or None
         Geometry for drawing and default mass properties.
     density : float
@@ -153,9 +169,17 @@ class Body:
             raise MechanismError(f"body {name!r}: shape must be a Shape, got {self.shape!r}")
 
         mass, com, inertia = self.mass, self.center_of_mass, self.inertia
+        if mass is None and inertia is None and self.shape is None:  # a kinematic body
+            com = pts.mean(axis=0) if com is None else com
+            com = check_vector(com, f"body {name!r}: center_of_mass", error=MechanismError)
+            object.__setattr__(self, "center_of_mass", _readonly(com))
+            return
         if mass is None or inertia is None:
             if self.shape is None:
-                raise MechanismError(f"body {name!r}: give a shape or explicit mass and inertia")
+                raise MechanismError(
+                    f"body {name!r}: give both mass and inertia (or a shape), or neither "
+                    "for a kinematic body"
+                )
             try:
                 s_mass, s_com, s_inertia = self.shape.inertia(self.density)
             except MechanismError as exc:
@@ -181,6 +205,25 @@ class Body:
         object.__setattr__(self, "mass", mass)
         object.__setattr__(self, "center_of_mass", _readonly(com))
         object.__setattr__(self, "inertia", _readonly(inertia))
+
+    @property
+    def has_mass_properties(self) -> bool:
+        """Whether the body has a mass and an inertia (False: a kinematic body)."""
+        return self.mass is not None
+
+    def require_mass_properties(self, purpose: str) -> None:
+        """Raise MechanismError naming this body if it has no mass properties.
+
+        Parameters
+        ----------
+        purpose : str
+            What needs them, for the message (e.g. ``"simulate integrates motion"``).
+        """
+        if self.mass is None:
+            raise MechanismError(
+                f"body {self.name!r} has no mass properties (give it a shape, or mass and "
+                f"inertia): {purpose} and needs them"
+            )
 
     @property
     def n_points(self) -> int:
@@ -212,13 +255,22 @@ class Joint:
     lead : float or None
         Helical joint only: advance per turn [m/turn], finite and non-zero (positive:
         right-handed). The pitch per radian is ``lead / (2 pi)``.
+    locked : tuple of str
+        The locked components, labels of :data:`~workbench.model.joints.COMPONENTS` in index
+        order. Given only for a ``"generic"`` joint (some of ``tx ty tz rx ry rz``, at least
+        one); for the other kinds it is filled in from the joint table.
+    orientation : ndarray, shape (3, 3), or None
+        Generic joint only: its frame at assembly, global_from_joint (columns x, y, z; a
+        rotation matrix), e.g. Exudyn's ``rotationMatrixAxes``. Default: the table's frame
+        convention from ``axis``; given, ``axis`` is its z column.
 
     Raises
     ------
     MechanismError
         Unknown kind, empty name, parent == child, zero or non-finite point/axis, helical
-        without a finite non-zero lead, universal without a perpendicular ``axis2``; the
-        message names the joint.
+        without a finite non-zero lead, universal without a perpendicular ``axis2``, a
+        generic joint without valid ``locked`` components or with an ``orientation`` that is
+        no rotation matrix; the message names the joint.
     """
 
     name: str
@@ -229,15 +281,19 @@ class Joint:
     axis: np.ndarray | None = None
     axis2: np.ndarray | None = None
     lead: float | None = None
+    locked: tuple[str, ...] | None = None
+    orientation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         name = self.name
         if not isinstance(name, str) or not name:
             raise MechanismError(f"joint name must be a non-empty string, got {name!r}")
-        if self.kind not in CONSTRAINT_COUNT:
+        if self.kind not in CONSTRAINT_COUNT and self.kind != GENERIC:
             raise MechanismError(
-                f"joint {name!r}: unknown kind {self.kind!r}; expected one of {JOINT_KINDS}"
+                f"joint {name!r}: unknown kind {self.kind!r}; expected one of "
+                f"{JOINT_KINDS + (GENERIC,)}"
             )
+        self._check_locked()
         for role in ("parent", "child"):
             value = getattr(self, role)
             if not isinstance(value, str) or not value:
@@ -248,8 +304,11 @@ class Joint:
             )
         point = check_vector(self.point, f"joint {name!r}: point", error=MechanismError)
         object.__setattr__(self, "point", _readonly(point))
+        orientation = self._check_orientation()
         axis = (0.0, 0.0, 1.0) if self.axis is None else self.axis
-        if self.axis is None and self.kind not in ("spherical", "fixed"):
+        if orientation is not None:
+            axis = orientation[:, 2]
+        elif self.axis is None and self.kind not in ("spherical", "fixed", GENERIC):
             raise MechanismError(f"joint {name!r}: a {self.kind} joint needs an axis")
         axis = check_unit_vector(axis, f"joint {name!r}: axis", error=MechanismError)
         object.__setattr__(self, "axis", _readonly(axis))
@@ -267,7 +326,10 @@ class Joint:
             raise MechanismError(
                 f"joint {name!r}: axis2 is only for universal joints, not {self.kind}"
             )
-        frame = joint_frames(self.axis, self.axis2)  # read-only, computed once
+        if orientation is not None:
+            frame = orientation.copy()
+        else:
+            frame = joint_frames(self.axis, self.axis2)  # read-only, computed once
         frame.setflags(write=False)
         object.__setattr__(self, "_frame", frame)
         if self.kind == "helical":
@@ -283,10 +345,90 @@ class Joint:
                 raise MechanismError(f"joint {name!r}: lead must be finite, got {lead!r}")
             object.__setattr__(self, "lead", lead)
 
+    def _check_locked(self) -> None:
+        name = self.name
+        if self.kind != GENERIC:
+            if self.locked is not None and tuple(self.locked) != LOCKED[self.kind]:
+                raise MechanismError(
+                    f"joint {name!r}: locked is given only for a generic joint (a {self.kind} "
+                    f"joint locks {' '.join(LOCKED[self.kind])})"
+                )
+            object.__setattr__(self, "locked", LOCKED[self.kind])
+            return
+        labels = self.locked
+        if isinstance(labels, str) or labels is None:
+            raise MechanismError(
+                f"joint {name!r}: a generic joint needs locked, a list of components among "
+                f"{' '.join(GENERIC_COMPONENTS)}, got {labels!r}"
+            )
+        try:
+            labels = tuple(labels)
+        except TypeError:
+            raise MechanismError(f"joint {name!r}: locked must be a list of labels") from None
+        bad = [lab for lab in labels if lab not in GENERIC_COMPONENTS]
+        if bad or not labels or len(set(labels)) != len(labels):
+            raise MechanismError(
+                f"joint {name!r}: locked must name distinct components among "
+                f"{' '.join(GENERIC_COMPONENTS)}, got {list(labels)!r}"
+            )
+        object.__setattr__(self, "locked", tuple(sorted(labels, key=COMPONENTS.index)))
+
+    def _check_orientation(self) -> np.ndarray | None:
+        name = self.name
+        if self.orientation is None:
+            if self.kind == GENERIC and self.axis is None:  # locked in global axes
+                object.__setattr__(self, "orientation", _readonly(np.eye(3)))
+                return np.eye(3)
+            return None
+        if self.kind != GENERIC:
+            raise MechanismError(
+                f"joint {name!r}: orientation is only for generic joints (a {self.kind} "
+                "joint's frame follows from its axis)"
+            )
+        rot = np.asarray(self.orientation, dtype=float)
+        if rot.shape != (3, 3) or not np.all(np.isfinite(rot)):
+            raise MechanismError(
+                f"joint {name!r}: orientation: expected a finite (3, 3) rotation matrix, "
+                f"got shape {rot.shape}"
+            )
+        if (float(np.abs(rot.T @ rot - np.eye(3)).max()) > 1e-9
+                or float(np.linalg.det(rot)) <= 0):
+            raise MechanismError(
+                f"joint {name!r}: orientation is not a rotation matrix (orthonormal, det +1)"
+            )
+        if self.axis is not None:
+            axis = check_unit_vector(self.axis, f"joint {name!r}: axis", error=MechanismError)
+            if float(axis @ rot[:, 2]) < 1 - 1e-9:
+                raise MechanismError(
+                    f"joint {name!r}: axis differs from the z column of orientation"
+                )
+        # polish to orthonormal to rounding (the rows are then exact unit vectors)
+        u, _, vt = np.linalg.svd(rot)
+        rot = u @ vt
+        object.__setattr__(self, "orientation", _readonly(rot))
+        return rot
+
     @property
     def n_constraints(self) -> int:
-        """Number of scalar constraints of this joint (:data:`CONSTRAINT_COUNT`)."""
-        return CONSTRAINT_COUNT[self.kind]
+        """Number of scalar constraints of this joint (its locked components)."""
+        return len(self.locked)
+
+    @property
+    def locked_components(self) -> tuple[int, ...]:
+        """Indices (into :data:`~workbench.model.joints.COMPONENTS`) of :attr:`locked`."""
+        return tuple(COMPONENTS.index(label) for label in self.locked)
+
+    @property
+    def driven_component(self) -> int | None:
+        """The component an input drive prescribes, or None if this joint cannot be driven.
+
+        The joint table's (:data:`~workbench.model.joints.DRIVEN_COMPONENT`); a generic
+        joint: its free component when exactly one is free.
+        """
+        if self.kind == GENERIC:
+            free = [c for c in range(6) if COMPONENTS[c] not in self.locked]
+            return free[0] if len(free) == 1 else None
+        return DRIVEN_COMPONENT.get(self.kind)
 
     @property
     def frame(self) -> np.ndarray:

@@ -1,24 +1,61 @@
-"""A mechanism as plain JSON data, so that saved results carry their own description."""
+"""A mechanism as plain JSON data: the versioned description format (docs/description-format.md).
+
+:func:`mechanism_to_dict` writes it (also inside every saved trajectory),
+:func:`mechanism_from_dict` reads it strictly: an unknown key, a missing one or a value of
+the wrong kind or shape is a :class:`~workbench.errors.DescriptionError` whose message names
+the place, e.g. ``bodies[2].points: expected shape (K>=3, 3), got (2, 3)``.
+
+The top level::
+
+    {"format": "workbench-mechanism", "version": 1, "name": ..., "input": ...,
+     "input_range": [lo, hi], "input_value": ..., "parameters": {...}, "allow_free": false,
+     "bodies": [...], "joints": [...]}
+
+SI units throughout (m, kg, kg m², rad); every vector in the global frame of the assembled
+configuration.
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
-from workbench.errors import MechanismError
-from workbench.model.mechanism import Body, Joint, Mechanism, Shape
+from workbench.errors import DescriptionError, MechanismError
+from workbench.model.mechanism import Body, Joint, Mechanism
+from workbench.model.shape import DEFAULT_DENSITY, Shape
 
-__all__ = ["mechanism_to_dict", "mechanism_from_dict"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "mechanism_to_dict", "mechanism_from_dict"]
 
-_SHAPE_FIELDS = ("vertices", "thickness", "centre", "rotation", "size", "start", "end", "radius")
-_EXTRA = ("input_range", "input_value")
+FORMAT = "workbench-mechanism"
+"""The ``format`` field of a mechanism description."""
+
+FORMAT_VERSION = 1
+"""The ``version`` this code writes and the newest it reads."""
+
+#: keys of each object: required ones first (True), then optional (False)
+_TOP = {"format": False, "version": False, "name": False, "input": False,
+        "input_range": False, "input_value": False, "parameters": False, "allow_free": False,
+        "bodies": True, "joints": True}
+_BODY = {"name": True, "points": True, "mass": False, "center_of_mass": False,
+         "inertia": False, "shape": False, "density": False}
+_JOINT = {"name": True, "kind": True, "parent": True, "child": True, "point": True,
+          "axis": False, "axis2": False, "lead": False, "locked": False, "orientation": False}
+#: shape kind -> (its constructor's fields, required ones)
+_SHAPES: dict[str, dict[str, bool]] = {
+    "polygon": {"vertices": True, "thickness": True},
+    "box": {"centre": True, "size": True, "rotation": False},
+    "cylinder": {"start": True, "end": True, "radius": True},
+    "sphere": {"centre": True, "radius": True},
+}
 
 
 def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
-    if isinstance(value, (np.floating, np.integer)):
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
         return value.item()
     if isinstance(value, dict):
         return {str(k): _plain(v) for k, v in value.items()}
@@ -31,122 +68,267 @@ def _shape_to_dict(shape: Shape | None) -> dict[str, Any] | None:
     if shape is None:
         return None
     out: dict[str, Any] = {"kind": shape.kind}
-    for name in _SHAPE_FIELDS:
+    for name in _SHAPES[shape.kind]:
         value = getattr(shape, name, None)
         if value is not None:
             out[name] = _plain(value)
     return out
 
 
-def _shape_from_dict(data: dict[str, Any] | None) -> Shape | None:
-    if data is None:
-        return None
-    kwargs = {k: (np.asarray(v, dtype=float) if isinstance(v, list) else v)
-              for k, v in data.items() if k != "kind"}
-    return Shape(kind=data["kind"], **kwargs)
-
-
 def mechanism_to_dict(mechanism: Mechanism) -> dict[str, Any]:
-    """JSON-ready description of a mechanism (bodies, joints, input, parameters).
+    """JSON-ready description of a mechanism, in the versioned format.
 
     Parameters
     ----------
     mechanism : Mechanism
+        Any mechanism.
 
     Returns
     -------
     data : dict
+        ``format``, ``version``, ``name``, ``input``, ``parameters``, ``bodies``,
+        ``joints`` and, where set, ``input_range``, ``input_value``, ``allow_free``.
+        Kinematic bodies (no masses) carry no ``mass`` / ``inertia``; a joint carries
+        ``axis2``, ``lead``, ``locked`` and ``orientation`` only where its kind uses them.
     """
-    bodies = [
-        {
-            "name": b.name,
-            "points": _plain(b.points),
-            "mass": b.mass,
-            "center_of_mass": _plain(b.center_of_mass),
-            "inertia": _plain(b.inertia),
-            "shape": _shape_to_dict(b.shape),
-            "density": b.density,
-        }
-        for b in mechanism.bodies
-    ]
-    joints = [
-        {
-            "name": j.name,
-            "kind": j.kind,
-            "parent": j.parent,
-            "child": j.child,
-            "point": _plain(j.point),
-            "axis": _plain(j.axis),
-            "axis2": _plain(j.axis2),
-            "lead": j.lead,
-        }
-        for j in mechanism.joints
-    ]
-    out = {
+    bodies = []
+    for b in mechanism.bodies:
+        entry: dict[str, Any] = {"name": b.name, "points": _plain(b.points)}
+        if b.has_mass_properties:
+            entry.update(mass=b.mass, center_of_mass=_plain(b.center_of_mass),
+                         inertia=_plain(b.inertia))
+        else:
+            entry["center_of_mass"] = _plain(b.center_of_mass)
+        if b.shape is not None:
+            entry["shape"] = _shape_to_dict(b.shape)
+            entry["density"] = b.density
+        bodies.append(entry)
+    joints = []
+    for j in mechanism.joints:
+        entry = {"name": j.name, "kind": j.kind, "parent": j.parent, "child": j.child,
+                 "point": _plain(j.point), "axis": _plain(j.axis)}
+        if j.axis2 is not None:
+            entry["axis2"] = _plain(j.axis2)
+        if j.lead is not None:
+            entry["lead"] = j.lead
+        if j.kind == "generic":
+            entry["locked"] = list(j.locked)
+            entry["orientation"] = _plain(j.frame)
+            del entry["axis"]  # the orientation's z column
+        joints.append(entry)
+    out: dict[str, Any] = {
+        "format": FORMAT,
+        "version": FORMAT_VERSION,
         "name": mechanism.name,
         "input": mechanism.input,
         "parameters": _plain(mechanism.parameters),
         "bodies": bodies,
         "joints": joints,
     }
-    for name in _EXTRA:
-        value = getattr(mechanism, name, None)
-        if value is not None:
-            out[name] = _plain(value)
+    if mechanism.input_range is not None:
+        out["input_range"] = list(mechanism.input_range)
+    if mechanism.input_value is not None:
+        out["input_value"] = mechanism.input_value
+    if mechanism.allow_free:
+        out["allow_free"] = True
     return out
 
 
-def mechanism_from_dict(data: dict[str, Any]) -> Mechanism:
-    """Rebuild a mechanism written by :func:`mechanism_to_dict`.
+# ------------------------------------------------------------------------------ reading
+def _fail(where: str, message: str) -> DescriptionError:
+    return DescriptionError(f"{where}: {message}" if where else message)
+
+
+def _object(data: Any, where: str, keys: Mapping[str, bool]) -> dict[str, Any]:
+    if not isinstance(data, Mapping):
+        raise _fail(where, f"expected an object with keys {', '.join(keys)}, "
+                           f"got {type(data).__name__}")
+    unknown = [k for k in data if k not in keys]
+    if unknown:
+        raise _fail(where, f"unknown key {unknown[0]!r} (expected some of {', '.join(keys)})")
+    for key, required in keys.items():
+        if required and key not in data:
+            raise _fail(where, f"missing key {key!r}")
+    return dict(data)
+
+
+def _text(value: Any, where: str, *, optional: bool = False) -> str | None:
+    if value is None and optional:
+        return None
+    if not isinstance(value, str) or not value:
+        raise _fail(where, f"expected a non-empty string, got {value!r}")
+    return value
+
+
+def _name(value: Any) -> str:
+    if not isinstance(value, str):
+        raise _fail("name", f"expected a string, got {_short(value)}")
+    return value
+
+
+def _number(value: Any, where: str, *, optional: bool = False) -> float | None:
+    if value is None and optional:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _fail(where, f"expected a number, got {value!r}")
+    if not math.isfinite(float(value)):
+        raise _fail(where, f"expected a finite number, got {value!r}")
+    return float(value)
+
+
+def _array(value: Any, where: str, shape: tuple[int | None, ...], text: str,
+           *, min_rows: int = 0, optional: bool = False) -> np.ndarray | None:
+    """A finite float array of ``shape`` (None: any length, at least ``min_rows``)."""
+    if value is None and optional:
+        return None
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise _fail(where, f"expected numbers of shape {text}, got {_short(value)}") from None
+    ok = arr.ndim == len(shape) and all(
+        s is None or n == s for n, s in zip(arr.shape, shape, strict=True)
+    ) and (arr.ndim == 0 or arr.shape[0] >= min_rows)
+    if not ok:
+        raise _fail(where, f"expected shape {text}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise _fail(where, "values must be finite")
+    return arr
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _shape_from_dict(data: Any, where: str) -> Shape | None:
+    if data is None:
+        return None
+    if not isinstance(data, Mapping) or "kind" not in data:
+        raise _fail(where, f"expected an object with a 'kind' (one of {', '.join(_SHAPES)})")
+    kind = data["kind"]
+    if kind not in _SHAPES:
+        raise _fail(f"{where}.kind", f"unknown shape kind {kind!r} (expected one of "
+                                     f"{', '.join(_SHAPES)})")
+    fields = _object(data, where, {"kind": True, **_SHAPES[kind]})
+    kw: dict[str, Any] = {}
+    for key in _SHAPES[kind]:
+        if key not in fields:
+            continue
+        at = f"{where}.{key}"
+        if key in ("thickness", "radius"):
+            kw[key] = _number(fields[key], at)
+        elif key == "vertices":
+            kw[key] = _array(fields[key], at, (None, 3), "(P>=3, 3)", min_rows=3)
+        elif key == "rotation":
+            kw[key] = _array(fields[key], at, (3, 3), "(3, 3)", optional=True)
+        else:
+            kw[key] = _array(fields[key], at, (3,), "(3,)")
+    try:
+        return getattr(Shape, kind)(**kw)
+    except MechanismError as exc:
+        raise _fail(where, str(exc)) from None
+
+
+def _body_from_dict(data: Any, where: str) -> Body:
+    d = _object(data, where, _BODY)
+    name = _text(d["name"], f"{where}.name")
+    kw: dict[str, Any] = {
+        "points": _array(d["points"], f"{where}.points", (None, 3), "(K>=3, 3)", min_rows=3),
+        "mass": _number(d.get("mass"), f"{where}.mass", optional=True),
+        "center_of_mass": _array(d.get("center_of_mass"), f"{where}.center_of_mass", (3,),
+                                 "(3,)", optional=True),
+        "inertia": _array(d.get("inertia"), f"{where}.inertia", (3, 3), "(3, 3)",
+                          optional=True),
+        "shape": _shape_from_dict(d.get("shape"), f"{where}.shape"),
+    }
+    density = d.get("density")
+    kw["density"] = DEFAULT_DENSITY if density is None else _number(density, f"{where}.density")
+    try:
+        return Body(name, **kw)
+    except MechanismError as exc:
+        raise _fail(where, str(exc)) from None
+
+
+def _joint_from_dict(data: Any, where: str) -> Joint:
+    d = _object(data, where, _JOINT)
+    kw: dict[str, Any] = {
+        key: _text(d[key], f"{where}.{key}") for key in ("name", "kind", "parent", "child")
+    }
+    kw["point"] = _array(d["point"], f"{where}.point", (3,), "(3,)")
+    for key in ("axis", "axis2"):
+        kw[key] = _array(d.get(key), f"{where}.{key}", (3,), "(3,)", optional=True)
+    kw["lead"] = _number(d.get("lead"), f"{where}.lead", optional=True)
+    kw["orientation"] = _array(d.get("orientation"), f"{where}.orientation", (3, 3), "(3, 3)",
+                               optional=True)
+    locked = d.get("locked")
+    if locked is not None:
+        if not isinstance(locked, list) or not all(isinstance(x, str) for x in locked):
+            raise _fail(f"{where}.locked", f"expected a list of component labels, got "
+                                           f"{_short(locked)}")
+        kw["locked"] = tuple(locked)
+    if kw["kind"] != "generic" and kw["axis2"] is None and "axis2" in d:
+        kw.pop("axis2")
+    try:
+        return Joint(**kw)
+    except MechanismError as exc:
+        raise _fail(where, str(exc)) from None
+
+
+def mechanism_from_dict(data: Any) -> Mechanism:
+    """Read a mechanism description (the versioned format of :func:`mechanism_to_dict`).
 
     Parameters
     ----------
     data : dict
+        The parsed JSON. ``format`` and ``version`` may be omitted (descriptions saved
+        before the format had them are version 1); given, they must be ``FORMAT`` and at
+        most ``FORMAT_VERSION``.
 
     Returns
     -------
     mechanism : Mechanism
+        The mechanism, checked like one built in Python.
 
     Raises
     ------
-    MechanismError
-        Missing or malformed entries.
+    DescriptionError
+        Unknown or missing keys, values of the wrong kind, shape or range, or a mechanism
+        that does not hold together; the message names the place (``bodies[2].points:
+        ...``, ``joints[0] (joint 'A'): ...``).
     """
+    d = _object(data, "", _TOP)
+    fmt = d.get("format", FORMAT)
+    if fmt != FORMAT:
+        raise _fail("format", f"expected {FORMAT!r}, got {_short(fmt)}")
+    version = d.get("version", 1)
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise _fail("version", f"expected a positive integer, got {_short(version)}")
+    if version > FORMAT_VERSION:
+        raise _fail("version", f"{version} is newer than this workbench reads "
+                               f"({FORMAT_VERSION}); update the workbench")
+    for key in ("bodies", "joints"):
+        if not isinstance(d[key], list):
+            raise _fail(key, f"expected a list, got {type(d[key]).__name__}")
+    bodies = [_body_from_dict(b, f"bodies[{i}]") for i, b in enumerate(d["bodies"])]
+    joints = [_joint_from_dict(j, f"joints[{i}]") for i, j in enumerate(d["joints"])]
+    params = d.get("parameters") or {}
+    if not isinstance(params, Mapping):
+        raise _fail("parameters", f"expected an object, got {type(params).__name__}")
+    allow_free = d.get("allow_free", False)
+    if not isinstance(allow_free, bool):
+        raise _fail("allow_free", f"expected true or false, got {_short(allow_free)}")
+    input_range = d.get("input_range")
+    if input_range is not None:
+        input_range = tuple(_array(input_range, "input_range", (2,), "(2,)").tolist())
     try:
-        bodies = [
-            Body(
-                name=b["name"],
-                points=np.asarray(b["points"], dtype=float),
-                mass=b["mass"],
-                center_of_mass=np.asarray(b["center_of_mass"], dtype=float),
-                inertia=np.asarray(b["inertia"], dtype=float),
-                shape=_shape_from_dict(b.get("shape")),
-                density=b.get("density", 1000.0),
-            )
-            for b in data["bodies"]
-        ]
-        joints = [
-            Joint(
-                name=j["name"],
-                kind=j["kind"],
-                parent=j["parent"],
-                child=j["child"],
-                point=np.asarray(j["point"], dtype=float),
-                axis=None if j.get("axis") is None else np.asarray(j["axis"], dtype=float),
-                axis2=None if j.get("axis2") is None else np.asarray(j["axis2"], dtype=float),
-                lead=j.get("lead"),
-            )
-            for j in data["joints"]
-        ]
-        kwargs = {k: data[k] for k in _EXTRA if k in data}
-        try:
-            return Mechanism(bodies, joints, input=data.get("input"), name=data.get("name", ""),
-                             parameters=data.get("parameters"), **kwargs)
-        except TypeError:
-            mech = Mechanism(bodies, joints, input=data.get("input"),
-                             name=data.get("name", ""), parameters=data.get("parameters"))
-            for k, v in kwargs.items():
-                setattr(mech, k, tuple(v) if isinstance(v, list) else v)
-            return mech
-    except (KeyError, TypeError) as exc:
-        raise MechanismError(f"malformed mechanism description: {exc}") from None
+        return Mechanism(
+            bodies, joints,
+            input=_text(d.get("input"), "input", optional=True),
+            name=_name(d.get("name", "")),
+            parameters=params,
+            input_range=input_range,
+            input_value=_number(d.get("input_value"), "input_value", optional=True),
+            allow_free=allow_free,
+        )
+    except MechanismError as exc:
+        raise _fail("", str(exc)) from None

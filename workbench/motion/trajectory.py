@@ -473,11 +473,16 @@ class Trajectory:
         return self._cache["blocks"]
 
     def energies(self, gravity: Any = None) -> tuple[np.ndarray, np.ndarray]:
-        """Kinetic and potential energy per step [J], shape (M,) each."""
+        """Kinetic and potential energy per step [J], shape (M,) each.
+
+        MechanismError if a body has no mass properties (a kinematic body).
+        """
         g = np.zeros(3) if gravity is None else np.asarray(gravity, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise WorkbenchError(f"gravity: expected 3 finite values, got {gravity!r}")
         bodies = self.mechanism.bodies
+        for body in bodies:
+            body.require_mass_properties("an energy weighs motion")
         ke, pe = energies_kernel(
             self.positions, self.rotations, self.velocities, self.angular_velocities,
             np.array([b.mass for b in bodies], dtype=float),

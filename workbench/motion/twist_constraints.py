@@ -24,7 +24,7 @@ import numba
 import numpy as np
 
 from workbench.kinematics import independent_rows
-from workbench.model import DRIVEN_COMPONENT, GROUND, HELIX, LOCKED_COMPONENTS, Mechanism
+from workbench.model import GROUND, HELIX, Mechanism
 from workbench.model.joints import component_label
 from workbench.motion._kernels import GENERIC as GENERIC_JOINT
 from workbench.motion._kernels import HELICAL as HELICAL_JOINT
@@ -76,11 +76,11 @@ def constraint_rows(
         if mechanism.input is None:
             raise ValueError(f"mechanism {mechanism.name!r} has no designated input joint")
         joint = mechanism.joint(mechanism.input)
-        if joint.kind not in DRIVEN_COMPONENT:
+        if joint.driven_component is None:
             raise ValueError(f"input joint {joint.name!r} ({joint.kind}) cannot be driven")
-        rows.append(ConstraintRow(joint.name, DRIVEN_COMPONENT[joint.kind]))
+        rows.append(ConstraintRow(joint.name, joint.driven_component))
     for joint in mechanism.joints:
-        rows.extend(ConstraintRow(joint.name, comp) for comp in LOCKED_COMPONENTS[joint.kind])
+        rows.extend(ConstraintRow(joint.name, comp) for comp in joint.locked_components)
     return rows
 
 
@@ -350,13 +350,13 @@ def position_residual_parts(
         parent's (universal ``rz``: ``|x_parent · y_child|``).
     """
     if rows is None:
-        chosen = {j.name: set(LOCKED_COMPONENTS[j.kind]) for j in mechanism.joints}
+        chosen = {j.name: set(j.locked_components) for j in mechanism.joints}
     else:
         chosen = {}
         for row in rows:
             joint = mechanism.joint(row.joint)
             # a driven (free) component, e.g. the input's rotation, is no constraint
-            if row.component in LOCKED_COMPONENTS[joint.kind]:
+            if row.component in joint.locked_components:
                 chosen.setdefault(row.joint, set()).add(row.component)
     joints = [j for j in mechanism.joints if chosen.get(j.name)]
     nj = len(joints)

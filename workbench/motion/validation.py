@@ -207,11 +207,13 @@ def validate(
     energy: dict[str, Any] = {}
     if gravity is None:
         gravity = traj.metadata.get("gravity")
-    ke, pe = traj.energies(gravity)
-    total = ke + pe
-    energy.update(kinetic=ke, potential=pe)
+    weighed = all(b.has_mass_properties for b in traj.mechanism.bodies)
+    if weighed:  # kinematic bodies (no masses): no energies to report
+        ke, pe = traj.energies(gravity)
+        total = ke + pe
+        energy.update(kinetic=ke, potential=pe)
     # the balance is only a check for conservative runs: free, no applied forces
-    if traj.metadata.get("drive", {}).get("kind") == "free" and not traj.metadata.get(
+    if weighed and traj.metadata.get("drive", {}).get("kind") == "free" and not traj.metadata.get(
         "forces"
     ):
         scale = max(abs(float(total[0])), 1e-300)

@@ -34,7 +34,7 @@ import numpy as np
 
 from workbench.errors import MechanismError, SimulationError
 from workbench.kinematics import independent_rows
-from workbench.model import DRIVEN_COMPONENT, GROUND, HELIX, Mechanism
+from workbench.model import GROUND, HELIX, Mechanism
 from workbench.motion import Trajectory
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian, constraint_rows
 from workbench.simulate.drives import Drive, SmoothStroke, _drive_meta
@@ -113,6 +113,8 @@ def build_model(
         a body that two joints would both need its node aligned with, about different
         axes); an unknown body in ``forces``.
     """
+    for body in mechanism.bodies:
+        body.require_mass_properties("the Exudyn model integrates motion")
     exu, eu = _exudyn()
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
@@ -211,7 +213,7 @@ def build_model(
         axes = [1 if c in comps else 0 for c in range(6)]
         offset_fn = 0
         if prescribed and drive_kind == "joint-offset" and joint.name == mechanism.input:
-            comp = DRIVEN_COMPONENT[joint.kind]
+            comp = joint.driven_component
             stroke = drive
 
             def offset_fn(mbs_, t, item_number, offset, _c=comp, _s=stroke):  # noqa: ARG001

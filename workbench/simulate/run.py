@@ -21,7 +21,7 @@ import numpy as np
 
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
-from workbench.model import DRIVEN_COMPONENT, GROUND, Mechanism
+from workbench.model import GROUND, Mechanism
 from workbench.motion import Trajectory
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian
 from workbench.simulate.drives import (
@@ -378,7 +378,7 @@ def _mode_twists(mechanism: Mechanism, input_rate: float) -> np.ndarray:
     if mechanism.input is None:
         raise WorkbenchError("FreeMotion needs a mechanism with a designated input joint")
     joint = mechanism.joint(mechanism.input)
-    comp = DRIVEN_COMPONENT.get(joint.kind)
+    comp = joint.driven_component
     if comp is None:
         raise WorkbenchError(f"input joint {joint.name!r} ({joint.kind}) has no rate")
     drive_row = assembled_jacobian(mechanism, [ConstraintRow(joint.name, comp)])[0]
