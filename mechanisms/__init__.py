@@ -32,9 +32,7 @@ Example of a builder::
 from __future__ import annotations
 
 import importlib
-import inspect
 import pkgutil
-import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -43,6 +41,7 @@ import numpy as np
 
 from workbench.errors import MechanismError
 from workbench.model import DEFAULT_DENSITY, Body, Mechanism, Shape
+from workbench.model.builders import call_builder, parameter_defaults, parameter_docs
 
 __all__ = ["register", "build", "names", "describe", "builder", "rod_body"]
 
@@ -59,30 +58,6 @@ class _Entry:
 
 
 _REGISTRY: dict[str, _Entry] = {}
-
-
-def _parameter_docs(function: Builder) -> dict[str, str]:
-    """First description line of each parameter in a numpydoc ``Parameters`` section."""
-    doc = inspect.getdoc(function) or ""
-    match = re.search(r"^Parameters\n-+\n(.*?)(?:\n\n[A-Z][A-Za-z ]*\n-+\n|\Z)", doc, re.S | re.M)
-    if not match:
-        return {}
-    docs: dict[str, str] = {}
-    lines = match.group(1).splitlines()
-    for i, line in enumerate(lines):
-        head = re.match(r"^(\w+(?:\s*,\s*\w+)*)\s*:\s*(.*)$", line)
-        if not head or line.startswith(" "):
-            continue
-        text = ""
-        for follow in lines[i + 1 :]:
-            if follow.startswith(" ") and follow.strip():
-                text = follow.strip()
-                break
-            if follow.strip():
-                break
-        for pname in re.split(r"\s*,\s*", head.group(1)):
-            docs[pname] = text or head.group(2).strip()
-    return docs
 
 
 def register(name: str, description: str) -> Callable[[Builder], Builder]:
@@ -109,19 +84,13 @@ def register(name: str, description: str) -> Callable[[Builder], Builder]:
     def decorator(function: Builder) -> Builder:
         if name in _REGISTRY and _REGISTRY[name].function is not function:
             raise MechanismError(f"mechanism {name!r} is registered twice")
-        defaults: dict[str, Any] = {}
-        for pname, param in inspect.signature(function).parameters.items():
-            if param.kind in (param.VAR_POSITIONAL, param.VAR_KEYWORD):
-                continue
-            if param.default is inspect.Parameter.empty:
-                raise MechanismError(f"builder {name!r}: parameter {pname!r} needs a default")
-            defaults[pname] = param.default
+        defaults = parameter_defaults(function, f"builder {name!r}")
         _REGISTRY[name] = _Entry(
             name,
             description.strip().splitlines()[0],
             function,
             defaults,
-            _parameter_docs(function),
+            parameter_docs(function),
         )
         return function
 
@@ -211,50 +180,8 @@ def build(name: str, **params: Any) -> Mechanism:
         Unknown name, unknown parameter, or a geometry the builder cannot assemble.
     """
     entry = _entry(name)
-    unknown = [p for p in params if p not in entry.defaults]
-    if unknown:
-        raise MechanismError(
-            f"mechanism {name!r}: unknown parameter {unknown[0]!r}; "
-            f"expected some of {', '.join(entry.defaults)}"
-        )
-    for key, value in params.items():
-        _check_type(name, key, value, entry.defaults[key])
-    full = {**entry.defaults, **params}
-    try:
-        mechanism = entry.function(**full)
-    except (TypeError, ValueError, ArithmeticError) as exc:
-        if isinstance(exc, MechanismError):
-            raise
-        raise MechanismError(f"mechanism {name!r}: cannot assemble with {params}: {exc}") from None
-    if not isinstance(mechanism, Mechanism):
-        raise TypeError(f"builder {name!r} returned {type(mechanism).__name__}, not Mechanism")
+    mechanism, full = call_builder(entry.function, entry.defaults, params, f"mechanism {name!r}")
     return mechanism.renamed(name, full)
-
-
-def _check_type(name: str, key: str, value: Any, default: Any) -> None:
-    """A parameter must have the kind of its default: finite number, integer, bool, str."""
-    import math
-
-    def bad(kind: str) -> MechanismError:
-        return MechanismError(
-            f"mechanism {name!r}: parameter {key!r} must be {kind}, got {value!r}"
-        )
-
-    if isinstance(default, bool):
-        if not isinstance(value, bool):
-            raise bad("True or False")
-    elif isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int | float) or value != int(value):
-            raise bad("an integer")
-    elif isinstance(default, float) or default is None and not isinstance(value, str):
-        if value is None and default is None:
-            return
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise bad("a number")
-        if not math.isfinite(float(value)):
-            raise bad("finite")
-    elif isinstance(default, str) and not isinstance(value, str):
-        raise bad("a string")
 
 
 def rod_body(

@@ -17,8 +17,9 @@ The packages, in pipeline order: a package imports only packages above it in thi
                           the renderer view
 :mod:`workbench.draw`     every figure (matplotlib, headless)
 :mod:`workbench.study`    parameter studies (serial, processes, MPI)
-``workbench.cli``,        the application: the ``workbench`` command and the main job;
-``workbench.mainjob``     the only modules that import the library ``mechanisms``
+``workbench.cli``,        the application: the ``workbench`` command, the main job and
+``workbench.mainjob``,    the one resolver of mechanism sources (a library name or a
+``workbench.sources``     description file); the only modules that import ``mechanisms``
 ========================  ==============================================================
 
 The names below are importable from ``workbench`` directly; they are loaded on first use,
@@ -38,6 +39,7 @@ _EXPORTS: dict[str, str] = {
     "Joint": "workbench.model",
     "Shape": "workbench.model",
     "GROUND": "workbench.model",
+    "load_mechanism": "workbench.sources",
     "analyze": "workbench.kinematics",
     "KinematicAnalysis": "workbench.kinematics",
     "ScrewAxis": "workbench.screw",
@@ -52,6 +54,7 @@ _EXPORTS: dict[str, str] = {
     "SimulationError": "workbench.errors",
     "PlotError": "workbench.errors",
     "ViewError": "workbench.errors",
+    "DescriptionError": "workbench.errors",
 }
 
 __all__ = ["__version__", *_EXPORTS]

@@ -1,8 +1,10 @@
 """The ``workbench`` command line.
 
-Every failure caused by the user's input (unknown mechanism, malformed parameter, impossible
-geometry) ends with a one-line ``workbench: error: ...`` on stderr and exit code 2, never a
-traceback.
+Every command that takes a mechanism takes a library name or a description file (``.json``
+in the versioned format, or ``.py`` defining ``build(**params)``; see
+``docs/your-own-mechanism.md``). Every failure caused by the user's input (unknown mechanism,
+malformed parameter or file, impossible geometry) ends with a one-line
+``workbench: error: ...`` on stderr and exit code 2, never a traceback.
 """
 
 from __future__ import annotations
@@ -89,14 +91,39 @@ def _parse_params(items: Sequence[str] | None) -> dict[str, object]:
     return out
 
 
+def _print_entry(name: str, info: dict) -> None:
+    print(f"{name:<20} {info['description']}")
+    for key, (default, doc) in info["parameters"].items():
+        print(f"    {key:<16} = {default!r:<22} {doc}")
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     import mechanisms
+    from workbench.sources import describe_source
 
+    if args.source is not None:
+        _print_entry(args.source, describe_source(args.source))
+        return 0
     for name in mechanisms.names():
-        info = mechanisms.describe(name)
-        print(f"{name:<20} {info['description']}")
-        for key, (default, doc) in info["parameters"].items():
-            print(f"    {key:<16} = {default!r:<22} {doc}")
+        _print_entry(name, mechanisms.describe(name))
+    return 0
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from workbench.model import mechanism_to_json
+    from workbench.sources import load_mechanism
+
+    text = mechanism_to_json(load_mechanism(args.name, **_parse_params(args.param)))
+    if args.out is None:
+        sys.stdout.write(text)
+        return 0
+    out = Path(args.out)
+    if out.suffix.lower() != ".json":
+        raise WorkbenchError(f"--out {args.out!r}: a description is written as a .json file")
+    out.write_text(text, encoding="utf-8")
+    print(f"wrote {out}")
     return 0
 
 
@@ -117,10 +144,10 @@ def _axis_json(axis) -> dict[str, object]:
 def _cmd_analyze(args: argparse.Namespace) -> int:
     import json
 
-    import mechanisms
     from workbench.kinematics import analyze
+    from workbench.sources import load_mechanism
 
-    mech = mechanisms.build(args.name, **_parse_params(args.param))
+    mech = load_mechanism(args.name, **_parse_params(args.param))
     ana = analyze(mech)
     has_input = mech.input is not None
     result = {
@@ -162,11 +189,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    import mechanisms
     from workbench.mainjob import default_drive
     from workbench.simulate import simulate
+    from workbench.sources import load_mechanism
 
-    mech = mechanisms.build(args.name, **_parse_params(args.param))
+    mech = load_mechanism(args.name, **_parse_params(args.param))
     traj = simulate(mech, drive=default_drive(args.name, mech), **_sim_kwargs(args))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -221,11 +248,11 @@ def _cmd_view(args: argparse.Namespace) -> int:
             raise WorkbenchError(f"{args.source}: no such trajectory file")
         traj = Trajectory.load(args.source)
     else:
-        import mechanisms
         from workbench.mainjob import default_drive
         from workbench.simulate import simulate
+        from workbench.sources import load_mechanism
 
-        mech = mechanisms.build(args.source, **_parse_params(args.param))
+        mech = load_mechanism(args.source, **_parse_params(args.param))
         traj = simulate(mech, drive=default_drive(args.source, mech))
     if args.image is None:
         view.show(traj, relative=args.relative)
@@ -256,12 +283,15 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(func=func)
         return p
 
+    source_help = ("library mechanism (see `workbench list`) or a description file "
+                   "(.json, or .py defining build(**params))")
+
     def mech_args(p: argparse.ArgumentParser, optional: bool = False) -> None:
         if optional:
-            p.add_argument("name", nargs="?", default="evolution_door",
-                           help="library mechanism (default: evolution_door)")
+            p.add_argument("name", nargs="?", default="evolution_door", metavar="MECHANISM",
+                           help=source_help + " (default: evolution_door)")
         else:
-            p.add_argument("name", help="library mechanism (see `workbench list`)")
+            p.add_argument("name", metavar="MECHANISM", help=source_help)
         p.add_argument("--param", action="append", metavar="KEY=VALUE",
                        help="builder parameter (repeatable)")
 
@@ -270,7 +300,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--step", type=float, help="fixed time step [s]")
 
     add("demo", _cmd_demo, "screw axes of two bodies with known twists")
-    add("list", _cmd_list, "list the library mechanisms and their parameters")
+    p = add("list", _cmd_list, "list the library mechanisms and their parameters")
+    p.add_argument("source", nargs="?", metavar="MECHANISM",
+                   help="show one: a library name or a description file")
+    p = add("export", _cmd_export, "print a mechanism's description as JSON (the file format)")
+    mech_args(p)
+    p.add_argument("--out", metavar="FILE.json", help="write it to a file instead")
     p = add("analyze", _cmd_analyze, "kinematic analysis at the assembled configuration")
     mech_args(p)
     p.add_argument("--json", action="store_true", help="print JSON")
@@ -287,8 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("result", help="trajectory.npz written by run or simulate")
     p.add_argument("--out", required=True, help="output folder")
     p = add("view", _cmd_view, "a run and its screw axes in Exudyn's renderer")
-    p.add_argument("source", metavar="NAME_OR_NPZ",
-                   help="library mechanism (simulated, default stroke) or a trajectory .npz")
+    p.add_argument("source", metavar="MECHANISM_OR_NPZ",
+                   help="library mechanism or description file (simulated, default stroke), "
+                        "or a trajectory .npz")
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="builder parameter (repeatable; with NAME)")
     p.add_argument("--relative", action="store_true", help="also relative axes of joined pairs")

@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
-import mechanisms
 from workbench.kinematics import analyze
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
+from workbench.sources import load_mechanism, source_label
 
 __all__ = ["run", "DEFAULTS", "summarize"]
 
@@ -148,9 +148,10 @@ def run(
     Parameters
     ----------
     name : str, default "evolution_door"
-        A library mechanism (``mechanisms.names()``).
+        A library mechanism (``mechanisms.names()``) or a description file (``.json`` or
+        ``.py``, :func:`workbench.sources.load_mechanism`).
     out : path-like, optional
-        Output folder (default ``results/NAME``).
+        Output folder (default ``results/NAME``, for a file ``results/STEM``).
     params : dict, optional
         Builder parameters (override the job's defaults).
     t_end, step : float, optional
@@ -168,13 +169,13 @@ def run(
     say = _progress(progress)
     defaults = DEFAULTS.get(name, {})
     merged = {**defaults.get("params", {}), **(params or {})}
-    mech = mechanisms.build(name, **merged)
+    mech = load_mechanism(name, **merged)
     t_end = float(t_end if t_end is not None else defaults.get("t_end", 2.0))
     step = float(step if step is not None else defaults.get("step", 1e-3))
-    folder = Path(out) if out is not None else Path("results") / name
+    folder = Path(out) if out is not None else Path("results") / source_label(name)
     folder.mkdir(parents=True, exist_ok=True)
 
-    say(f"{name}: kinematic analysis")
+    say(f"{mech.name}: kinematic analysis")
     analysis = analyze(mech)
     say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
         f"{int(round(t_end / step))} steps")

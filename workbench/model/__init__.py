@@ -9,12 +9,21 @@ through the joint table.
 :mod:`.shape`             :class:`Shape`: drawing geometry and default mass properties
 :mod:`.joints`            the joint table: locked components, driven component, helix
                           coupling, :func:`joint_frames` (the one frame convention)
-:mod:`.serialize`         a mechanism to and from plain JSON-ready dicts
+:mod:`.serialize`         the versioned description format: to and from JSON-ready dicts
+:mod:`.files`             description files: JSON, or Python defining ``build(**params)``
+:mod:`.builders`          builders and their parameter tables (the library's rule too)
 ========================  ==============================================================
 """
 
 from __future__ import annotations
 
+from workbench.model.files import (
+    describe_file,
+    is_description_file,
+    load_mechanism_file,
+    mechanism_to_json,
+    save_mechanism,
+)
 from workbench.model.joints import (
     COMPONENTS,
     CONSTRAINT_COUNT,
@@ -28,12 +37,19 @@ from workbench.model.joints import (
     joint_frames,
 )
 from workbench.model.mechanism import GROUND, Body, Joint, Mechanism
-from workbench.model.serialize import mechanism_from_dict, mechanism_to_dict
+from workbench.model.serialize import (
+    FORMAT,
+    FORMAT_VERSION,
+    mechanism_from_dict,
+    mechanism_to_dict,
+)
 from workbench.model.shape import DEFAULT_DENSITY, SHAPE_KINDS, Shape
 
 __all__ = [
     "GROUND", "Body", "Joint", "Mechanism", "Shape", "SHAPE_KINDS", "DEFAULT_DENSITY",
     "JOINT_KINDS", "CONSTRAINT_COUNT", "COMPONENTS", "HELIX", "LOCKED", "LOCKED_COMPONENTS",
     "DRIVEN_COMPONENT", "GENERIC", "GENERIC_COMPONENTS",
-    "joint_frames", "mechanism_to_dict", "mechanism_from_dict",
+    "joint_frames", "mechanism_to_dict", "mechanism_from_dict", "FORMAT", "FORMAT_VERSION",
+    "load_mechanism_file", "describe_file", "is_description_file", "mechanism_to_json",
+    "save_mechanism",
 ]
