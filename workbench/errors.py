@@ -11,6 +11,7 @@ from __future__ import annotations
 __all__ = [
     "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
     "ViewError", "DescriptionError", "ExudynImportError", "ExudynImportWarning",
+    "ExudynRecordingWarning",
 ]
 
 
@@ -55,3 +56,10 @@ class ExudynImportWarning(UserWarning):
     """Items of an imported Exudyn model that were skipped because they do not constrain
     rigid-body kinematics (loads, springs, dampers, sensors, inactive joints); the message
     lists them."""
+
+
+class ExudynRecordingWarning(UserWarning):
+    """A motion recorded from a user's Exudyn run is sparser than the solver's steps: the
+    sensors' (or the solution file's) write period is longer than the step size
+    (:mod:`workbench.simulate.recorder`); set ``solution.sensors.writePeriod`` (or
+    ``solution.file.writePeriod``) to the step size to record every step."""

@@ -17,6 +17,11 @@ Rooms
 * :mod:`workbench.simulate.run` -- :func:`simulate`: argument checks, initial twists from
   the modes, the segmented integration (re-posed where the released rows stop being
   redundant, :func:`reposed`) and the check that the reduced loops stayed closed.
+* :mod:`workbench.simulate.importer` -- :func:`mechanism_from_exudyn`: a user's own Exudyn
+  model (rigid bodies, ground, joints) read back as a mechanism.
+* :mod:`workbench.simulate.recorder` -- :func:`record` (sensors on a user's model, then
+  :meth:`Recorder.trajectory` after the user's solve) and :func:`trajectory_from_solution`
+  (an Exudyn solution file): the user's run as a :class:`~workbench.motion.Trajectory`.
 
 Exudyn is imported lazily, at the first model built, so ``import workbench.simulate`` does
 not load it. ``MAX_SEGMENTS`` and ``SWITCH_RATIO`` are re-exported for reading; to change
@@ -27,7 +32,9 @@ from __future__ import annotations
 
 from workbench.simulate.drives import Drive as Drive
 from workbench.simulate.drives import FreeMotion, SmoothStroke, default_stroke
+from workbench.simulate.importer import mechanism_from_exudyn
 from workbench.simulate.model import ExudynModel, build_model
+from workbench.simulate.recorder import Recorder, record, trajectory_from_solution
 from workbench.simulate.run import MAX_SEGMENTS as MAX_SEGMENTS
 from workbench.simulate.run import SWITCH_RATIO as SWITCH_RATIO
 from workbench.simulate.run import reposed as reposed
@@ -44,4 +51,8 @@ __all__ = [
     "view_model",
     "render_image",
     "show",
+    "mechanism_from_exudyn",
+    "record",
+    "Recorder",
+    "trajectory_from_solution",
 ]

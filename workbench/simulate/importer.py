@@ -234,6 +234,16 @@ def _inertia_tensor(six: Any) -> np.ndarray:
     return np.array([[jxx, jxy, jxz], [jxy, jyy, jyz], [jxz, jyz, jzz]])
 
 
+def _user_function(value: Any) -> Any:
+    """A user function as Exudyn reports it (0, a callable or ``{"function": f, ...}``), or
+    None if there is none."""
+    if isinstance(value, dict):
+        value = value.get("function", 0)
+    if value is None or (not callable(value) and not value):
+        return None
+    return value
+
+
 def _default_name(item: dict, number: int) -> bool:
     name = item.get("name", "")
     return not name or name == f"object{number}"
@@ -406,9 +416,12 @@ def _joint_frames(number: int, otype: str, obj: dict, ends: tuple[_End, _End],
 
 def _offset_driven(mbs: Any, number: int, otype: str, obj: dict) -> tuple[np.ndarray, int | None]:
     """Offset of a generic joint's user function at t = 0 and the component it moves."""
-    fn = obj.get("offsetUserFunction", 0)
-    if not callable(fn):
+    fn = _user_function(obj.get("offsetUserFunction", 0))
+    if fn is None:
         return np.zeros(6), None
+    if not callable(fn):
+        raise _fail(number, otype, "its offsetUserFunction is not a Python function; it cannot "
+                    "be evaluated to find the driven component")
     params = np.asarray(obj.get("offsetUserFunctionParameters", np.zeros(6)), dtype=float)
     try:
         values = np.array([np.asarray(fn(mbs, t, number, params), dtype=float).reshape(6)
@@ -584,7 +597,7 @@ class _Importer:
             raise _fail(i, otype, f"constrains coordinate {int(marker['coordinate'])} of its "
                         "node; only a drive of the last Rxyz angle (coordinate 5, about the "
                         "local z axis) is understood")
-        if not callable(obj.get("offsetUserFunction", 0)):
+        if _user_function(obj.get("offsetUserFunction", 0)) is None:
             raise _fail(i, otype, "a coordinate constraint without offsetUserFunction locks "
                         "a coordinate; only a drive (with offsetUserFunction) is understood")
         self.drives.append((i, body))
@@ -593,8 +606,9 @@ class _Importer:
         r = self.r
         ground_side, _, body = self._coordinate_ends(i, otype, markers, "NodeCoordinates")
         why = "only the helix constraint a·r - p·phi_z = const is understood"
-        if (callable(obj.get("constraintUserFunction", 0))
-                or callable(obj.get("jacobianUserFunction", 0)) or obj.get("velocityLevel")):
+        if (_user_function(obj.get("constraintUserFunction", 0)) is not None
+                or _user_function(obj.get("jacobianUserFunction", 0)) is not None
+                or obj.get("velocityLevel")):
             raise _fail(i, otype, f"user functions or velocity level: {why}")
         for key in ("quadraticTermMarker0", "quadraticTermMarker1"):
             q = np.asarray(obj.get(key, np.zeros((0, 0))), dtype=float)

@@ -1,0 +1,333 @@
+"""Record the motion of a user's own Exudyn run as a :class:`~workbench.motion.Trajectory`.
+
+Two ways, both over the mechanism :func:`~workbench.simulate.importer.mechanism_from_exudyn`
+reads from the same system:
+
+* :func:`record` adds internally stored node sensors (``SensorNode`` with
+  ``storeInternal=True``, ``writeToFile=False``: Position, RotationMatrix, Velocity,
+  AngularVelocity) for every rigid body's node; call it after building the model and before
+  ``mbs.Assemble()``; after the user's ``mbs.SolveDynamic(simulationSettings)``,
+  :meth:`Recorder.trajectory` returns the motion.
+* :func:`trajectory_from_solution` reads an Exudyn solution file (text or binary) of a run
+  that wrote one (``solution.file.write``; the velocities must be exported, the default):
+  the node coordinates plus the reference coordinates are the total rotation parameters,
+  turned into rotation matrices, their rates into angular velocities
+  (``exudyn.rigidBodyUtilities``: ``EulerParameters2G``, ``RotXYZ2G``; a rotation-vector
+  (Lie group) node's velocity coordinates are its angular velocity in the node frame).
+
+Frames of the trajectory (those of :class:`~workbench.motion.Trajectory`): ``positions`` are
+the centres of mass ``p + A c`` (node position ``p``, node rotation ``A`` global_from_node,
+local centre of mass ``c``); ``rotations`` are relative to the assembled configuration,
+global_from_body ``A(t) A(0)ᵀ`` with ``A(0)`` the node rotation at reference + initial
+coordinates; ``velocities`` those of the centre of mass ``v + ω × (A c)``;
+``angular_velocities`` global. Exudyn's RotationMatrix sensor stores the 9 entries row by row
+(row-major; checked by a test with a known rotation).
+
+Sampling: Exudyn writes sensors (and solution files) every ``writePeriod``, 0.01 s by
+default, not every step. Set ``simulationSettings.solution.sensors.writePeriod`` (or
+``solution.file.writePeriod``) to the step size: numerical twists and their validation need
+every step. A recording sparser than the solver's steps is said in the metadata
+(``recording.sparse``, the step and the period) and with an
+:class:`~workbench.errors.ExudynRecordingWarning`; never silently.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from typing import Any
+
+import numpy as np
+
+from workbench.errors import ExudynImportError, ExudynRecordingWarning
+from workbench.model import Mechanism
+from workbench.motion import Trajectory
+from workbench.simulate.importer import ImportedModel, import_model, warn_skipped
+
+__all__ = ["Recorder", "record", "trajectory_from_solution"]
+
+#: The sensors :func:`record` adds per node: trajectory key -> Exudyn OutputVariableType.
+SENSOR_OUTPUTS = ("Position", "RotationMatrix", "Velocity", "AngularVelocity")
+
+
+class Recorder:
+    """The sensors :func:`record` added to a user's system and the imported mechanism.
+
+    Attributes
+    ----------
+    mechanism : Mechanism
+        The mechanism imported from the system (:func:`mechanism_from_exudyn`).
+    mbs : exudyn.MainSystem
+        The user's system.
+    sensors : dict of str to list of int
+        Sensor numbers per output (``"Position"``, ``"RotationMatrix"``, ``"Velocity"``,
+        ``"AngularVelocity"``), one per body in body order.
+    """
+
+    def __init__(self, mbs: Any, imported: ImportedModel, sensors: dict[str, list[int]]):
+        self.mbs = mbs
+        self.imported = imported
+        self.mechanism: Mechanism = imported.mechanism
+        self.sensors = sensors
+
+    def trajectory(self) -> Trajectory:
+        """The recorded motion of the last solve, as a Trajectory (module docstring: frames).
+
+        Returns
+        -------
+        Trajectory
+            M samples (the sensors' rows) of the B bodies: positions (M, B, 3) of the centres
+            of mass, rotations (M, B, 3, 3) relative to the assembled configuration,
+            velocities (M, B, 3) of the centres of mass, angular velocities (M, B, 3),
+            global; metadata ``source = "exudyn user model"`` and ``recording`` (samples,
+            sample period, write period, solver step, ``sparse``).
+
+        Raises
+        ------
+        ExudynImportError
+            Nothing recorded yet (call it after ``mbs.SolveDynamic``), or sensors of unequal
+            length.
+
+        Warns
+        -----
+        ExudynRecordingWarning
+            The samples are sparser than the solver's steps (the write period is longer
+            than the step size).
+        """
+        mbs = self.mbs
+        data = {}
+        for key, numbers in self.sensors.items():
+            try:
+                data[key] = [np.asarray(mbs.GetSensorStoredData(s), dtype=float)
+                             for s in numbers]
+            except Exception as exc:  # Exudyn raises its own error types
+                raise ExudynImportError(
+                    f"no recorded data ({exc}); call trajectory() after mbs.SolveDynamic"
+                ) from None
+        if not self.mechanism.bodies:
+            raise ExudynImportError("the imported mechanism has no bodies to record")
+        rows = {d.shape for v in data.values() for d in v}
+        first = data["Position"][0]
+        if first.ndim != 2 or first.shape[0] == 0:
+            raise ExudynImportError(
+                "nothing recorded yet; call trajectory() after mbs.SolveDynamic")
+        if len({r[0] for r in rows}) != 1:
+            raise ExudynImportError(f"sensors recorded unequal numbers of rows {rows}")
+        time = first[:, 0].copy()
+        pos = np.stack([d[:, 1:4] for d in data["Position"]], axis=1)
+        vel = np.stack([d[:, 1:4] for d in data["Velocity"]], axis=1)
+        omega = np.stack([d[:, 1:4] for d in data["AngularVelocity"]], axis=1)
+        rot = np.stack([d[:, 1:10].reshape(-1, 3, 3) for d in data["RotationMatrix"]], axis=1)
+        settings = _last_settings(mbs)
+        period = None if settings is None else float(settings.solution.sensors.writePeriod)
+        recording = _recording(time, settings, period, "solution.sensors.writePeriod")
+        return _trajectory(self.imported, time, pos, rot, vel, omega, recording, "sensors")
+
+
+def record(mbs: Any, *, name: str = "exudyn") -> Recorder:
+    """Import a user's model and add the sensors that record its motion.
+
+    Call after building the model and before ``mbs.Assemble()`` (added after it, the
+    sensors need another ``Assemble()``, which ``SolveDynamic`` does by default). The sensors
+    store internally (``storeInternal=True``, ``writeToFile=False``): nothing is written to
+    the working directory. Set ``simulationSettings.solution.sensors.writePeriod`` to the step
+    size to record every step (Exudyn's default is 0.01 s).
+
+    Parameters
+    ----------
+    mbs : exudyn.MainSystem
+        The user's system (sensors are added to it).
+    name : str
+        Name of the imported mechanism.
+
+    Returns
+    -------
+    Recorder
+        ``recorder.mechanism`` is the imported mechanism; ``recorder.trajectory()`` after
+        the solve.
+
+    Raises
+    ------
+    ExudynImportError
+        The model cannot be imported (:func:`mechanism_from_exudyn`).
+
+    Warns
+    -----
+    ExudynImportWarning
+        Once, listing the skipped items.
+    """
+    import exudyn as exu
+    from exudyn.itemInterface import SensorNode
+
+    imported = import_model(mbs, name=name)
+    warn_skipped(imported)
+    sensors: dict[str, list[int]] = {}
+    for key in SENSOR_OUTPUTS:
+        ovt = getattr(exu.OutputVariableType, key)
+        sensors[key] = [
+            int(mbs.AddSensor(SensorNode(nodeNumber=node.node_number, storeInternal=True,
+                                         writeToFile=False, outputVariableType=ovt)))
+            for node in imported.nodes
+        ]
+    return Recorder(mbs, imported, sensors)
+
+
+def trajectory_from_solution(mbs: Any, path: str | os.PathLike, *, name: str = "exudyn"
+                             ) -> Trajectory:
+    """The motion stored in an Exudyn solution file (text or binary) as a Trajectory.
+
+    Parameters
+    ----------
+    mbs : exudyn.MainSystem
+        The assembled system that wrote the file (its node coordinate indices are read).
+    path : str or os.PathLike
+        The solution file (``simulationSettings.solution.file.name``).
+    name : str
+        Name of the imported mechanism.
+
+    Returns
+    -------
+    Trajectory
+        One sample per stored row; frames as :meth:`Recorder.trajectory` (module docstring);
+        metadata ``source = "exudyn user model"``, ``recording`` with the file's write period
+        when the system still holds the run's settings.
+
+    Raises
+    ------
+    ExudynImportError
+        The model cannot be imported, the system is not assembled, the file cannot be read,
+        its columns do not match the system, or it holds no velocities (set
+        ``solution.file.export.velocities = True``).
+
+    Warns
+    -----
+    ExudynImportWarning
+        Once, listing the skipped items.
+    ExudynRecordingWarning
+        The rows are sparser than the solver's steps.
+    """
+    from exudyn import rigidBodyUtilities as rbu
+    from exudyn.utilities import LoadSolutionFile
+
+    imported = import_model(mbs, name=name)
+    warn_skipped(imported)
+    try:
+        indices = [np.asarray(mbs.systemData.GetNodeLTGODE2(n.node_number), dtype=int)
+                   for n in imported.nodes]
+        n_ode2 = int(mbs.systemData.ODE2Size())
+    except Exception as exc:  # Exudyn raises its own error types
+        raise ExudynImportError(f"the system is not assembled ({exc}); call mbs.Assemble() "
+                                "(as the run that wrote the file did)") from None
+    fname = os.fspath(path)
+    try:
+        sol = LoadSolutionFile(fname, verbose=False)
+    except Exception as exc:  # missing file, bad header
+        raise ExudynImportError(f"{fname}: not an Exudyn solution file ({exc})") from None
+    data = np.atleast_2d(np.asarray(sol["data"], dtype=float))
+    cols = [int(c) for c in sol["columnsExported"]]
+    if cols[0] != n_ode2:
+        raise ExudynImportError(f"{fname}: {cols[0]} ODE2 coordinates, the system has {n_ode2}")
+    if cols[1] != n_ode2:
+        raise ExudynImportError(f"{fname}: no velocities stored; set "
+                                "simulationSettings.solution.file.export.velocities = True")
+    time = data[:, 0].copy()
+    q = data[:, 1:1 + n_ode2]
+    q_t = data[:, 1 + n_ode2:1 + 2 * n_ode2]
+    m, nb = len(time), len(imported.nodes)
+    pos, vel, omega = np.zeros((m, nb, 3)), np.zeros((m, nb, 3)), np.zeros((m, nb, 3))
+    rot = np.zeros((m, nb, 3, 3))
+    for b, (node, idx) in enumerate(zip(imported.nodes, indices, strict=True)):
+        ref = np.asarray(mbs.GetNode(node.node_number)["referenceCoordinates"], dtype=float)
+        total = q[:, idx] + ref[None, :]
+        rates = q_t[:, idx]
+        pos[:, b] = total[:, :3]
+        vel[:, b] = rates[:, :3]
+        for k in range(m):
+            params, dparams = total[k, 3:], rates[k, 3:]
+            if node.node_type == "RigidBodyEP":
+                ep = params / np.linalg.norm(params)
+                a = np.asarray(rbu.EulerParameters2RotationMatrix(ep), dtype=float)
+                w = np.asarray(rbu.EulerParameters2G(ep), dtype=float) @ dparams
+            elif node.node_type == "RigidBodyRxyz":
+                a = np.asarray(rbu.RotXYZ2RotationMatrix(params), dtype=float)
+                w = np.asarray(rbu.RotXYZ2G(params), dtype=float) @ dparams
+            else:  # Lie group rotation vector: velocity coordinates = local angular velocity
+                a = np.asarray(rbu.RotationVector2RotationMatrix(params), dtype=float)
+                w = a @ dparams
+            rot[k, b], omega[k, b] = a, w
+    settings = _last_settings(mbs)
+    period = None if settings is None else float(settings.solution.file.writePeriod)
+    recording = _recording(time, settings, period, "solution.file.writePeriod")
+    recording["file"] = os.path.basename(fname)
+    return _trajectory(imported, time, pos, rot, vel, omega, recording, "solution file")
+
+
+# --------------------------------------------------------------------------- helpers
+def _last_settings(mbs: Any) -> Any:
+    """The settings of the last SolveDynamic (Exudyn keeps them in ``mbs.sys``), or None."""
+    try:
+        return mbs.sys.get("simulationSettings")
+    except AttributeError:  # pragma: no cover - every MainSystem has sys
+        return None
+
+
+def _recording(time: np.ndarray, settings: Any, period: float | None, setting: str
+               ) -> dict[str, Any]:
+    """Sampling metadata; warns if the samples are sparser than the solver's steps."""
+    dt = np.diff(time)
+    sample = float(np.median(dt)) if dt.size else None
+    step = None
+    if settings is not None:
+        ti = settings.timeIntegration
+        if ti.numberOfSteps > 0:
+            step = (float(ti.endTime) - float(ti.startTime)) / int(ti.numberOfSteps)
+    sparse = None
+    if step is not None and step > 0:
+        longest = max(period or 0.0, sample or 0.0)
+        sparse = bool(longest > step * (1 + 1e-6))
+        if sparse:
+            warnings.warn(
+                f"the recording is sparser than the solver's steps: samples every "
+                f"{longest:.6g} s, steps of {step:.6g} s (about every "
+                f"{round(longest / step)}th step); set simulationSettings.{setting} = "
+                f"{step:.6g} to record every step",
+                ExudynRecordingWarning, stacklevel=3,
+            )
+    return {
+        "samples": int(len(time)),
+        "sample_period": sample,
+        "write_period": period,
+        "solver_step": step,
+        "adaptive_step": None if settings is None else bool(
+            settings.timeIntegration.adaptiveStep),
+        "sparse": sparse,
+        "note": (None if step is not None else "solver step unknown (the system holds no "
+                 "settings of a SolveDynamic); check that the write period equals the step"),
+    }
+
+
+def _trajectory(imported: ImportedModel, time: np.ndarray, pos: np.ndarray, rot: np.ndarray,
+                vel: np.ndarray, omega: np.ndarray, recording: dict[str, Any],
+                via: str) -> Trajectory:
+    """Node states (M, B, ...) -> the Trajectory over the imported mechanism."""
+    import exudyn as exu
+
+    nodes = imported.nodes
+    com = np.array([n.com_local for n in nodes]).reshape(-1, 3)
+    rot0 = np.array([n.rotation for n in nodes]).reshape(-1, 3, 3)
+    arm = np.einsum("mbij,bj->mbi", rot, com)  # A(t) c, (M, B, 3)
+    return Trajectory(
+        imported.mechanism,
+        time=time,
+        positions=pos + arm,
+        rotations=rot @ np.swapaxes(rot0, -1, -2)[None],
+        velocities=vel + np.cross(omega, arm),
+        angular_velocities=omega,
+        metadata={
+            "source": "exudyn user model",
+            "recorded_by": via,
+            "recording": recording,
+            "skipped": list(imported.skipped),
+            "exudyn_version": exu.config.Version(),
+        },
+    )
