@@ -133,6 +133,10 @@ def _module(path: Path) -> ModuleType:
     sys.modules[name] = module  # dataclasses and pickling look their module up
     try:
         spec.loader.exec_module(module)
+    except SystemExit as exc:
+        sys.modules.pop(name, None)
+        raise DescriptionError(f"{path}: {_where_in_file(exc, path)}the file called exit "
+                               f"({exc.code})") from None
     except Exception as exc:
         sys.modules.pop(name, None)
         message = str(exc).splitlines()[0] if str(exc) else ""
@@ -160,9 +164,13 @@ def _load_python(path: Path, params: dict[str, Any]) -> Mechanism:
         mechanism, full = call_builder(build, defaults, params, f"{path}: build")
     except MechanismError as exc:
         text = str(exc)
-        if not text.startswith(str(path)):
-            text = f"{path}: {_where_in_file(exc, path)}{text}"
-        raise DescriptionError(text) from exc
+        where = _where_in_file(exc.__cause__ or exc, path)
+        if text.startswith(f"{path}: "):
+            text = text[len(f"{path}: "):]
+        raise DescriptionError(f"{path}: {where}{text}") from exc
+    except SystemExit as exc:
+        raise DescriptionError(f"{path}: {_where_in_file(exc, path)}build() called exit "
+                               f"({exc.code})") from None
     except Exception as exc:  # a bug in the user's build(): one line, traceback chained
         message = str(exc).splitlines()[0] if str(exc) else ""
         raise DescriptionError(
