@@ -63,3 +63,25 @@ def test_the_format_page_example_is_the_tested_file():
     (example,) = [code for lang, _, code in blocks("description-format.md") if lang == "json"]
     data = Path(__file__).resolve().parents[1] / "data" / "rsur.json"
     assert json.loads(example) == json.loads(data.read_text())
+
+
+def test_the_format_page_error_examples_are_what_the_reader_says(tmp_path, capsys, monkeypatch):
+    import json
+
+    monkeypatch.chdir(tmp_path)
+    (text,) = [code for lang, _, code in blocks("description-format.md") if lang == "text"]
+    lines = text.splitlines()
+    data = json.loads((Path(__file__).resolve().parents[1] / "data" / "rsur.json").read_text())
+    changes = [
+        lambda d: d["bodies"][2].update(points=[[0, 0, 0], [1, 0, 0]]),
+        lambda d: d["joints"][2].update(axis2=[0, 0.6, -0.8]),
+        lambda d: d["bodies"][0].update(mas=1.0),
+    ]
+    for line, change in zip(lines, changes, strict=True):
+        bad = json.loads(json.dumps(data))
+        change(bad)
+        (tmp_path / "rsur.json").write_text(json.dumps(bad))
+        assert main(["analyze", "rsur.json"]) == 2
+        err = capsys.readouterr().err.strip()
+        head = line.split("...")[0]  # the page abbreviates the third
+        assert err.startswith(head), (err, line)
