@@ -184,3 +184,13 @@ def test_scene_geometry_is_library_free_and_simulate_never_imports_draw():
     assert _loaded_packages("workbench.motion.scene, workbench.simulate, workbench.simulate.view",
                             ("matplotlib", "exudyn")) == []
     assert "draw" not in _house()["simulate"] and "simulate" not in _house()["draw"]
+
+
+def test_public_simulate_is_callable_whichever_import_came_first():
+    code = ("import workbench.simulate, mechanisms\n"
+            "from workbench import simulate\n"
+            "t = simulate(mechanisms.build('four_bar'), t_end=0.2, step=1e-2)\n"
+            "print(t.n_steps)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.strip()
+    assert out == "21"

@@ -25,8 +25,8 @@ def joint_rate_rows(
 
     Revolute, helical: ``a · omega_r``; prismatic: ``a · v_r``; cylindrical: both;
     spherical: ``omega_r`` (3); universal: ``axis · omega_r, axis2 · omega_r``; planar:
-    ``a · omega_r, x · v_r, y · v_r`` (joint frame); fixed: none (``v_r`` at the joint
-    point).
+    ``a · omega_r, x · v_r, y · v_r`` (joint frame); generic: its free components along
+    its frame, rotations first; fixed: none (``v_r`` at the joint point).
 
     Parameters
     ----------
@@ -62,6 +62,10 @@ def joint_rate_rows(
         rot_dirs += [x, geo.child_frame[j, :, 1]]
     if kind == "planar":
         trans_dirs += [x, y]
+    if kind == "generic":  # its free components, along its frame
+        free = [c for c in range(6) if c not in mechanism.joints[j].locked_components]
+        rot_dirs += [geo.frame[j, :, c - 3] for c in free if c >= 3]
+        trans_dirs += [geo.frame[j, :, c] for c in free if c < 3]
     node1 = _node1_positions(mechanism, lay, node_positions)
     rows = np.zeros((len(rot_dirs) + len(trans_dirs), 6 * lay.n_bodies))
     for body, sign in ((lay.child[j], 1.0), (lay.parent[j], -1.0)):

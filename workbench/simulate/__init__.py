@@ -30,6 +30,10 @@ them, patch :mod:`workbench.simulate.run`, which reads them.
 
 from __future__ import annotations
 
+import sys as _sys
+import types as _types
+from typing import Any
+
 from workbench.simulate.drives import Drive as Drive
 from workbench.simulate.drives import FreeMotion, SmoothStroke, default_stroke
 from workbench.simulate.importer import mechanism_from_exudyn
@@ -56,3 +60,19 @@ __all__ = [
     "Recorder",
     "trajectory_from_solution",
 ]
+
+
+class _CallablePackage(_types.ModuleType):
+    """This package, callable as :func:`simulate`.
+
+    ``from workbench import simulate`` is the function, loaded lazily; but once
+    ``workbench.simulate`` (this package) has been imported, Python's import system makes
+    ``workbench.simulate`` the package. Calling the package calls the function, so the
+    public name works whichever was imported first.
+    """
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return simulate(*args, **kwargs)
+
+
+_sys.modules[__name__].__class__ = _CallablePackage
