@@ -868,7 +868,13 @@ def mechanism_from_exudyn(mbs: Any, *, name: str = "exudyn") -> Mechanism:
 
 
 def warn_skipped(imported: ImportedModel) -> None:
-    """Issue the one :class:`ExudynImportWarning` listing the skipped items (if any)."""
+    """Issue the one :class:`ExudynImportWarning` listing the skipped items (if any).
+
+    Parameters
+    ----------
+    imported : ImportedModel
+        What :func:`import_model` read (its ``skipped`` items are listed).
+    """
     if imported.skipped:
         warnings.warn(
             f"Exudyn import of {imported.mechanism.name!r}: skipped (they do not constrain "
