@@ -258,25 +258,38 @@ def dense_null_space(matrix: np.ndarray, tol: float) -> NullSpace:
 
 
 def independent_rows(
-    matrix: np.ndarray, *, rtol: float = 1e-9, count: int | None = None, pinned: int = 0
+    matrix: np.ndarray | sp.spmatrix, *, rtol: float = 1e-9, count: int | None = None,
+    pinned: int = 0,
 ) -> np.ndarray:
     """The one rule for choosing independent constraint rows: greedily, in row order.
 
-    Modified Gram–Schmidt over the rows in order (twice per row): a row is kept when its
-    component orthogonal to the rows kept before it exceeds ``rtol`` times its norm, so
-    earlier rows win. List the rows that must stay whole first (the drive, tree joints) and
-    the loop-closing ones last: the rows left out are the redundant ones, reported on the
-    joints listed last (the planar four-bar from spatial revolutes: 3 rows of its last
-    joint). Zero rows are never kept.
+    A row is kept when its component orthogonal to the rows kept before it exceeds ``rtol``
+    times its norm, so earlier rows win. List the rows that must stay whole first (the
+    drive, tree joints) and the loop-closing ones last: the rows left out are the redundant
+    ones, reported on the joints listed last (the planar four-bar from spatial revolutes: 3
+    rows of its last joint). Zero rows are never kept.
+
+    Two exact implementations of that rule (the same rows wherever no row lies within
+    rounding of the threshold; ``tests/kinematics/test_independent_rows.py``):
+
+    * a dense ``matrix``: modified Gram–Schmidt over the rows in order (twice per row),
+      O(R K N) for K kept rows;
+    * a scipy sparse ``matrix`` (a joint Jacobian, a few bodies per row): a frontal
+      Householder QR of its transpose with the rows as pivots in their order and dependent
+      rows skipped (:func:`_frontal_rows`). Only the rows of a moving front are stored
+      (those touching coordinates already reached); the front is compressed to at most
+      as many rows as it has pending columns. Work ~ R × (front size)²: linear in the
+      length of a chain, ~ N^1.5 for a lattice listed row by row.
 
     With ``count`` (a configuration that has drifted off the overconstrained manifold, where
     a threshold cannot tell redundant from independent), exactly ``count`` rows are kept:
     the first ``pinned`` rows, then the best-conditioned of the others (QR with column
-    pivoting of their parts orthogonal to the pinned rows).
+    pivoting of their parts orthogonal to the pinned rows; dense, also for a sparse
+    ``matrix``).
 
     Parameters
     ----------
-    matrix : array-like, shape (R, N)
+    matrix : array-like or scipy sparse matrix, shape (R, N)
         One configuration's constraint rows.
     rtol : float, default 1e-9
         Relative threshold of the greedy rule, in (0, 1).
@@ -296,11 +309,33 @@ def independent_rows(
         (:class:`~workbench.errors.WorkbenchError`) for a matrix that is not 2-D and finite,
         ``rtol`` outside (0, 1), ``count`` or ``pinned`` out of range.
     """
-    jac = check_matrix(matrix, "matrix")
+    if sp.issparse(matrix):
+        csr = sp.csr_matrix(matrix, dtype=np.float64, copy=True)
+        if csr.ndim != 2:  # pragma: no cover - scipy sparse matrices are 2-D
+            raise WorkbenchError(f"matrix: expected shape (R, N), got {csr.shape}")
+        if not np.all(np.isfinite(csr.data)):
+            raise WorkbenchError("matrix: non-finite values")
+        jac = None
+    else:
+        jac = check_matrix(matrix, "matrix")
+        csr = None
     if not 0.0 < float(rtol) < 1.0:
         raise WorkbenchError(f"rtol must be in (0, 1), got {rtol!r}")
     if count is None:
-        return _greedy_rows(jac, float(rtol))
+        if csr is None:
+            return _greedy_rows(jac, float(rtol))
+        csr.sum_duplicates()
+        csr.eliminate_zeros()
+        csc = csr.tocsc()
+        csc.sort_indices()
+        norms = np.sqrt(np.asarray(csr.multiply(csr).sum(axis=1)).ravel())
+        return _frontal_rows(
+            csr.indptr.astype(np.int64), csr.indices.astype(np.int64), csr.data,
+            csc.indptr.astype(np.int64), csc.indices.astype(np.int64), csc.data,
+            norms, float(rtol),
+        )
+    if jac is None:
+        jac = csr.toarray()
     n_rows = jac.shape[0]
     count = int(count)
     pinned = int(pinned)
@@ -355,6 +390,149 @@ def _greedy_rows(jac: np.ndarray, rtol: float) -> np.ndarray:  # pragma: no cove
             keep[nk] = i
             nk += 1
     return keep[:nk].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _frontal_rows(
+    r_ptr: np.ndarray, r_idx: np.ndarray, r_val: np.ndarray,
+    c_ptr: np.ndarray, c_idx: np.ndarray, c_val: np.ndarray,
+    norms: np.ndarray, rtol: float,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """The greedy rule on a sparse matrix A (CSR and CSC): frontal Householder QR of Aᵀ.
+
+    The rows of A, normalised, are the columns of Aᵀ, eliminated in their order; a row is
+    kept when the norm of its column, after the reflectors of the rows kept before it,
+    exceeds ``rtol`` (that norm is its distance from their span, the greedy rule's test).
+    The front holds, for the coordinates (columns of A) already reached, the transformed
+    entries of the pending rows (the rows of A touching them, not yet decided); a coordinate
+    enters when the first row touching it is decided, with its entries in every row touching
+    it, so that front rows that vanish on the pending rows vanish on all later ones. Each
+    kept row consumes one front row (its pivot, R's row, not needed); when the front has
+    more rows than pending columns, it is compressed by an orthogonal transformation of its
+    rows (distances are unchanged).
+    """
+    n_rows = r_ptr.size - 1
+    n_cols = c_ptr.size - 1
+    cap_c = 64
+    cap_r = 64
+    ft = np.zeros((cap_c, cap_r))  # ft[front column, front row]: column-major front
+    front_of = np.full(n_rows, -1, dtype=np.int64)  # row of A -> front column
+    row_at = np.empty(cap_c, dtype=np.int64)  # front column -> row of A
+    entered = np.zeros(n_cols, dtype=np.bool_)
+    keep = np.empty(n_rows, dtype=np.int64)
+    nk = 0
+    nc = 0  # front columns (pending rows of A)
+    nr = 0  # front rows
+    v = np.empty(cap_r)
+    for i in range(n_rows):
+        if norms[i] == 0.0:  # no stored entries: never kept, never in the front
+            continue
+        # the coordinates of row i enter the front
+        for k in range(r_ptr[i], r_ptr[i + 1]):
+            c = r_idx[k]
+            if entered[c]:
+                continue
+            entered[c] = True
+            if nr == cap_r:
+                cap_r *= 2
+                grown = np.zeros((cap_c, cap_r))
+                grown[:nc, :nr] = ft[:nc, :nr]
+                ft = grown
+                v = np.empty(cap_r)
+            for p in range(nc):
+                ft[p, nr] = 0.0
+            for kk in range(c_ptr[c], c_ptr[c + 1]):
+                j = c_idx[kk]
+                if front_of[j] < 0:
+                    if nc == cap_c:
+                        cap_c *= 2
+                        grown = np.zeros((cap_c, cap_r))
+                        grown[:nc, : nr + 1] = ft[:nc, : nr + 1]
+                        ft = grown
+                        grown_at = np.empty(cap_c, dtype=np.int64)
+                        grown_at[:nc] = row_at[:nc]
+                        row_at = grown_at
+                    for r in range(nr + 1):
+                        ft[nc, r] = 0.0
+                    front_of[j] = nc
+                    row_at[nc] = j
+                    nc += 1
+                ft[front_of[j], nr] = c_val[kk] / norms[j]
+            nr += 1
+        p_i = front_of[i]
+        nrm2 = 0.0
+        for r in range(nr):
+            nrm2 += ft[p_i, r] * ft[p_i, r]
+        nrm = np.sqrt(nrm2)
+        if nrm > rtol:
+            keep[nk] = i
+            nk += 1
+            # Householder reflector taking the column onto the first front row
+            for r in range(nr):
+                v[r] = ft[p_i, r]
+            alpha = -nrm if v[0] >= 0.0 else nrm
+            v[0] -= alpha
+            vtv = 2.0 * (nrm2 - alpha * ft[p_i, 0])  # |v|² = |x|² - 2 α x0 + α²
+            for p in range(nc):
+                if p == p_i:
+                    continue
+                s = 0.0
+                for r in range(nr):
+                    s += v[r] * ft[p, r]
+                if s != 0.0:
+                    s *= 2.0 / vtv
+                    for r in range(nr):
+                        ft[p, r] -= s * v[r]
+            # drop the pivot row (R's row): the last front row takes its place
+            nr -= 1
+            for p in range(nc):
+                ft[p, 0] = ft[p, nr]
+        # row i is decided: its front column leaves (the last one takes its place)
+        last = nc - 1
+        if p_i != last:
+            for r in range(nr):
+                ft[p_i, r] = ft[last, r]
+            row_at[p_i] = row_at[last]
+            front_of[row_at[p_i]] = p_i
+        front_of[i] = -1
+        nc -= 1
+        if nr > nc + 8:
+            # compress: orthogonal transformation of the front rows to nc rows
+            _compress_front(ft, nc, nr)
+            nr = nc
+    return keep[:nk].copy()
+
+
+@numba.njit(cache=True, nogil=True)
+def _compress_front(ft: np.ndarray, nc: int, nr: int) -> None:  # pragma: no cover - compiled
+    """Householder QR from the left of the front rows (ft[:nc, :nr] is the transpose).
+
+    Afterwards the first ``min(nr, nc)`` rows hold the triangular factor and the others are
+    zero (columns' norms and mutual products are unchanged).
+    """
+    v = np.empty(nr)
+    for k in range(min(nc, nr)):
+        nrm2 = 0.0
+        for r in range(k, nr):
+            nrm2 += ft[k, r] * ft[k, r]
+        if nrm2 == 0.0:
+            continue
+        nrm = np.sqrt(nrm2)
+        alpha = -nrm if ft[k, k] >= 0.0 else nrm
+        for r in range(k, nr):
+            v[r] = ft[k, r]
+        v[k] -= alpha
+        vtv = 2.0 * (nrm2 - alpha * ft[k, k])
+        for p in range(k, nc):
+            s = 0.0
+            for r in range(k, nr):
+                s += v[r] * ft[p, r]
+            if s != 0.0:
+                s *= 2.0 / vtv
+                for r in range(k, nr):
+                    ft[p, r] -= s * v[r]
+        for r in range(k + 1, nr):
+            ft[k, r] = 0.0
 
 
 # ------------------------------------------------------------------------ sparse path

@@ -281,22 +281,31 @@ def twist_jacobian(
     return jacobian_blocks(mechanism, positions, rotations, rows).dense()
 
 
-def assembled_jacobian(mechanism: Mechanism, rows: list[ConstraintRow] | None = None):
-    """Dense twist Jacobian at the assembled configuration, shape (len(rows), 6 B)."""
+def assembled_jacobian(mechanism: Mechanism, rows: list[ConstraintRow] | None = None,
+                       *, sparse: bool = False):
+    """Twist Jacobian at the assembled configuration, shape (len(rows), 6 B).
+
+    Dense by default; ``sparse=True``: a scipy CSR matrix (12 stored entries per row at
+    most), what :func:`workbench.kinematics.independent_rows` takes at scale.
+    """
     nb = len(mechanism.bodies)
     eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
     com = np.array([b.center_of_mass for b in mechanism.bodies]).reshape(1, nb, 3)
-    return twist_jacobian(mechanism, com, eye, rows)[0]
+    blocks = jacobian_blocks(mechanism, com, eye, rows)
+    return blocks.sparse() if sparse else blocks.dense()[0]
 
 
-def mode_row_indices(mechanism: Mechanism) -> np.ndarray:
+def mode_row_indices(mechanism: Mechanism, *, drive_input: bool = False) -> np.ndarray:
     """Indices into :func:`constraint_rows` of the independent rows at assembly.
 
     Kept greedily in joint order (redundant ones out;
-    :func:`workbench.kinematics.independent_rows`), as :mod:`workbench.simulate` hands
-    them to Exudyn.
+    :func:`workbench.kinematics.independent_rows`, on the sparse Jacobian), as
+    :mod:`workbench.simulate` hands them to Exudyn; ``drive_input=True``: with the drive
+    row first (``constraint_rows(mechanism, drive_input=True)``), the rows Exudyn gets in a
+    driven run.
     """
-    return independent_rows(assembled_jacobian(mechanism, constraint_rows(mechanism)))
+    rows = constraint_rows(mechanism, drive_input=drive_input)
+    return independent_rows(assembled_jacobian(mechanism, rows, sparse=True))
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
