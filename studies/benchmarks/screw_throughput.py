@@ -1,14 +1,21 @@
 """Throughput of the screw-axis core against the memory-bandwidth limit of this machine.
 
-Times ``axis_from_twist`` and ``relative_axis`` on 2·10⁶ inputs and, in the same run, a
-contiguous memory copy of the same number of bytes into a warm destination (the strict
-limit; the functions also pay for allocating their results) and, for information, into a
-freshly allocated one. Prints axes per second and the ratio to the copy, for the
-minimal byte counts (48 bytes in: ω and v; 56 out: direction, point, pitch) and for the
-bytes the functions really move (``axis_from_twist``: ω and v in, 48 bytes; direction,
-point, pitch, magnitude out, 64 bytes; ``relative_axis``: two axes of 64 bytes in, 64 out).
+The strict limit (issue 13): an axis needs at least 104 bytes of traffic (48 in: ω and v;
+56 out: direction, point, pitch), and a plain numpy copy of those 104 bytes moves them twice
+(read and write), so
 
-Run: ``python studies/benchmarks/screw_throughput.py [N]``. Best of 7 repetitions each.
+    ratio = copy time of N·104 bytes / (2 × function time for N axes)
+
+is the share of the copy's bandwidth a function reaches (1 = as fast as memory allows for
+the bytes it must move; the functions really move more: magnitude, the point per sample of
+``relative_axis``'s two input axes, its branch codes). The copy goes into a warm
+destination, and each function is timed twice: returning fresh arrays (what a plain call
+pays, first-touch page faults of the new outputs included) and with ``out=``, preallocated
+buffers filled in place. Copy and function are timed alternately in one run (best of
+``REPEAT`` each), so the ratios are comparable across machines and loads.
+
+Run: ``python studies/benchmarks/screw_throughput.py [N]`` (N axes, default 2·10⁶). Goals:
+``axis_from_twist`` with ``out=`` >= 0.25, ``relative_axis`` with ``out=`` >= 0.15.
 """
 
 from __future__ import annotations
@@ -21,42 +28,47 @@ import numpy as np
 
 from workbench import screw
 
+#: Timed repetitions of each function and of its copy baseline (alternating).
+REPEAT = 9
+#: Bytes per axis of the strict limit: 48 in (ω, v) and 56 out (direction, point, pitch).
+BYTES_PER_AXIS = 48 + 56
+#: The goals of issue 13 (with ``out=``).
+GOALS = {"axis_from_twist": 0.25, "relative_axis": 0.15}
 
-def best_of(fn: Callable[[], object], repeat: int = 7) -> float:
-    """Smallest wall time of ``repeat`` calls, seconds."""
-    best = np.inf
+
+def ratio(fn: Callable[[], object], n: int, repeat: int = REPEAT) -> tuple[float, float]:
+    """(axes per second, strict ratio) of ``fn`` on ``n`` axes, copy timed alternately."""
+    src = np.ones(n * BYTES_PER_AXIS // 8)
+    dst = np.zeros_like(src)
+    fn()
+    np.copyto(dst, src)
+    t_copy = t_fn = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()
+        np.copyto(dst, src)
+        t1 = time.perf_counter()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        t2 = time.perf_counter()
+        t_copy = min(t_copy, t1 - t0)
+        t_fn = min(t_fn, t2 - t1)
+    return n / t_fn, t_copy / (2.0 * t_fn)
 
 
-def copy_time(nbytes: int, allocate: bool) -> float:
-    """Time of a contiguous copy of ``nbytes`` bytes (into a fresh or a warm destination)."""
-    src = np.ones(nbytes // 8)
-    if allocate:
-        return best_of(lambda: src.copy())
-    dst = np.zeros_like(src)
-    return best_of(lambda: np.copyto(dst, src))
+def _buffers(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Warm ``out=`` buffers for ``n`` axes (touched once, as a reused buffer is)."""
+    return np.zeros((n, 3)), np.zeros((n, 3)), np.zeros(n), np.zeros(n)
 
 
 def main(n: int = 2_000_000) -> None:
     rng = np.random.default_rng(0)
-    omega = rng.normal(size=(n, 3))
-    velocity = rng.normal(size=(n, 3))
-    omega2 = rng.normal(size=(n, 3))
-    velocity2 = rng.normal(size=(n, 3))
+    omega, velocity = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
+    omega2, velocity2 = rng.normal(size=(n, 3)), rng.normal(size=(n, 3))
     origin = np.zeros(3)
-
-    # warm up (compilation is cached on disk after the first run)
-    screw.axis_from_twist(omega[:10], velocity[:10])
     ai = screw.axis_from_twist(omega, velocity, origin)
     aj = screw.axis_from_twist(omega2, velocity2, origin)
-    screw.relative_axis(ai[:10], aj[:10])
-
-    t_twist = best_of(lambda: screw.axis_from_twist(omega, velocity, origin))
-    t_rel = best_of(lambda: screw.relative_axis(ai, aj))
+    points = rng.normal(size=(n, 3, 3))
+    speeds = velocity[:, None, :] + np.cross(omega[:, None, :], points)  # rigid: v + ω × X
+    buf = _buffers(n)
 
     # plain numpy reference of axis_from_twist (what a straightforward version does)
     def numpy_axis() -> tuple[np.ndarray, ...]:
@@ -67,29 +79,33 @@ def main(n: int = 2_000_000) -> None:
         h = np.einsum("ij,ij->i", omega, velocity) / s
         return d, p, h, mag
 
-    t_numpy = best_of(numpy_axis, repeat=3)
+    cases: list[tuple[str, str, Callable[[], object]]] = [
+        ("axis_from_twist", "fresh", lambda: screw.axis_from_twist(omega, velocity, origin)),
+        ("axis_from_twist", "out=",
+         lambda: screw.axis_from_twist(omega, velocity, origin, out=buf)),
+        ("relative_axis", "fresh", lambda: screw.relative_axis(ai, aj)),
+        ("relative_axis", "out=", lambda: screw.relative_axis(ai, aj, out=buf)),
+        ("relative_axis_from_twists", "fresh",
+         lambda: screw.relative_axis_from_twists(omega, velocity, omega2, velocity2, origin)),
+        ("relative_axis_from_twists", "out=",
+         lambda: screw.relative_axis_from_twists(
+             omega, velocity, omega2, velocity2, origin, out=buf)),
+        ("axis_from_point_velocities", "fresh",
+         lambda: screw.axis_from_point_velocities(points, speeds)),
+        ("axis_from_point_velocities", "out=",
+         lambda: screw.axis_from_point_velocities(points, speeds, out=buf)),
+        ("numpy axis_from_twist", "fresh", numpy_axis),
+    ]
 
-    rows = []
-    for name, t, b_issue, b_real in (
-        ("axis_from_twist", t_twist, 48 + 56, 48 + 64),
-        ("relative_axis", t_rel, 48 + 56, 128 + 64),
-        ("numpy axis_from_twist", t_numpy, 48 + 56, 48 + 64),
-    ):
-        rows.append((
-            name,
-            n / t,
-            copy_time(n * b_issue, allocate=False) / t,
-            copy_time(n * b_real, allocate=False) / t,
-            copy_time(n * b_real, allocate=True) / t,
-        ))
-
-    print(f"screw throughput, N = {n:,} inputs (best of 7; copy baseline measured in this run)")
-    print("ratio = copy time / function time; copy into a warm buffer unless 'alloc'")
-    head = ("function", "axes/s", "104 B/axis", "real bytes", "real, alloc")
-    print(f"{head[0]:<24}{head[1]:>12}{head[2]:>13}{head[3]:>13}{head[4]:>13}")
-    for name, rate, r_issue, r_real, r_alloc in rows:
-        print(f"{name:<24}{rate:>12.3e}{r_issue:>13.3f}{r_real:>13.3f}{r_alloc:>13.3f}")
-    print("goal: axis_from_twist >= 0.25, relative_axis >= 0.1 of the bandwidth limit")
+    print(f"screw throughput, N = {n:,} axes; best of {REPEAT}, each alternating with a copy "
+          f"of N·{BYTES_PER_AXIS} bytes into a warm buffer (this run)")
+    print("ratio = copy time / (2 × function time): share of the strict bandwidth limit")
+    print(f"{'function':<28}{'outputs':<8}{'axes/s':>12}{'ratio':>9}{'goal':>7}")
+    for name, mode, fn in cases:
+        rate, r = ratio(fn, n)
+        goal = GOALS.get(name) if mode == "out=" else None
+        mark = "" if goal is None else f"{goal:>7.2f} {'ok' if r >= goal else 'MISSED'}"
+        print(f"{name:<28}{mode:<8}{rate:>12.3e}{r:>9.3f}{mark}")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,12 @@ _TRANSLATION = 1
 _REST = 2
 
 
+#: |w|^2 range of the direct formulas of :func:`_axis`; outside it (and whenever they give a
+#: non-finite result) the scaled formulas of :func:`_axis_scaled` take over.
+_S_LO = 1e-200
+_S_HI = 1e200
+
+
 @numba.njit(inline="always", **_NJIT)
 def _axis(
     wx: float, wy: float, wz: float,
@@ -42,7 +48,41 @@ def _axis(
 
     |w| <= wtol: no rotation (translation, or rest when also |v| <= vtol). Returning scalars
     instead of writing into arrays keeps the call free of array reference counting.
+
+    The common case (``_S_LO < |w|^2 < _S_HI``, ``|w| > wtol``, a finite result) is computed
+    branch-free with one square root and one division: ``n = w / |w|``,
+    ``X = w x (v - w x p) / |w|^2``, ``h = w . v / |w|^2``. Everything else (zero, tiny or
+    huge rates, rates below ``wtol``, an overflowing axis point) goes to the one slow path,
+    :func:`_axis_scaled`.
     """
+    s = wx * wx + wy * wy + wz * wz
+    mag = math.sqrt(s)
+    im = 1.0 / mag
+    ins = im * im
+    ox = vx - (wy * pz - wz * py)
+    oy = vy - (wz * px - wx * pz)
+    oz = vz - (wx * py - wy * px)
+    xx = (wy * oz - wz * oy) * ins
+    xy = (wz * ox - wx * oz) * ins
+    xz = (wx * oy - wy * ox) * ins
+    h = (wx * vx + wy * vy + wz * vz) * ins
+    in_range = s > _S_LO and s < _S_HI
+    if in_range and mag > wtol and math.isfinite(xx + xy + xz + h):
+        return wx * im, wy * im, wz * im, xx, xy, xz, h, mag
+    if in_range and mag <= wtol:
+        return _axis_scaled(0.0, 0.0, 0.0, vx, vy, vz, px, py, pz, wtol, vtol)
+    return _axis_scaled(wx, wy, wz, vx, vy, vz, px, py, pz, wtol, vtol)
+
+
+@numba.njit(**_NJIT)
+def _axis_scaled(
+    wx: float, wy: float, wz: float,
+    vx: float, vy: float, vz: float,
+    px: float, py: float, pz: float,
+    wtol: float, vtol: float,
+) -> tuple[float, float, float, float, float, float, float, float]:  # pragma: no cover
+    """:func:`_axis` for any finite input: w scaled by its largest component first, so that
+    |w|^2 neither overflows nor underflows; no rotation, pure translation and rest."""
     # scale by the largest component so that |w|^2 neither overflows nor underflows
     sc = max(abs(wx), abs(wy), abs(wz))
     if sc > 0.0:
@@ -84,8 +124,9 @@ def _axis(
 
 
 @numba.njit(inline="always", **_NJIT)
-def _finite3(a: np.ndarray, k: int) -> bool:  # pragma: no cover - compiled
-    return math.isfinite(a[k, 0] + a[k, 1] + a[k, 2])
+def _finite3(x: float, y: float, z: float) -> bool:  # pragma: no cover - compiled
+    """All three finite (tested one by one: a sum of finite values can overflow)."""
+    return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
 
 
 @numba.njit(**_NJIT)
@@ -101,18 +142,24 @@ def axis_from_twist_kernel(
         iw = k if sw else 0
         iv = k if sv else 0
         ip = k if sp else 0
-        if not _finite3(omega, iw):
-            return 8 * k
-        if not _finite3(velocity, iv):
-            return 8 * k + 1
-        if not _finite3(point_in, ip):
-            return 8 * k + 2
-        r = _axis(
-            omega[iw, 0], omega[iw, 1], omega[iw, 2],
-            velocity[iv, 0], velocity[iv, 1], velocity[iv, 2],
-            point_in[ip, 0], point_in[ip, 1], point_in[ip, 2],
-            atol, 0.0,
-        )
+        wx = omega[iw, 0]
+        wy = omega[iw, 1]
+        wz = omega[iw, 2]
+        vx = velocity[iv, 0]
+        vy = velocity[iv, 1]
+        vz = velocity[iv, 2]
+        px = point_in[ip, 0]
+        py = point_in[ip, 1]
+        pz = point_in[ip, 2]
+        # one test per sample (a sum of finite values may overflow: then one by one)
+        if not math.isfinite(wx + wy + wz + vx + vy + vz + px + py + pz):
+            if not _finite3(wx, wy, wz):
+                return 8 * k
+            if not _finite3(vx, vy, vz):
+                return 8 * k + 1
+            if not _finite3(px, py, pz):
+                return 8 * k + 2
+        r = _axis(wx, wy, wz, vx, vy, vz, px, py, pz, atol, 0.0)
         direction[k, 0] = r[0]
         direction[k, 1] = r[1]
         direction[k, 2] = r[2]
@@ -143,28 +190,40 @@ def relative_twist_kernel(
         c = k if s2 else 0
         d = k if s3 else 0
         e = k if s4 else 0
-        if not _finite3(omega_i, a):
-            return 8 * k
-        if not _finite3(velocity_i, b):
-            return 8 * k + 1
-        if not _finite3(omega_j, c):
-            return 8 * k + 2
-        if not _finite3(velocity_j, d):
-            return 8 * k + 3
-        if not _finite3(point_in, e):
-            return 8 * k + 4
-        wi = math.sqrt(omega_i[a, 0] ** 2 + omega_i[a, 1] ** 2 + omega_i[a, 2] ** 2)
-        wj = math.sqrt(omega_j[c, 0] ** 2 + omega_j[c, 1] ** 2 + omega_j[c, 2] ** 2)
-        vi = math.sqrt(velocity_i[b, 0] ** 2 + velocity_i[b, 1] ** 2 + velocity_i[b, 2] ** 2)
-        vj = math.sqrt(velocity_j[d, 0] ** 2 + velocity_j[d, 1] ** 2 + velocity_j[d, 2] ** 2)
+        wix = omega_i[a, 0]
+        wiy = omega_i[a, 1]
+        wiz = omega_i[a, 2]
+        vix = velocity_i[b, 0]
+        viy = velocity_i[b, 1]
+        viz = velocity_i[b, 2]
+        wjx = omega_j[c, 0]
+        wjy = omega_j[c, 1]
+        wjz = omega_j[c, 2]
+        vjx = velocity_j[d, 0]
+        vjy = velocity_j[d, 1]
+        vjz = velocity_j[d, 2]
+        px = point_in[e, 0]
+        py = point_in[e, 1]
+        pz = point_in[e, 2]
+        if not math.isfinite(
+            wix + wiy + wiz + vix + viy + viz + wjx + wjy + wjz + vjx + vjy + vjz + px + py + pz
+        ):
+            if not _finite3(wix, wiy, wiz):
+                return 8 * k
+            if not _finite3(vix, viy, viz):
+                return 8 * k + 1
+            if not _finite3(wjx, wjy, wjz):
+                return 8 * k + 2
+            if not _finite3(vjx, vjy, vjz):
+                return 8 * k + 3
+            if not _finite3(px, py, pz):
+                return 8 * k + 4
+        wi = math.sqrt(wix * wix + wiy * wiy + wiz * wiz)
+        wj = math.sqrt(wjx * wjx + wjy * wjy + wjz * wjz)
+        vi = math.sqrt(vix * vix + viy * viy + viz * viz)
+        vj = math.sqrt(vjx * vjx + vjy * vjy + vjz * vjz)
         r = _axis(
-            omega_j[c, 0] - omega_i[a, 0],
-            omega_j[c, 1] - omega_i[a, 1],
-            omega_j[c, 2] - omega_i[a, 2],
-            velocity_j[d, 0] - velocity_i[b, 0],
-            velocity_j[d, 1] - velocity_i[b, 1],
-            velocity_j[d, 2] - velocity_i[b, 2],
-            point_in[e, 0], point_in[e, 1], point_in[e, 2],
+            wjx - wix, wjy - wiy, wjz - wiz, vjx - vix, vjy - viy, vjz - viz, px, py, pz,
             rtol * (wi + wj), rtol * (vi + vj),
         )
         direction[k, 0] = r[0]
@@ -196,9 +255,9 @@ def point_velocities_kernel(
         okp = True
         oku = True
         for r in range(3):
-            okp = okp and math.isfinite(points[ip, r, 0] + points[ip, r, 1] + points[ip, r, 2])
-            oku = oku and math.isfinite(
-                velocities[iu, r, 0] + velocities[iu, r, 1] + velocities[iu, r, 2]
+            okp = okp and _finite3(points[ip, r, 0], points[ip, r, 1], points[ip, r, 2])
+            oku = oku and _finite3(
+                velocities[iu, r, 0], velocities[iu, r, 1], velocities[iu, r, 2]
             )
         if not okp:
             return 8 * k
@@ -484,13 +543,18 @@ def relative_axis_kernel(
             continue
         # general case, eqs. 5-10 with the corrected eq. 7 (see docs/conventions.md)
         cos_g = -(nix * njx + niy * njy + niz * njz)  # eq. 5: gamma = arccos(-n_i . n_j)
-        cot_g = cos_g / sin_g
-        delta = math.atan2(m_j * sin_g, m_i + m_j * cos_g)  # eq. 6
-        sd = math.sin(delta)
-        cd = math.cos(delta)
-        ex = -cxx / sin_g  # e = n_j x n_i / |n_i x n_j|
-        ey = -cxy / sin_g
-        ez = -cxz / sin_g
+        isg = 1.0 / sin_g
+        cot_g = cos_g * isg
+        # eq. 6: delta = atan2(y, x); only sin and cos of it are used, and
+        # sin(delta) = y / r, cos(delta) = x / r with r = hypot(x, y) (no trigonometry)
+        dy = m_j * sin_g
+        dx = m_i + m_j * cos_g
+        ir2 = 1.0 / (dx * dx + dy * dy)
+        s2d = dy * dy * ir2  # sin^2(delta)
+        scd = dy * dx * ir2  # sin(delta) cos(delta)
+        ex = -cxx * isg  # e = n_j x n_i / |n_i x n_j|
+        ey = -cxy * isg
+        ez = -cxz * isg
         # eq. 7 (corrected): [n_i n_j e] [alpha, beta, Delta]^T = X_j - X_i
         rx = xjx - xix
         ry = xjy - xiy
@@ -499,12 +563,12 @@ def relative_axis_kernel(
         c = -cos_g  # n_i . n_j
         pi_ = rx * nix + ry * niy + rz * niz
         pj_ = rx * njx + ry * njy + rz * njz
-        alpha = (pi_ - c * pj_) / (sin_g * sin_g)
+        alpha = (pi_ - c * pj_) * (isg * isg)
         big_h = h_i - h_j
         p1 = dist * cot_g - big_h
         p2 = dist + big_h * cot_g
-        z = p1 * sd * cd + p2 * sd * sd  # eq. 8
-        h = h_i + p1 * sd * sd - p2 * sd * cd  # eq. 9
+        z = p1 * scd + p2 * s2d  # eq. 8
+        h = h_i + p1 * s2d - p2 * scd  # eq. 9
         qx = xix + alpha * nix + z * ex  # eq. 10
         qy = xiy + alpha * niy + z * ey
         qz = xiz + alpha * niz + z * ez

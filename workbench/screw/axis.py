@@ -38,6 +38,123 @@ def _empty(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     return np.empty((n, 3)), np.empty((n, 3)), np.empty(n), np.empty(n)
 
 
+#: The ``out=`` buffers of a function returning a :class:`ScrewAxis`: (field, trailing shape,
+#: dtype), in the order of the tuple.
+AXIS_FIELDS: tuple[tuple[str, tuple[int, ...], np.dtype], ...] = (
+    ("direction", (3,), np.dtype(np.float64)),
+    ("point", (3,), np.dtype(np.float64)),
+    ("pitch", (), np.dtype(np.float64)),
+    ("magnitude", (), np.dtype(np.float64)),
+)
+
+
+def _identical(a: np.ndarray, b: np.ndarray) -> bool:
+    """Same memory, shape, strides and dtype: ``b`` is ``a`` seen through another object."""
+    return (
+        a.shape == b.shape and a.strides == b.strides and a.dtype == b.dtype
+        and a.__array_interface__["data"][0] == b.__array_interface__["data"][0]
+    )
+
+
+def _overlap(a: np.ndarray, b: np.ndarray) -> bool:
+    if not np.may_share_memory(a, b):
+        return False
+    try:
+        return bool(np.shares_memory(a, b, max_work=100_000))
+    except np.exceptions.TooHardError:
+        return True
+
+
+def check_out(
+    out: Any,
+    shape: tuple[int, ...],
+    inputs: Sequence[tuple[str, np.ndarray]],
+    fields: Sequence[tuple[str, tuple[int, ...], np.dtype]] = AXIS_FIELDS,
+    labels: Sequence[str] | None = None,
+) -> tuple[np.ndarray, ...]:
+    """Validate numpy-style ``out=`` buffers and return them (the same objects).
+
+    Parameters
+    ----------
+    out : tuple of ndarray, shapes ``shape + trailing`` of ``fields``
+        The caller's buffers, one per field.
+    shape : tuple of int, shape (ndim,)
+        Batch shape of the result.
+    inputs : sequence of (str, ndarray), shape (n_inputs,)
+        The validated input arrays with their argument names.
+    fields : sequence of (str, tuple of int, dtype), shape (n_fields,)
+        Name, trailing shape and dtype of each buffer.
+    labels : sequence of str, shape (n_fields,), optional
+        How the messages name the buffers; default ``out[i] (field)``.
+
+    Returns
+    -------
+    buffers : tuple of ndarray, shapes ``shape + trailing`` of ``fields``
+
+    Raises
+    ------
+    ScrewInputError
+        Naming the buffer (``out[i] (field)``): not a tuple of the right length, not an
+        ndarray, a dtype other than the field's, a shape other than the batch shape, not
+        C-contiguous, read-only, overlapping another buffer, or overlapping an input other
+        than by being that very input (same memory, shape and strides: safe, since every
+        kernel reads all inputs of a sample before it writes the sample).
+    """
+    names = ", ".join(f for f, _, _ in fields)
+    if not isinstance(out, (tuple, list)) or len(out) != len(fields):
+        got = f"{type(out).__name__} of length {len(out)}" if isinstance(
+            out, (tuple, list)) else type(out).__name__
+        raise ScrewInputError(f"out: expected a tuple of {len(fields)} arrays ({names}), got {got}")
+    bufs = tuple(out)
+    if labels is None:
+        labels = [f"out[{i}] ({f})" for i, (f, _, _) in enumerate(fields)]
+    for buf, label, (_, trailing, dtype) in zip(bufs, labels, fields, strict=True):
+        if not isinstance(buf, np.ndarray):
+            raise ScrewInputError(f"{label}: expected a numpy array, got {type(buf).__name__}")
+        if buf.dtype != dtype:
+            raise ScrewInputError(f"{label}: expected dtype {dtype}, got {buf.dtype}")
+        expected = (*shape, *trailing)
+        if buf.shape != expected:
+            raise ScrewInputError(f"{label}: expected shape {expected}, got {buf.shape}")
+        if not buf.flags.c_contiguous:
+            raise ScrewInputError(f"{label}: must be C-contiguous")
+        if not buf.flags.writeable:
+            raise ScrewInputError(f"{label}: is read-only")
+    for i, (buf, label) in enumerate(zip(bufs, labels, strict=True)):
+        for j in range(i):
+            if _overlap(buf, bufs[j]):
+                raise ScrewInputError(f"{label}: overlaps {labels[j]}")
+        for name, arr in inputs:
+            if not _identical(buf, arr) and _overlap(buf, arr):
+                raise ScrewInputError(
+                    f"{label}: overlaps the input {name} (only the input array itself, same "
+                    "shape and strides, may be overwritten in place)"
+                )
+    return bufs
+
+
+def axis_outputs(
+    out: Any, shape: tuple[int, ...], inputs: Sequence[tuple[str, np.ndarray]]
+) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
+    """The result arrays of a kernel: ``(shaped, flat)``, fresh or the checked ``out``.
+
+    ``shaped`` are the four :class:`ScrewAxis` fields of batch shape ``shape``; ``flat`` the
+    same memory as ``(n, 3)``, ``(n, 3)``, ``(n,)``, ``(n,)`` views for the kernel.
+    """
+    if out is None:
+        flat = _empty(int(np.prod(shape)))
+        shaped = tuple(
+            f.reshape((*shape, *t)) for f, (_, t, _) in zip(flat, AXIS_FIELDS, strict=True)
+        )
+        return shaped, flat
+    shaped = check_out(out, shape, inputs)
+    n = int(np.prod(shape))
+    flat = tuple(
+        b.reshape((n, *t)) for b, (_, t, _) in zip(shaped, AXIS_FIELDS, strict=True)
+    )
+    return shaped, flat
+
+
 def _raise_kernel(code: int, names: Sequence[str], shape: tuple[int, ...], what: str) -> None:
     index, arg = divmod(int(code), 8)
     where = np.unravel_index(index, shape) if shape else ()

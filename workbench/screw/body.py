@@ -12,7 +12,14 @@ import numpy as np
 from workbench.checks import check_finite, check_point_triples, check_tolerance, check_vectors
 from workbench.errors import ScrewInputError
 from workbench.screw import _kernels as _k
-from workbench.screw.axis import ScrewAxis, _batch_shape, _empty, _flat, _raise_kernel
+from workbench.screw.axis import (
+    ScrewAxis,
+    _batch_shape,
+    _flat,
+    _raise_kernel,
+    axis_outputs,
+    check_out,
+)
 from workbench.screw.lie import skew
 
 __all__ = [
@@ -26,7 +33,12 @@ __all__ = [
 
 # --------------------------------------------------------------------------- constructors
 def axis_from_twist(
-    omega: Any, velocity: Any, point: Any = (0.0, 0.0, 0.0), *, atol: float = 0.0
+    omega: Any,
+    velocity: Any,
+    point: Any = (0.0, 0.0, 0.0),
+    *,
+    atol: float = 0.0,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> ScrewAxis:
     """Instantaneous screw axis of a twist (paper eq. 1).
 
@@ -40,11 +52,18 @@ def axis_from_twist(
         The reference point P.
     atol : float, default 0
         |ψ| <= atol is treated as ψ = 0 (pure translation or rest).
+    out : tuple of 4 ndarray, shapes (..., 3), (..., 3), (...), (...), optional
+        Preallocated ``(direction, point, pitch, magnitude)`` buffers of the batch shape
+        (float64, C-contiguous, writable, not overlapping each other). They are filled and
+        the returned axes are views of them, bit-identical to the result without ``out``.
+        A buffer may be one of the inputs of the same shape itself (computed in place);
+        any other overlap with an input is refused. On an error the contents are undefined.
 
     Returns
     -------
-    axes : ScrewAxis
-        Batch shape: the broadcast of the inputs' batch shapes.
+    axes : ScrewAxis, shape (...)
+        Batch shape: the broadcast of the inputs' batch shapes. With ``out``, its fields are
+        the ``out`` arrays themselves.
 
     Notes
     -----
@@ -56,23 +75,13 @@ def axis_from_twist(
     p = check_vectors(point, "point", finite=False, error=ScrewInputError)
     tol = check_tolerance(atol, "atol", error=ScrewInputError)
     shape = _batch_shape([("omega", w, 1), ("velocity", v, 1), ("point", p, 1)])
-    n = int(np.prod(shape))
-    out = _empty(n)
+    result, flat = axis_outputs(out, shape, (("omega", w), ("velocity", v), ("point", p)))
     code = _k.axis_from_twist_kernel(
-        _flat(w, shape, (3,)), _flat(v, shape, (3,)), _flat(p, shape, (3,)), tol, *out
+        _flat(w, shape, (3,)), _flat(v, shape, (3,)), _flat(p, shape, (3,)), tol, *flat
     )
     if code >= 0:
         _raise_kernel(code, ("omega", "velocity", "point"), shape, "non-finite value")
-    return _reshape(out, shape)
-
-
-def _reshape(
-    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray], shape: tuple[int, ...]
-) -> ScrewAxis:
-    d, p, h, m = out
-    return ScrewAxis._trusted(
-        d.reshape((*shape, 3)), p.reshape((*shape, 3)), h.reshape(shape), m.reshape(shape)
-    )
+    return ScrewAxis._trusted(*result)
 
 
 def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +129,9 @@ def _check_not_collinear(x: np.ndarray) -> None:
         raise ScrewInputError(f"points: the three points are collinear (batch index {where})")
 
 
-def angular_velocity_from_point_velocities(points: Any, velocities: Any) -> np.ndarray:
+def angular_velocity_from_point_velocities(
+    points: Any, velocities: Any, *, out: np.ndarray | None = None
+) -> np.ndarray:
     """ψ = T·R·u of paper eq. 3, literally, with the helper matrices of :func:`helper_matrices`.
 
     Parameters
@@ -129,21 +140,40 @@ def angular_velocity_from_point_velocities(points: Any, velocities: Any) -> np.n
         Body points X_1, X_2, X_α (rows).
     velocities : array-like, shape (..., 3, 3)
         Their velocities (or small displacements) u_1, u_2, u_α (rows).
+    out : ndarray, shape (..., 3), optional
+        Preallocated float64 buffer of the batch shape (C-contiguous, writable, not
+        overlapping the inputs) that receives ψ and is returned, bit-identical to the result
+        without ``out``.
 
     Returns
     -------
     omega : ndarray, shape (..., 3)
         Angular velocity (rotation) ψ; the least-squares fit for a non-rigid field.
     """
-    t, r = helper_matrices(points)
+    x = check_point_triples(points, "points", error=ScrewInputError)
+    t, r = helper_matrices(x)
     u = check_point_triples(velocities, "velocities", error=ScrewInputError)
     check_finite(u, "velocities", error=ScrewInputError)
-    _batch_shape([("points", t, 2), ("velocities", u, 2)])
+    shape = _batch_shape([("points", t, 2), ("velocities", u, 2)])
     flat_u = u.reshape((*u.shape[:-2], 9))
-    return np.einsum("...ij,jk,...k->...i", t, r, flat_u)
+    if out is None:
+        return np.einsum("...ij,jk,...k->...i", t, r, flat_u)
+    if not isinstance(out, np.ndarray):
+        raise ScrewInputError(f"out: expected a numpy array, got {type(out).__name__}")
+    (buf,) = check_out(
+        (out,), shape, (("points", x), ("velocities", u)),
+        (("omega", (3,), np.dtype(np.float64)),), labels=("out",),
+    )
+    return np.einsum("...ij,jk,...k->...i", t, r, flat_u, out=buf)
 
 
-def axis_from_point_velocities(points: Any, velocities: Any, *, rtol: float = 1e-10) -> ScrewAxis:
+def axis_from_point_velocities(
+    points: Any,
+    velocities: Any,
+    *,
+    rtol: float = 1e-10,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> ScrewAxis:
     """Body ISA from the velocities (or small displacements) of three body points (eq. 3).
 
     Parameters
@@ -155,10 +185,16 @@ def axis_from_point_velocities(points: Any, velocities: Any, *, rtol: float = 1e
     rtol : float, default 1e-10
         ψ is treated as zero when ``|ψ|·L <= rtol·max|u_k|`` (L: the larger of |a|, |b|),
         and the motion as rest when ``|u_1| <= rtol·max|u_k|``.
+    out : tuple of 4 ndarray, shapes (..., 3), (..., 3), (...), (...), optional
+        Preallocated ``(direction, point, pitch, magnitude)`` buffers of the batch shape
+        (float64, C-contiguous, writable, not overlapping each other). They are filled and
+        the returned axes are views of them, bit-identical to the result without ``out``.
+        No buffer may overlap an input. On an error the contents are undefined.
 
     Returns
     -------
-    axes : ScrewAxis
+    axes : ScrewAxis, shape (...)
+        With ``out``, its fields are the ``out`` arrays themselves.
 
     Notes
     -----
@@ -175,13 +211,12 @@ def axis_from_point_velocities(points: Any, velocities: Any, *, rtol: float = 1e
     u = check_point_triples(velocities, "velocities", error=ScrewInputError)
     tol = check_tolerance(rtol, "rtol", error=ScrewInputError)
     shape = _batch_shape([("points", x, 2), ("velocities", u, 2)])
-    n = int(np.prod(shape))
-    out = _empty(n)
+    result, flat = axis_outputs(out, shape, (("points", x), ("velocities", u)))
     code = _k.point_velocities_kernel(
-        _flat(x, shape, (3, 3)), _flat(u, shape, (3, 3)), tol, COLLINEAR_TOL, *out
+        _flat(x, shape, (3, 3)), _flat(u, shape, (3, 3)), tol, COLLINEAR_TOL, *flat
     )
     if code >= 0:
         what = "non-finite value" if code % 8 < 2 else "the three points are collinear"
         names = ("points", "velocities", "points")
         _raise_kernel(code, names, shape, what)
-    return _reshape(out, shape)
+    return ScrewAxis._trusted(*result)

@@ -12,8 +12,15 @@ import numpy as np
 from workbench.checks import check_scalars, check_tolerance, check_vectors
 from workbench.errors import ScrewInputError
 from workbench.screw import _kernels as _k
-from workbench.screw.axis import ScrewAxis, _batch_shape, _empty, _flat, _raise_kernel
-from workbench.screw.body import _reshape
+from workbench.screw.axis import (
+    AXIS_FIELDS,
+    ScrewAxis,
+    _batch_shape,
+    _flat,
+    _raise_kernel,
+    axis_outputs,
+    check_out,
+)
 
 __all__ = [
     "RelativeBranch",
@@ -48,6 +55,7 @@ def relative_axis(
     rtol: float = 1e-10,
     near_parallel: float = NEAR_PARALLEL,
     return_branch: bool = False,
+    out: tuple[np.ndarray, ...] | None = None,
 ) -> ScrewAxis | tuple[ScrewAxis, np.ndarray]:
     """Relative ISA of body j with respect to body i from their ISAs (paper eqs. 4–10).
 
@@ -63,13 +71,20 @@ def relative_axis(
         instead of the general closed form.
     return_branch : bool, default False
         Also return the :class:`RelativeBranch` code taken per sample.
+    out : tuple of 4 (or 5) ndarray, shapes (..., 3), (..., 3), (...), (...) [, (...)], optional
+        Preallocated ``(direction, point, pitch, magnitude)`` float64 buffers of the batch
+        shape, and with ``return_branch`` a fifth, int8, for the branch codes (C-contiguous,
+        writable, not overlapping each other). They are filled and returned (the axes are
+        views of them), bit-identical to the result without ``out``. A buffer may be a field
+        of ``axis_i`` or ``axis_j`` of the same shape itself (computed in place); any other
+        overlap with an input is refused. On an error the contents are undefined.
 
     Returns
     -------
-    axes : ScrewAxis
+    axes : ScrewAxis, shape (...)
         ψ_ij = ψ_j − ψ_i and the axis/pitch of the relative motion.
     branch : ndarray of int8, shape (...)
-        Only when ``return_branch``.
+        Only when ``return_branch`` (with ``out``: its fifth array).
 
     Notes
     -----
@@ -98,20 +113,29 @@ def relative_axis(
             f"axis_i {axis_i.shape} and axis_j {axis_j.shape}: batch shapes do not broadcast"
         ) from None
     n = int(np.prod(shape))
-    out = _empty(n)
-    branch = np.empty(n, dtype=np.int8)
-    args = []
-    for ax in (axis_i, axis_j):
-        args += [
-            _flat(ax.direction, shape, (3,)),
-            _flat(ax.point, shape, (3,)),
-            _flat(ax.pitch, shape, ()),
-            _flat(ax.magnitude, shape, ()),
-        ]
-    _k.relative_axis_kernel(*args, tol, par, *out, branch)
-    result = _reshape(out, shape)
+    inputs = [
+        (f"{name}.{field}", getattr(ax, field))
+        for name, ax in (("axis_i", axis_i), ("axis_j", axis_j))
+        for field, _, _ in AXIS_FIELDS
+    ]
+    if out is not None and return_branch:
+        fields = (*AXIS_FIELDS, ("branch", (), np.dtype(np.int8)))
+        *buffers, branch_out = check_out(out, shape, inputs, fields)
+        shaped, flat = axis_outputs(buffers, shape, ())
+        branch = branch_out.reshape(n)
+    else:
+        shaped, flat = axis_outputs(out, shape, inputs)
+        branch = np.empty(n, dtype=np.int8)
+        branch_out = branch.reshape(shape)
+    args = [
+        _flat(arr, shape, arr.shape[len(ax.shape):])
+        for ax in (axis_i, axis_j)
+        for arr in (ax.direction, ax.point, ax.pitch, ax.magnitude)
+    ]
+    _k.relative_axis_kernel(*args, tol, par, *flat, branch)
+    result = ScrewAxis._trusted(*shaped)
     if return_branch:
-        return result, branch.reshape(shape)
+        return result, branch_out
     return result
 
 
@@ -123,6 +147,7 @@ def relative_axis_from_twists(
     point: Any = (0.0, 0.0, 0.0),
     *,
     rtol: float = 1e-10,
+    out: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> ScrewAxis:
     """Relative ISA of body j w.r.t. body i from the direct relative twist.
 
@@ -137,10 +162,16 @@ def relative_axis_from_twists(
     rtol : float, default 1e-10
         |ψ_j − ψ_i| <= rtol·(|ψ_i| + |ψ_j|) counts as zero, and the relative velocity as
         zero when <= rtol·(|v_i| + |v_j|).
+    out : tuple of 4 ndarray, shapes (..., 3), (..., 3), (...), (...), optional
+        Preallocated ``(direction, point, pitch, magnitude)`` buffers of the batch shape
+        (float64, C-contiguous, writable, not overlapping each other). They are filled and
+        the returned axes are views of them, bit-identical to the result without ``out``.
+        A buffer may be one of the inputs of the same shape itself (computed in place);
+        any other overlap with an input is refused. On an error the contents are undefined.
 
     Returns
     -------
-    axes : ScrewAxis
+    axes : ScrewAxis, shape (...)
         The ISA of the twist (ψ_j − ψ_i, v_j(P) − v_i(P)): the independent cross-check of
         :func:`relative_axis`, and its robust alternative.
     """
@@ -149,12 +180,11 @@ def relative_axis_from_twists(
         (omega_i, velocity_i, omega_j, velocity_j, point), names, strict=True)]
     tol = check_tolerance(rtol, "rtol", error=ScrewInputError)
     shape = _batch_shape([(nm, a, 1) for nm, a in zip(names, arrs, strict=True)])
-    n = int(np.prod(shape))
-    out = _empty(n)
-    code = _k.relative_twist_kernel(*(_flat(a, shape, (3,)) for a in arrs), tol, *out)
+    result, flat = axis_outputs(out, shape, tuple(zip(names, arrs, strict=True)))
+    code = _k.relative_twist_kernel(*(_flat(a, shape, (3,)) for a in arrs), tol, *flat)
     if code >= 0:
         _raise_kernel(code, names, shape, "non-finite value")
-    return _reshape(out, shape)
+    return ScrewAxis._trusted(*result)
 
 
 def rest_below(axes: ScrewAxis, speed_tol: Any) -> ScrewAxis:
