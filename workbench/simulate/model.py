@@ -124,7 +124,7 @@ def build_model(
 
     # which rows Exudyn gets: drive first, then joints in order; dependent ones released
     rows = constraint_rows(mechanism, drive_input=prescribed)
-    jac = assembled_jacobian(mechanism, rows)
+    jac = assembled_jacobian(mechanism, rows, sparse=True)
     if n_kept is None:
         keep = set(independent_rows(jac).tolist())
     else:
@@ -362,6 +362,7 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
     ti.generalizedAlpha.useIndex2Constraints = use_index2
     ti.generalizedAlpha.useNewmark = use_index2
     ti.generalizedAlpha.computeInitialAccelerations = True
+    settings.linearSolver.solverType = getattr(exu.LinearSolverType, options["linear_solver"])
     settings.solution.file.write = False
     settings.solution.sensors.writePeriod = float(step)
     settings.solution.sensors.active = True
@@ -423,6 +424,7 @@ def _read_trajectory(model: ExudynModel, settings, exu, *, index2: bool, drive) 
             "spectral_radius": settings.timeIntegration.generalizedAlpha.spectralRadius,
             "newton_relative_tolerance": settings.timeIntegration.newton.relativeTolerance,
             "adaptive_step": False,
+            "linear_solver": settings.linearSolver.solverType.name,
         },
         "drive": _drive_meta(drive),
         "released_constraints": [r.label for r in model.released_rows],

@@ -50,6 +50,7 @@ def simulate(
     newton_tolerance: float = 1e-10,
     verbose: bool = False,
     save_to: str | os.PathLike | None = None,
+    linear_solver: str = "auto",
 ) -> Trajectory:
     """Integrate the motion of a mechanism with Exudyn, fixed step, every step recorded.
 
@@ -141,13 +142,31 @@ def simulate(
         raise WorkbenchError(f"drive: expected SmoothStroke or FreeMotion, got {drive!r}")
 
     options = dict(index2=index2, spectral_radius=spectral_radius,
-                   newton_tolerance=newton_tolerance, verbose=verbose)
+                   newton_tolerance=newton_tolerance, verbose=verbose,
+                   linear_solver=_exudyn_linear_solver(linear_solver, mechanism))
     traj = _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options)
     traj.metadata["gravity"] = None if gravity is None else [float(g) for g in gravity]
     traj.metadata["forces"] = sorted(forces) if forces else []
     if save_to is not None:
         traj.save(save_to)
     return traj
+
+
+#: Exudyn's linear solvers by the names ``simulate(linear_solver=...)`` accepts.
+LINEAR_SOLVERS = {"sparse": "EigenSparse", "dense": "EXUdense"}
+#: ``linear_solver="auto"``: Exudyn's dense solver up to this many bodies, sparse above.
+DENSE_MAX_BODIES = 3
+
+
+def _exudyn_linear_solver(choice: Any, mechanism: Mechanism) -> str:
+    """The Exudyn ``LinearSolverType`` name for ``simulate(linear_solver=choice)``."""
+    if not isinstance(choice, str) or choice not in ("auto", *LINEAR_SOLVERS):
+        raise WorkbenchError(
+            f"linear_solver: expected 'auto', 'sparse' or 'dense', got {choice!r}"
+        )
+    if choice == "auto":
+        choice = "dense" if len(mechanism.bodies) <= DENSE_MAX_BODIES else "sparse"
+    return LINEAR_SOLVERS[choice]
 
 
 #: Largest number of model rebuilds (re-chosen redundant constraints) in one run.

@@ -1,0 +1,260 @@
+"""``simulate`` against the same mechanisms written by hand in Exudyn, timed in one run.
+
+The baseline is what someone who knows Exudyn would write for each mechanism: one rigid
+body per body (Euler-parameter nodes at the centres of mass, the mechanism's masses and
+inertias), Exudyn's own joint objects (``CreateRevoluteJoint``, ``CreateSphericalJoint``;
+a generic joint only where a joint keeps a subset of its components), the input driven as
+the workbench drives it (a ground revolute input: an Rxyz node aligned with the joint axis
+and a coordinate constraint with ``offsetUserFunction`` and ``offsetUserFunction_t``;
+otherwise a joint offset), four node sensors per body stored internally (position,
+velocity, angular velocity, rotation matrix) at every step and read back into arrays, and
+the same solver settings as :func:`workbench.simulate.simulate`: generalized-α, index 2
+with Newmark (index 3 for a joint-offset drive), the same spectral radius, Newton
+tolerances, fixed step, sparse linear solver (``EigenSparse``), nothing written to disk.
+
+Which constraints a closed loop leaves out is a property of the mechanism, not of the code
+that simulates it: the expert's choice is taken from the workbench's rule once, outside the
+timing (none for the chains and the door; Bennett: ``J4.tz, J4.rx, J4.ry``; the lattice:
+the out-of-plane components of its loop-closing hinges plus the in-plane ones that its
+special geometry makes redundant), so both models carry the same constraints. Both runs
+must then give the same motion: the table reports the largest position difference.
+
+Timed: ``simulate(...)`` as a user calls it (argument checks, the row choice, the model,
+the solve, the sensor read-back, the segment logic and the loop-closure check) against the
+baseline's model building, solve and read-back. The two alternate, best of ``--repeat``
+each (the machine is shared and noisy); the table gives time(simulate) / time(baseline),
+the absolute times for information. Goal: <= 1.2 everywhere.
+
+Run: ``python studies/benchmarks/exudyn_baseline.py`` (all cases, several minutes: the
+800-link chain and the 30 x 30 lattice take minutes per run), ``--quick`` (small cases,
+few steps: a smoke test), ``--cases chain10 door`` (a subset), ``--steps 200`` (override
+the number of steps), ``--repeat 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+import mechanisms
+from workbench.kinematics import independent_rows
+from workbench.model import GROUND
+from workbench.motion.twist_constraints import assembled_jacobian, constraint_rows
+from workbench.simulate import simulate
+from workbench.simulate.drives import default_stroke
+
+#: label -> (builder, parameters, steps, step [s], stroke or None for the default)
+CASES = {
+    "chain10": ("chain", {"links": 10}, 2000, 1e-3, None),
+    "chain50": ("chain", {"links": 50}, 1000, 1e-3, None),
+    "chain200": ("chain", {"links": 200}, 1000, 1e-3, None),
+    "chain800": ("chain", {"links": 800}, 1000, 1e-3, None),
+    "squares10x10": ("rotating_squares", {"rows": 10, "cols": 10}, 1000, 1e-3, None),
+    "squares30x30": ("rotating_squares", {"rows": 30, "cols": 30}, 1000, 1e-3, None),
+    "door": ("evolution_door", {}, 4000, 1e-3, None),
+    "bennett": ("bennett", {}, 2000, 1e-3, (0.0, 1.0)),
+}
+QUICK = {"chain10": 500, "chain50": 200, "squares10x10": 100, "door": 1000, "bennett": 500}
+
+#: the settings of workbench.simulate.simulate (its defaults)
+SPECTRAL_RADIUS = 0.9
+NEWTON_TOLERANCE = 1e-10
+
+
+def stroke_value(start: float, stop: float, duration: float, t: float) -> float:
+    """Cosine ramp from start to stop over ``duration`` (zero rate at both ends)."""
+    tau = min(max(t / duration, 0.0), 1.0)
+    return start + (stop - start) * 0.5 * (1.0 - math.cos(math.pi * tau))
+
+
+def stroke_rate(start: float, stop: float, duration: float, t: float) -> float:
+    if t < 0.0 or t > duration:
+        return 0.0
+    w = math.pi / duration
+    return (stop - start) * 0.5 * w * math.sin(w * t)
+
+
+def released_components(mech) -> dict[str, set[int]]:
+    """Joint -> components left out (the loop constraints the expert does not give Exudyn)."""
+    rows = constraint_rows(mech, drive_input=True)
+    keep = set(independent_rows(assembled_jacobian(mech, rows, sparse=True)).tolist())
+    out: dict[str, set[int]] = {}
+    for i, row in enumerate(rows):
+        if i not in keep:
+            out.setdefault(row.joint, set()).add(row.component)
+    return out
+
+
+def baseline(mech, steps: int, step: float, stroke, released) -> dict[str, np.ndarray]:
+    """Build, solve and read back the hand-written Exudyn model; returns the sensor arrays."""
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+    from exudyn.utilities import RigidBodyInertia
+
+    t_end = steps * step
+    s0, s1 = stroke
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    ground = mbs.CreateGround(referencePosition=[0.0, 0.0, 0.0])
+
+    joint_in = mech.joint(mech.input)
+    coordinate_drive = joint_in.kind == "revolute" and GROUND in (joint_in.parent,
+                                                                  joint_in.child)
+    driven = None
+    if coordinate_drive:
+        driven = joint_in.child if joint_in.parent == GROUND else joint_in.parent
+    bodies, nodes = {}, []
+    for body in mech.bodies:
+        rot = joint_in.frame if body.name == driven else np.eye(3)
+        item = mbs.CreateRigidBody(
+            referencePosition=list(map(float, body.center_of_mass)),
+            referenceRotationMatrix=rot.tolist(),
+            inertia=RigidBodyInertia(mass=body.mass,
+                                     inertiaTensor=rot.T @ np.asarray(body.inertia) @ rot),
+            nodeType=(exu.NodeType.RotationRxyz if body.name == driven
+                      else exu.NodeType.RotationEulerParameters),
+            returnDict=True,
+        )
+        bodies[body.name] = item["bodyNumber"]
+        nodes.append(item["nodeNumber"])
+    bodies[GROUND] = ground
+
+    for joint in mech.joints:
+        pair = [bodies[joint.parent], bodies[joint.child]]
+        point = list(map(float, joint.point))
+        left_out = released.get(joint.name, set())
+        is_input = joint.name == mech.input
+        if is_input and not coordinate_drive:  # drive through the joint offset
+            comp = joint.driven_component
+            axes = [1 if c in joint.locked_components or c == comp else 0 for c in range(6)]
+
+            def offset(mbs_, t, item, off, _c=comp):  # noqa: ARG001
+                out = [0.0] * 6
+                out[_c] = stroke_value(s0, s1, t_end, t)
+                return out
+
+            mbs.CreateGenericJoint(itemNumbers=pair, position=point,
+                                   rotationMatrixAxes=joint.frame.tolist(),
+                                   constrainedAxes=axes, useGlobalFrame=True,
+                                   offsetUserFunction=offset, show=False)
+        elif left_out:
+            axes = [1 if c in joint.locked_components and c not in left_out else 0
+                    for c in range(6)]
+            mbs.CreateGenericJoint(itemNumbers=pair, position=point,
+                                   rotationMatrixAxes=joint.frame.tolist(),
+                                   constrainedAxes=axes, useGlobalFrame=True, show=False)
+        elif joint.kind == "revolute":
+            mbs.CreateRevoluteJoint(itemNumbers=pair, position=point,
+                                    axis=list(map(float, joint.axis)), useGlobalFrame=True,
+                                    show=False)
+        elif joint.kind == "spherical":
+            mbs.CreateSphericalJoint(itemNumbers=pair, position=point, show=False)
+        else:
+            axes = [1 if c in joint.locked_components else 0 for c in range(6)]
+            mbs.CreateGenericJoint(itemNumbers=pair, position=point,
+                                   rotationMatrixAxes=joint.frame.tolist(),
+                                   constrainedAxes=axes, useGlobalFrame=True, show=False)
+
+    if coordinate_drive:
+        sign = 1.0 if joint_in.parent == GROUND else -1.0
+        ground_node = mbs.AddNode(eii.NodePointGround())
+        m0 = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
+        m1 = mbs.AddMarker(eii.MarkerNodeCoordinate(
+            nodeNumber=nodes[mech.body_index(driven)], coordinate=5))
+        mbs.AddObject(eii.ObjectConnectorCoordinate(
+            markerNumbers=[m0, m1],
+            offsetUserFunction=lambda mbs_, t, i, v: sign * stroke_value(s0, s1, t_end, t),
+            offsetUserFunction_t=lambda mbs_, t, i, v: sign * stroke_rate(s0, s1, t_end, t),
+            visualization=eii.VObjectConnectorCoordinate(show=False),
+        ))
+
+    kinds = {"position": exu.OutputVariableType.Position,
+             "velocity": exu.OutputVariableType.Velocity,
+             "angular_velocity": exu.OutputVariableType.AngularVelocity,
+             "rotation": exu.OutputVariableType.RotationMatrix}
+    sensors = {k: [mbs.AddSensor(eii.SensorNode(nodeNumber=n, storeInternal=True,
+                                                writeToFile=False, outputVariableType=ovt))
+                   for n in nodes] for k, ovt in kinds.items()}
+    mbs.Assemble()
+
+    index2 = coordinate_drive
+    tol = NEWTON_TOLERANCE if index2 else max(NEWTON_TOLERANCE, 1e-8)
+    settings = exu.SimulationSettings()
+    ti = settings.timeIntegration
+    ti.endTime = t_end
+    ti.numberOfSteps = steps
+    ti.adaptiveStep = False
+    ti.verboseMode = 0
+    ti.newton.relativeTolerance = tol
+    ti.newton.absoluteTolerance = tol * 1e-2
+    ti.generalizedAlpha.spectralRadius = SPECTRAL_RADIUS
+    ti.generalizedAlpha.useIndex2Constraints = index2
+    ti.generalizedAlpha.useNewmark = index2
+    ti.generalizedAlpha.computeInitialAccelerations = True
+    settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = step
+    exu.config.printToConsole = False
+    if not mbs.SolveDynamic(settings):
+        raise RuntimeError(f"baseline solve failed for {mech.name}")
+    out = {}
+    for key, ids in sensors.items():
+        data = [mbs.GetSensorStoredData(s) for s in ids]
+        out[key] = np.stack([d[:, 1:] for d in data], axis=1)
+    return out
+
+
+def measure(label: str, steps: int | None, repeat: int, linear_solver: str) -> dict:
+    builder, params, n_steps, step, stroke = CASES[label]
+    n_steps = steps or n_steps
+    mech = mechanisms.build(builder, **params)
+    stroke = default_stroke(mech) if stroke is None else stroke
+    released = released_components(mech)  # the expert's preparation: not timed
+    t_end = n_steps * step
+    best_wb = best_ex = math.inf
+    traj = ref = None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        traj = simulate(mech, t_end=t_end, step=step, stroke=stroke,
+                        linear_solver=linear_solver)
+        best_wb = min(best_wb, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        ref = baseline(mech, n_steps, step, stroke, released)
+        best_ex = min(best_ex, time.perf_counter() - t0)
+    diff = float(np.abs(traj.positions - ref["position"]).max())
+    return {"label": label, "bodies": len(mech.bodies), "steps": n_steps,
+            "simulate": best_wb, "baseline": best_ex, "ratio": best_wb / best_ex,
+            "position_difference": diff, "segments": len(traj.metadata.get("segments", [0])),
+            "solver": traj.metadata["solver"]["linear_solver"]}
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small cases, few steps")
+    parser.add_argument("--cases", nargs="+", choices=sorted(CASES), help="a subset")
+    parser.add_argument("--steps", type=int, help="number of steps of every case")
+    parser.add_argument("--repeat", type=int, default=2, help="best of this many runs")
+    parser.add_argument("--linear-solver", default="auto",
+                        help="simulate(linear_solver=...): auto, sparse or dense")
+    args = parser.parse_args(argv)
+    labels = args.cases or (list(QUICK) if args.quick else list(CASES))
+    # warm up: numba's compiled kernels load once per process
+    simulate(mechanisms.build("four_bar"), t_end=0.01, step=1e-3)
+    print(f"{'case':<14}{'bodies':>7}{'steps':>7}{'simulate [s]':>14}{'baseline [s]':>14}"
+          f"{'ratio':>8}{'max |dx| [m]':>14}  solver, segments")
+    worst = 0.0
+    for label in labels:
+        steps = args.steps or (QUICK[label] if args.quick and label in QUICK else None)
+        r = measure(label, steps, args.repeat, args.linear_solver)
+        worst = max(worst, r["ratio"])
+        print(f"{r['label']:<14}{r['bodies']:>7}{r['steps']:>7}{r['simulate']:>14.3f}"
+              f"{r['baseline']:>14.3f}{r['ratio']:>8.2f}{r['position_difference']:>14.1e}"
+              f"  {r['solver']}, {r['segments']}", flush=True)
+    print(f"largest ratio {worst:.2f} (goal <= 1.2)")
+
+
+if __name__ == "__main__":
+    main()
