@@ -1,0 +1,55 @@
+"""Exudyn's linear solver in ``simulate(linear_solver=...)`` (issue 13).
+
+Checked: the option is validated (a ``ValueError`` naming the argument), dense and sparse
+solves give the same trajectory, the choice of ``"auto"`` follows the number of bodies, and
+the trajectory's metadata records the solver Exudyn used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mechanisms
+from workbench.errors import WorkbenchError
+from workbench.simulate import run as run_module
+from workbench.simulate import simulate
+
+
+@pytest.mark.parametrize("bad", ["eigen", "Sparse", "", 3, None, ("sparse",)])
+def test_a_bad_linear_solver_is_refused_naming_the_argument(bad):
+    mech = mechanisms.build("chain", links=2)
+    with pytest.raises(WorkbenchError, match="linear_solver") as info:
+        simulate(mech, t_end=0.01, step=1e-3, linear_solver=bad)
+    assert isinstance(info.value, ValueError)
+
+
+def test_dense_and_sparse_give_the_same_trajectory_and_say_which_solved():
+    mech = mechanisms.build("chain", links=6, spatial=True)
+    runs = {s: simulate(mech, t_end=0.2, step=1e-3, linear_solver=s)
+            for s in ("dense", "sparse")}
+    assert runs["dense"].metadata["solver"]["linear_solver"] == "EXUdense"
+    assert runs["sparse"].metadata["solver"]["linear_solver"] == "EigenSparse"
+    a, b = runs["dense"], runs["sparse"]
+    np.testing.assert_allclose(a.positions, b.positions, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.rotations, b.rotations, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.velocities, b.velocities, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(a.angular_velocities, b.angular_velocities, rtol=0, atol=1e-10)
+
+
+def test_closed_loop_dense_and_sparse_agree():
+    mech = mechanisms.build("four_bar")
+    a = simulate(mech, t_end=0.2, step=1e-3, linear_solver="dense")
+    b = simulate(mech, t_end=0.2, step=1e-3, linear_solver="sparse")
+    np.testing.assert_allclose(a.positions, b.positions, rtol=0, atol=1e-12)
+    assert a.metadata["released_constraints"] == b.metadata["released_constraints"]
+
+
+def test_auto_is_dense_for_small_systems_and_sparse_above():
+    limit = run_module.DENSE_MAX_BODIES
+    small = mechanisms.build("chain", links=limit)
+    large = mechanisms.build("chain", links=limit + 1)
+    assert simulate(small, t_end=0.01, step=1e-3).metadata["solver"]["linear_solver"] == (
+        "EXUdense")
+    assert simulate(large, t_end=0.01, step=1e-3).metadata["solver"]["linear_solver"] == (
+        "EigenSparse")
