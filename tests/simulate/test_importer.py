@@ -474,3 +474,20 @@ def test_springs_loads_and_inactive_joints_are_skipped_with_one_warning():
                      "LoadMassProportional", "LoadForceVector"):
         assert expected in text
     assert mech.joint_names == ("A",)
+
+
+@pytest.mark.parametrize("bad", [5, None, "mbs", object()])
+def test_something_that_is_no_main_system_is_a_clear_error(bad):
+    from workbench.errors import ExudynImportError
+
+    with pytest.raises(ExudynImportError, match="mbs: expected an Exudyn MainSystem"):
+        mechanism_from_exudyn(bad)
+
+
+def test_a_system_without_rigid_bodies_is_a_clear_error():
+    from workbench.errors import ExudynImportError
+
+    mbs = exu.SystemContainer().AddSystem()
+    mbs.CreateGround()
+    with pytest.raises(ExudynImportError, match="no rigid bodies"):
+        mechanism_from_exudyn(mbs)

@@ -89,11 +89,9 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import ExudynImportError, ExudynImportWarning, MechanismError
-from workbench.model import COMPONENTS, GROUND, Body, Joint, Mechanism
+from workbench.model import COMPONENTS, GENERIC, GROUND, Body, Joint, Mechanism
 
 __all__ = ["mechanism_from_exudyn", "import_model", "ImportedModel", "ImportedNode"]
-
-GENERIC = "generic"
 
 #: Exudyn node types of 3D rigid bodies -> the rotation parametrisation's name.
 RIGID_NODES: dict[str, str] = {
@@ -825,10 +823,23 @@ def import_model(mbs: Any, *, name: str = "exudyn") -> ImportedModel:
     Raises
     ------
     ExudynImportError
-        An item the workbench cannot represent (the message names it, see the module
-        docstring).
+        ``mbs`` is no MainSystem or has no rigid body; an item the workbench cannot
+        represent (the message names it, see the module docstring).
     """
-    return _Importer(mbs, name).run()
+    if not all(hasattr(mbs, attr) for attr in ("systemData", "GetObject", "GetNode")):
+        raise ExudynImportError(
+            f"mbs: expected an Exudyn MainSystem (SystemContainer().AddSystem()), got "
+            f"{type(mbs).__name__}"
+        )
+    if not isinstance(name, str):
+        raise ExudynImportError(f"name: expected a string, got {name!r}")
+    model = _Importer(mbs, name).run()
+    if not model.mechanism.bodies:
+        raise ExudynImportError(
+            "mbs: the system has no rigid bodies (ObjectRigidBody) to import; build the "
+            "model first"
+        )
+    return model
 
 
 def mechanism_from_exudyn(mbs: Any, *, name: str = "exudyn") -> Mechanism:
