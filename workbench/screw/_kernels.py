@@ -355,41 +355,28 @@ def relative_axis_kernel(
     """Relative ISA of body j w.r.t. body i from their ISAs (paper eqs. 4-10, corrected).
 
     ``branch`` receives the branch taken per sample (see ``workbench.screw.RelativeBranch``).
+    Every field has a row per sample (the caller broadcasts): indexing all of them with
+    ``k`` alone, instead of choosing ``k`` or 0 per field and sample, saves instructions
+    in this, the heaviest of the kernels.
     """
     n = direction.shape[0]
-    s0 = di.shape[0] > 1
-    s1 = pi.shape[0] > 1
-    s2 = hi.shape[0] > 1
-    s3 = mi.shape[0] > 1
-    s4 = dj.shape[0] > 1
-    s5 = pj.shape[0] > 1
-    s6 = hj.shape[0] > 1
-    s7 = mj.shape[0] > 1
     for k in range(n):
-        a0 = k if s0 else 0
-        a1 = k if s1 else 0
-        a2 = k if s2 else 0
-        a3 = k if s3 else 0
-        b0 = k if s4 else 0
-        b1 = k if s5 else 0
-        b2 = k if s6 else 0
-        b3 = k if s7 else 0
-        nix = di[a0, 0]
-        niy = di[a0, 1]
-        niz = di[a0, 2]
-        njx = dj[b0, 0]
-        njy = dj[b0, 1]
-        njz = dj[b0, 2]
-        xix = pi[a1, 0]
-        xiy = pi[a1, 1]
-        xiz = pi[a1, 2]
-        xjx = pj[b1, 0]
-        xjy = pj[b1, 1]
-        xjz = pj[b1, 2]
-        h_i = hi[a2]
-        h_j = hj[b2]
-        m_i = mi[a3]
-        m_j = mj[b3]
+        nix = di[k, 0]
+        niy = di[k, 1]
+        niz = di[k, 2]
+        njx = dj[k, 0]
+        njy = dj[k, 1]
+        njz = dj[k, 2]
+        xix = pi[k, 0]
+        xiy = pi[k, 1]
+        xiz = pi[k, 2]
+        xjx = pj[k, 0]
+        xjy = pj[k, 1]
+        xjz = pj[k, 2]
+        h_i = hi[k]
+        h_j = hj[k]
+        m_i = mi[k]
+        m_j = mj[k]
         ki = _kind(h_i, m_i)
         kj = _kind(h_j, m_j)
         if ki == _REST:

@@ -17,11 +17,14 @@ from workbench.errors import ScrewInputError
 __all__ = ["ScrewAxis", "check_vectors", "check_point_triples", "axis_angle", "axis_distance"]
 
 
-def _flat(arr: np.ndarray, shape: tuple[int, ...], trailing: tuple[int, ...]) -> np.ndarray:
-    """Flatten to (n, *trailing) for the kernels; a batch-less input stays a single row."""
+def _flat(
+    arr: np.ndarray, shape: tuple[int, ...], trailing: tuple[int, ...], *, rows: bool = False
+) -> np.ndarray:
+    """Flatten to (n, *trailing) for the kernels; a batch-less input stays a single row
+    unless ``rows`` (a row per sample, for kernels that index every input by the sample)."""
     if arr.shape[: arr.ndim - len(trailing)] == shape:
         return np.ascontiguousarray(arr.reshape((-1, *trailing)))
-    if arr.ndim == len(trailing):
+    if arr.ndim == len(trailing) and not rows:
         return np.ascontiguousarray(arr.reshape((1, *trailing)))
     return np.ascontiguousarray(np.broadcast_to(arr, shape + trailing).reshape((-1, *trailing)))
 

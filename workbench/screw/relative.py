@@ -128,7 +128,7 @@ def relative_axis(
         branch = np.empty(n, dtype=np.int8)
         branch_out = branch.reshape(shape)
     args = [
-        _flat(arr, shape, arr.shape[len(ax.shape):])
+        _flat(arr, shape, arr.shape[len(ax.shape):], rows=True)
         for ax in (axis_i, axis_j)
         for arr in (ax.direction, ax.point, ax.pitch, ax.magnitude)
     ]
