@@ -18,6 +18,9 @@ Conventions (full page: ``docs/conventions.md``)
   ``point`` = the reference point of the input. No field is ever NaN.
 * Displacements instead of velocities (the paper's small nodal displacements u) give the same
   axes: every formula is linear in the twist and the axis is scale invariant.
+* The batched functions take numpy-style ``out=`` buffers (``(direction, point, pitch,
+  magnitude)`` of the batch shape, float64, C-contiguous) and return a :class:`ScrewAxis`
+  over them, bit-identical to a call without ``out``.
 
 Symbols of the paper: ψ^{b_i} → ``magnitude * direction``, n^{b_i} → ``direction``,
 X_{S_{b_i}} → ``point``, h^{b_i} → ``pitch``.

@@ -139,10 +139,23 @@ def check_out(
 def axis_outputs(
     out: Any, shape: tuple[int, ...], inputs: Sequence[tuple[str, np.ndarray]]
 ) -> tuple[tuple[np.ndarray, ...], tuple[np.ndarray, ...]]:
-    """The result arrays of a kernel: ``(shaped, flat)``, fresh or the checked ``out``.
+    """The result arrays of a kernel: fresh ones, or the checked ``out`` buffers.
 
-    ``shaped`` are the four :class:`ScrewAxis` fields of batch shape ``shape``; ``flat`` the
-    same memory as ``(n, 3)``, ``(n, 3)``, ``(n,)``, ``(n,)`` views for the kernel.
+    Parameters
+    ----------
+    out : tuple of 4 ndarray, shapes (..., 3), (..., 3), (...), (...), or None
+        The caller's buffers (checked with :func:`check_out`), or None for fresh arrays.
+    shape : tuple of int, shape (ndim,)
+        Batch shape ``(...)`` of the result.
+    inputs : sequence of (str, ndarray), shape (n_inputs,)
+        The validated inputs with their argument names (for the aliasing check).
+
+    Returns
+    -------
+    shaped : tuple of 4 ndarray, shapes (..., 3), (..., 3), (...), (...)
+        The :class:`ScrewAxis` fields (with ``out``: the ``out`` arrays themselves).
+    flat : tuple of 4 ndarray, shapes (n, 3), (n, 3), (n,), (n,)
+        Views of the same memory for the kernel, ``n`` the number of samples.
     """
     if out is None:
         flat = _empty(int(np.prod(shape)))

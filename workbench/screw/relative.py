@@ -61,7 +61,7 @@ def relative_axis(
 
     Parameters
     ----------
-    axis_i, axis_j : ScrewAxis
+    axis_i, axis_j : ScrewAxis, shape (...)
         ISAs of bodies i and j in one frame (batch shapes broadcast).
     rtol : float, default 1e-10
         |ψ_j − ψ_i| <= rtol·(|ψ_i| + |ψ_j|) counts as equal rates (relative translation or,
