@@ -28,7 +28,9 @@ the absolute times for information. Goal: <= 1.2 everywhere.
 Run: ``python studies/benchmarks/exudyn_baseline.py`` (all cases, several minutes: the
 800-link chain and the 30 x 30 lattice take minutes per run), ``--quick`` (small cases,
 few steps: a smoke test), ``--cases chain10 door`` (a subset), ``--steps 200`` (override
-the number of steps), ``--repeat 1``.
+the number of steps), ``--repeat 1``, ``--generic-joints`` (the baseline with generic joints
+only, as the workbench builds them: measured, Exudyn's revolute and spherical joint objects
+cost the same).
 """
 
 from __future__ import annotations
@@ -60,6 +62,9 @@ CASES = {
 QUICK = {"chain10": 500, "chain50": 200, "squares10x10": 100, "door": 1000, "bennett": 500}
 
 #: the settings of workbench.simulate.simulate (its defaults)
+#: let Exudyn print; every joint of the baseline a generic joint (``--generic-joints``)
+VERBOSE = False
+ALL_GENERIC = False
 SPECTRAL_RADIUS = 0.9
 NEWTON_TOLERANCE = 1e-10
 
@@ -146,11 +151,11 @@ def baseline(mech, steps: int, step: float, stroke, released) -> dict[str, np.nd
             mbs.CreateGenericJoint(itemNumbers=pair, position=point,
                                    rotationMatrixAxes=joint.frame.tolist(),
                                    constrainedAxes=axes, useGlobalFrame=True, show=False)
-        elif joint.kind == "revolute":
+        elif joint.kind == "revolute" and not ALL_GENERIC:
             mbs.CreateRevoluteJoint(itemNumbers=pair, position=point,
                                     axis=list(map(float, joint.axis)), useGlobalFrame=True,
                                     show=False)
-        elif joint.kind == "spherical":
+        elif joint.kind == "spherical" and not ALL_GENERIC:
             mbs.CreateSphericalJoint(itemNumbers=pair, position=point, show=False)
         else:
             axes = [1 if c in joint.locked_components else 0 for c in range(6)]
@@ -197,7 +202,7 @@ def baseline(mech, steps: int, step: float, stroke, released) -> dict[str, np.nd
     settings.linearSolver.solverType = exu.LinearSolverType.EigenSparse
     settings.solution.file.write = False
     settings.solution.sensors.writePeriod = step
-    exu.config.printToConsole = False
+    exu.config.printToConsole = VERBOSE
     if not mbs.SolveDynamic(settings):
         raise RuntimeError(f"baseline solve failed for {mech.name}")
     out = {}
@@ -237,9 +242,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--cases", nargs="+", choices=sorted(CASES), help="a subset")
     parser.add_argument("--steps", type=int, help="number of steps of every case")
     parser.add_argument("--repeat", type=int, default=2, help="best of this many runs")
+    parser.add_argument("--generic-joints", action="store_true",
+                        help="baseline: every joint a generic joint (as the workbench builds)")
     parser.add_argument("--linear-solver", default="auto",
                         help="simulate(linear_solver=...): auto, sparse or dense")
     args = parser.parse_args(argv)
+    global ALL_GENERIC
+    ALL_GENERIC = args.generic_joints
     labels = args.cases or (list(QUICK) if args.quick else list(CASES))
     # warm up: numba's compiled kernels load once per process
     simulate(mechanisms.build("four_bar"), t_end=0.01, step=1e-3)

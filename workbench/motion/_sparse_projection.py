@@ -41,7 +41,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["PIVOT_FLOOR", "SparsePattern", "analyse", "project_sparse"]
+__all__ = ["PIVOT_FLOOR", "SparsePattern", "analyse", "conditioning_sparse", "project_sparse"]
 
 #: Relative Tikhonov term and floor of the Cholesky pivots (times the step's max diag J Jᵀ).
 PIVOT_FLOOR = 1e-15
@@ -546,6 +546,54 @@ def _project_kernel(
                     for c in range(6):
                         out[k, b, c] -= cf[o + c] * lam
     return out, ratio, jx_max
+
+
+@numba.njit(cache=True, nogil=True)
+def _conditioning_kernel(
+    l_colptr: np.ndarray, l_rowidx: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray,
+    row_slot: np.ndarray, terms: np.ndarray, coeffs: np.ndarray, tikhonov: float,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``(min / max pivot)²`` of the Cholesky factorisation of J Jᵀ per step (no solve)."""
+    m = coeffs.shape[0]
+    n = l_colptr.shape[0] - 1
+    flat = coeffs.reshape(m, n * 12)
+    ratio = np.ones(m)
+    lx = np.empty(l_rowidx.shape[0])
+    dinv = np.empty(n)
+    w = np.zeros(n)
+    for k in range(m):
+        _assemble(terms, flat[k], lx)
+        lo, hi = _cholesky(l_colptr, l_rowidx, row_ptr, row_col, row_slot, lx, dinv, w,
+                           tikhonov)
+        ratio[k] = lo / hi
+    return ratio
+
+
+def conditioning_sparse(
+    pattern: SparsePattern, coeffs: np.ndarray, *, tikhonov: float = PIVOT_FLOOR
+) -> np.ndarray:
+    """The ``ratio`` of :func:`project_sparse` alone: factorisations, no solves.
+
+    Parameters
+    ----------
+    pattern : SparsePattern
+    coeffs : ndarray, shape (M, R, 2, 6)
+    tikhonov : float, default PIVOT_FLOOR
+
+    Returns
+    -------
+    ratio : ndarray, shape (M,)
+        ``(smallest / largest Cholesky pivot)²`` per step (1 when there are no rows).
+    """
+    cf = _check_coeffs(pattern, coeffs, 4)
+    if not tikhonov >= 0.0:
+        raise WorkbenchError(f"tikhonov must be >= 0, got {tikhonov!r}")
+    if pattern.n_rows == 0:
+        return np.ones(cf.shape[0])
+    return _conditioning_kernel(
+        pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr, pattern.row_col,
+        pattern.row_slot, pattern.terms, cf, float(tikhonov),
+    )
 
 
 def _check_coeffs(pattern: SparsePattern, coeffs: np.ndarray, ndim: int) -> np.ndarray:

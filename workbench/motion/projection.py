@@ -25,10 +25,18 @@ import numba
 import numpy as np
 
 from workbench.errors import WorkbenchError
-from workbench.motion._sparse_projection import PIVOT_FLOOR, analyse, project_sparse
-from workbench.motion.twist_constraints import JacobianBlocks, _row_times
+from workbench.motion._sparse_projection import (
+    PIVOT_FLOOR,
+    analyse,
+    conditioning_sparse,
+    project_sparse,
+)
+from workbench.motion.twist_constraints import JacobianBlocks, _row_times, jacobian_blocks
 
-__all__ = ["DENSE_PROJECTION_ROWS", "ModeProjection", "mode_projection"]
+__all__ = ["DENSE_PROJECTION_ROWS", "ModeProjection", "mode_projection", "row_conditioning"]
+
+#: :func:`row_conditioning` builds the rows' blocks for at most this many coefficients at once.
+CHUNK_COEFFICIENTS = 4_000_000
 
 #: Up to this many independent rows per step the projection uses dense per-step algebra.
 DENSE_PROJECTION_ROWS = 64
@@ -238,3 +246,49 @@ def mode_projection(
         np.ascontiguousarray(x, dtype=np.float64),
     )
     return ModeProjection(out, ratio, residual)
+
+
+def row_conditioning(
+    mechanism, positions: np.ndarray, rotations: np.ndarray, rows, *,
+    below: float | None = None,
+) -> np.ndarray:
+    """Per-step conditioning of constraint rows along a motion, without projecting.
+
+    The ``conditioning`` of :func:`mode_projection` (``(smallest / largest Cholesky pivot of
+    J Jᵀ)²``, all ``rows`` used) computed in chunks of steps, so that the Jacobian blocks of
+    a long run of a large mechanism are never all in memory, and with factorisations only.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    positions : ndarray, shape (M, B, 3)
+    rotations : ndarray, shape (M, B, 3, 3)
+    rows : list of ConstraintRow
+        Independent at least at most steps.
+    below : float, optional
+        Stop after the first chunk with a step whose conditioning is below this: the steps
+        after it are reported as 1.
+
+    Returns
+    -------
+    conditioning : ndarray, shape (M,)
+    """
+    m = positions.shape[0]
+    out = np.ones(m)
+    if not rows or m == 0:
+        return out
+    chunk = max(1, CHUNK_COEFFICIENTS // (12 * len(rows)))
+    pattern = None
+    for k0 in range(0, m, chunk):
+        k1 = min(m, k0 + chunk)
+        blocks = jacobian_blocks(mechanism, positions[k0:k1], rotations[k0:k1], rows)
+        if len(rows) <= DENSE_PROJECTION_ROWS:
+            x = np.zeros((k1 - k0, blocks.n_bodies, 6))
+            out[k0:k1] = mode_projection(blocks, x).conditioning
+        else:
+            if pattern is None:
+                pattern = analyse(blocks.bodies)
+            out[k0:k1] = conditioning_sparse(pattern, blocks.coeffs)
+        if below is not None and np.any(out[k0:k1] < below):
+            break
+    return out

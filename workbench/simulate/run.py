@@ -225,14 +225,12 @@ def _shift_forces(forces, t0: float):
 
 def _switch_step(traj: Trajectory, model: ExudynModel) -> int | None:
     """First step where Exudyn's independent rows become ill-conditioned, or None."""
-    from workbench.motion.projection import mode_projection
-    from workbench.motion.twist_constraints import jacobian_blocks
+    from workbench.motion.projection import row_conditioning
 
     if not model.released_rows:
         return None
-    blocks = jacobian_blocks(traj.mechanism, traj.positions, traj.rotations, model.kept_rows)
-    x = np.zeros((traj.n_steps, len(traj.mechanism.bodies), 6))
-    ratio = mode_projection(blocks, x).conditioning
+    ratio = row_conditioning(traj.mechanism, traj.positions, traj.rotations, model.kept_rows,
+                             below=SWITCH_RATIO)
     bad = np.nonzero(ratio < SWITCH_RATIO)[0]
     return int(bad[0]) if bad.size else None
 
