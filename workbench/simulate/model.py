@@ -3,8 +3,10 @@
 :func:`build_model` turns a mechanism into an Exudyn rigid-body model (one rigid body per
 body, each joint a generic joint in its joint frame locking the components of the joint
 table, :mod:`workbench.model.joints`), with the redundant constraints of closed loops
-released so that Exudyn's default sparse solver works. ``_run_segment`` integrates one such
-model with a fixed step and returns what the sensors stored as a
+released so that Exudyn's linear solvers (dense ``EXUdense`` or sparse ``EigenSparse``, both
+needing a regular system Jacobian) work. ``_run_segment`` integrates one such model with a
+fixed step and the linear solver chosen by :func:`workbench.simulate.simulate` and returns
+what the sensors stored as a
 :class:`~workbench.motion.Trajectory` (the segmented run around it is
 :mod:`workbench.simulate.run`).
 
@@ -16,10 +18,11 @@ coordinate constraint on its last rotation coordinate (valid with index-2 constr
 the helix a linear constraint on its coordinates. All other bodies use Euler parameters (no
 singular orientation).
 
-Redundancy: the locked components of all joints are written as rows of the twist Jacobian
-at the assembled configuration; rows are kept greedily in joint order (the drive first), so
-the joints listed last (the loop-closing ones) give up their dependent components. This
-removes exactly the physical excess (planar four-bar: 3 components of its last joint).
+Redundancy: the locked components of all joints are written as rows of the (sparse) twist
+Jacobian at the assembled configuration; rows are kept greedily in joint order (the drive
+first; :func:`workbench.kinematics.independent_rows`, linear in the size of a chain), so the
+joints listed last (the loop-closing ones) give up their dependent components. This removes
+exactly the physical excess (planar four-bar: 3 components of its last joint).
 
 Exudyn is imported lazily (in ``_exudyn``), so importing this module stays cheap.
 """

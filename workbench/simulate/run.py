@@ -85,6 +85,13 @@ def simulate(
         Let Exudyn print its solver output.
     save_to : path-like, optional
         Also save the trajectory there (NPZ). Nothing is written otherwise.
+    linear_solver : {"auto", "sparse", "dense"}, default "auto"
+        Exudyn's linear solver (``linearSolver.solverType``): ``"sparse"`` is
+        ``EigenSparse``, ``"dense"`` ``EXUdense``; ``"auto"``: dense up to
+        ``DENSE_MAX_BODIES`` bodies (where it was measured as fast or faster), sparse
+        above (a 50-link chain: about 20 times faster than dense). Both give the same
+        trajectory to round-off; ``trajectory.metadata["solver"]["linear_solver"]`` names
+        the one used.
 
     Returns
     -------
@@ -93,7 +100,7 @@ def simulate(
     Raises
     ------
     WorkbenchError
-        Bad arguments (the message names them).
+        Bad arguments (the message names them; a ``ValueError``).
     SimulationError
         The solver failed (the message says when and why).
     """
@@ -154,7 +161,10 @@ def simulate(
 
 #: Exudyn's linear solvers by the names ``simulate(linear_solver=...)`` accepts.
 LINEAR_SOLVERS = {"sparse": "EigenSparse", "dense": "EXUdense"}
-#: ``linear_solver="auto"``: Exudyn's dense solver up to this many bodies, sparse above.
+#: ``linear_solver="auto"``: Exudyn's dense solver up to this many bodies, sparse above
+#: (measured with Exudyn 1.13.6, whole ``simulate`` runs: dense 25 % faster for one body,
+#: within noise for 2-3 bodies, sparse faster from 4-5 bodies on, 4 times at 20 and 20 times
+#: at 50).
 DENSE_MAX_BODIES = 3
 
 
