@@ -22,7 +22,7 @@ several runs): with ``out=`` ``axis_from_twist`` 0.28–0.44 and ``relative_axis
 0.18–0.19; with fresh outputs 0.12–0.23 and 0.13–0.14. Before the ``out=`` buffers and the
 kernel rework (fresh outputs only): 0.14–0.17 and 0.04. What limited them: for
 ``axis_from_twist`` the first touch of the fresh outputs (the kernel itself, on warm
-buffers, was at 0.25: four divisions and two square roots per axis in the scaled formulas,
+buffers, was at 0.25: four divisions per axis in the scaled formulas,
 now one of each on the direct path); for ``relative_axis`` arithmetic (atan2, sin and cos
 per axis, now none, and a choice of row per input field and sample, now none).
 """
