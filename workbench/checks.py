@@ -22,6 +22,7 @@ __all__ = [
     "check_point_triples",
     "check_scalars",
     "check_tolerance",
+    "check_real",
     "check_vector",
     "check_unit_vector",
     "check_matrix",
@@ -171,6 +172,57 @@ def check_tolerance(value: Any, name: str, *, error: ErrorType = WorkbenchError)
     if not np.isfinite(tol) or tol < 0.0:
         raise error(f"{name}: expected a finite tolerance >= 0, got {value!r}")
     return tol
+
+
+def _short_repr(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def check_real(
+    value: Any,
+    name: str,
+    *,
+    positive: bool = False,
+    nonzero: bool = False,
+    error: ErrorType = WorkbenchError,
+) -> float:
+    """Return a finite real number as a float, or raise (bools, strings, arrays refused).
+
+    Parameters
+    ----------
+    value : float
+        A Python or numpy real number (not a bool, a string or an array).
+    name : str
+        What it is, for the message (e.g. ``"body 'crank': mass"``).
+    positive : bool, default False
+        Require ``value > 0``.
+    nonzero : bool, default False
+        Require ``value != 0``.
+    error : type, default WorkbenchError
+        Exception type raised.
+
+    Returns
+    -------
+    float
+        The number (an integer too large for a float is refused, not overflowed).
+    """
+    import numbers
+
+    shown = _short_repr(value)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise error(f"{name}: expected a number, got {shown}")
+    try:
+        number = float(value)
+    except (OverflowError, TypeError, ValueError):
+        raise error(f"{name}: expected a finite number, got {shown}") from None
+    if not np.isfinite(number):
+        raise error(f"{name}: expected a finite number, got {shown}")
+    if positive and not number > 0.0:
+        raise error(f"{name}: must be positive, got {shown}")
+    if nonzero and number == 0.0:
+        raise error(f"{name}: must be non-zero, got {shown}")
+    return number
 
 
 def check_vector(

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.checks import check_unit_vector, check_vector
+from workbench.checks import check_real, check_unit_vector, check_vector
 from workbench.errors import MechanismError
 from workbench.model.joints import (
     COMPONENTS,
@@ -151,7 +151,12 @@ class Body:
             raise MechanismError(
                 f"body {name!r}: 'ground' is the implicit fixed frame, not a moving body"
             )
-        pts = np.asarray(self.points, dtype=float)
+        try:
+            pts = np.asarray(self.points, dtype=float)
+        except (TypeError, ValueError):
+            raise MechanismError(
+                f"body {name!r}: points must be numbers of shape (K>=3, 3)"
+            ) from None
         if pts.ndim != 2 or pts.shape[1] != 3 or pts.shape[0] < 3:
             raise MechanismError(
                 f"body {name!r}: points must have shape (K>=3, 3), got {pts.shape}"
@@ -169,6 +174,11 @@ class Body:
             raise MechanismError(f"body {name!r}: shape must be a Shape, got {self.shape!r}")
 
         mass, com, inertia = self.mass, self.center_of_mass, self.inertia
+        density = check_real(self.density, f"body {name!r}: density", positive=True,
+                             error=MechanismError)
+        object.__setattr__(self, "density", density)
+        if mass is not None:
+            mass = check_real(mass, f"body {name!r}: mass", error=MechanismError)
         if mass is None and inertia is None and self.shape is None:  # a kinematic body
             com = pts.mean(axis=0) if com is None else com
             com = check_vector(com, f"body {name!r}: center_of_mass", error=MechanismError)
@@ -193,7 +203,10 @@ class Body:
         if not (mass > 0 and math.isfinite(mass)):
             raise MechanismError(f"body {name!r}: mass must be positive, got {mass!r}")
         com = check_vector(com, f"body {name!r}: center_of_mass", error=MechanismError)
-        inertia = np.asarray(inertia, dtype=float)
+        try:
+            inertia = np.asarray(inertia, dtype=float)
+        except (TypeError, ValueError):
+            raise MechanismError(f"body {name!r}: inertia must be a finite (3, 3) matrix") from None
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
             raise MechanismError(f"body {name!r}: inertia must be a finite (3, 3) matrix")
         scale = max(float(np.abs(inertia).max()), 1e-300)
@@ -333,16 +346,15 @@ class Joint:
         frame.setflags(write=False)
         object.__setattr__(self, "_frame", frame)
         if self.kind == "helical":
-            lead = self.lead
-            if lead is None or not math.isfinite(float(lead)) or float(lead) == 0.0:
+            if self.lead is None:
                 raise MechanismError(
-                    f"joint {name!r}: a helical joint needs a finite non-zero lead, got {lead!r}"
+                    f"joint {name!r}: a helical joint needs a finite non-zero lead, got None"
                 )
-            object.__setattr__(self, "lead", float(lead))
+            lead = check_real(self.lead, f"joint {name!r}: lead", nonzero=True,
+                              error=MechanismError)
+            object.__setattr__(self, "lead", lead)
         elif self.lead is not None:
-            lead = float(self.lead)
-            if not math.isfinite(lead):
-                raise MechanismError(f"joint {name!r}: lead must be finite, got {lead!r}")
+            lead = check_real(self.lead, f"joint {name!r}: lead", error=MechanismError)
             object.__setattr__(self, "lead", lead)
 
     def _check_locked(self) -> None:
@@ -493,19 +505,29 @@ class Mechanism:
     ) -> None:
         self._allow_free = bool(allow_free)
         self._input_range = None if input_range is None else _input_range(input_range)
-        self._input_value = None if input_value is None else float(input_value)
-        if self._input_value is not None and not math.isfinite(self._input_value):
-            raise MechanismError(f"input_value must be finite, got {input_value!r}")
+        self._input_value = (None if input_value is None else
+                             check_real(input_value, "input_value", error=MechanismError))
         if self._input_range is not None and self._input_value is not None:
             lo, hi = self._input_range
             if not lo - 1e-12 <= self._input_value <= hi + 1e-12:
                 raise MechanismError(
                     f"input_value {self._input_value!r} outside input_range {self._input_range}"
                 )
+        for label, kind, items in (("bodies", "Body", bodies), ("joints", "Joint", joints)):
+            if isinstance(items, (str, bytes, Mapping)) or not isinstance(items, Iterable):
+                raise MechanismError(
+                    f"{label} must be a list of {kind} objects, got {type(items).__name__}"
+                )
         self._bodies: tuple[Body, ...] = tuple(bodies)
         self._joints: tuple[Joint, ...] = tuple(joints)
+        if input is not None and not isinstance(input, str):
+            raise MechanismError(f"input must be a joint name, got {input!r}")
         self._input = input
-        self._name = str(name)
+        if not isinstance(name, str):
+            raise MechanismError(f"name must be a string, got {name!r}")
+        self._name = name
+        if parameters is not None and not isinstance(parameters, Mapping):
+            raise MechanismError(f"parameters must be a mapping, got {type(parameters).__name__}")
         self._parameters: dict[str, Any] = dict(parameters or {})
         self._validate()
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.checks import check_vector
+from workbench.checks import check_real, check_vector
 from workbench.errors import MechanismError
 
 __all__ = ["SHAPE_KINDS", "DEFAULT_DENSITY", "Shape"]
@@ -123,13 +123,16 @@ class Shape:
         Shape
             A ``"polygon"`` shape.
         """
-        verts = np.asarray(vertices, dtype=float)
+        try:
+            verts = np.asarray(vertices, dtype=float)
+        except (TypeError, ValueError):
+            raise MechanismError("polygon vertices must be numbers of shape (P>=3, 3)") from None
         if verts.ndim != 2 or verts.shape[1] != 3 or verts.shape[0] < 3:
             raise MechanismError(f"polygon vertices must have shape (P>=3, 3), got {verts.shape}")
         if not np.all(np.isfinite(verts)):
             raise MechanismError("polygon vertices must be finite")
-        if not (thickness > 0 and math.isfinite(thickness)):
-            raise MechanismError(f"polygon thickness must be positive, got {thickness!r}")
+        thickness = check_real(thickness, "polygon thickness", positive=True,
+                               error=MechanismError)
         origin, frame = polygon_frame(verts)
         offplane = np.abs((verts - origin) @ frame[2]).max()
         if offplane > 1e-9 * max(1.0, float(np.ptp(verts, axis=0).max())):
@@ -189,8 +192,7 @@ class Shape:
         b = check_vector(end, "cylinder end", error=MechanismError)
         if np.linalg.norm(b - a) < 1e-12:
             raise MechanismError("cylinder start and end must differ")
-        if not (radius > 0 and math.isfinite(radius)):
-            raise MechanismError(f"cylinder radius must be positive, got {radius!r}")
+        radius = check_real(radius, "cylinder radius", positive=True, error=MechanismError)
         return cls("cylinder", start=_readonly(a), end=_readonly(b), radius=float(radius))
 
     @classmethod
@@ -210,8 +212,7 @@ class Shape:
             A ``"sphere"`` shape.
         """
         c = check_vector(centre, "sphere centre", error=MechanismError)
-        if not (radius > 0 and math.isfinite(radius)):
-            raise MechanismError(f"sphere radius must be positive, got {radius!r}")
+        radius = check_real(radius, "sphere radius", positive=True, error=MechanismError)
         return cls("sphere", centre=_readonly(c), radius=float(radius))
 
     # -- geometry and mass properties -----------------------------------------------------
@@ -280,8 +281,21 @@ class Shape:
         inertia : ndarray, shape (3, 3)
             Inertia tensor about the centre of mass in global axes [kg m^2].
         """
-        if not (density > 0 and math.isfinite(density)):
-            raise MechanismError(f"density must be positive, got {density!r}")
+        density = check_real(density, "density", positive=True, error=MechanismError)
+        with np.errstate(over="raise", invalid="raise"):
+            try:
+                mass, com, tensor = self._mass_properties(density)
+                finite = math.isfinite(mass) and bool(np.all(np.isfinite(tensor)))
+            except (OverflowError, FloatingPointError):
+                finite = False
+        if not finite or mass <= 0:
+            raise MechanismError(
+                f"{self.kind} shape: its mass properties are not finite and positive (size "
+                "or density out of floating-point range)"
+            )
+        return mass, com, tensor
+
+    def _mass_properties(self, density: float) -> tuple[float, np.ndarray, np.ndarray]:
         mass = density * self.volume()
         com = self.centroid()
         if self.kind == "polygon":
