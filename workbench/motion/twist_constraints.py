@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from workbench.errors import MechanismError
 from workbench.kinematics import independent_rows
 from workbench.model import GROUND, HELIX, Mechanism
 from workbench.model.joints import component_label
@@ -74,10 +75,14 @@ def constraint_rows(
     rows: list[ConstraintRow] = []
     if drive_input:
         if mechanism.input is None:
-            raise ValueError(f"mechanism {mechanism.name!r} has no designated input joint")
+            raise MechanismError(f"mechanism {mechanism.name!r} has no designated input joint")
         joint = mechanism.joint(mechanism.input)
         if joint.driven_component is None:
-            raise ValueError(f"input joint {joint.name!r} ({joint.kind}) cannot be driven")
+            raise MechanismError(
+                f"input joint {joint.name!r} ({joint.kind}) cannot be driven: it has no single "
+                "coordinate (revolute, prismatic, cylindrical, helical, or generic with one free "
+                "component)"
+            )
         rows.append(ConstraintRow(joint.name, joint.driven_component))
     for joint in mechanism.joints:
         rows.extend(ConstraintRow(joint.name, comp) for comp in joint.locked_components)
