@@ -11,7 +11,7 @@ from __future__ import annotations
 __all__ = [
     "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
     "ViewError", "DescriptionError", "ExudynImportError", "ExudynImportWarning",
-    "ExudynRecordingWarning",
+    "ExudynRecordingWarning", "StudyError", "StudyInterrupted",
 ]
 
 
@@ -63,3 +63,15 @@ class ExudynRecordingWarning(UserWarning):
     sensors' (or the solution file's) write period is longer than the step size
     (:mod:`workbench.simulate.recorder`); set ``solution.sensors.writePeriod`` (or
     ``solution.file.writePeriod``) to the step size to record every step."""
+
+
+class StudyError(WorkbenchError):
+    """A parameter study that cannot run or go on (:mod:`workbench.study`): a malformed study
+    file or ``results.csv``, a grid above the limit, an output folder in use by another study
+    or that cannot be created, a worker process that died; the message names the file or
+    folder."""
+
+
+class StudyInterrupted(KeyboardInterrupt):
+    """A study stopped by SIGTERM (:func:`workbench.study.run_study`): the worker processes
+    are ended and the finished rows kept, like after Ctrl-C; rerun the study to resume."""
