@@ -8,7 +8,7 @@ import numpy as np
 
 from mechanisms import register
 from workbench.errors import MechanismError
-from workbench.model import Body, Joint, Mechanism, Shape
+from workbench.model import MAX_BODIES, Body, Joint, Mechanism, Shape
 
 __all__ = ["chain", "rotating_squares", "square_corners"]
 
@@ -49,6 +49,9 @@ def chain(
     n = int(links)
     if n < 1 or n != links:
         raise MechanismError(f"chain: links must be a positive integer, got {links!r}")
+    if n > MAX_BODIES:
+        raise MechanismError(f"chain: {n} links is more than a mechanism may have "
+                             f"(MAX_BODIES = {MAX_BODIES})")
     if not link_length > 0:
         raise MechanismError(f"chain: link_length must be positive, got {link_length!r}")
     headings = angle * (np.arange(n) % 2)  # 0, angle, 0, angle, ...
@@ -159,6 +162,9 @@ def rotating_squares(
         raise MechanismError(
             f"rotating_squares: need rows, cols >= 1 and 2+ squares, got {rows}, {cols}"
         )
+    if r * c > MAX_BODIES:
+        raise MechanismError(f"rotating_squares: {r} x {c} = {r * c} squares is more than a "
+                             f"mechanism may have (MAX_BODIES = {MAX_BODIES})")
     if not (0 <= angle <= math.pi / 4):
         raise MechanismError(f"rotating_squares: angle must be in [0, pi/4], got {angle!r}")
     spacing = side * (math.cos(angle) + math.sin(angle))

@@ -36,7 +36,7 @@ from workbench.model.joints import (
     LOCKED_COMPONENTS,
     joint_frames,
 )
-from workbench.model.mechanism import GROUND, Body, Joint, Mechanism
+from workbench.model.mechanism import GROUND, MAX_BODIES, Body, Joint, Mechanism
 from workbench.model.serialize import (
     FORMAT,
     FORMAT_VERSION,
@@ -46,7 +46,7 @@ from workbench.model.serialize import (
 from workbench.model.shape import DEFAULT_DENSITY, SHAPE_KINDS, Shape
 
 __all__ = [
-    "GROUND", "Body", "Joint", "Mechanism", "Shape", "SHAPE_KINDS", "DEFAULT_DENSITY",
+    "GROUND", "MAX_BODIES", "Body", "Joint", "Mechanism", "Shape", "SHAPE_KINDS", "DEFAULT_DENSITY",
     "JOINT_KINDS", "CONSTRAINT_COUNT", "COMPONENTS", "HELIX", "LOCKED", "LOCKED_COMPONENTS",
     "DRIVEN_COMPONENT", "GENERIC", "GENERIC_COMPONENTS",
     "joint_frames", "mechanism_to_dict", "mechanism_from_dict", "FORMAT", "FORMAT_VERSION",

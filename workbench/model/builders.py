@@ -117,8 +117,10 @@ def check_parameter(label: str, key: str, value: Any, default: Any) -> None:
         A value of another kind, a non-finite number, or an integer beyond ±10⁹.
     """
 
+    shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+
     def bad(kind: str) -> MechanismError:
-        return MechanismError(f"{label}: parameter {key!r} must be {kind}, got {value!r}")
+        return MechanismError(f"{label}: parameter {key!r} must be {kind}, got {shown}")
 
     if isinstance(default, bool):
         if not isinstance(value, bool):

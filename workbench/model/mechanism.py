@@ -68,6 +68,7 @@ from workbench.model.shape import (
 
 __all__ = [
     "GROUND",
+    "MAX_BODIES",
     "JOINT_KINDS",
     "CONSTRAINT_COUNT",
     "SHAPE_KINDS",
@@ -80,6 +81,11 @@ __all__ = [
 
 GROUND = "ground"
 """Name of the implicit fixed body."""
+
+MAX_BODIES = 100_000
+"""Most moving bodies a mechanism may have (and joints: ``4 * MAX_BODIES``): a bound on
+every request, documented so that a typo (``links=1e6``) is refused at once instead of
+filling the memory. The kinematic analysis of 10⁵ bodies needs a few GB."""
 
 _COLLINEAR_RTOL = 1e-9
 _PERPENDICULAR_ATOL = 1e-6
@@ -520,6 +526,11 @@ class Mechanism:
                 )
         self._bodies: tuple[Body, ...] = tuple(bodies)
         self._joints: tuple[Joint, ...] = tuple(joints)
+        if len(self._bodies) > MAX_BODIES or len(self._joints) > 4 * MAX_BODIES:
+            raise MechanismError(
+                f"{len(self._bodies)} bodies and {len(self._joints)} joints: more than a "
+                f"mechanism may have (MAX_BODIES = {MAX_BODIES}, joints 4 * MAX_BODIES)"
+            )
         if input is not None and not isinstance(input, str):
             raise MechanismError(f"input must be a joint name, got {input!r}")
         self._input = input

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import DescriptionError, MechanismError
-from workbench.model.mechanism import Body, Joint, Mechanism
+from workbench.model.mechanism import MAX_BODIES, Body, Joint, Mechanism
 from workbench.model.shape import DEFAULT_DENSITY, Shape
 
 __all__ = ["FORMAT", "FORMAT_VERSION", "mechanism_to_dict", "mechanism_from_dict"]
@@ -309,6 +309,9 @@ def mechanism_from_dict(data: Any) -> Mechanism:
     for key in ("bodies", "joints"):
         if not isinstance(d[key], list):
             raise _fail(key, f"expected a list, got {type(d[key]).__name__}")
+    if len(d["bodies"]) > MAX_BODIES or len(d["joints"]) > 4 * MAX_BODIES:
+        raise _fail("bodies", f"{len(d['bodies'])} bodies and {len(d['joints'])} joints: more "
+                              f"than a mechanism may have (MAX_BODIES = {MAX_BODIES})")
     bodies = [_body_from_dict(b, f"bodies[{i}]") for i, b in enumerate(d["bodies"])]
     joints = [_joint_from_dict(j, f"joints[{i}]") for i, j in enumerate(d["joints"])]
     params = d.get("parameters") or {}
