@@ -18,8 +18,8 @@ Run: ``python studies/benchmarks/screw_throughput.py [N]`` (N axes, default 2·1
 ``axis_from_twist`` with ``out=`` >= 0.25, ``relative_axis`` with ``out=`` >= 0.15.
 
 Measured on the development machine (2 shared cores, other jobs running; ranges over
-several runs): with ``out=`` ``axis_from_twist`` 0.28–0.44 and ``relative_axis``
-0.18–0.19; with fresh outputs 0.12–0.23 and 0.13–0.14. Before the ``out=`` buffers and the
+several runs): with ``out=`` ``axis_from_twist`` 0.28–0.45 and ``relative_axis``
+0.18–0.22; with fresh outputs 0.12–0.23 and 0.13–0.15. Before the ``out=`` buffers and the
 kernel rework (fresh outputs only): 0.14–0.17 and 0.04. What limited them: for
 ``axis_from_twist`` the first touch of the fresh outputs (the kernel itself, on warm
 buffers, was at 0.25: four divisions per axis in the scaled formulas,
