@@ -74,6 +74,8 @@ def main() -> None:
     case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3))
     chain = mechanisms.build("chain", links=50)
     case("chain, 50 links", chain, t_end=2.0, step=1e-3, stroke=(0.0, 0.5))
+    lattice = mechanisms.build("rotating_squares", rows=10, cols=10)
+    case("rotating squares 10 x 10", lattice, t_end=1.0, step=1e-3, stroke=(0.0, 0.5))
 
 
 if __name__ == "__main__":
