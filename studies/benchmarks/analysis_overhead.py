@@ -1,7 +1,7 @@
 """Cost of the per-step screw analysis relative to the Exudyn solve that produced it.
 
-For the Evolution Door (10⁴ steps) and a 50-link chain (2000 steps), measured in the same
-run: the Exudyn solve (``simulate``), then on the trajectory ``body_axes``, ``relative_axes``
+For the Evolution Door (10⁴ steps), a 50-link chain (2000 steps) and the rotating-squares
+lattice 10 x 10 (1000 steps), measured in the same run: the Exudyn solve (``simulate``), then on the trajectory ``body_axes``, ``relative_axes``
 of all joined pairs, ``mode_axes`` (projection onto the mode space at every step) and
 ``validate`` (numerical twists, residuals, energy, comparisons). Each analysis runs on a
 fresh copy of the trajectory (no cached intermediate results). Prints each time (best
