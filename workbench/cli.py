@@ -182,6 +182,8 @@ def _sim_kwargs(args: argparse.Namespace) -> dict[str, object]:
         kw["t_end"] = args.t_end
     if args.step is not None:
         kw["step"] = args.step
+    if args.max_memory is not None:
+        kw["max_memory"] = args.max_memory
     return kw
 
 
@@ -298,6 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
     def sim_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--t-end", type=float, help="end time [s]")
         p.add_argument("--step", type=float, help="fixed time step [s]")
+        p.add_argument("--max-memory", metavar="SIZE",
+                       help="refuse runs estimated above SIZE (e.g. 8G; default 4G or "
+                            "$WORKBENCH_MAX_MEMORY)")
 
     add("demo", _cmd_demo, "screw axes of two bodies with known twists")
     p = add("list", _cmd_list, "list the library mechanisms and their parameters")

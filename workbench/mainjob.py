@@ -28,9 +28,12 @@ from typing import Any
 
 import numpy as np
 
+from workbench.checks import check_real
+from workbench.errors import WorkbenchError
 from workbench.kinematics import analyze
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
+from workbench.simulate.budget import check_run_size
 from workbench.sources import load_mechanism, source_label
 
 __all__ = ["run", "DEFAULTS", "summarize"]
@@ -142,6 +145,7 @@ def run(
     step: float | None = None,
     frames: int = 48,
     progress: bool = True,
+    max_memory: Any = None,
 ) -> dict[str, Path]:
     """Run the main job for mechanism ``name`` and write its results.
 
@@ -160,6 +164,9 @@ def run(
         Frames of the animation.
     progress : bool, default True
         Report progress on stderr.
+    max_memory : int or str, optional
+        Limit of the run's estimated memory (:mod:`workbench.simulate.budget`; default
+        4 GiB or ``$WORKBENCH_MAX_MEMORY``): a larger request is refused before it starts.
 
     Returns
     -------
@@ -170,16 +177,20 @@ def run(
     defaults = DEFAULTS.get(name, {})
     merged = {**defaults.get("params", {}), **(params or {})}
     mech = load_mechanism(name, **merged)
-    t_end = float(t_end if t_end is not None else defaults.get("t_end", 2.0))
-    step = float(step if step is not None else defaults.get("step", 1e-3))
+    t_end = check_real(t_end if t_end is not None else defaults.get("t_end", 2.0), "t_end",
+                       positive=True, error=WorkbenchError)
+    step = check_real(step if step is not None else defaults.get("step", 1e-3), "step",
+                      positive=True, error=WorkbenchError)
+    n_steps = check_run_size(len(mech.bodies), t_end, step, max_memory)
     folder = Path(out) if out is not None else Path("results") / source_label(name)
     folder.mkdir(parents=True, exist_ok=True)
 
     say(f"{mech.name}: kinematic analysis")
     analysis = analyze(mech)
     say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
-        f"{int(round(t_end / step))} steps")
-    traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech))
+        f"{n_steps} steps")
+    traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
+                    max_memory=max_memory)
     say("screw axes and validation")
     report = traj.validate()
     files: dict[str, Path] = {}

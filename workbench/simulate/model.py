@@ -356,6 +356,7 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
     ti.endTime = float(n_steps * step)
     ti.numberOfSteps = int(n_steps)
     ti.adaptiveStep = False
+    ti.minimumStepSize = min(float(ti.minimumStepSize), float(step))  # steps below 1e-8 s
     ti.verboseMode = 1 if options["verbose"] else 0
     # index-3 runs (drive through a joint offset) stagnate near 1e-9 on larger loops
     tol = options["newton_tolerance"] if use_index2 else max(options["newton_tolerance"], 1e-8)

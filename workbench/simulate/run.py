@@ -24,6 +24,7 @@ from workbench.kinematics import analyze
 from workbench.model import GROUND, Mechanism
 from workbench.motion import Trajectory
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian
+from workbench.simulate.budget import check_run_size
 from workbench.simulate.drives import (
     Drive,
     FreeMotion,
@@ -51,6 +52,7 @@ def simulate(
     verbose: bool = False,
     save_to: str | os.PathLike | None = None,
     linear_solver: str = "auto",
+    max_memory: Any = None,
 ) -> Trajectory:
     """Integrate the motion of a mechanism with Exudyn, fixed step, every step recorded.
 
@@ -92,6 +94,10 @@ def simulate(
         above (a 50-link chain: about 20 times faster than dense). Both give the same
         trajectory to round-off; ``trajectory.metadata["solver"]["linear_solver"]`` names
         the one used.
+    max_memory : int or str, optional
+        Limit of the run's estimated memory, bytes or a size such as ``"8G"`` (default
+        4 GiB or ``$WORKBENCH_MAX_MEMORY``; :mod:`workbench.simulate.budget`): a longer
+        run is refused before it starts, with the estimate in the message.
 
     Returns
     -------
@@ -127,7 +133,7 @@ def simulate(
         if st is None or st.shape != (2,) or not np.all(np.isfinite(st)):
             raise WorkbenchError(f"stroke: expected (start, stop), finite, got {stroke!r}")
     t_end, step = float(t_end), float(step)
-    n_steps = int(round(t_end / step))
+    n_steps = check_run_size(len(mechanism.bodies), t_end, step, max_memory)
     if n_steps < 2 or abs(n_steps * step - t_end) > 1e-9 * t_end:
         raise WorkbenchError(f"t_end / step must be an integer >= 2, got {t_end}/{step}")
 
@@ -205,6 +211,11 @@ def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options
                                           step, remaining, options, n_kept, t0=t0,
                                           t_total=n_steps * step)
         n_kept = len(model.kept_rows)
+        if traj is None and error is None:  # solved, but the sensors kept too few samples
+            error = SimulationError(
+                f"Exudyn recorded no usable trajectory for {mechanism.name!r} with step "
+                f"{step:g} s (its sensors missed the steps); use a larger step"
+            )
         switch = _switch_step(traj, model) if traj is not None else None
         if switch is None or switch < 2 or len(segments) >= MAX_SEGMENTS:
             if error is not None:
