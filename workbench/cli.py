@@ -19,9 +19,14 @@ from workbench import __version__
 from workbench.errors import SimulationError, WorkbenchError
 
 
+def _one_line(text: str) -> str:
+    """``text`` on one line: control characters (newlines in an argument) escaped."""
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit code 2
-        sys.stderr.write(f"workbench: error: {message}\n")
+        sys.stderr.write(f"workbench: error: {_one_line(message)}\n")
         raise SystemExit(2)
 
 
@@ -362,7 +367,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
     except (WorkbenchError, SimulationError, OSError) as exc:
-        message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        message = _one_line(str(exc)) if str(exc) else type(exc).__name__
         sys.stderr.write(f"workbench: error: {message}\n")
         return 2
     except KeyboardInterrupt:
