@@ -11,7 +11,8 @@ from __future__ import annotations
 __all__ = [
     "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
     "ViewError", "DescriptionError", "ExudynImportError", "ExudynImportWarning",
-    "ExudynRecordingWarning", "StudyError", "StudyInterrupted",
+    "ExudynRecordingWarning", "StudyError", "StudyInterrupted", "TrajectoryError",
+    "ResultFileError",
 ]
 
 
@@ -75,3 +76,17 @@ class StudyError(WorkbenchError):
 class StudyInterrupted(KeyboardInterrupt):
     """A study stopped by SIGTERM (:func:`workbench.study.run_study`): the worker processes
     are ended and the finished rows kept, like after Ctrl-C; rerun the study to resume."""
+
+
+class TrajectoryError(WorkbenchError):
+    """Arrays that are not a motion (:class:`workbench.motion.Trajectory`): a wrong shape,
+    non-finite values, time not strictly increasing, rotations that are not rotations
+    (orthonormality, det +1), a first step away from the assembled configuration the metadata
+    declares; the message names the array, the step and the body."""
+
+
+class ResultFileError(WorkbenchError):
+    """A saved trajectory file (NPZ) that cannot be loaded (:meth:`Trajectory.load`): not an
+    NPZ, truncated or damaged, metadata of the wrong structure, arrays of the wrong dtype or
+    shape, content that does not match its checksum or breaks an invariant; one line naming
+    the file and what is wrong."""
