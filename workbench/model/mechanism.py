@@ -60,6 +60,7 @@ from workbench.model.joints import (
 )
 from workbench.model.shape import (
     DEFAULT_DENSITY,
+    MAX_COORDINATE,
     SHAPE_KINDS,
     Shape,
     _cross,
@@ -69,6 +70,7 @@ from workbench.model.shape import (
 __all__ = [
     "GROUND",
     "MAX_BODIES",
+    "MAX_COORDINATE",
     "JOINT_KINDS",
     "CONSTRAINT_COUNT",
     "SHAPE_KINDS",
@@ -169,6 +171,10 @@ class Body:
             )
         if not np.all(np.isfinite(pts)):
             raise MechanismError(f"body {name!r}: points must be finite")
+        if float(np.abs(pts).max()) > MAX_COORDINATE:
+            raise MechanismError(
+                f"body {name!r}: points must lie within ±{MAX_COORDINATE:g} m of the origin"
+            )
         a, b = pts[1] - pts[0], pts[2] - pts[0]
         spread = max(float(np.linalg.norm(a)), float(np.linalg.norm(b)))
         if spread == 0 or np.linalg.norm(_cross(a, b)) <= _COLLINEAR_RTOL * spread**2:
@@ -322,6 +328,10 @@ class Joint:
                 f"joint {name!r}: parent and child are the same body {self.parent!r}"
             )
         point = check_vector(self.point, f"joint {name!r}: point", error=MechanismError)
+        if float(np.abs(point).max()) > MAX_COORDINATE:
+            raise MechanismError(
+                f"joint {name!r}: point must lie within ±{MAX_COORDINATE:g} m of the origin"
+            )
         object.__setattr__(self, "point", _readonly(point))
         orientation = self._check_orientation()
         axis = (0.0, 0.0, 1.0) if self.axis is None else self.axis
@@ -366,7 +376,9 @@ class Joint:
     def _check_locked(self) -> None:
         name = self.name
         if self.kind != GENERIC:
-            if self.locked is not None and tuple(self.locked) != LOCKED[self.kind]:
+            given = self.locked
+            same = isinstance(given, (list, tuple)) and tuple(given) == LOCKED[self.kind]
+            if given is not None and not same:
                 raise MechanismError(
                     f"joint {name!r}: locked is given only for a generic joint (a {self.kind} "
                     f"joint locks {' '.join(LOCKED[self.kind])})"

@@ -206,7 +206,7 @@ def _shape_from_dict(data: Any, where: str) -> Shape | None:
     if not isinstance(data, Mapping) or "kind" not in data:
         raise _fail(where, f"expected an object with a 'kind' (one of {', '.join(_SHAPES)})")
     kind = data["kind"]
-    if kind not in _SHAPES:
+    if not isinstance(kind, str) or kind not in _SHAPES:
         raise _fail(f"{where}.kind", f"unknown shape kind {kind!r} (expected one of "
                                      f"{', '.join(_SHAPES)})")
     fields = _object(data, where, {"kind": True, **_SHAPES[kind]})

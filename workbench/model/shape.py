@@ -25,6 +25,18 @@ DEFAULT_DENSITY = 1000.0
 """Default density of a body made from its shape [kg/m^3] (water; plates too: per volume)."""
 
 
+MAX_COORDINATE = 1e100
+"""Largest coordinate or length of a description [m]: far beyond any mechanism, and small
+enough that products of coordinates (areas, inertias, cross products) stay finite."""
+
+
+def _bounded(value: np.ndarray | float, what: str) -> Any:
+    """``value`` if all its entries are within ±:data:`MAX_COORDINATE`, else raise."""
+    if float(np.max(np.abs(value))) > MAX_COORDINATE:
+        raise MechanismError(f"{what} must lie within ±{MAX_COORDINATE:g} m")
+    return value
+
+
 def _readonly(array: np.ndarray) -> np.ndarray:
     array = np.array(array, dtype=float)
     array.setflags(write=False)
@@ -131,8 +143,9 @@ class Shape:
             raise MechanismError(f"polygon vertices must have shape (P>=3, 3), got {verts.shape}")
         if not np.all(np.isfinite(verts)):
             raise MechanismError("polygon vertices must be finite")
-        thickness = check_real(thickness, "polygon thickness", positive=True,
-                               error=MechanismError)
+        _bounded(verts, "polygon vertices")
+        thickness = _bounded(check_real(thickness, "polygon thickness", positive=True,
+                                        error=MechanismError), "polygon thickness")
         origin, frame = polygon_frame(verts)
         offplane = np.abs((verts - origin) @ frame[2]).max()
         if offplane > 1e-9 * max(1.0, float(np.ptp(verts, axis=0).max())):
@@ -159,8 +172,8 @@ class Shape:
         Shape
             A ``"box"`` shape.
         """
-        c = check_vector(centre, "box centre", error=MechanismError)
-        s = check_vector(size, "box size", error=MechanismError)
+        c = _bounded(check_vector(centre, "box centre", error=MechanismError), "box centre")
+        s = _bounded(check_vector(size, "box size", error=MechanismError), "box size")
         if np.any(s <= 0):
             raise MechanismError(f"box size must be positive, got {s.tolist()}")
         r = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
@@ -188,11 +201,12 @@ class Shape:
         Shape
             A ``"cylinder"`` shape.
         """
-        a = check_vector(start, "cylinder start", error=MechanismError)
-        b = check_vector(end, "cylinder end", error=MechanismError)
+        a = _bounded(check_vector(start, "cylinder start", error=MechanismError), "cylinder start")
+        b = _bounded(check_vector(end, "cylinder end", error=MechanismError), "cylinder end")
         if np.linalg.norm(b - a) < 1e-12:
             raise MechanismError("cylinder start and end must differ")
-        radius = check_real(radius, "cylinder radius", positive=True, error=MechanismError)
+        radius = _bounded(check_real(radius, "cylinder radius", positive=True,
+                                     error=MechanismError), "cylinder radius")
         return cls("cylinder", start=_readonly(a), end=_readonly(b), radius=float(radius))
 
     @classmethod
@@ -211,8 +225,9 @@ class Shape:
         Shape
             A ``"sphere"`` shape.
         """
-        c = check_vector(centre, "sphere centre", error=MechanismError)
-        radius = check_real(radius, "sphere radius", positive=True, error=MechanismError)
+        c = _bounded(check_vector(centre, "sphere centre", error=MechanismError), "sphere centre")
+        radius = _bounded(check_real(radius, "sphere radius", positive=True,
+                                     error=MechanismError), "sphere radius")
         return cls("sphere", centre=_readonly(c), radius=float(radius))
 
     # -- geometry and mass properties -----------------------------------------------------
