@@ -102,15 +102,31 @@ def _print_entry(name: str, info: dict) -> None:
         print(f"    {key:<16} = {default!r:<22} {doc}")
 
 
+def _entry_json(info: dict) -> dict:
+    return {
+        "description": info["description"],
+        "parameters": {k: {"default": d, "doc": doc}
+                       for k, (d, doc) in info["parameters"].items()},
+    }
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     import mechanisms
     from workbench.sources import describe_source
 
     if args.source is not None:
-        _print_entry(args.source, describe_source(args.source))
+        entries = {args.source: describe_source(args.source)}
+    else:
+        entries = {name: mechanisms.describe(name) for name in mechanisms.names()}
+    if args.json:
+        import json
+
+        data = {"format": "workbench-mechanisms", "version": 1,
+                "mechanisms": {k: _entry_json(v) for k, v in entries.items()}}
+        print(json.dumps(data, indent=2, allow_nan=False, default=repr))
         return 0
-    for name in mechanisms.names():
-        _print_entry(name, mechanisms.describe(name))
+    for name, info in entries.items():
+        _print_entry(name, info)
     return 0
 
 
@@ -132,52 +148,119 @@ def _cmd_export(args: argparse.Namespace) -> int:
     return 0
 
 
-def _axis_json(axis) -> dict[str, object]:
-    def num(x: float) -> object:
-        return float(x) if np.isfinite(x) else "inf"
-
-    return {
-        "kind": "rest" if bool(axis.is_rest) else
-        "translation" if bool(axis.is_translation) else "rotation",
+def _axis_json(axis, joined: bool | None = None) -> dict[str, object]:
+    """One axis as JSON: a translation or rest has ``pitch: null`` (JSON has no infinity)."""
+    kind = ("rest" if bool(axis.is_rest) else
+            "translation" if bool(axis.is_translation) else "rotation")
+    out: dict[str, object] = {
+        "kind": kind,
         "direction": [float(x) for x in axis.direction],
-        "point": [float(x) for x in axis.point],
-        "pitch": num(float(axis.pitch)),
+        "point": [float(x) for x in axis.point] if kind == "rotation" else None,
+        "pitch": float(axis.pitch) if kind == "rotation" else None,
         "magnitude": float(axis.magnitude),
     }
+    if joined is not None:
+        out["joined"] = joined
+    return out
+
+
+#: the units of ``analyze --json``
+ANALYSIS_UNITS = {
+    "length": "m", "angle": "rad", "pitch": "m/rad",
+    "magnitude": "rad or m per unit of the mode coordinate (per unit input rate when the "
+                 "input drives the mode)",
+}
+
+#: largest number of axes ``analyze`` lists without --mode K
+MAX_LISTED_AXES = 200_000
+
+
+def _modes_of(args: argparse.Namespace, mobility: int) -> list[int]:
+    if args.mode is None or args.mode == "all":
+        return list(range(mobility))
+    try:
+        k = int(args.mode)
+    except ValueError:
+        raise WorkbenchError(f"--mode: expected a mode index or 'all', got {args.mode!r}") from None
+    if not 0 <= k < mobility:
+        raise WorkbenchError(f"--mode {k}: the mechanism has {mobility} mode(s), 0 to "
+                             f"{mobility - 1}" if mobility else f"--mode {k}: mobility 0")
+    return [k]
 
 
 def _cmd_analyze(args: argparse.Namespace) -> int:
-    import json
+    import itertools
 
+    from workbench import __version__
     from workbench.kinematics import analyze
+    from workbench.model import GROUND
     from workbench.sources import load_mechanism
 
     mech = load_mechanism(args.name, **_parse_params(args.param))
     ana = analyze(mech)
     has_input = mech.input is not None
+    modes = _modes_of(args, int(ana.mobility))
+    names = mech.body_names
+    joined = {tuple(sorted((j.parent, j.child), key=names.index)) for j in mech.joints
+              if GROUND not in (j.parent, j.child)}
+    if args.pairs == "joined":
+        pairs = [(i, j) for i, j in itertools.combinations(names, 2) if (i, j) in joined]
+    else:
+        pairs = list(itertools.combinations(names, 2))
+    listed = len(modes) * (len(names) + len(pairs))
+    if listed > MAX_LISTED_AXES:
+        raise WorkbenchError(
+            f"{len(modes)} mode(s) x ({len(names)} bodies + {len(pairs)} pairs) = {listed} "
+            f"axes: more than analyze lists ({MAX_LISTED_AXES}); choose --mode K and/or "
+            "--pairs joined"
+        )
+    per_mode = []
+    for k in modes:
+        body = ana.body_axes(k)
+        rel = ana.relative_axes(k, pairs=pairs) if pairs else {}
+        per_mode.append({
+            "mode": k,
+            "bodies": {n: _axis_json(a) for n, a in body.items()},
+            "relative": {f"{i}/{j}": _axis_json(a, (i, j) in joined)
+                         for (i, j), a in rel.items()},
+        })
     result = {
-        "mechanism": args.name,
+        "format": "workbench-analysis",
+        "version": 1,
+        "workbench_version": __version__,
+        "mechanism": mech.name,
+        "source": args.name,
+        "parameters": {k: v for k, v in mech.parameters.items()
+                       if isinstance(v, (int, float, str, bool)) or v is None},
+        "input": mech.input,
+        "units": ANALYSIS_UNITS,
         "mobility": int(ana.mobility),
         "redundant": int(ana.redundant),
         "singular": None if ana.singular is None else bool(ana.singular),
         "input_singular": bool(ana.input_singular) if has_input else None,
-        "bodies": {n: _axis_json(a) for n, a in ana.body_axes(0).items()} if ana.mobility else {},
-        "relative": {f"{i}/{j}": _axis_json(a)
-                     for (i, j), a in ana.relative_axes(0).items()} if ana.mobility else {},
+        "modes": per_mode,
+        # the first listed mode, at the top level for convenience
+        "bodies": per_mode[0]["bodies"] if per_mode else {},
+        "relative": per_mode[0]["relative"] if per_mode else {},
     }
     if args.json:
-        print(json.dumps(result, indent=2))
+        from workbench.model.files import compact_json
+
+        print(compact_json(result))
         return 0
-    print(f"{args.name}: mobility {result['mobility']}, redundant constraints "
+    print(f"{mech.name}: mobility {result['mobility']}, redundant constraints "
           f"{result['redundant']}, singular {result['singular']}, input-singular "
           f"{result['input_singular']}")
-    if ana.mobility:
-        print("body axes (mode 0):")
-        for name, axis in ana.body_axes(0).items():
+    for k in modes:
+        print(f"body axes (mode {k}):")
+        for name, axis in ana.body_axes(k).items():
             print("  " + _describe_axis(name, axis))
-        print("relative axes (mode 0), key body_i/body_j = motion of body_j relative to body_i:")
-        for (i, j), axis in ana.relative_axes(0).items():
-            print("  " + _describe_axis(f"{i}/{j}", axis))
+        if pairs:
+            print(f"relative axes (mode {k}), key body_i/body_j = motion of body_j relative "
+                  "to body_i (* joined):")
+            for (i, j), axis in ana.relative_axes(k, pairs=pairs).items():
+                mark = "*" if (i, j) in joined else " "
+                print(f" {mark}" + _describe_axis(f"{i}/{j}", axis))
     return 0
 
 
@@ -313,12 +396,18 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("list", _cmd_list, "list the library mechanisms and their parameters")
     p.add_argument("source", nargs="?", metavar="MECHANISM",
                    help="show one: a library name or a description file")
+    p.add_argument("--json", action="store_true", help="print JSON")
     p = add("export", _cmd_export, "print a mechanism's description as JSON (the file format)")
     mech_args(p)
     p.add_argument("--out", metavar="FILE.json", help="write it to a file instead")
     p = add("analyze", _cmd_analyze, "kinematic analysis at the assembled configuration")
     mech_args(p)
-    p.add_argument("--json", action="store_true", help="print JSON")
+    p.add_argument("--json", action="store_true",
+                   help="print JSON (format workbench-analysis, version 1)")
+    p.add_argument("--mode", metavar="K|all",
+                   help="which kinematic mode (default: all)")
+    p.add_argument("--pairs", choices=("all", "joined"), default="all",
+                   help="relative axes of all pairs of bodies (default) or only joined ones")
     p = add("simulate", _cmd_simulate, "simulate with Exudyn and save the trajectory")
     mech_args(p)
     sim_args(p)

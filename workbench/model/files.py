@@ -33,7 +33,7 @@ from workbench.model.serialize import mechanism_from_dict, mechanism_to_dict
 
 __all__ = [
     "DESCRIPTION_SUFFIXES", "is_description_file", "load_mechanism_file", "describe_file",
-    "mechanism_to_json", "save_mechanism",
+    "mechanism_to_json", "save_mechanism", "compact_json",
 ]
 
 DESCRIPTION_SUFFIXES = (".json", ".py")
@@ -265,6 +265,24 @@ def mechanism_to_json(mechanism: Mechanism, *, indent: int | None = 2) -> str:
     if indent is None:
         return json.dumps(data, allow_nan=False) + "\n"
     return _dump(data, 0, " " * int(indent)) + "\n"
+
+
+def compact_json(data: Any, *, indent: int = 2) -> str:
+    """JSON text with objects indented and arrays of numbers on one line each.
+
+    Parameters
+    ----------
+    data : dict or list
+        JSON-ready data (no NaN or infinity).
+    indent : int, default 2
+        Indentation of nested objects.
+
+    Returns
+    -------
+    str
+        The text (no trailing newline); ``json.loads`` reads it back unchanged.
+    """
+    return _dump(data, 0, " " * int(indent))
 
 
 def _is_numeric(value: Any) -> bool:
