@@ -110,11 +110,15 @@ def summarize(traj: Trajectory, report, analysis) -> dict[str, Any]:
     axes = traj.body_axes()
     pitch = {}
     for name, ax in axes.items():
+        # rest (pitch 0 by convention) and translation (infinite pitch) are excluded, counted
         finite = ax.pitch[ax.is_rotation]
-        pitch[name] = (
-            {"min": float(finite.min()), "max": float(finite.max())} if finite.size
-            else {"min": None, "max": None}
-        )
+        pitch[name] = {
+            "min": float(finite.min()) if finite.size else None,
+            "max": float(finite.max()) if finite.size else None,
+            "rotation_steps": int(finite.size),
+            "translation_steps": int(np.count_nonzero(ax.is_translation)),
+            "rest_steps": int(np.count_nonzero(ax.is_rest)),
+        }
     from workbench.motion.trajectory import _versions
 
     return {
