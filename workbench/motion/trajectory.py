@@ -16,15 +16,19 @@ so it can be saved, loaded and analysed anywhere. Its screw-analysis layer:
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
+import math
 import os
+import zipfile
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from workbench import screw
-from workbench.errors import WorkbenchError
+from workbench.errors import ResultFileError, TrajectoryError, WorkbenchError
 from workbench.kinematics import analyze
 from workbench.model import GROUND, Mechanism, mechanism_from_dict, mechanism_to_dict
 from workbench.motion._kernels import (
@@ -36,9 +40,31 @@ from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.motion.twist_constraints import jacobian_blocks, mode_row_indices
 from workbench.motion.validation import ValidationReport, validate
 
-__all__ = ["Trajectory"]
+__all__ = ["Trajectory", "FORMAT_VERSION", "ORTHONORMAL_TOL", "ASSEMBLY_TOL"]
 
-FORMAT_VERSION = 1
+#: Version of the NPZ files :meth:`Trajectory.save` writes. 2: the metadata holds a SHA-256
+#: checksum of the arrays and of the metadata itself, and ``starts_at_assembly``. Version-1
+#: files (no checksum) are still read; their loaded metadata says they were unchecked.
+FORMAT_VERSION = 2
+
+#: Largest ``|Rᵀ R − I|`` (any entry) accepted for a stored rotation. Exudyn's Euler-parameter
+#: nodes keep rotations orthonormal only to the accuracy of a step, not to round-off
+#: (measured with ``simulate``: 6e-5 for the four-bar at 1e-2 s steps, 1.5e-3 at 5e-2 s,
+#: 2.5e-2 at 0.2 s, the coarsest step that converges; up to 6e-5 in the test suite's runs;
+#: recorded user runs up to 7e-6). The check is there to refuse arrays that are not
+#: rotations (a reflection, a scaled or scrambled matrix, garbage), not integrator drift,
+#: which :meth:`Trajectory.validate` reports as ``orthonormality``.
+ORTHONORMAL_TOL = 0.1
+
+#: When the metadata declares that the run starts at the assembled configuration
+#: (``starts_at_assembly``), step 0 must hold every body at its centre of mass (to this
+#: fraction of the mechanism's size, :meth:`Trajectory.size`) with rotations the identity
+#: (to this, entrywise). ``simulate`` and the Exudyn recorder store step 0 exactly (measured:
+#: 0 and ≤ 1.1e-15).
+ASSEMBLY_TOL = 1e-9
+
+#: The arrays of a trajectory (and of its NPZ file), in this order (the checksum's order).
+ARRAYS = ("time", "positions", "rotations", "velocities", "angular_velocities")
 
 
 class _ReadOnlyCache(dict):
@@ -76,17 +102,29 @@ class Trajectory:
     ----------
     mechanism : Mechanism
     time : ndarray, shape (M,)
+        Strictly increasing, finite [s]; M >= 1.
     positions : ndarray, shape (M, B, 3)
         Centre-of-mass position of each moving body (its reference point) [m].
     rotations : ndarray, shape (M, B, 3, 3)
         Rotation of each body's reference frame (global axes at the assembled
-        configuration) relative to that configuration: global_from_body.
+        configuration) relative to that configuration: global_from_body. Orthonormal to
+        :data:`ORTHONORMAL_TOL` with det +1.
     velocities : ndarray, shape (M, B, 3)
         Velocity of the reference point [m/s].
     angular_velocities : ndarray, shape (M, B, 3)
         Angular velocity, global frame [rad/s].
     metadata : dict, optional
-        Solver settings, drive, versions (JSON-serialisable).
+        Solver settings, drive, versions (JSON-serialisable). ``starts_at_assembly: true``
+        declares that step 0 is the assembled configuration: then it is checked (every body
+        at its centre of mass, rotations the identity, to :data:`ASSEMBLY_TOL`).
+
+    Raises
+    ------
+    TrajectoryError
+        Arrays that are not a motion: not numeric, a wrong shape, NaN or inf, time not
+        strictly increasing, a rotation that is not orthonormal or has det −1, a step 0 away
+        from the declared assembled configuration (the message names the array, the step
+        and the body). A ``WorkbenchError``.
     """
 
     def __init__(
@@ -100,23 +138,35 @@ class Trajectory:
         angular_velocities: np.ndarray,
         metadata: dict[str, Any] | None = None,
     ) -> None:
+        if metadata is not None and not isinstance(metadata, Mapping):
+            raise TrajectoryError(f"metadata: expected a dict, got {type(metadata).__name__}")
+        metadata = dict(metadata or {})
+        start = metadata.get("starts_at_assembly", False)
+        if not isinstance(start, bool):
+            raise TrajectoryError(
+                f"metadata['starts_at_assembly']: expected true or false, got {start!r}")
+        arrays = _checked_arrays(
+            mechanism, dict(time=time, positions=positions, rotations=rotations,
+                            velocities=velocities, angular_velocities=angular_velocities),
+            starts_at_assembly=start,
+        )
+        self._set(mechanism, arrays, metadata)
+
+    def _set(self, mechanism: Mechanism, arrays: dict[str, np.ndarray],
+             metadata: dict[str, Any]) -> None:
         self.mechanism = mechanism
-        self.time = np.asarray(time, dtype=float)
-        m, nb = self.time.shape[0], len(mechanism.bodies)
-        for name, arr, shape in (
-            ("positions", positions, (m, nb, 3)),
-            ("rotations", rotations, (m, nb, 3, 3)),
-            ("velocities", velocities, (m, nb, 3)),
-            ("angular_velocities", angular_velocities, (m, nb, 3)),
-        ):
-            a = np.asarray(arr, dtype=float)
-            if a.shape != shape:
-                raise WorkbenchError(f"{name}: expected shape {shape}, got {a.shape}")
-            if not np.all(np.isfinite(a)):
-                raise WorkbenchError(f"{name}: non-finite values")
-            setattr(self, name, a)
-        self.metadata = dict(metadata or {})
+        for name in ARRAYS:
+            setattr(self, name, arrays[name])
+        self.metadata = metadata
         self._cache: dict[Any, Any] = _ReadOnlyCache()
+
+    @classmethod
+    def _trusted(cls, mechanism: Mechanism, arrays: dict[str, np.ndarray],
+                 metadata: dict[str, Any]) -> Trajectory:
+        """A trajectory from arrays already checked (float, shapes, invariants)."""
+        traj = cls.__new__(cls)
+        traj._set(mechanism, arrays, metadata)
+        return traj
 
     @property
     def mobility(self) -> int:
@@ -126,13 +176,22 @@ class Trajectory:
         return self._cache["mobility"]
 
     def slice(self, start: int, stop: int) -> Trajectory:
-        """Steps ``start:stop`` as a new trajectory (same mechanism and metadata)."""
+        """Steps ``start:stop`` as a new trajectory (same mechanism and metadata).
+
+        A slice that does not begin at step 0 no longer starts at the assembled
+        configuration: its metadata says ``starts_at_assembly: false`` when the original
+        declared it.
+        """
         sl = slice(int(start), int(stop))
-        return Trajectory(
-            self.mechanism, time=self.time[sl], positions=self.positions[sl],
-            rotations=self.rotations[sl], velocities=self.velocities[sl],
-            angular_velocities=self.angular_velocities[sl], metadata=self.metadata,
-        )
+        steps = range(self.n_steps)[sl]
+        if len(steps) == 0:
+            raise TrajectoryError(
+                f"slice({start}, {stop}): no steps (the trajectory has {self.n_steps})")
+        meta = dict(self.metadata)
+        if steps[0] != 0 and meta.get("starts_at_assembly"):
+            meta["starts_at_assembly"] = False
+        return Trajectory._trusted(
+            self.mechanism, {name: getattr(self, name)[sl] for name in ARRAYS}, meta)
 
     # ----------------------------------------------------------------- basic views
     @property
@@ -493,8 +552,7 @@ class Trajectory:
 
     def size(self) -> float:
         """Size of the mechanism: diagonal of the box around all characteristic points [m]."""
-        pts = np.concatenate([b.points for b in self.mechanism.bodies])
-        return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))) or 1.0
+        return _size(self.mechanism)
 
     def validate(
         self, *, min_rate: float = 1e-3, far: float = 10.0, order: int = 2, gravity: Any = None
@@ -512,37 +570,125 @@ class Trajectory:
 
     # ----------------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike) -> None:
-        """Save as NPZ with a JSON metadata block (mechanism description included)."""
-        meta = {
+        """Save as NPZ (format version :data:`FORMAT_VERSION`) with a JSON metadata block.
+
+        The NPZ holds the five arrays (float64) and ``metadata``, a JSON object:
+        ``format_version``, ``mechanism`` (its description, :func:`mechanism_to_dict`),
+        ``metadata`` (this trajectory's), ``versions`` (of the software that wrote it),
+        ``starts_at_assembly`` (step 0 is the assembled configuration: declared by the
+        metadata or found so when saving) and ``checksum``: ``{"algorithm": "sha256",
+        "arrays": …, "content": …}``, the SHA-256 over each array's name, dtype, shape and
+        bytes (little-endian float64, C order) in the order time, positions, rotations,
+        velocities, angular_velocities, and of the canonical JSON (sorted keys, no spaces)
+        of the rest of the metadata object. :meth:`load` checks both.
+
+        Parameters
+        ----------
+        path : path-like
+            numpy adds ``.npz`` to a name without it.
+
+        Raises
+        ------
+        ResultFileError
+            The metadata cannot be written as JSON (the message names the file).
+        """
+        shown = _shown(os.fspath(path))
+        arrays = {name: np.ascontiguousarray(getattr(self, name), dtype="<f8")
+                  for name in ARRAYS}
+        doc = {
             "format_version": FORMAT_VERSION,
             "mechanism": mechanism_to_dict(self.mechanism),
             "metadata": self.metadata,
             "versions": _versions(),
+            "starts_at_assembly": bool(self.metadata.get("starts_at_assembly") is True
+                                       or _at_assembly(self)),
         }
-        np.savez_compressed(
-            os.fspath(path),
-            time=self.time,
-            positions=self.positions,
-            rotations=self.rotations,
-            velocities=self.velocities,
-            angular_velocities=self.angular_velocities,
-            metadata=np.array(json.dumps(meta)),
-        )
+        try:  # what load will see: JSON types (tuples as lists, keys as strings)
+            doc = json.loads(json.dumps(doc))
+        except (TypeError, ValueError, RecursionError) as exc:
+            raise ResultFileError(
+                f"{shown}: the metadata cannot be saved as JSON ({_one_line(exc)})") from None
+        doc["checksum"] = {"algorithm": "sha256", "arrays": _arrays_digest(arrays),
+                           "content": _content_digest(doc)}
+        np.savez_compressed(os.fspath(path), **arrays, metadata=np.array(json.dumps(doc)))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
-        """Load a trajectory written by :meth:`save`."""
+        """Load a trajectory written by :meth:`save`, checking everything a file can get wrong.
+
+        Checked, in this order: the container (a readable file, a zip with exactly the six
+        NPY members, their headers against their sizes, the zip CRCs); the metadata (JSON, an
+        object with the keys and value types of its format version); the arrays' dtypes
+        (float64); the checksums (version 2); the mechanism description
+        (:func:`workbench.model.mechanism_from_dict`); the arrays as :class:`Trajectory`
+        checks them (shapes, finite values, strictly increasing time, rotations, step 0 at
+        the assembled configuration when ``starts_at_assembly``).
+
+        Version-1 files (written before the checksum) are read with all checks but the
+        checksums and step 0; their loaded ``metadata["integrity"]`` says so.
+
+        Parameters
+        ----------
+        path : path-like
+
+        Returns
+        -------
+        trajectory : Trajectory
+
+        Raises
+        ------
+        ResultFileError
+            One line naming the file and what is wrong; never another exception, whatever
+            the bytes (a ``WorkbenchError``).
+        """
         try:
-            with np.load(os.fspath(path), allow_pickle=False) as data:
-                meta = json.loads(str(data["metadata"]))
-                arrays = {k: data[k] for k in (
-                    "time", "positions", "rotations", "velocities", "angular_velocities")}
-        except (OSError, KeyError, ValueError) as exc:
-            raise WorkbenchError(f"{os.fspath(path)}: not a workbench trajectory ({exc})") from None
-        if meta.get("format_version") != FORMAT_VERSION:
-            raise WorkbenchError(f"{os.fspath(path)}: unsupported format version")
-        mech = mechanism_from_dict(meta["mechanism"])
-        return cls(mech, metadata=meta.get("metadata", {}), **arrays)
+            name = os.fspath(path)
+        except TypeError:
+            raise ResultFileError(
+                f"path: expected a file name, got {type(path).__name__}") from None
+        if not isinstance(name, str):
+            name = os.fsdecode(name)
+        shown = _shown(name)
+        doc, arrays = _read_npz(name, shown)
+        try:
+            return cls._from_file(doc, arrays, shown)
+        except RecursionError:
+            raise ResultFileError(f"{shown}: metadata: nested too deeply") from None
+
+    @classmethod
+    def _from_file(cls, doc: Any, arrays: dict[str, np.ndarray], shown: str) -> Trajectory:
+        version, doc = _checked_document(doc, shown)
+        if version >= 2:
+            if _arrays_digest(arrays) != doc["checksum"]["arrays"]:
+                raise ResultFileError(
+                    f"{shown}: the arrays do not match their checksum (changed or damaged "
+                    "after saving)")
+            if _content_digest(doc) != doc["checksum"]["content"]:
+                raise ResultFileError(
+                    f"{shown}: the metadata does not match its checksum (changed or damaged "
+                    "after saving)")
+        try:
+            mech = mechanism_from_dict(doc["mechanism"])
+        except WorkbenchError as exc:
+            text = " ".join(str(exc).split())[:300] or type(exc).__name__
+            raise ResultFileError(f"{shown}: mechanism description: {text}") from None
+        except RecursionError:
+            raise
+        except Exception as exc:  # the description reader must name its errors; be safe
+            raise ResultFileError(
+                f"{shown}: mechanism description: {_one_line(exc, 300)}") from None
+        metadata = dict(doc.get("metadata", {}))
+        if version == 1:
+            metadata["integrity"] = (
+                "unchecked: a format-version-1 file (no checksum); shapes, finite values, "
+                "time and rotations were checked, not that the content is what was saved")
+        start = (doc.get("starts_at_assembly") is True
+                 or metadata.get("starts_at_assembly") is True)
+        try:
+            checked = _checked_arrays(mech, arrays, starts_at_assembly=start)
+        except TrajectoryError as exc:
+            raise ResultFileError(f"{shown}: {exc}") from None
+        return cls._trusted(mech, checked, metadata)
 
     def axes_csv(self, path: str | os.PathLike | None = None, *, relative: bool = True) -> str:
         """Per-step axes as CSV (one row per step and axis); returns the text.
@@ -568,6 +714,353 @@ class Trajectory:
             with open(path, "w", encoding="utf-8") as fh:
                 fh.write(text)
         return text
+
+
+
+# --------------------------------------------------------------------------- array checks
+def _where(mechanism: Mechanism, index: tuple[int, ...], time: np.ndarray | None) -> str:
+    """``step k (t = …), body 'name'`` for an index (step, body, ...) into a trajectory array."""
+    out = f"step {index[0]}"
+    if time is not None and index[0] < time.shape[0]:
+        out += f" (t = {float(time[index[0]]):.6g} s)"
+    if len(index) > 1:
+        out += f", body {mechanism.bodies[index[1]].name!r}"
+    return out
+
+
+def _as_float(name: str, value: Any) -> np.ndarray:
+    """``value`` as a float array (no copy of float64 input), or TrajectoryError naming it."""
+    try:
+        arr = np.asarray(value)
+        if arr.dtype.kind in "fiu":
+            return arr.astype(float, copy=False)
+        if arr.dtype.kind == "O":
+            return arr.astype(float)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise TrajectoryError(
+            f"{name}: expected an array of numbers ({_one_line(exc)})") from None
+    kind = "complex values" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
+    raise TrajectoryError(f"{name}: expected real numbers, got {kind}")
+
+
+def _checked_arrays(mechanism: Any, arrays: dict[str, Any], *,
+                    starts_at_assembly: bool) -> dict[str, np.ndarray]:
+    """The arrays of a trajectory as float arrays, checked; TrajectoryError otherwise.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        B = ``len(mechanism.bodies)`` moving bodies.
+    arrays : dict of str to array-like
+        ``time`` (M,), ``positions`` (M, B, 3), ``rotations`` (M, B, 3, 3), ``velocities``
+        (M, B, 3), ``angular_velocities`` (M, B, 3).
+    starts_at_assembly : bool
+        Check that step 0 is the assembled configuration (:data:`ASSEMBLY_TOL`).
+
+    Returns
+    -------
+    arrays : dict of str to ndarray
+        The same keys, float arrays (no copy of float input).
+    """
+    if not isinstance(mechanism, Mechanism):
+        raise TrajectoryError(f"mechanism: expected a Mechanism, got {type(mechanism).__name__}")
+    time = _as_float("time", arrays["time"])
+    if time.ndim != 1:
+        raise TrajectoryError(f"time: expected shape (M,), got {time.shape}")
+    if time.shape[0] < 1:
+        raise TrajectoryError("time: no steps (expected M >= 1)")
+    bad = np.flatnonzero(~np.isfinite(time))
+    if bad.size:
+        raise TrajectoryError(f"time: non-finite value ({time[bad[0]]}) at step {bad[0]}")
+    back = np.flatnonzero(np.diff(time) <= 0.0)
+    if back.size:
+        k = int(back[0])
+        raise TrajectoryError(
+            f"time: not strictly increasing at step {k + 1} (t[{k}] = {time[k]:.9g} s, "
+            f"t[{k + 1}] = {time[k + 1]:.9g} s)")
+    m, nb = time.shape[0], len(mechanism.bodies)
+    out = {"time": time}
+    for name, shape in (
+        ("positions", (m, nb, 3)),
+        ("rotations", (m, nb, 3, 3)),
+        ("velocities", (m, nb, 3)),
+        ("angular_velocities", (m, nb, 3)),
+    ):
+        a = _as_float(name, arrays[name])
+        if a.shape != shape:
+            raise TrajectoryError(
+                f"{name}: expected shape {shape} (M = {m} steps, B = {nb} bodies), got "
+                f"{a.shape}")
+        finite = np.isfinite(a)
+        if not finite.all():
+            index = tuple(int(i) for i in np.argwhere(~finite)[0])
+            raise TrajectoryError(
+                f"{name}: non-finite value ({a[index]}) at {_where(mechanism, index, time)}")
+        out[name] = a
+    rot = out["rotations"]
+    if rot.size:
+        gram = np.swapaxes(rot, -1, -2) @ rot
+        gram -= np.eye(3)
+        err = np.abs(gram, out=gram).max(axis=(-2, -1))  # (M, B)
+        if not err.max() <= ORTHONORMAL_TOL:
+            index = np.unravel_index(int(np.argmax(err)), err.shape)
+            raise TrajectoryError(
+                f"rotations: not a rotation at {_where(mechanism, index, time)}: "
+                f"|RᵀR − I| = {err[index]:.2g} > {ORTHONORMAL_TOL:g}")
+        det = np.einsum("mbi,mbi->mb", rot[..., 0], np.cross(rot[..., 1], rot[..., 2]))
+        if not (det > 0.0).all():
+            index = tuple(int(i) for i in np.argwhere(~(det > 0.0))[0])
+            raise TrajectoryError(
+                f"rotations: det {det[index]:.3g} at {_where(mechanism, index, time)} "
+                "(a reflection, not a rotation: expected det +1)")
+    if starts_at_assembly and nb:
+        com = np.array([b.center_of_mass for b in mechanism.bodies], dtype=float).reshape(-1, 3)
+        size = _size(mechanism)
+        dist = np.linalg.norm(out["positions"][0] - com, axis=-1)
+        b = int(np.argmax(dist))
+        if not dist[b] <= ASSEMBLY_TOL * size:
+            raise TrajectoryError(
+                f"positions: the metadata says the run starts at the assembled configuration, "
+                f"but at step 0 body {mechanism.bodies[b].name!r} is {dist[b]:.3g} m from its "
+                f"centre of mass (tolerance {ASSEMBLY_TOL:g} x size {size:.3g} m)")
+        off = np.abs(rot[0] - np.eye(3)).max(axis=(-2, -1))
+        b = int(np.argmax(off))
+        if not off[b] <= ASSEMBLY_TOL:
+            raise TrajectoryError(
+                f"rotations: the metadata says the run starts at the assembled "
+                f"configuration, but at step 0 body {mechanism.bodies[b].name!r} is rotated "
+                f"(|R − I| = {off[b]:.3g} > {ASSEMBLY_TOL:g})")
+    return out
+
+
+def _size(mechanism: Mechanism) -> float:
+    """Diagonal of the box around all characteristic points [m] (1 when it is 0)."""
+    pts = np.concatenate([np.asarray(b.points, dtype=float).reshape(-1, 3)
+                          for b in mechanism.bodies])
+    return float(np.linalg.norm(pts.max(axis=0) - pts.min(axis=0))) or 1.0
+
+
+def _at_assembly(traj: Trajectory) -> bool:
+    """Step 0 of ``traj`` is its mechanism's assembled configuration (:data:`ASSEMBLY_TOL`)."""
+    try:
+        _checked_arrays(traj.mechanism, {n: getattr(traj, n)[:1] for n in ARRAYS},
+                        starts_at_assembly=True)
+    except TrajectoryError:
+        return False
+    return True
+
+
+def _one_line(exc: BaseException, limit: int = 200) -> str:
+    """``exc`` as one short line: its type and message, control characters removed."""
+    text = " ".join(str(exc).split())
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    name = type(exc).__name__
+    return f"{name}: {text}" if text else name
+
+
+# --------------------------------------------------------------------------- NPZ files
+#: Largest NPY header read (numpy's own default limit).
+_MAX_HEADER = 10000
+
+
+def _shown(path: str) -> str:
+    """A file name for a one-line message (repr when it holds control characters)."""
+    return path if path.isprintable() else repr(path)
+
+
+def _canonical(doc: Any) -> bytes:
+    """The canonical JSON text of ``doc`` (sorted keys, no spaces) as UTF-8."""
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
+                      allow_nan=True).encode("utf-8")
+
+
+def _arrays_digest(arrays: dict[str, np.ndarray]) -> str:
+    """SHA-256 over each array's name, dtype, shape and bytes (little-endian float64, C order),
+    in the order of :data:`ARRAYS`."""
+    h = hashlib.sha256()
+    for name in ARRAYS:
+        a = np.ascontiguousarray(arrays[name], dtype="<f8")
+        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode("ascii"))
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def _content_digest(doc: dict[str, Any]) -> str:
+    """SHA-256 of the canonical JSON of the metadata document without its ``checksum``."""
+    return hashlib.sha256(_canonical({k: v for k, v in doc.items() if k != "checksum"})
+                          ).hexdigest()
+
+
+def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, name: str, shown: str
+                 ) -> np.ndarray:
+    """One NPY member of the NPZ, its header checked against its size before reading."""
+    fmt = np.lib.format
+    with zf.open(info) as fh:
+        version = fmt.read_magic(fh)
+        if version == (1, 0):
+            shape, fortran, dtype = fmt.read_array_header_1_0(fh, max_header_size=_MAX_HEADER)
+        elif version == (2, 0):
+            shape, fortran, dtype = fmt.read_array_header_2_0(fh, max_header_size=_MAX_HEADER)
+        else:
+            raise ResultFileError(f"{shown}: {name}: NPY format version {version} not read")
+        if name == "metadata":
+            if dtype.kind != "U" or shape != ():
+                raise ResultFileError(
+                    f"{shown}: metadata: expected a text (a 0-d unicode array), got "
+                    f"dtype {dtype}, shape {shape}")
+        elif dtype.kind != "f" or dtype.itemsize != 8:
+            raise ResultFileError(f"{shown}: {name}: expected float64 values, got dtype {dtype}")
+        nbytes = math.prod(shape) * dtype.itemsize
+        if fh.tell() + nbytes != info.file_size:
+            raise ResultFileError(
+                f"{shown}: {name}: the array header (shape {shape}, {dtype}) does not match "
+                f"the stored size ({info.file_size} bytes): the file is damaged")
+        data = fh.read(nbytes)  # reading to the end checks the member's CRC
+        if len(data) != nbytes:
+            raise ResultFileError(f"{shown}: {name}: truncated array data")
+    arr = np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
+    if name == "metadata":
+        return arr
+    return np.ascontiguousarray(arr, dtype=float)  # native float64, writable copy
+
+
+def _read_npz(path: str, shown: str) -> tuple[Any, dict[str, np.ndarray]]:
+    """The parsed JSON metadata and the arrays of an NPZ trajectory file."""
+    if os.path.isdir(path):
+        raise ResultFileError(f"{shown}: not a workbench trajectory (a directory)")
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise ResultFileError(f"{shown}: not a workbench trajectory (cannot be read: "
+                              f"{exc.strerror or _one_line(exc)})") from None
+    with fh:
+        try:
+            head = fh.read(6)
+        except OSError as exc:
+            raise ResultFileError(
+                f"{shown}: not a workbench trajectory (cannot be read: {_one_line(exc)})"
+            ) from None
+        if not head:
+            raise ResultFileError(f"{shown}: not a workbench trajectory (an empty file)")
+        if head == b"\x93NUMPY":
+            raise ResultFileError(f"{shown}: not a workbench trajectory (a single .npy "
+                                  "array, not an NPZ with its metadata)")
+        if head[:2] != b"PK":
+            raise ResultFileError(f"{shown}: not a workbench trajectory (not an NPZ/zip file)")
+        fh.seek(0)
+        try:
+            with zipfile.ZipFile(fh) as zf:
+                infos = zf.infolist()
+                names = [info.filename for info in infos]
+                wanted = [f"{n}.npy" for n in (*ARRAYS, "metadata")]
+                for member in wanted:
+                    if names.count(member) != 1:
+                        raise ResultFileError(
+                            f"{shown}: not a workbench trajectory, or damaged ("
+                            f"{'no' if member not in names else 'a duplicate'} member "
+                            f"{member!r})")
+                extra = sorted(set(names) - set(wanted))
+                if extra:
+                    raise ResultFileError(
+                        f"{shown}: not a workbench trajectory, or damaged (unexpected member "
+                        f"{extra[0][:60]!r})")
+                by_name = {info.filename: info for info in infos}
+                text = _read_member(zf, by_name["metadata.npy"], "metadata", shown)
+                arrays = {n: _read_member(zf, by_name[f"{n}.npy"], n, shown) for n in ARRAYS}
+        except ResultFileError:
+            raise
+        except RecursionError:
+            raise ResultFileError(
+                f"{shown}: not a workbench trajectory, or damaged (nested too deeply)") from None
+        except Exception as exc:
+            # zipfile, zlib and numpy's NPY header reader answer damaged bytes with many
+            # types (BadZipFile, zlib.error, EOFError, struct.error, ValueError,
+            # SyntaxError, tokenize.TokenError, NotImplementedError, UnicodeError, ...):
+            # this block only reads the container, so each of them means a damaged file
+            raise ResultFileError(f"{shown}: not a workbench trajectory, or damaged or "
+                                  f"truncated ({_one_line(exc)})") from None
+    try:
+        doc = json.loads(str(text[()]))
+    except RecursionError:
+        raise ResultFileError(f"{shown}: metadata: JSON nested too deeply") from None
+    except ValueError as exc:
+        raise ResultFileError(f"{shown}: metadata: not valid JSON ({_one_line(exc)})") from None
+    return doc, arrays
+
+
+def _type_name(value: Any) -> str:
+    """The JSON name of a parsed value's type."""
+    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
+            int: "a number", float: "a number", type(None): "null"}.get(type(value),
+                                                                    type(value).__name__)
+
+
+#: Keys of the metadata document of each format version (all required in version 2).
+_V2_KEYS = ("format_version", "mechanism", "metadata", "versions", "starts_at_assembly",
+            "checksum")
+_V1_KEYS = ("format_version", "mechanism", "metadata", "versions")
+
+
+def _checked_document(doc: Any, shown: str) -> tuple[int, dict[str, Any]]:
+    """The format version and the metadata document, its structure checked."""
+    if not isinstance(doc, dict):
+        raise ResultFileError(f"{shown}: metadata: expected a JSON object, got {_type_name(doc)}")
+    if "format_version" not in doc:
+        raise ResultFileError(
+            f"{shown}: not a workbench trajectory (no 'format_version' in its metadata)")
+    version = doc["format_version"]
+    if isinstance(version, bool) or not isinstance(version, int):
+        raise ResultFileError(
+            f"{shown}: format_version: expected an integer, got {_type_name(version)}")
+    if version > FORMAT_VERSION:
+        raise ResultFileError(
+            f"{shown}: format version {version} is newer than this workbench reads "
+            f"({FORMAT_VERSION}); update the workbench")
+    if version < 1:
+        raise ResultFileError(f"{shown}: format version {version} does not exist")
+    keys = _V2_KEYS if version == 2 else _V1_KEYS
+    required = keys if version == 2 else ("format_version", "mechanism")
+    for key in required:
+        if key not in doc:
+            raise ResultFileError(f"{shown}: metadata: no {key!r}")
+    if version == 2:
+        extra = sorted(set(doc) - set(keys))
+        if extra:
+            raise ResultFileError(f"{shown}: metadata: unknown key {extra[0][:60]!r}")
+    for key, kind in (("mechanism", dict), ("metadata", dict), ("versions", dict),
+                      ("starts_at_assembly", bool), ("checksum", dict)):
+        if key in doc and not isinstance(doc[key], kind):
+            raise ResultFileError(
+                f"{shown}: {key}: expected {_type_name(kind())}, got {_type_name(doc[key])}")
+    for key, value in doc.get("versions", {}).items():
+        if not isinstance(value, str):
+            raise ResultFileError(
+                f"{shown}: versions[{key[:40]!r}]: expected a string, got {_type_name(value)}")
+    if version == 2:
+        check = doc["checksum"]
+        if set(check) != {"algorithm", "arrays", "content"}:
+            raise ResultFileError(
+                f"{shown}: checksum: expected the keys algorithm, arrays, content, got "
+                f"{', '.join(sorted(k[:40] for k in check)) or 'none'}")
+        if check["algorithm"] != "sha256":
+            raise ResultFileError(
+                f"{shown}: checksum: algorithm {_short(check['algorithm'])} not known "
+                "(expected 'sha256')")
+        for key in ("arrays", "content"):
+            digest = check[key]
+            if not (isinstance(digest, str) and len(digest) == 64
+                    and all(c in "0123456789abcdef" for c in digest)):
+                raise ResultFileError(
+                    f"{shown}: checksum.{key}: expected 64 hexadecimal digits, got "
+                    f"{_short(digest)}")
+    return version, doc
+
+
+def _short(value: Any) -> str:
+    """A parsed JSON value for a message, at most 40 characters."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 def _versions() -> dict[str, str]:
