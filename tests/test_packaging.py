@@ -194,3 +194,12 @@ def test_public_simulate_is_callable_whichever_import_came_first():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "21"
+
+
+def test_the_mpi_extra_names_what_the_readme_mpi_line_needs():
+    import tomllib
+
+    data = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    mpi = " ".join(data["project"]["optional-dependencies"]["mpi"])
+    assert "mpi4py" in mpi and "mpich" in mpi
+    assert '-e ".[mpi]"' in (ROOT / "README.md").read_text()
