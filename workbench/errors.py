@@ -12,7 +12,7 @@ __all__ = [
     "WorkbenchError", "ScrewInputError", "MechanismError", "SimulationError", "PlotError",
     "ViewError", "DescriptionError", "ExudynImportError", "ExudynImportWarning",
     "ExudynRecordingWarning", "StudyError", "StudyInterrupted", "TrajectoryError",
-    "ResultFileError",
+    "ResultFileError", "MarkerError", "MarkerFileError",
 ]
 
 
@@ -90,3 +90,15 @@ class ResultFileError(WorkbenchError):
     NPZ, truncated or damaged, metadata of the wrong structure, arrays of the wrong dtype or
     shape, content that does not match its checksum or breaks an invariant; one line naming
     the file and what is wrong."""
+
+
+class MarkerError(WorkbenchError):
+    """Measured motion that cannot become a :class:`workbench.motion.Trajectory`
+    (:mod:`workbench.motion.markers`): marker or pose arrays of the wrong shape, a segment
+    with fewer than three markers or a marker never seen, too few usable frames, an unknown
+    filter; the message names the segment and the marker."""
+
+
+class MarkerFileError(MarkerError):
+    """A marker file (C3D, CSV, NPZ) that cannot be read, or that lacks a marker label asked
+    for (:func:`workbench.motion.read_markers`); one line naming the file."""

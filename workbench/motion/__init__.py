@@ -14,6 +14,12 @@ mode space at every configuration, and the validation report comparing them.
 :mod:`.projection`        :func:`mode_projection`: twists onto the mode space per step
                           (dense pivoted Cholesky; per-step sparse Cholesky for large
                           systems in ``_sparse_projection``)
+:mod:`.markers`           measured motion: :func:`fit_poses` (SVD pose fits of marker
+                          clusters), :func:`from_markers`, :func:`from_poses` (GCV
+                          spline, Butterworth, Savitzky–Golay), :func:`read_markers`
+                          (C3D, CSV, NPZ)
+:mod:`.helical`           finite helical axes over windows of relative rotation
+                          (:func:`finite_helical_axes`), :func:`mean_helical_axis`
 :mod:`.scene`             the library-free scene of a motion, shared by the figures
                           (:mod:`workbench.draw`) and the Exudyn view
 ``_kernels``              the compiled per-step loops
@@ -22,6 +28,19 @@ mode space at every configuration, and the validation report comparing them.
 
 from __future__ import annotations
 
+from workbench.motion.helical import (
+    FiniteHelicalAxes,
+    finite_helical_axes,
+    mean_helical_axis,
+)
+from workbench.motion.markers import (
+    MarkerData,
+    PoseFit,
+    fit_poses,
+    from_markers,
+    from_poses,
+    read_markers,
+)
 from workbench.motion.projection import ModeProjection, mode_projection
 from workbench.motion.trajectory import Trajectory
 from workbench.motion.twist_constraints import (
@@ -42,4 +61,13 @@ __all__ = [
     "JacobianBlocks",
     "constraint_rows",
     "jacobian_blocks",
+    "fit_poses",
+    "from_markers",
+    "from_poses",
+    "read_markers",
+    "PoseFit",
+    "MarkerData",
+    "finite_helical_axes",
+    "mean_helical_axis",
+    "FiniteHelicalAxes",
 ]

@@ -715,6 +715,29 @@ class Trajectory:
                 fh.write(text)
         return text
 
+    def finite_helical_axes(self, pair: Any, step_deg: float = 10.0):
+        """Finite helical axes of body j relative to body i over windows of ``step_deg``.
+
+        The same as :func:`workbench.motion.helical.finite_helical_axes` ``(self, ...)``,
+        which documents the windows and the frames.
+
+        Parameters
+        ----------
+        pair : (str, str) or str
+            (body_i, body_j) or ``"body_i/body_j"``; ``"ground"`` allowed.
+        step_deg : float, default 10
+            Relative rotation per window [deg].
+
+        Returns
+        -------
+        fha : FiniteHelicalAxes
+            Axes of batch shape (W,) in body i's reference frame and in the global frame;
+            ``fha.mean()`` is the mean helical axis.
+        """
+        from workbench.motion.helical import finite_helical_axes
+
+        return finite_helical_axes(self, pair, step_deg)
+
 
 
 # --------------------------------------------------------------------------- array checks

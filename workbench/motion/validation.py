@@ -68,6 +68,18 @@ class ValidationReport:
     orthonormality : float
         Largest ``|Rᵀ R − I|`` of the stored rotations (integrators keep them orthonormal
         to ~1e-6, not to round-off: a floor for every rotation-based comparison).
+    measured : dict
+        Empty for a simulated run. For measured data (``metadata["measured"]``, set by
+        :func:`workbench.motion.from_markers` / :func:`~workbench.motion.from_poses`): the
+        ``source``, the ``filter`` and its ``smoothing`` parameters per segment and piece,
+        the ``fit_residual`` per segment (rms, median, max [m]), the ``frames`` given, used
+        and ``excluded`` (no pose: fewer than three markers seen), the ``gaps`` per segment,
+        the ``pieces`` smoothed separately and those ``dropped`` (too short for the filter),
+        and ``slow_steps``: per body and per pair the steps excluded because the (relative)
+        rotation rate is below ``min_rate`` of its peak. The ``pairs`` of a measured motion
+        are all pairs of segments (no joints); ``numerical`` compares the filter's twists
+        with SE(3) differences of the smoothed poses (piece ends excluded), ``modes`` is the
+        free motion (no constraint rows: identical).
     """
 
     bodies: dict[str, dict[str, dict[str, float]]]
@@ -78,6 +90,7 @@ class ValidationReport:
     energy: dict[str, Any] = field(default_factory=dict)
     settings: dict[str, float] = field(default_factory=dict)
     orthonormality: float = 0.0
+    measured: dict[str, Any] = field(default_factory=dict)
 
     def worst(self, against: str = "numerical", *, pairs: bool = False) -> dict[str, float]:
         """Largest twist error, angle, distance and pitch difference over all bodies.
@@ -103,6 +116,7 @@ class ValidationReport:
             "energy": energy,
             "settings": self.settings,
             "orthonormality": self.orthonormality,
+            **({"measured": self.measured} if self.measured else {}),
         }
 
     def __str__(self) -> str:
@@ -117,11 +131,14 @@ class ValidationReport:
                     f"{r['distance']:>10.2e}{r['pitch']:>10.2e}{r['compared']:>7d}"
                     f"{r['excluded']:>7d}{r['singular']:>6d}"
                 )
-        lines.append(
-            f"constraint residuals: position {self.position_residual:.2e} m, rotation "
-            f"{self.rotation_residual:.2e} rad, velocity {self.velocity_residual:.2e}; "
-            f"rotations orthonormal to {self.orthonormality:.1e}"
-        )
+        if self.measured:
+            lines.extend(_measured_lines(self.measured))
+        else:
+            lines.append(
+                f"constraint residuals: position {self.position_residual:.2e} m, rotation "
+                f"{self.rotation_residual:.2e} rad, velocity {self.velocity_residual:.2e}; "
+                f"rotations orthonormal to {self.orthonormality:.1e}"
+            )
         if "relative_drift" in self.energy:
             lines.append(f"energy drift (free run): {self.energy['relative_drift']:.2e}")
         return "\n".join(lines)
@@ -140,6 +157,8 @@ def validate(
         In [0, 1). Steps where a body's |ω| is below ``min_rate`` times its largest |ω|
         over the run (it barely turns: no meaningful axis point) are excluded and counted,
         as are the first and last steps (no central stencil) for the numerical comparison.
+        For measured data at least the ``min_rate`` of its metadata (default 0.1: below,
+        noise dominates the axis).
     far : float, default 10
         Positive (``inf``: no such exclusion). Steps where the closed-form axis lies farther
         than ``far`` times the mechanism size (:meth:`Trajectory.size`) from the body's
@@ -160,10 +179,16 @@ def validate(
     far = _number(far, "far", allow_inf=True)
     if not far > 0.0:
         raise WorkbenchError(f"far: expected a positive multiple of the size, got {far!r}")
+    measured = traj.metadata.get("measured")
+    measured = measured if isinstance(measured, dict) else None
+    if measured is not None:
+        min_rate = max(min_rate, float(measured.get("min_rate", 0.0)))
     # batched over all bodies at once: (M, B)
     closed = traj.batched_axes("closed")
     size = traj.size()
     w_num, v_num, valid = traj.numerical_twists(order)
+    if measured is not None:  # no stencil across the gaps between smoothed pieces
+        valid = valid & ~_piece_ends(measured, traj.n_steps)
     w_mod, v_mod = traj.projected_twists()
     singular = traj.singular_steps()
     regular = ~singular
@@ -181,6 +206,9 @@ def validate(
     # relative twists of the references, at the midpoint of the two centres of mass
     names = traj.body_names
     pairs = [(i, j) for i, j in traj.joined_pairs() if GROUND not in (i, j)]
+    if measured is not None:  # segments share no joints: every pair
+        pairs = [(a, b) for k, a in enumerate(names) for b in names[k + 1:]]
+    pair_rates: dict[str, np.ndarray] = {}
     pair_records: dict[str, dict[str, dict[str, float]]] = {}
     if pairs:
         ii = np.array([names.index(i) for i, _ in pairs], dtype=np.int64)
@@ -199,6 +227,8 @@ def validate(
                   np.linalg.norm(v_i, axis=-1) + np.linalg.norm(v_j, axis=-1))
         pair_cmp = _compare(closed_rel, rel_refs, (w_j - w_i, v_j - v_i), centre, size,
                             min_rate, far, traj.REST_RTOL, scales)
+        rate = np.linalg.norm(w_j - w_i, axis=-1)
+        pair_rates = {f"{i}/{j}": rate[:, k] for k, (i, j) in enumerate(pairs)}
         pair_records = {f"{i}/{j}": _records(pair_cmp, k, traj.n_steps, n_singular)
                         for k, (i, j) in enumerate(pairs)}
     parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
@@ -227,7 +257,62 @@ def validate(
         energy=energy,
         settings={"min_rate": min_rate, "far": far, "size": size, "order": order},
         orthonormality=float(orthonormality_kernel(traj.rotations)),
+        measured=({} if measured is None else _measured_record(
+            measured, traj, pair_rates, min_rate)),
     )
+
+
+def _piece_ends(measured: dict[str, Any], n_steps: int) -> np.ndarray:
+    """Bool per step, shape (M,): first or last step of a smoothed piece of measured data."""
+    ends = np.zeros(n_steps, dtype=bool)
+    for k in measured.get("piece_starts", []):
+        if 0 <= int(k) < n_steps:
+            ends[int(k)] = True
+            ends[max(int(k) - 1, 0)] = True
+    ends[[0, -1]] = True
+    return ends
+
+
+def _measured_record(measured: dict[str, Any], traj: Trajectory,
+                     pair_rates: dict[str, np.ndarray], min_rate: float) -> dict[str, Any]:
+    """What the report says about measured data (see :class:`ValidationReport`)."""
+    slow: dict[str, int] = {}
+    rates = {name: np.linalg.norm(traj.angular_velocities[:, b], axis=-1)
+             for b, name in enumerate(traj.body_names)}
+    for name, rate in (*rates.items(), *pair_rates.items()):
+        slow[name] = int(np.sum(rate < min_rate * float(rate.max(initial=0.0))))
+    keys = ("source", "filter", "smoothing", "fit_residual", "frames", "gaps", "pieces",
+            "dropped_pieces", "frames_without_pose")
+    out = {k: measured[k] for k in keys if k in measured}
+    out["min_rate"] = min_rate
+    out["slow_steps"] = slow
+    return out
+
+
+def _measured_lines(measured: dict[str, Any]) -> list[str]:
+    """The lines of :meth:`ValidationReport.__str__` for measured data."""
+    filt = measured.get("filter", {})
+    lines = [f"measured ({measured.get('source', '?')}), filter "
+             + ":".join(str(v) for v in filt.values())]
+    for seg, rec in measured.get("fit_residual", {}).items():
+        lines.append(f"  fit residual {seg}: rms {rec['rms'] * 1e3:.3g} mm, max "
+                     f"{rec['max'] * 1e3:.3g} mm, frames without pose "
+                     f"{rec['frames_without_pose']}")
+    for seg, pieces in measured.get("smoothing", {}).items():
+        for p in pieces:
+            text = ", ".join(f"{k} {v:.4g}" for k, v in p.items() if k != "frames")
+            lines.append(f"  smoothing {seg} frames {p['frames'][0]}-{p['frames'][1] - 1}: "
+                         f"{text}")
+    frames = measured.get("frames", {})
+    if frames:
+        lines.append(f"  frames used {frames['used']} of {frames['given']} (excluded "
+                     f"{frames['excluded']}: a segment with fewer than three markers seen, "
+                     f"or a piece too short)")
+    slow = measured.get("slow_steps", {})
+    if slow:
+        lines.append(f"  steps below {measured.get('min_rate', 0):g} of the peak rotation "
+                     "rate (excluded): " + ", ".join(f"{k} {v}" for k, v in slow.items()))
+    return lines
 
 
 def _compare(

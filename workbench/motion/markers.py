@@ -1,0 +1,1013 @@
+"""Measured motion: rigid poses from marker clusters, smoothing, differentiation, files.
+
+The path from what a motion-capture system records to a :class:`Trajectory` whose screw
+axes the rest of the workbench draws and validates:
+
+* :func:`fit_poses` — the rigid pose of each segment from its K >= 3 markers per frame by
+  least squares (the SVD solution of Arun, Huang and Blostein / Söderkvist and Wedin), with
+  the per-frame fit residual; frames where fewer than three markers of a segment are seen
+  (NaN) have no pose: they are reported, never invented.
+* smoothing and differentiation of the poses (:data:`FILTERS`): a cubic smoothing spline
+  whose smoothing is chosen by generalized cross-validation (``scipy.interpolate.
+  make_smoothing_spline``, the successor of Woltring's GCVSPL; one parameter per segment for
+  its three position and one for its nine rotation signals, chosen by the summed GCV, so the
+  result does not depend on the global frame), a zero-phase Butterworth low-pass
+  (``scipy.signal.butter`` + ``filtfilt``) or a Savitzky–Golay filter
+  (``scipy.signal.savgol_filter``), or none (raw differences). The reference point's
+  position and the rotation matrix entries are smoothed; the rotation is projected back
+  onto SO(3) (SVD) and its rate is ``ω = vee(asym(Ṙ Rᵀ))``: the twist of the Trajectory
+  convention (ω global, ``v`` of the reference point), as the workbench's numerical twists
+  on SE(3). Without a filter the twists are those central differences on SE(3)
+  (``log(H(t−h)⁻¹ H(t+h)) / 2h``, :func:`workbench.motion._kernels.se3_difference_kernel`).
+* :func:`from_markers` and :func:`from_poses` — a :class:`Trajectory` of kinematic bodies
+  (no mass properties) joined to nothing, one per segment, whose metadata (``measured``)
+  holds what :func:`workbench.motion.validate` reports for measured data.
+* :func:`read_markers` — labelled marker trajectories from C3D (``ezc3d``, the optional
+  ``c3d`` extra, imported only when a C3D file is read), CSV or NPZ files.
+
+Frames: everything in the global (laboratory) frame, metres, seconds. A segment's
+*reference configuration* (its "assembled" pose) is its mean marker shape (Procrustes
+average of the frames where all its markers are seen) placed at its pose in the first of
+those frames; its reference point (``center_of_mass``) is the centroid of that shape.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numba
+import numpy as np
+
+from workbench.errors import MarkerError, MarkerFileError
+from workbench.model import Body, Mechanism
+from workbench.motion._kernels import se3_difference_kernel
+from workbench.motion.trajectory import Trajectory
+
+__all__ = [
+    "FILTERS",
+    "MIN_RATE",
+    "PoseFit",
+    "MarkerData",
+    "fit_poses",
+    "from_markers",
+    "from_poses",
+    "parse_filter",
+    "read_markers",
+]
+
+#: The filters of :func:`from_markers` / :func:`from_poses` (``filter=``), as strings:
+#: ``"none"`` (raw SE(3) central differences), ``"gcv"`` (GCV smoothing spline),
+#: ``"butter[:FC[:ORDER]]"`` (zero-phase Butterworth, cutoff FC Hz, default 6, order 2 per
+#: pass), ``"sg[:WINDOW[:ORDER]]"`` (Savitzky–Golay, window WINDOW s, default 0.21, cubic).
+FILTERS = ("none", "gcv", "butter", "sg")
+
+#: Default fraction of the peak rotation rate below which :func:`validate` excludes the
+#: steps of measured data (and counts them): their axis is dominated by noise.
+MIN_RATE = 0.1
+
+#: Relative spread of the time steps within a piece accepted as uniform sampling (the
+#: Butterworth and Savitzky–Golay filters need it).
+_UNIFORM_RTOL = 1e-3
+
+
+# --------------------------------------------------------------------------- filters
+def parse_filter(spec: Any) -> dict[str, Any]:
+    """A filter specification as a dict (``kind`` and its parameters).
+
+    Parameters
+    ----------
+    spec : str or None
+        One of :data:`FILTERS` with its optional parameters, e.g. ``"gcv"``,
+        ``"butter:6"`` (cutoff [Hz]), ``"butter:6:4"`` (and order per pass), ``"sg"``,
+        ``"sg:0.25:3"`` (window [s] and polynomial order); None means ``"none"``.
+
+    Returns
+    -------
+    filter : dict
+        ``{"kind": "none"}``, ``{"kind": "gcv"}``, ``{"kind": "butter", "cutoff": float,
+        "order": int}`` or ``{"kind": "sg", "window": float, "order": int}``.
+
+    Raises
+    ------
+    MarkerError
+        Unknown kind or a bad parameter (the message quotes the specification).
+    """
+    if spec is None:
+        return {"kind": "none"}
+    if isinstance(spec, Mapping):
+        spec = ":".join(str(v) for v in spec.values())
+    if not isinstance(spec, str):
+        raise MarkerError(f"filter: expected one of {', '.join(FILTERS)}, got {spec!r}")
+    kind, *args = spec.strip().lower().split(":")
+    try:
+        if kind in ("none", "raw") and not args:
+            return {"kind": "none"}
+        if kind == "gcv" and not args:
+            return {"kind": "gcv"}
+        if kind == "butter" and len(args) <= 2:
+            cutoff = float(args[0]) if args else 6.0
+            order = int(args[1]) if len(args) > 1 else 2
+            if math.isfinite(cutoff) and cutoff > 0 and 1 <= order <= 8:
+                return {"kind": "butter", "cutoff": cutoff, "order": order}
+        if kind == "sg" and len(args) <= 2:
+            window = float(args[0]) if args else 0.21
+            order = int(args[1]) if len(args) > 1 else 3
+            if math.isfinite(window) and window > 0 and 2 <= order <= 7:
+                return {"kind": "sg", "window": window, "order": order}
+    except ValueError:
+        pass
+    raise MarkerError(
+        f"filter {spec!r}: expected none, gcv, butter[:CUTOFF_HZ[:ORDER]] or "
+        "sg[:WINDOW_S[:ORDER]]")
+
+
+def _min_frames(filt: dict[str, Any], dt: float) -> int:
+    """Fewest frames a contiguous piece needs for ``filt``."""
+    kind = filt["kind"]
+    if kind == "none":
+        return 3
+    if kind == "gcv":
+        return 5
+    if kind == "butter":
+        return 3 * (2 * filt["order"] + 1) + 1  # filtfilt's default padding, plus one
+    return _sg_window(filt, dt)
+
+
+def _sg_window(filt: dict[str, Any], dt: float) -> int:
+    """Odd Savitzky–Golay window in frames (at least order + 2)."""
+    w = int(round(filt["window"] / dt))
+    w = max(w, filt["order"] + 2)
+    return w + 1 if w % 2 == 0 else w
+
+
+class _Reinsch:
+    """The natural cubic smoothing spline at its knots in Reinsch's form.
+
+    With ``h = diff(x)``, Q (n, n−2) the tridiagonal second-difference matrix and R
+    (n−2, n−2) the tridiagonal Gram matrix of the second derivatives (Green and Silverman
+    1994, sec. 2.1), ``∫ f''² = fᵀ Q R⁻¹ Qᵀ f`` and the fitted values at the knots of
+    ``make_smoothing_spline(x, y, lam=λ)`` are ``f = y − λ Q (R + λ QᵀQ)⁻¹ Qᵀ y``: one banded
+    solve per λ; the trace of the hat matrix from the central bands of the inverse of the
+    banded ``R + λ QᵀQ`` (:func:`_banded_inverse_trace`), exact, O(n) per λ.
+    """
+
+    def __init__(self, x: np.ndarray) -> None:
+        h = np.diff(x)
+        self.n = n = x.shape[0]
+        self.q0, self.q1, self.q2 = 1.0 / h[:-1], -(1.0 / h[:-1] + 1.0 / h[1:]), 1.0 / h[1:]
+        q0, q1, q2 = self.q0, self.q1, self.q2
+        m = n - 2
+        qtq = np.zeros((3, m))  # upper banded storage: row 2 the diagonal
+        qtq[2] = q0**2 + q1**2 + q2**2
+        qtq[1, 1:] = q1[:-1] * q0[1:] + q2[:-1] * q1[1:]
+        qtq[0, 2:] = q2[:-2] * q0[2:]
+        r = np.zeros((3, m))
+        r[2] = (h[:-1] + h[1:]) / 3.0
+        r[1, 1:] = h[1:-1] / 6.0
+        self.qtq, self.r = qtq, r
+        self._traces: dict[float, float] = {}
+
+    def qt(self, y: np.ndarray) -> np.ndarray:
+        """Qᵀ y for y (n, c): (n − 2, c)."""
+        return (self.q0[:, None] * y[:-2] + self.q1[:, None] * y[1:-1]
+                + self.q2[:, None] * y[2:])
+
+    def q(self, s: np.ndarray) -> np.ndarray:
+        """Q s for s (n − 2, c): (n, c)."""
+        out = np.zeros((self.n, s.shape[1]))
+        out[:-2] += self.q0[:, None] * s
+        out[1:-1] += self.q1[:, None] * s
+        out[2:] += self.q2[:, None] * s
+        return out
+
+    def residual(self, y: np.ndarray, lam: float) -> np.ndarray:
+        """y − f for y (n, c): λ Q (R + λ QᵀQ)⁻¹ Qᵀ y."""
+        from scipy.linalg import solveh_banded
+
+        return lam * self.q(solveh_banded(self.r + lam * self.qtq, self.qt(y)))
+
+    def trace(self, lam: float) -> float:
+        """tr A(λ) = n − λ tr((R + λ QᵀQ)⁻¹ QᵀQ), the effective number of parameters."""
+        if lam not in self._traces:
+            from scipy.linalg import cholesky_banded
+
+            c = cholesky_banded(self.r + lam * self.qtq)  # M = Cᵀ C, C upper banded
+            self._traces[lam] = self.n - lam * _banded_inverse_trace(c, self.qtq)
+        return self._traces[lam]
+
+
+@numba.njit(cache=True, nogil=True)
+def _banded_inverse_trace(c: np.ndarray, g: np.ndarray) -> float:  # pragma: no cover
+    """tr(M⁻¹ G) for M = Cᵀ C (C upper banded (3, m)) and G symmetric banded (3, m).
+
+    Only the five central bands of M⁻¹ are needed; they follow from M = Uᵀ D U (U unit
+    upper) by the recursion of Hutchinson and de Hoog (1985): ``B_ii = 1/D_i − Σ_k U_i,i+k
+    B_i+k,i`` and ``B_i,j = −Σ_k U_i,i+k B_i+k,j`` (j = i+1, i+2), from the last row up.
+    """
+    m = c.shape[1]
+    b0 = np.zeros(m + 2)  # B[i, i]
+    b1 = np.zeros(m + 2)  # B[i, i+1]
+    b2 = np.zeros(m + 2)  # B[i, i+2]
+    for i in range(m - 1, -1, -1):
+        d = c[2, i]
+        u1 = c[1, i + 1] / d if i + 1 < m else 0.0
+        u2 = c[0, i + 2] / d if i + 2 < m else 0.0
+        # B[i, i+1] = −(u1 B[i+1, i+1] + u2 B[i+2, i+1]); B[i, i+2] likewise
+        b1[i] = -(u1 * b0[i + 1] + u2 * b1[i + 1])
+        b2[i] = -(u1 * b1[i + 1] + u2 * b0[i + 2])
+        b0[i] = 1.0 / (d * d) - (u1 * b1[i] + u2 * b2[i])
+    tr = 0.0
+    for i in range(m):
+        tr += b0[i] * g[2, i]
+        if i + 1 < m:
+            tr += 2.0 * b1[i] * g[1, i + 1]
+        if i + 2 < m:
+            tr += 2.0 * b2[i] * g[0, i + 2]
+    return tr
+
+
+def _gcv_lambda(x: np.ndarray, y: np.ndarray, basis: _Reinsch | None = None
+                ) -> tuple[float, float]:
+    """The smoothing parameter minimising the summed GCV score of the columns of ``y``.
+
+    GCV(λ) = (‖y − f‖² / n) / (1 − tr A(λ) / n)² (Craven and Wahba 1979), the residuals
+    summed over the columns, minimised over log λ (a grid over cutoffs from the Nyquist
+    frequency to 1/50 of the record's, refined by bounded Brent).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Strictly increasing abscissae (time [s]).
+    y : ndarray, shape (n, c)
+        The signals, smoothed with one common parameter.
+    basis : _Reinsch, optional
+        Of ``x`` (shared by every signal of a piece).
+
+    Returns
+    -------
+    lam : float
+        λ of ``make_smoothing_spline`` (penalty ``λ ∫ f''²`` against the sum of squares).
+    cutoff : float
+        Equivalent cutoff frequency [Hz]: where the spline's transfer function
+        ``1 / (1 + λ Δt (2π f)⁴)`` of uniformly spaced data is 1/2.
+    """
+    from scipy.optimize import minimize_scalar
+
+    basis = basis or _Reinsch(x)
+    n = x.shape[0]
+    dt = float(np.mean(np.diff(x)))
+
+    def score(loglam: float) -> float:
+        lam = 10.0 ** loglam
+        rss = float(np.sum(basis.residual(y, lam) ** 2))
+        free = 1.0 - basis.trace(lam) / n
+        return rss / n / max(free, 1e-12) ** 2
+
+    def loglam(f: float) -> float:
+        return -math.log10(dt * (2.0 * math.pi * f) ** 4)
+
+    lo, hi = loglam(0.5 / dt), loglam(1.0 / (50.0 * (x[-1] - x[0])))
+    grid = np.linspace(lo, hi, 41)
+    vals = [score(g) for g in grid]
+    k = int(np.argmin(vals))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    best = minimize_scalar(score, bounds=(a, b), method="bounded", options={"xatol": 1e-3})
+    loglam_best = float(best.x) if best.fun <= vals[k] else float(grid[k])
+    lam = 10.0 ** loglam_best
+    return lam, float((lam * dt) ** -0.25 / (2.0 * math.pi))
+
+
+def _smooth(t: np.ndarray, y: np.ndarray, filt: dict[str, Any], basis: _Reinsch | None = None
+            ) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
+    """Smoothed signals and their time derivatives.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+    y : ndarray, shape (n, c)
+    filt : dict
+        From :func:`parse_filter`, not ``"none"``.
+    basis : _Reinsch, optional
+        GCV only: the spline basis of ``t``.
+
+    Returns
+    -------
+    value, rate : ndarray, shape (n, c)
+    info : dict
+        The smoothing parameters used (GCV: ``lambda`` and ``cutoff_hz``).
+    """
+    kind = filt["kind"]
+    if kind == "gcv":
+        from scipy.interpolate import make_smoothing_spline
+
+        lam, cutoff = _gcv_lambda(t, y, basis)
+        spl = make_smoothing_spline(t, y, lam=lam)
+        return spl(t), spl.derivative()(t), {"lambda": lam, "cutoff_hz": cutoff}
+    dt = float(np.mean(np.diff(t)))
+    if kind == "butter":
+        from scipy.signal import butter, filtfilt
+
+        nyq = 0.5 / dt
+        if not filt["cutoff"] < nyq:
+            raise MarkerError(
+                f"filter butter:{filt['cutoff']:g}: cutoff above the Nyquist frequency "
+                f"{nyq:.4g} Hz of the {1.0 / dt:.4g} Hz sampling")
+        b, a = butter(filt["order"], filt["cutoff"], fs=1.0 / dt)
+        value = filtfilt(b, a, y, axis=0)
+        return value, np.gradient(value, t, axis=0), {"cutoff_hz": filt["cutoff"],
+                                                      "order": filt["order"]}
+    from scipy.signal import savgol_filter
+
+    w = _sg_window(filt, dt)
+    value = savgol_filter(y, w, filt["order"], axis=0, mode="interp")
+    rate = savgol_filter(y, w, filt["order"], deriv=1, delta=dt, axis=0, mode="interp")
+    return value, rate, {"window_frames": w, "order": filt["order"]}
+
+
+def _project_rotations(r: np.ndarray) -> np.ndarray:
+    """Nearest rotations (SVD, det +1) of matrices ``r`` (..., 3, 3)."""
+    u, _, vt = np.linalg.svd(r)
+    d = np.sign(np.linalg.det(u @ vt))
+    u[..., :, 2] *= d[..., None]
+    return u @ vt
+
+
+# --------------------------------------------------------------------------- pose fitting
+@dataclass
+class PoseFit:
+    """Rigid poses of marker clusters fitted per frame (:func:`fit_poses`).
+
+    Attributes
+    ----------
+    segments : tuple of str
+        The S segment names, in array order.
+    positions : ndarray, shape (M, S, 3)
+        Reference point (centroid of the reference shape) per frame [m]; NaN where the
+        segment has no pose (fewer than three markers seen).
+    rotations : ndarray, shape (M, S, 3, 3)
+        Rotation relative to the reference configuration (global_from_body, body axes =
+        global axes at the reference); NaN where no pose.
+    residual : ndarray, shape (M, S)
+        Root-mean-square distance of the seen markers from the fitted cluster [m]; NaN
+        where no pose.
+    seen : ndarray of int, shape (M, S)
+        Markers seen per frame and segment.
+    reference : dict of str to ndarray, shape (K, 3)
+        Each segment's reference configuration: its markers in the global frame [m].
+    markers : dict of str to tuple of str
+        Each segment's marker names (``"0"``, ``"1"``, ... when none were given).
+    """
+
+    segments: tuple[str, ...]
+    positions: np.ndarray
+    rotations: np.ndarray
+    residual: np.ndarray
+    seen: np.ndarray
+    reference: dict[str, np.ndarray]
+    markers: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    @property
+    def valid(self) -> np.ndarray:
+        """Bool per frame and segment, shape (M, S): a pose was fitted."""
+        return self.seen >= 3
+
+
+def _kabsch(ref: np.ndarray, pts: np.ndarray, w: np.ndarray
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Least-squares rigid transforms ``pts ≈ R ref + τ`` per frame, weights 0/1.
+
+    Parameters
+    ----------
+    ref : ndarray, shape (K, 3)
+    pts : ndarray, shape (M, K, 3)
+        NaN where not seen (``w = 0``).
+    w : ndarray, shape (M, K)
+
+    Returns
+    -------
+    rot : ndarray, shape (M, 3, 3)
+    trans : ndarray, shape (M, 3)
+    rms : ndarray, shape (M,)
+        Root-mean-square residual over the seen markers.
+    """
+    q = np.where(w[..., None] > 0, pts, 0.0)
+    n = np.maximum(w.sum(axis=1), 1.0)  # (M,)
+    pc = np.einsum("mk,ki->mi", w, ref) / n[:, None]
+    qc = np.einsum("mk,mki->mi", w, q) / n[:, None]
+    a = ref[None] - pc[:, None]
+    b = q - qc[:, None]
+    h = np.einsum("mk,mki,mkj->mij", w, a, b)  # Σ w a bᵀ
+    u, _, vt = np.linalg.svd(h)
+    d = np.sign(np.linalg.det(np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)))
+    d = np.where(d == 0, 1.0, d)
+    vt[:, 2, :] *= d[:, None]
+    rot = np.swapaxes(vt, -1, -2) @ np.swapaxes(u, -1, -2)
+    trans = qc - np.einsum("mij,mj->mi", rot, pc)
+    fitted = np.einsum("mij,kj->mki", rot, ref) + trans[:, None]
+    res = np.where(w > 0, np.sum((fitted - q) ** 2, axis=-1), 0.0)
+    return rot, trans, np.sqrt(res.sum(axis=1) / n)
+
+
+def _marker_array(segment: str, value: Any, m: int | None) -> np.ndarray:
+    """One segment's markers as a float array (M, K, 3), checked."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise MarkerError(f"segment {segment!r}: markers must be numbers of shape "
+                          "(M, K, 3)") from None
+    if arr.ndim != 3 or arr.shape[2] != 3:
+        raise MarkerError(f"segment {segment!r}: markers must have shape (M, K, 3), got "
+                          f"{arr.shape}")
+    if arr.shape[1] < 3:
+        raise MarkerError(f"segment {segment!r}: {arr.shape[1]} marker(s); a rigid pose "
+                          "needs at least 3")
+    if m is not None and arr.shape[0] != m:
+        raise MarkerError(f"segment {segment!r}: {arr.shape[0]} frames, expected {m} (one "
+                          "per time)")
+    if np.isinf(arr).any():
+        raise MarkerError(f"segment {segment!r}: infinite marker coordinate (use NaN for a "
+                          "marker not seen)")
+    return arr
+
+
+def _names(segment: str, k: int, names: Any) -> tuple[str, ...]:
+    if names is None:
+        return tuple(str(i) for i in range(k))
+    out = tuple(str(n) for n in names)
+    if len(out) != k:
+        raise MarkerError(f"segment {segment!r}: {len(out)} marker names for {k} markers")
+    return out
+
+
+def _segment_names(markers: Any) -> list[str]:
+    if not isinstance(markers, Mapping) or not markers:
+        raise MarkerError("markers: expected a dict {segment: array (M, K, 3)} with at least "
+                          "one segment")
+    names = list(markers)
+    for name in names:
+        if not isinstance(name, str) or not name or name == "ground":
+            raise MarkerError(f"segment name must be a non-empty string other than 'ground', "
+                              f"got {name!r}")
+    return names
+
+
+def fit_poses(markers: Mapping[str, Any], *,
+              marker_names: Mapping[str, Sequence[str]] | None = None) -> PoseFit:
+    """Rigid poses of marker clusters by least squares (SVD), frame by frame.
+
+    Parameters
+    ----------
+    markers : dict of str to array-like, shape (M, K, 3)
+        Per segment, its K >= 3 markers at every frame, global frame [m]; NaN where a
+        marker is not seen.
+    marker_names : dict of str to sequence of str, optional
+        Names of each segment's markers, for messages and the metadata.
+
+    Returns
+    -------
+    fit : PoseFit
+        A frame where fewer than three of a segment's markers are seen has no pose (NaN).
+
+    Raises
+    ------
+    MarkerError
+        Wrong shapes, fewer than three markers, a marker never seen, no frame where all
+        the segment's markers are seen (for its reference shape), a reference shape whose
+        markers are collinear; the message names the segment (and the marker).
+    """
+    names = _segment_names(markers)
+    marker_names = dict(marker_names or {})
+    arrays, m = {}, None
+    for name in names:
+        arrays[name] = _marker_array(name, markers[name], m)
+        m = arrays[name].shape[0]
+    assert m is not None
+    if m < 1:
+        raise MarkerError("markers: no frames")
+    s = len(names)
+    pos = np.full((m, s, 3), np.nan)
+    rot = np.full((m, s, 3, 3), np.nan)
+    residual = np.full((m, s), np.nan)
+    seen = np.zeros((m, s), dtype=int)
+    reference, labels = {}, {}
+    for j, name in enumerate(names):
+        pts = arrays[name]
+        k = pts.shape[1]
+        labels[name] = _names(name, k, marker_names.get(name))
+        vis = np.all(np.isfinite(pts), axis=-1)  # (M, K)
+        never = np.flatnonzero(~vis.any(axis=0))
+        if never.size:
+            raise MarkerError(f"segment {name!r}: marker {labels[name][never[0]]!r} is never "
+                              "seen")
+        full = np.flatnonzero(vis.all(axis=1))
+        if not full.size:
+            raise MarkerError(f"segment {name!r}: no frame shows all its {k} markers (needed "
+                              "for its reference shape)")
+        # reference shape: Procrustes mean of the fully seen frames, two passes, placed at
+        # the first of them
+        shape = pts[full[0]]
+        for _ in range(2):
+            r, tr, _ = _kabsch(shape, pts[full], np.ones((full.size, k)))
+            # each frame mapped back onto the shape's placement: Rᵀ (x − τ)
+            back = np.einsum("mji,mkj->mki", r, pts[full] - tr[:, None])
+            shape = back.mean(axis=0)
+        r0, t0, _ = _kabsch(shape, pts[full[:1]], np.ones((1, k)))
+        shape = shape @ r0[0].T + t0[0]
+        spread = shape - shape.mean(axis=0)
+        sv = np.linalg.svd(spread, compute_uv=False)
+        if sv[1] <= 1e-6 * max(sv[0], 1e-300):
+            raise MarkerError(f"segment {name!r}: its markers are collinear (no rigid pose "
+                              "about their line)")
+        reference[name] = shape
+        w = vis.astype(float)
+        seen[:, j] = vis.sum(axis=1)
+        ok = seen[:, j] >= 3
+        r, tr, rms = _kabsch(shape, pts, w)
+        c0 = shape.mean(axis=0)
+        pos[ok, j] = (np.einsum("mij,j->mi", r, c0) + tr)[ok]
+        rot[ok, j] = r[ok]
+        residual[ok, j] = rms[ok]
+    return PoseFit(segments=tuple(names), positions=pos, rotations=rot, residual=residual,
+                   seen=seen, reference=reference, markers=labels)
+
+
+# --------------------------------------------------------------------------- trajectories
+def _check_time(time: Any, m: int) -> np.ndarray:
+    try:
+        t = np.asarray(time, dtype=float)
+    except (TypeError, ValueError):
+        raise MarkerError("time: expected numbers of shape (M,)") from None
+    if t.shape != (m,):
+        raise MarkerError(f"time: expected shape ({m},) (one per frame), got {t.shape}")
+    if not np.all(np.isfinite(t)):
+        raise MarkerError("time: non-finite value")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        raise MarkerError(f"time: not strictly increasing at frame {back[0] + 1}")
+    return t
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Maximal runs ``[start, stop)`` of True in a bool array (M,)."""
+    d = np.diff(np.concatenate([[0], mask.astype(np.int8), [0]]))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist(),
+                    strict=True))
+
+
+def _body_points(shape: np.ndarray) -> np.ndarray:
+    """The markers with a well-conditioned triple first (eq. 3's X₁, X₂, X_α)."""
+    c = shape.mean(axis=0)
+    i0 = int(np.argmax(np.linalg.norm(shape - c, axis=1)))
+    i1 = int(np.argmax(np.linalg.norm(shape - shape[i0], axis=1)))
+    area = np.linalg.norm(np.cross(shape[i1] - shape[i0], shape - shape[i0]), axis=1)
+    i2 = int(np.argmax(area))
+    order = [i0, i1, i2] + [i for i in range(len(shape)) if i not in (i0, i1, i2)]
+    return shape[order]
+
+
+def _measured(
+    time: np.ndarray, positions: np.ndarray, rotations: np.ndarray, valid: np.ndarray,
+    bodies: list[Body], filt: dict[str, Any], info: dict[str, Any], name: str,
+    min_rate: float,
+) -> Trajectory:
+    """The trajectory of the frames where every segment has a pose, smoothed per piece."""
+    seg = [b.name for b in bodies]
+    all_valid = valid.all(axis=1)
+    gaps = {s: [[float(time[a]), float(time[b - 1]), b - a] for a, b in _runs(~valid[:, j])]
+            for j, s in enumerate(seg)}
+    dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
+    need = _min_frames(filt, dt)
+    pieces, dropped = [], []
+    for a, b in _runs(all_valid):
+        (pieces if b - a >= need else dropped).append((a, b))
+    if not pieces:
+        raise MarkerError(
+            f"no run of at least {need} consecutive frames where every segment has a pose "
+            f"(three markers seen) for filter {filt['kind']!r}; segments' gaps: "
+            + ", ".join(f"{s} {sum(g[2] for g in gaps[s])} frames" for s in seg))
+    t_all, p_all, r_all, v_all, w_all, starts = [], [], [], [], [], []
+    smoothing: dict[str, list[dict[str, Any]]] = {s: [] for s in seg}
+    n_used = 0
+    for a, b in pieces:
+        t = time[a:b]
+        p, r = positions[a:b], rotations[a:b]
+        if filt["kind"] in ("butter", "sg"):
+            steps = np.diff(t)
+            if steps.max() - steps.min() > _UNIFORM_RTOL * steps.mean():
+                raise MarkerError(
+                    f"filter {filt['kind']!r} needs uniform sampling; frames {a}-{b - 1} are "
+                    "not evenly spaced (use gcv)")
+        if filt["kind"] == "none":
+            k = np.arange(b - a)
+            lo = np.clip(k - 1, 0, b - a - 2).astype(np.int64)
+            hi = np.clip(k + 1, 1, b - a - 1).astype(np.int64)
+            w, v = se3_difference_kernel(np.ascontiguousarray(r), np.ascontiguousarray(p),
+                                         np.ascontiguousarray(t), lo, hi)
+            ps, rs = p, r
+        else:
+            basis = _Reinsch(t) if filt["kind"] == "gcv" else None
+            ps, rs = np.empty_like(p), np.empty_like(r)
+            v, w = np.empty_like(p), np.empty_like(p)
+            for j, s in enumerate(seg):
+                pv, pd, pinfo = _smooth(t, p[:, j], filt, basis)
+                rv, rd, rinfo = _smooth(t, r[:, j].reshape(-1, 9), filt, basis)
+                ps[:, j], v[:, j] = pv, pd
+                rs[:, j] = _project_rotations(rv.reshape(-1, 3, 3))
+                wm = rd.reshape(-1, 3, 3) @ np.swapaxes(rs[:, j], -1, -2)
+                w[:, j] = 0.5 * np.stack([wm[:, 2, 1] - wm[:, 1, 2], wm[:, 0, 2] - wm[:, 2, 0],
+                                          wm[:, 1, 0] - wm[:, 0, 1]], axis=-1)
+                entry = {"frames": [int(a), int(b)]}
+                entry.update({f"position_{k}": x for k, x in pinfo.items()})
+                entry.update({f"rotation_{k}": x for k, x in rinfo.items()})
+                smoothing[s].append(entry)
+        starts.append(n_used)
+        n_used += b - a
+        t_all.append(t)
+        p_all.append(ps)
+        r_all.append(rs)
+        v_all.append(v)
+        w_all.append(w)
+    measured = dict(info)
+    measured.update({
+        "filter": filt,
+        "min_rate": float(min_rate),
+        "frames": {"given": int(time.size), "used": int(n_used),
+                   "excluded": int(time.size - n_used)},
+        "gaps": gaps,
+        "pieces": [[float(time[a]), float(time[b - 1]), int(b - a)] for a, b in pieces],
+        "piece_starts": starts,
+        "dropped_pieces": [[float(time[a]), float(time[b - 1]), int(b - a)]
+                           for a, b in dropped],
+        "smoothing": smoothing if filt["kind"] != "none" else {},
+    })
+    mech = Mechanism(bodies, [], name=name, allow_free=True)
+    return Trajectory(
+        mech, time=np.concatenate(t_all), positions=np.concatenate(p_all),
+        rotations=np.concatenate(r_all), velocities=np.concatenate(v_all),
+        angular_velocities=np.concatenate(w_all),
+        metadata={"measured": measured, "starts_at_assembly": False},
+    )
+
+
+def _check_min_rate(min_rate: Any) -> float:
+    try:
+        value = float(min_rate)
+    except (TypeError, ValueError):
+        raise MarkerError(f"min_rate: expected a fraction in [0, 1), got {min_rate!r}") from None
+    if not 0.0 <= value < 1.0:
+        raise MarkerError(f"min_rate: expected a fraction in [0, 1), got {min_rate!r}")
+    return value
+
+
+def from_markers(
+    time: Any, markers: Mapping[str, Any], filter: Any = "gcv", *,
+    marker_names: Mapping[str, Sequence[str]] | None = None, name: str = "markers",
+    min_rate: float = MIN_RATE,
+) -> Trajectory:
+    """A measured :class:`Trajectory` from marker clusters: fit, smooth, differentiate.
+
+    Parameters
+    ----------
+    time : array-like, shape (M,)
+        Frame times [s], strictly increasing.
+    markers : dict of str to array-like, shape (M, K, 3)
+        Per segment, its K >= 3 markers, global frame [m]; NaN where a marker is not seen.
+    filter : str or None, default "gcv"
+        See :func:`parse_filter` (``"none"``: raw SE(3) differences of the fitted poses).
+    marker_names : dict of str to sequence of str, optional
+        Names of each segment's markers (messages, metadata).
+    name : str, default "markers"
+        The mechanism's name (figure titles).
+    min_rate : float, default :data:`MIN_RATE`
+        Fraction of the peak rotation rate below which :func:`validate` excludes (and
+        counts) steps of this motion.
+
+    Returns
+    -------
+    trajectory : Trajectory
+        One kinematic body per segment (its reference markers as points, their centroid
+        as reference point), no joints; only the frames where every segment has a pose,
+        in contiguous pieces smoothed separately. ``metadata["measured"]``: the fit
+        residuals per segment, the gaps (per segment ``[t_first, t_last, frames]``), the
+        pieces used and dropped, the filter and its smoothing parameters.
+
+    Raises
+    ------
+    MarkerError
+        Bad arrays or filter (see :func:`fit_poses`), no piece long enough for the filter.
+    """
+    filt = parse_filter(filter)
+    rate = _check_min_rate(min_rate)
+    fit = fit_poses(markers, marker_names=marker_names)
+    t = _check_time(time, fit.positions.shape[0])
+    bodies = []
+    for s in fit.segments:
+        shape = fit.reference[s]
+        bodies.append(Body(s, _body_points(shape), center_of_mass=shape.mean(axis=0)))
+    fit_info = {}
+    for j, s in enumerate(fit.segments):
+        res = fit.residual[:, j]
+        res = res[np.isfinite(res)]
+        fit_info[s] = {"markers": list(fit.markers[s]), "rms": float(np.sqrt(np.mean(res**2))),
+                       "median": float(np.median(res)), "max": float(res.max()),
+                       "frames_without_pose": int((~fit.valid[:, j]).sum())}
+    valid = fit.valid
+    return _measured(t, np.nan_to_num(fit.positions), _fill_identity(fit.rotations, valid),
+                     valid, bodies, filt, {"source": "markers", "fit_residual": fit_info},
+                     name, rate)
+
+
+def _fill_identity(rot: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    out = np.where(valid[..., None, None], rot, np.eye(3))
+    return np.nan_to_num(out)
+
+
+def from_poses(
+    time: Any, positions: Any, rotations: Any, names: Sequence[str], filter: Any = "gcv",
+    *, name: str = "poses", size: float = 0.1, min_rate: float = MIN_RATE,
+) -> Trajectory:
+    """A measured :class:`Trajectory` from segment poses: smooth and differentiate.
+
+    Parameters
+    ----------
+    time : array-like, shape (M,)
+        Frame times [s], strictly increasing.
+    positions : array-like, shape (M, S, 3)
+        Each segment's reference point (origin of its frame) in the global frame [m]; NaN
+        where the pose is not known.
+    rotations : array-like, shape (M, S, 3, 3)
+        Each segment's orientation, global_from_segment (absolute, columns = the segment's
+        axes in the global frame); NaN where not known.
+    names : sequence of str, length S
+        Segment names.
+    filter : str or None, default "gcv"
+        See :func:`parse_filter`.
+    name : str, default "poses"
+        The mechanism's name.
+    size : float, default 0.1
+        Distance [m] of the characteristic points from the reference point along the
+        segment's axes at its first known pose (the body's points: for drawing and the
+        length scale of the analysis).
+    min_rate : float, default :data:`MIN_RATE`
+        As for :func:`from_markers`.
+
+    Returns
+    -------
+    trajectory : Trajectory
+        As :func:`from_markers`; the reference configuration of a segment is its first
+        known pose, and the stored rotations are relative to it.
+
+    Raises
+    ------
+    MarkerError
+        Wrong shapes, a matrix that is not a rotation (the message names the segment and
+        the frame), a segment never known, no piece long enough for the filter.
+    """
+    filt = parse_filter(filter)
+    rate = _check_min_rate(min_rate)
+    seg = [str(n) for n in names] if not isinstance(names, str) else [names]
+    _segment_names(dict.fromkeys(seg, 0))
+    if len(set(seg)) != len(seg):
+        raise MarkerError(f"names: duplicate segment name in {seg}")
+    try:
+        p = np.asarray(positions, dtype=float)
+        r = np.asarray(rotations, dtype=float)
+    except (TypeError, ValueError):
+        raise MarkerError("positions, rotations: expected arrays of numbers") from None
+    s = len(seg)
+    if p.ndim != 3 or p.shape[1:] != (s, 3):
+        raise MarkerError(f"positions: expected shape (M, {s}, 3), got {p.shape}")
+    if r.shape != (p.shape[0], s, 3, 3):
+        raise MarkerError(f"rotations: expected shape ({p.shape[0]}, {s}, 3, 3), got "
+                          f"{r.shape}")
+    t = _check_time(time, p.shape[0])
+    valid = np.all(np.isfinite(p), axis=-1) & np.all(np.isfinite(r), axis=(-2, -1))
+    if np.isinf(p).any() or np.isinf(r).any():
+        raise MarkerError("positions, rotations: infinite value (use NaN for unknown)")
+    bodies, rel = [], np.empty_like(r)
+    for j, sname in enumerate(seg):
+        ok = np.flatnonzero(valid[:, j])
+        if not ok.size:
+            raise MarkerError(f"segment {sname!r}: no known pose")
+        rj = np.where(valid[:, j, None, None], r[:, j], np.eye(3))
+        gram = np.einsum("mji,mjk->mik", rj, rj) - np.eye(3)
+        err = np.abs(gram).max(axis=(-2, -1))
+        bad = np.flatnonzero((err > 1e-3) | (np.linalg.det(rj) <= 0))
+        if bad.size:
+            raise MarkerError(f"segment {sname!r}: rotation at frame {bad[0]} is not a "
+                              "rotation matrix (orthonormal, det +1)")
+        r0 = rj[ok[0]]
+        rel[:, j] = rj @ r0.T
+        c = p[ok[0], j]
+        pts = c + size * r0.T
+        bodies.append(Body(sname, pts, center_of_mass=c))
+    info = {"source": "poses",
+            "frames_without_pose": {sname: int((~valid[:, j]).sum())
+                                    for j, sname in enumerate(seg)}}
+    return _measured(t, np.nan_to_num(p), rel, valid, bodies, filt, info, name, rate)
+
+
+# --------------------------------------------------------------------------- files
+@dataclass
+class MarkerData:
+    """Labelled marker trajectories read from a file (:func:`read_markers`).
+
+    Attributes
+    ----------
+    time : ndarray, shape (M,)
+        Frame times [s].
+    labels : tuple of str
+        The N marker labels.
+    points : ndarray, shape (M, N, 3)
+        Marker positions, global frame [m]; NaN where a marker is not seen.
+    source : str
+        The file read.
+    """
+
+    time: np.ndarray
+    labels: tuple[str, ...]
+    points: np.ndarray
+    source: str = ""
+
+    def segments(self, spec: Mapping[str, Sequence[str]]
+                 ) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, ...]]]:
+        """The marker arrays of segments given by their labels.
+
+        Parameters
+        ----------
+        spec : dict of str to sequence of str
+            ``{segment: [label, ...]}``.
+
+        Returns
+        -------
+        markers : dict of str to ndarray, shape (M, K, 3)
+        names : dict of str to tuple of str
+
+        Raises
+        ------
+        MarkerFileError
+            A label not in the file (named with the file and the segment).
+        MarkerError
+            A segment with fewer than three labels.
+        """
+        out, names = {}, {}
+        for seg, labels in spec.items():
+            labels = tuple(labels)
+            if len(labels) < 3:
+                raise MarkerError(f"segment {seg!r}: {len(labels)} marker(s); a rigid pose "
+                                  "needs at least 3")
+            idx = []
+            for lab in labels:
+                if lab not in self.labels:
+                    raise MarkerFileError(
+                        f"{self.source}: no marker {lab!r} (segment {seg!r}); the file has "
+                        f"{_label_list(self.labels)}")
+                idx.append(self.labels.index(lab))
+            out[seg] = self.points[:, idx]
+            names[seg] = labels
+        return out, names
+
+
+def _label_list(labels: Sequence[str], limit: int = 12) -> str:
+    shown = ", ".join(labels[:limit])
+    return shown + (f", ... ({len(labels)} labels)" if len(labels) > limit else "")
+
+
+#: Length units of C3D files and their factor to metres.
+_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "dm": 0.1, "in": 0.0254}
+
+
+def read_markers(path: str | os.PathLike) -> MarkerData:
+    """Read labelled marker trajectories from a C3D, CSV or NPZ file.
+
+    Parameters
+    ----------
+    path : path-like
+        ``.c3d``: read with ``ezc3d`` (``pip install -e ".[c3d]"``), POINT:LABELS,
+        POINT:RATE, POINT:UNITS (converted to metres), points with a negative residual
+        as not seen. ``.csv``: a header ``time, A_x, A_y, A_z, B_x, ...`` and one row per
+        frame, metres, empty or ``nan`` where not seen. ``.npz``: arrays ``time`` (M,),
+        ``labels`` (N,) and ``markers`` (M, N, 3) [m].
+
+    Returns
+    -------
+    data : MarkerData
+
+    Raises
+    ------
+    MarkerFileError
+        The file cannot be read or is not of its kind (one line naming the file).
+    """
+    name = os.fspath(path)
+    shown = name if name.isprintable() else repr(name)
+    if not os.path.isfile(name):
+        raise MarkerFileError(f"{shown}: no such marker file")
+    ext = os.path.splitext(name)[1].lower()
+    if ext == ".c3d":
+        return _read_c3d(name, shown)
+    if ext == ".csv":
+        return _read_csv(name, shown)
+    if ext == ".npz":
+        return _read_npz(name, shown)
+    raise MarkerFileError(f"{shown}: unknown marker file type {ext or '(none)'!r} (expected "
+                          ".c3d, .csv or .npz)")
+
+
+def _read_c3d(name: str, shown: str) -> MarkerData:
+    with open(name, "rb") as fh:
+        head = fh.read(2)
+    if len(head) < 2 or head[1] != 0x50:  # byte 2 of every C3D file: 80 (0x50)
+        raise MarkerFileError(f"{shown}: not a C3D file")
+    try:
+        import ezc3d
+    except ImportError:
+        raise MarkerFileError(f"{shown}: reading C3D needs ezc3d (pip install -e "
+                              '".[c3d]")') from None
+    try:
+        c3d = ezc3d.c3d(name)
+        params = c3d["parameters"]["POINT"]
+        labels = tuple(str(x).strip() for x in params["LABELS"]["value"])
+        rate = float(np.ravel(params["RATE"]["value"])[0])
+        units = str(params["UNITS"]["value"][0]).strip().lower() if "UNITS" in params else "mm"
+        pts = np.asarray(c3d["data"]["points"], dtype=float)  # (4, N, M)
+        residual = c3d["data"]["meta_points"]["residuals"] if "meta_points" in c3d[
+            "data"] else None
+        first = int(c3d["header"]["points"]["first_frame"])
+    except Exception as exc:  # noqa: BLE001 - ezc3d raises plain RuntimeErrors
+        text = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise MarkerFileError(f"{shown}: not a readable C3D file ({text})") from None
+    if units not in _UNITS:
+        raise MarkerFileError(f"{shown}: POINT:UNITS {units!r} not known (expected one of "
+                              f"{', '.join(_UNITS)})")
+    if not rate > 0:
+        raise MarkerFileError(f"{shown}: POINT:RATE {rate!r} is not a sampling rate")
+    xyz = np.transpose(pts[:3], (2, 1, 0)) * _UNITS[units]  # (M, N, 3)
+    if residual is not None:
+        res = np.transpose(np.asarray(residual, dtype=float)[0], (1, 0))
+        xyz[res < 0] = np.nan
+    m = xyz.shape[0]
+    time = (first + np.arange(m)) / rate
+    return MarkerData(time=time, labels=labels, points=xyz, source=shown)
+
+
+def _read_csv(name: str, shown: str) -> MarkerData:
+    try:
+        with open(name, newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeError, csv.Error) as exc:
+        raise MarkerFileError(f"{shown}: cannot be read as CSV ({exc})") from None
+    if not rows:
+        raise MarkerFileError(f"{shown}: empty CSV file")
+    header = [h.strip() for h in rows[0]]
+    if len(header) < 4 or header[0].lower() != "time" or (len(header) - 1) % 3:
+        raise MarkerFileError(f"{shown}: expected a header time, A_x, A_y, A_z, B_x, ...")
+    labels = []
+    for i in range(1, len(header), 3):
+        base = [h[:-2] for h in header[i:i + 3]]
+        axes = [h[-2:].lower() for h in header[i:i + 3]]
+        if axes != ["_x", "_y", "_z"] or len(set(base)) != 1 or not base[0]:
+            raise MarkerFileError(f"{shown}: columns {', '.join(header[i:i + 3])}: expected "
+                                  "LABEL_x, LABEL_y, LABEL_z")
+        labels.append(base[0])
+    data = np.full((len(rows) - 1, len(header)), np.nan)
+    for r, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise MarkerFileError(f"{shown}: row {r + 2} has {len(row)} values, expected "
+                                  f"{len(header)}")
+        for c, text in enumerate(row):
+            text = text.strip()
+            if text:
+                try:
+                    data[r, c] = float(text)
+                except ValueError:
+                    raise MarkerFileError(f"{shown}: row {r + 2}, column {header[c]}: not a "
+                                          f"number ({text[:20]!r})") from None
+    return MarkerData(time=data[:, 0], labels=tuple(labels),
+                      points=data[:, 1:].reshape(len(data), -1, 3), source=shown)
+
+
+def _read_npz(name: str, shown: str) -> MarkerData:
+    try:
+        with np.load(name, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in ("time", "labels", "markers") if k in z.files}
+    except Exception as exc:  # noqa: BLE001 - zipfile/numpy raise many types on bad bytes
+        text = " ".join(str(exc).split())[:160] or type(exc).__name__
+        raise MarkerFileError(f"{shown}: not a readable NPZ file ({text})") from None
+    missing = [k for k in ("time", "labels", "markers") if k not in arrays]
+    if missing:
+        raise MarkerFileError(f"{shown}: no array {missing[0]!r} (expected time, labels, "
+                              "markers)")
+    pts = arrays["markers"]
+    if pts.dtype.kind not in "fiu" or pts.ndim != 3 or pts.shape[2] != 3:
+        raise MarkerFileError(f"{shown}: markers: expected numbers of shape (M, N, 3), got "
+                              f"{pts.shape}")
+    labels = tuple(str(x) for x in np.ravel(arrays["labels"]))
+    if len(labels) != pts.shape[1]:
+        raise MarkerFileError(f"{shown}: {len(labels)} labels for {pts.shape[1]} markers")
+    return MarkerData(time=np.asarray(arrays["time"], dtype=float).ravel(), labels=labels,
+                      points=np.asarray(pts, dtype=float), source=shown)
