@@ -66,9 +66,9 @@ RANK = {
     "motion": 4,
     "simulate": 5, "draw": 5,
     "study": 6,
-    "cli": 7, "mainjob": 7, "sources": 7, "__main__": 7, "__init__": 7,
+    "cli": 7, "mainjob": 7, "sources": 7, "__main__": 7, "__init__": 7, "markerjob": 7,
 }
-APPLICATION = {"cli", "mainjob", "sources", "__main__", "__init__"}
+APPLICATION = {"cli", "mainjob", "sources", "__main__", "__init__", "markerjob"}
 
 
 def _room(module: str) -> str:

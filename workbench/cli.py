@@ -438,6 +438,34 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--mpi", action="store_true", help="run under MPI (mpi4py.futures)")
     p.add_argument("--out", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
+
+    def _cmd_markers(args: argparse.Namespace) -> int:
+        """Screw axes of measured segments: delegates to :func:`workbench.markerjob.run`."""
+        from workbench import markerjob
+
+        segments = markerjob.parse_segments(args.segment)
+        pairs = markerjob.parse_pairs(args.relative, list(segments))
+        files = markerjob.run(args.file, segments, relative=pairs, filter=args.filter,
+                              step_deg=args.step_deg, out=args.out)
+        print(f"screw axes of {', '.join(segments)} from {args.file} in "
+              f"{files['summary'].parent}/:")
+        for kind, path in files.items():
+            print(f"  {kind:<11} {path}")
+        return 0
+
+    p = add("markers", _cmd_markers,
+            "screw axes from measured markers (C3D, CSV or NPZ file)")
+    p.add_argument("file", metavar="FILE", help="marker file: .c3d (ezc3d), .csv or .npz")
+    p.add_argument("--segment", action="append", metavar="NAME=M1,M2,M3",
+                   help="a rigid segment and its marker labels, at least 3 (repeatable)")
+    p.add_argument("--relative", action="append", metavar="I/J",
+                   help="relative axes and finite helical axes of J w.r.t. I (repeatable)")
+    p.add_argument("--filter", default="gcv",
+                   help="gcv (default), butter[:CUTOFF_HZ[:ORDER]], sg[:WINDOW_S[:ORDER]] "
+                        "or none")
+    p.add_argument("--step-deg", type=float, default=10.0,
+                   help="relative rotation per finite-helical-axis window [deg] (default 10)")
+    p.add_argument("--out", required=True, help="output folder")
     return parser
 
 
