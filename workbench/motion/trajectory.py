@@ -11,6 +11,18 @@ so it can be saved, loaded and analysed anywhere. Its screw-analysis layer:
 * :meth:`Trajectory.mode_axes` — the velocity projected onto the mode space (null space of
   the constraint Jacobian) at each stored configuration, then eq. 3;
 * :meth:`Trajectory.validate` — the report comparing them.
+
+What a trajectory holds is checked where it comes in. ``Trajectory(...)`` refuses arrays that
+are not a motion (:class:`~workbench.errors.TrajectoryError`: shapes, NaN/inf, time not
+strictly increasing, rotations not orthonormal to :data:`ORTHONORMAL_TOL` or with det −1, a
+step 0 away from the assembled configuration the metadata declares, to
+:data:`ASSEMBLY_TOL`). :meth:`Trajectory.save` writes NPZ format version
+:data:`FORMAT_VERSION` with SHA-256 checksums of the arrays and of the metadata;
+:meth:`Trajectory.load` checks the container, the metadata's structure, the dtypes, the
+checksums, the mechanism description and the same invariants, and refuses anything else with
+one line naming the file (:class:`~workbench.errors.ResultFileError`), whatever the bytes.
+Version-1 files (no checksum) are read with the other checks; their metadata then says
+``integrity: unchecked ...``.
 """
 
 from __future__ import annotations
@@ -678,6 +690,9 @@ class Trajectory:
             raise ResultFileError(
                 f"{shown}: mechanism description: {_one_line(exc, 300)}") from None
         metadata = dict(doc.get("metadata", {}))
+        if not isinstance(metadata.get("starts_at_assembly", False), bool):
+            raise ResultFileError(f"{shown}: metadata.starts_at_assembly: expected true or "
+                                  f"false, got {_short(metadata['starts_at_assembly'])}")
         if version == 1:
             metadata["integrity"] = (
                 "unchecked: a format-version-1 file (no checksum); shapes, finite values, "
@@ -737,6 +752,100 @@ class Trajectory:
         from workbench.motion.helical import finite_helical_axes
 
         return finite_helical_axes(self, pair, step_deg)
+
+    # ----------------------------------------------------------------- second order
+    def solve_accelerations(self, *, input_acceleration: Any = None, gravity: Any = None,
+                            forces: Any = None):
+        """Accelerations at every stored state, kept for :attr:`accelerations` and the rates.
+
+        The same as :func:`workbench.motion.second_order.solve_accelerations` ``(self, ...)``,
+        which documents the solve; call it with ``forces=`` (their values are not stored)
+        before the second-order methods when a free run had applied forces.
+
+        Returns
+        -------
+        result : StoredAccelerations
+            Fields of shapes (M, B, 3), (M, B, 3), (M,), (M,).
+        """
+        from workbench.motion import second_order as so
+
+        res = so.solve_accelerations(self, input_acceleration=input_acceleration,
+                                     gravity=gravity, forces=forces)
+        self._cache["accelerations"] = (res.angular_accelerations, res.accelerations,
+                                        res.residual, res.conditioning)
+        return res
+
+    def _second_order_state(self) -> tuple[np.ndarray, ...]:
+        if "accelerations" not in self._cache:
+            self.solve_accelerations()
+        return self._cache["accelerations"]
+
+    @property
+    def accelerations(self) -> np.ndarray:
+        """Acceleration of every body's centre of mass, global frame, shape (M, B, 3) [m/s²].
+
+        Solved from the acceleration-level constraints at each stored state
+        (:meth:`solve_accelerations` with the run's drive and gravity).
+        """
+        return self._second_order_state()[1]
+
+    @property
+    def angular_accelerations(self) -> np.ndarray:
+        """Angular acceleration of every body, global frame, shape (M, B, 3) [rad/s²]."""
+        return self._second_order_state()[0]
+
+    def axis_rates(self) -> dict[str, screw.AxisRate]:
+        """Rates of every body's ISA per step: ``{body: AxisRate}``, each of batch shape (M,).
+
+        :func:`workbench.motion.second_order.axis_rates` (direction rate, foot-point
+        velocity, pitch rate; docs/second-order.md).
+        """
+        from workbench.motion import second_order as so
+
+        if "axis_rates" not in self._cache:
+            self._cache["axis_rates"] = so.axis_rates(self)
+        rates = self._cache["axis_rates"]
+        return {name: rates[:, b] for b, name in enumerate(self.body_names)}
+
+    def relative_axis_rates(self, pairs: Any = None) -> dict[tuple[str, str], screw.AxisRate]:
+        """Rates of the relative ISAs (body j w.r.t. body i, seen from i), batch shape (M,).
+
+        :func:`workbench.motion.second_order.relative_axis_rates`; ``pairs`` as in
+        :meth:`relative_axes`.
+        """
+        from workbench.motion import second_order as so
+
+        return so.relative_axis_rates(self, pairs)
+
+    def axode_invariants(self, pairs: Any = None) -> dict[Any, Any]:
+        """Striction point (M, 3), central tangent (M, 3) and distribution parameter (M,).
+
+        Per body (or per pair), of the fixed and the moving axode:
+        :func:`workbench.motion.second_order.axode_invariants`.
+        """
+        from workbench.motion import second_order as so
+
+        return so.axode_invariants(self, pairs)
+
+    def planar_instants(self, body: str):
+        """Pole, pole velocity and inflection circle of a body per step (planar case).
+
+        :func:`workbench.motion.second_order.planar_instants`; fields of shape (M, 3) or (M,).
+        """
+        from workbench.motion import second_order as so
+
+        return so.planar_instants(self, body)
+
+    def curvature_centres(self, body: str, points: Any) -> np.ndarray:
+        """Centres of curvature of the paths of body points (Euler–Savary), shape (M, P, 3).
+
+        ``points`` (P, 3) in the assembled configuration;
+        :func:`workbench.motion.second_order.curvature_centres` (which also returns the
+        curvatures); ``inf`` where a path is straight.
+        """
+        from workbench.motion import second_order as so
+
+        return so.curvature_centres(self, body, points)[0]
 
 
 
