@@ -542,6 +542,23 @@ class KinematicAnalysis:
         rel = screw.rest_below(rel, REST_RTOL * scale)
         return {pair: rel[k] for k, pair in enumerate(pairs)}
 
+    # ------------------------------------------------------------------ accelerations
+    def accelerations(self, input_rate: float = 1.0, input_acceleration: float = 0.0):
+        """Twists and accelerations at this configuration for an input rate and acceleration.
+
+        The same as :func:`workbench.kinematics.accelerations.configuration_accelerations`
+        ``(self, ...)``: the acceleration-level constraints ``J ẋ = −J̇ x`` with the input
+        joint's driven component at ``input_acceleration``.
+
+        Returns
+        -------
+        ConfigurationAccelerations
+            ``twists_com`` (B, 6), ``accelerations_com`` (B, 6) (``[α, a_com]``), residual.
+        """
+        from workbench.kinematics.accelerations import configuration_accelerations
+
+        return configuration_accelerations(self, input_rate, input_acceleration)
+
     def __repr__(self) -> str:
         return (
             f"KinematicAnalysis({self.mechanism.name or 'mechanism'}: mobility={self.mobility}, "

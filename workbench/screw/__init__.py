@@ -26,7 +26,8 @@ Symbols of the paper: ψ^{b_i} → ``magnitude * direction``, n^{b_i} → ``dire
 X_{S_{b_i}} → ``point``, h^{b_i} → ``pitch``.
 Rooms: :mod:`workbench.screw.axis` (the batch type, validators, comparisons),
 :mod:`workbench.screw.body` (one body: from a twist, eq. 3 from three points),
-:mod:`workbench.screw.relative` (two bodies: eqs. 4–10); the fused kernels are in
+:mod:`workbench.screw.relative` (two bodies: eqs. 4–10), :mod:`workbench.screw.rates`
+(second order: axis rates, axode invariants, Euler–Savary); the fused kernels are in
 :mod:`workbench.screw._kernels`.
 """
 
@@ -48,6 +49,17 @@ from workbench.screw.relative import (
     relative_axis_from_twists,
     rest_below,
 )
+from workbench.screw.rates import (
+    AxisRate,
+    RulingInvariants,
+    axis_rate,
+    euler_savary,
+    inflection_circle,
+    path_curvature,
+    relative_axis_rate,
+    ruling_invariants,
+    spatial_acceleration,
+)
 
 __all__ = [
     "ScrewAxis",
@@ -65,4 +77,13 @@ __all__ = [
     "axis_distance",
     "rest_below",
     "NEAR_PARALLEL",
+    "AxisRate",
+    "RulingInvariants",
+    "axis_rate",
+    "relative_axis_rate",
+    "spatial_acceleration",
+    "ruling_invariants",
+    "inflection_circle",
+    "euler_savary",
+    "path_curvature",
 ]
