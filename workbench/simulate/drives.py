@@ -121,6 +121,36 @@ class _ShiftedStroke(SmoothStroke):
         return SmoothStroke.rate(self, t + self.t0)
 
 
+def _stroke_functions(stroke: SmoothStroke, sign: float = 1.0):
+    """``(value, rate)``: ``sign · stroke.value(t)`` and ``sign · stroke.rate(t)`` as closures.
+
+    What Exudyn's user functions call at every Newton iteration: the constants are bound
+    once and no method or builtin is looked up per call; the arithmetic is that of
+    :meth:`SmoothStroke.value` and :meth:`SmoothStroke.rate` (and of ``_ShiftedStroke``),
+    operation by operation, so the results are the same to the last bit.
+    """
+    start, stop, duration = stroke.start, stroke.stop, stroke.duration
+    t0 = float(getattr(stroke, "t0", 0.0))
+    amp = stop - start
+    pi, cos, sin = math.pi, math.cos, math.sin
+    w = math.pi / duration
+    v0 = SmoothStroke.value(stroke, t0) if t0 != 0.0 else 0.0
+
+    def value(t: float) -> float:
+        tau = (t + t0) / duration
+        tau = 0.0 if tau < 0.0 else (1.0 if tau > 1.0 else tau)
+        v = start + amp * 0.5 * (1.0 - cos(pi * tau))
+        return sign * (v - v0) if t0 != 0.0 else sign * v
+
+    def rate(t: float) -> float:
+        t = t + t0
+        if t < 0.0 or t > duration:
+            return 0.0 * sign
+        return sign * (amp * 0.5 * w * sin(w * t))
+
+    return value, rate
+
+
 def _drive_meta(drive) -> dict[str, Any]:
     if isinstance(drive, SmoothStroke):
         return {"kind": "smooth_stroke", "start": drive.start, "stop": drive.stop,

@@ -40,7 +40,7 @@ from workbench.kinematics import independent_rows
 from workbench.model import GROUND, HELIX, Mechanism
 from workbench.motion import Trajectory
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian, constraint_rows
-from workbench.simulate.drives import Drive, SmoothStroke, _drive_meta
+from workbench.simulate.drives import Drive, SmoothStroke, _drive_meta, _stroke_functions
 
 __all__ = ["ExudynModel", "build_model"]
 
@@ -217,11 +217,11 @@ def build_model(
         offset_fn = 0
         if prescribed and drive_kind == "joint-offset" and joint.name == mechanism.input:
             comp = joint.driven_component
-            stroke = drive
+            stroke_value = _stroke_functions(drive)[0]
 
-            def offset_fn(mbs_, t, item_number, offset, _c=comp, _s=stroke):  # noqa: ARG001
+            def offset_fn(mbs_, t, item_number, offset, _c=comp, _v=stroke_value):  # noqa: ARG001
                 out = [0.0] * 6
-                out[_c] = _s.value(t)
+                out[_c] = _v(t)
                 return out
         elif prescribed and drive_kind == "coordinate" and joint.name == mechanism.input:
             axes[5] = 0  # the coordinate constraint below drives it
@@ -291,11 +291,13 @@ def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> 
     m0 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
     m1 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=node, coordinate=5))
 
+    stroke_value, stroke_rate = _stroke_functions(stroke, sign)
+
     def offset(mbs_, t, item_number, value):  # noqa: ARG001
-        return sign * stroke.value(t)
+        return stroke_value(t)
 
     def offset_t(mbs_, t, item_number, value):  # noqa: ARG001
-        return sign * stroke.rate(t)
+        return stroke_rate(t)
 
     mbs.AddObject(
         eu.ObjectConnectorCoordinate(
