@@ -487,6 +487,20 @@ def test_a_path_that_is_not_a_name_is_refused_by_name():
         Trajectory.load(5)
 
 
+@pytest.mark.parametrize(
+    ("path", "match"),
+    [("", r"^'': not a workbench trajectory \(cannot be read"),
+     ("a\x00b.npz", r"^'a\\x00b\.npz': not a workbench trajectory \(cannot be read"),
+     ("x" * 5000, r"^x{120}\.\.\.x{100}: not a workbench trajectory \(cannot be read"),
+     ("/".join(["d"] * 2000), "not a workbench trajectory"),
+     (b"/no/such/file.npz", r"^/no/such/file\.npz: not a workbench trajectory")],
+)
+def test_odd_file_names_are_refused_in_one_short_line(path, match):
+    with pytest.raises(ResultFileError, match=match) as info:
+        Trajectory.load(path)
+    assert "\n" not in str(info.value) and len(str(info.value)) < 400
+
+
 def test_metadata_that_json_cannot_hold_is_refused_when_saving(saved, tmp_path):
     traj, _ = saved
     bad = traj.slice(0, traj.n_steps)

@@ -997,8 +997,10 @@ _MAX_HEADER = 10000
 
 
 def _shown(path: str) -> str:
-    """A file name for a one-line message (repr when it holds control characters)."""
-    return path if path.isprintable() else repr(path)
+    """A file name for a one-line message: repr when empty or holding control characters,
+    the middle of a name over 240 characters left out."""
+    shown = path if path and path.isprintable() else repr(path)
+    return shown if len(shown) <= 240 else f"{shown[:120]}...{shown[-100:]}"
 
 
 def _canonical(doc: Any) -> bytes:
@@ -1063,9 +1065,10 @@ def _read_npz(path: str, shown: str) -> tuple[Any, dict[str, np.ndarray]]:
         raise ResultFileError(f"{shown}: not a workbench trajectory (a directory)")
     try:
         fh = open(path, "rb")
-    except OSError as exc:
-        raise ResultFileError(f"{shown}: not a workbench trajectory (cannot be read: "
-                              f"{exc.strerror or _one_line(exc)})") from None
+    except (OSError, ValueError) as exc:  # ValueError: an embedded NUL
+        reason = getattr(exc, "strerror", None) or _one_line(exc)
+        raise ResultFileError(
+            f"{shown}: not a workbench trajectory (cannot be read: {reason})") from None
     with fh:
         try:
             head = fh.read(6)
