@@ -1,0 +1,126 @@
+"""``workbench markers``: C3D (written with ezc3d), CSV and NPZ files in, axes out; one line
+and exit 2 for a missing label, a short segment, a file that is not C3D."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import numpy as np
+import pytest
+
+from workbench.cli import main
+
+#: Knee-like relative screw: the shank turns about AXIS through the origin of the (fixed)
+#: thigh, sliding PITCH m/rad, 0 → 60° → 0 over 2 s.
+AXIS = np.array([math.cos(math.radians(10)), 0.0, math.sin(math.radians(10))])
+PITCH = 0.005
+THIGH = np.array([[0.0, 0.06, 0.08], [0.05, -0.04, 0.1], [-0.05, 0.0, 0.07]])
+SHANK = np.array([[0.0, 0.05, -0.08], [0.06, -0.03, -0.09], [-0.05, 0.01, -0.1]])
+LABELS = ["T1", "T2", "T3", "S1", "S2", "S3"]
+
+
+def _markers(noise: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(0.0, 2.0 + 1e-9, 0.01)
+    theta = math.pi / 6 * (1 - np.cos(math.pi * t))
+    k = np.array([[0, -AXIS[2], AXIS[1]], [AXIS[2], 0, -AXIS[0]], [-AXIS[1], AXIS[0], 0]])
+    a = theta[:, None, None]
+    r = np.eye(3) + np.sin(a) * k + (1 - np.cos(a)) * (k @ k)
+    shank = np.einsum("mij,kj->mki", r, SHANK) + PITCH * theta[:, None, None] * AXIS
+    thigh = np.broadcast_to(THIGH, shank.shape)
+    pts = np.concatenate([thigh, shank], axis=1)
+    return t, pts + noise * np.random.default_rng(0).standard_normal(pts.shape)
+
+
+def _write_c3d(path, pts: np.ndarray, gap: bool = False) -> None:
+    ezc3d = pytest.importorskip("ezc3d", reason="ezc3d (the c3d extra) is not installed")
+    c3d = ezc3d.c3d()
+    c3d["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c3d["parameters"]["POINT"]["LABELS"]["value"] = LABELS
+    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    data = np.ones((4, len(LABELS), pts.shape[0]))
+    data[:3] = np.transpose(pts * 1e3, (2, 1, 0))
+    if gap:
+        data[:3, 4, 50:55] = np.nan
+    c3d["data"]["points"] = data
+    c3d.write(str(path))
+
+
+ARGS = ["--segment", "thigh=T1,T2,T3", "--segment", "shank=S1,S2,S3", "--relative",
+        "thigh/shank"]
+
+
+@pytest.mark.slow
+def test_markers_command_on_a_c3d_file_writes_axes_figures_and_summary(tmp_path, capsys):
+    _, pts = _markers(noise=0.2e-3)
+    path = tmp_path / "knee.c3d"
+    _write_c3d(path, pts, gap=True)
+    out = tmp_path / "res"
+    assert main(["markers", str(path), *ARGS, "--out", str(out)]) == 0
+    assert "summary" in capsys.readouterr().out
+    for name in ("axes.csv", "fha.csv", "scene.png", "axodes.png", "series.png",
+                 "trajectory.npz", "summary.json"):
+        assert (out / name).is_file(), name
+    summary = json.loads((out / "summary.json").read_text())
+    measured = summary["validation"]["measured"]
+    assert measured["frames"]["excluded"] == 5  # shank marker S2 missing for 5 frames
+    assert measured["gaps"]["shank"] == [[0.5, 0.54, 5]]
+    mean = summary["finite_helical_axes"]["thigh/shank"]["mean_axis_body_frame"]
+    # the thigh does not move: its reference frame is the global frame
+    assert math.degrees(math.acos(min(1.0, abs(np.dot(mean["direction"], AXIS))))) < 1.0
+    assert abs(mean["pitch"] - PITCH) < 1e-3
+    with open(out / "fha.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert {r["frame"] for r in rows} == {"body", "global"}
+    assert len(rows) == 2 * summary["finite_helical_axes"]["thigh/shank"]["windows"] >= 20
+
+
+def test_markers_command_reads_csv_without_figures_when_asked(tmp_path):
+    from workbench import markerjob
+
+    t, pts = _markers()
+    path = tmp_path / "knee.csv"
+    with open(path, "w") as fh:
+        fh.write("time," + ",".join(f"{lab}_{c}" for lab in LABELS for c in "xyz") + "\n")
+        for k in range(t.size):
+            fh.write(f"{float(t[k])!r}," + ",".join(repr(float(v)) for v in pts[k].ravel())
+                     + "\n")
+    files = markerjob.run(path, markerjob.parse_segments(ARGS[1::2][:2]),
+                          relative=[("thigh", "shank")], filter="butter:6",
+                          out=tmp_path / "o", figures=False)
+    assert "scene" not in files and files["csv"].is_file()
+    summary = json.loads(files["summary"].read_text())
+    assert summary["filter"] == {"kind": "butter", "cutoff": 6.0, "order": 2}
+    assert summary["validation"]["measured"]["smoothing"]["shank"][0]["position_cutoff_hz"] == 6
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--segment", "thigh=T1,T2,T9", "--segment", "shank=S1,S2,S3"],
+     "knee.c3d: no marker 'T9' (segment 'thigh')"),
+    (["--segment", "thigh=T1,T2", "--segment", "shank=S1,S2,S3"],
+     "segment 'thigh': 2 marker(s); a rigid pose needs at least 3"),
+    (["--segment", "thigh=T1,T2,T3", "--relative", "thigh/foot"],
+     "--relative 'thigh/foot': no segment 'foot'"),
+    (["--segment", "thigh=T1,T2,T3", "--filter", "kalman"], "filter 'kalman'"),
+    ([], "no --segment given"),
+])
+def test_bad_input_ends_with_one_line_and_writes_nothing(tmp_path, capsys, args, message):
+    path = tmp_path / "knee.c3d"
+    _write_c3d(path, _markers()[1])
+    out = tmp_path / "res"
+    assert main(["markers", str(path), *args, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("workbench: error: ") and message in err
+    assert not out.exists()
+
+
+def test_a_file_that_is_not_c3d_is_named(tmp_path, capsys):
+    path = tmp_path / "trial.c3d"
+    path.write_bytes(b"PK\x03\x04 not a motion capture file")
+    assert main(["markers", str(path), *ARGS, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"workbench: error: {path}: not a C3D file\n"
+    assert main(["markers", str(tmp_path / "none.c3d"), *ARGS, "--out",
+                 str(tmp_path / "o")]) == 2
+    assert "none.c3d: no such marker file" in capsys.readouterr().err
