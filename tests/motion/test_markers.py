@@ -14,7 +14,7 @@ import pytest
 
 from workbench.errors import MarkerError, MarkerFileError
 from workbench.motion import fit_poses, from_markers, from_poses, read_markers
-from workbench.motion.markers import _gcv_lambda, parse_filter
+from workbench.motion.smoothing import _gcv_lambda, parse_filter
 
 
 def rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:

@@ -15,9 +15,9 @@ mode space at every configuration, and the validation report comparing them.
                           (dense pivoted Cholesky; per-step sparse Cholesky for large
                           systems in ``_sparse_projection``)
 :mod:`.markers`           measured motion: :func:`fit_poses` (SVD pose fits of marker
-                          clusters), :func:`from_markers`, :func:`from_poses` (GCV
-                          spline, Butterworth, Savitzky–Golay), :func:`read_markers`
-                          (C3D, CSV, NPZ)
+                          clusters), :func:`from_markers`, :func:`from_poses`
+:mod:`.smoothing`         their filters: GCV spline, Butterworth, Savitzky–Golay
+:mod:`.marker_files`      :func:`read_markers`: C3D (ezc3d), CSV, NPZ marker files
 :mod:`.helical`           finite helical axes over windows of relative rotation
                           (:func:`finite_helical_axes`), :func:`mean_helical_axis`
 :mod:`.scene`             the library-free scene of a motion, shared by the figures

@@ -7,13 +7,14 @@ axes the rest of the workbench draws and validates:
   least squares (the SVD solution of Arun, Huang and Blostein / Söderkvist and Wedin), with
   the per-frame fit residual; frames where fewer than three markers of a segment are seen
   (NaN) have no pose: they are reported, never invented.
-* smoothing and differentiation of the poses (:data:`FILTERS`): a cubic smoothing spline
-  whose smoothing is chosen by generalized cross-validation (``scipy.interpolate.
-  make_smoothing_spline``, the successor of Woltring's GCVSPL; one parameter per segment for
-  its three position and one for its nine rotation signals, chosen by the summed GCV, so the
-  result does not depend on the global frame), a zero-phase Butterworth low-pass
-  (``scipy.signal.butter`` + ``filtfilt``) or a Savitzky–Golay filter
-  (``scipy.signal.savgol_filter``), or none (raw differences). The reference point's
+* smoothing and differentiation of the poses (:mod:`workbench.motion.smoothing`,
+  :data:`FILTERS`): a cubic smoothing spline whose smoothing is chosen by generalized
+  cross-validation (``scipy.interpolate.make_smoothing_spline``, the successor of Woltring's
+  GCVSPL; one parameter per segment for its three position and one for its nine rotation
+  signals, chosen by the summed GCV, so the result does not depend on the global frame), a
+  zero-phase Butterworth low-pass (``scipy.signal.butter`` + ``filtfilt``) or a
+  Savitzky–Golay filter (``scipy.signal.savgol_filter``), or none (raw differences). The
+  reference point's
   position and the rotation matrix entries are smoothed; the rotation is projected back
   onto SO(3) (SVD) and its rate is ``ω = vee(asym(Ṙ Rᵀ))``: the twist of the Trajectory
   convention (ω global, ``v`` of the reference point), as the workbench's numerical twists
@@ -22,8 +23,9 @@ axes the rest of the workbench draws and validates:
 * :func:`from_markers` and :func:`from_poses` — a :class:`Trajectory` of kinematic bodies
   (no mass properties) joined to nothing, one per segment, whose metadata (``measured``)
   holds what :func:`workbench.motion.validate` reports for measured data.
-* :func:`read_markers` — labelled marker trajectories from C3D (``ezc3d``, the optional
-  ``c3d`` extra, imported only when a C3D file is read), CSV or NPZ files.
+* :func:`read_markers` (:mod:`workbench.motion.marker_files`) — labelled marker
+  trajectories from C3D (``ezc3d``, the optional ``c3d`` extra, imported only when a C3D
+  file is read), CSV or NPZ files.
 
 Frames: everything in the global (laboratory) frame, metres, seconds. A segment's
 *reference configuration* (its "assembled" pose) is its mean marker shape (Procrustes
@@ -33,19 +35,24 @@ those frames; its reference point (``center_of_mass``) is the centroid of that s
 
 from __future__ import annotations
 
-import csv
-import math
-import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-import numba
 import numpy as np
 
-from workbench.errors import MarkerError, MarkerFileError
+from workbench.errors import MarkerError
 from workbench.model import Body, Mechanism
 from workbench.motion._kernels import se3_difference_kernel
+from workbench.motion.marker_files import MarkerData, read_markers
+from workbench.motion.smoothing import (
+    FILTERS,
+    min_frames,
+    parse_filter,
+    project_rotations,
+    smooth,
+    spline_basis,
+)
 from workbench.motion.trajectory import Trajectory
 
 __all__ = [
@@ -60,281 +67,13 @@ __all__ = [
     "read_markers",
 ]
 
-#: The filters of :func:`from_markers` / :func:`from_poses` (``filter=``), as strings:
-#: ``"none"`` (raw SE(3) central differences), ``"gcv"`` (GCV smoothing spline),
-#: ``"butter[:FC[:ORDER]]"`` (zero-phase Butterworth, cutoff FC Hz, default 6, order 2 per
-#: pass), ``"sg[:WINDOW[:ORDER]]"`` (Savitzky–Golay, window WINDOW s, default 0.21, cubic).
-FILTERS = ("none", "gcv", "butter", "sg")
-
 #: Default fraction of the peak rotation rate below which :func:`validate` excludes the
 #: steps of measured data (and counts them): their axis is dominated by noise.
 MIN_RATE = 0.1
 
 #: Relative spread of the time steps within a piece accepted as uniform sampling (the
 #: Butterworth and Savitzky–Golay filters need it).
-_UNIFORM_RTOL = 1e-3
-
-
-# --------------------------------------------------------------------------- filters
-def parse_filter(spec: Any) -> dict[str, Any]:
-    """A filter specification as a dict (``kind`` and its parameters).
-
-    Parameters
-    ----------
-    spec : str or None
-        One of :data:`FILTERS` with its optional parameters, e.g. ``"gcv"``,
-        ``"butter:6"`` (cutoff [Hz]), ``"butter:6:4"`` (and order per pass), ``"sg"``,
-        ``"sg:0.25:3"`` (window [s] and polynomial order); None means ``"none"``.
-
-    Returns
-    -------
-    filter : dict
-        ``{"kind": "none"}``, ``{"kind": "gcv"}``, ``{"kind": "butter", "cutoff": float,
-        "order": int}`` or ``{"kind": "sg", "window": float, "order": int}``.
-
-    Raises
-    ------
-    MarkerError
-        Unknown kind or a bad parameter (the message quotes the specification).
-    """
-    if spec is None:
-        return {"kind": "none"}
-    if isinstance(spec, Mapping):
-        spec = ":".join(str(v) for v in spec.values())
-    if not isinstance(spec, str):
-        raise MarkerError(f"filter: expected one of {', '.join(FILTERS)}, got {spec!r}")
-    kind, *args = spec.strip().lower().split(":")
-    try:
-        if kind in ("none", "raw") and not args:
-            return {"kind": "none"}
-        if kind == "gcv" and not args:
-            return {"kind": "gcv"}
-        if kind == "butter" and len(args) <= 2:
-            cutoff = float(args[0]) if args else 6.0
-            order = int(args[1]) if len(args) > 1 else 2
-            if math.isfinite(cutoff) and cutoff > 0 and 1 <= order <= 8:
-                return {"kind": "butter", "cutoff": cutoff, "order": order}
-        if kind == "sg" and len(args) <= 2:
-            window = float(args[0]) if args else 0.21
-            order = int(args[1]) if len(args) > 1 else 3
-            if math.isfinite(window) and window > 0 and 2 <= order <= 7:
-                return {"kind": "sg", "window": window, "order": order}
-    except ValueError:
-        pass
-    raise MarkerError(
-        f"filter {spec!r}: expected none, gcv, butter[:CUTOFF_HZ[:ORDER]] or "
-        "sg[:WINDOW_S[:ORDER]]")
-
-
-def _min_frames(filt: dict[str, Any], dt: float) -> int:
-    """Fewest frames a contiguous piece needs for ``filt``."""
-    kind = filt["kind"]
-    if kind == "none":
-        return 3
-    if kind == "gcv":
-        return 5
-    if kind == "butter":
-        return 3 * (2 * filt["order"] + 1) + 1  # filtfilt's default padding, plus one
-    return _sg_window(filt, dt)
-
-
-def _sg_window(filt: dict[str, Any], dt: float) -> int:
-    """Odd Savitzky–Golay window in frames (at least order + 2)."""
-    w = int(round(filt["window"] / dt))
-    w = max(w, filt["order"] + 2)
-    return w + 1 if w % 2 == 0 else w
-
-
-class _Reinsch:
-    """The natural cubic smoothing spline at its knots in Reinsch's form.
-
-    With ``h = diff(x)``, Q (n, n−2) the tridiagonal second-difference matrix and R
-    (n−2, n−2) the tridiagonal Gram matrix of the second derivatives (Green and Silverman
-    1994, sec. 2.1), ``∫ f''² = fᵀ Q R⁻¹ Qᵀ f`` and the fitted values at the knots of
-    ``make_smoothing_spline(x, y, lam=λ)`` are ``f = y − λ Q (R + λ QᵀQ)⁻¹ Qᵀ y``: one banded
-    solve per λ; the trace of the hat matrix from the central bands of the inverse of the
-    banded ``R + λ QᵀQ`` (:func:`_banded_inverse_trace`), exact, O(n) per λ.
-    """
-
-    def __init__(self, x: np.ndarray) -> None:
-        h = np.diff(x)
-        self.n = n = x.shape[0]
-        self.q0, self.q1, self.q2 = 1.0 / h[:-1], -(1.0 / h[:-1] + 1.0 / h[1:]), 1.0 / h[1:]
-        q0, q1, q2 = self.q0, self.q1, self.q2
-        m = n - 2
-        qtq = np.zeros((3, m))  # upper banded storage: row 2 the diagonal
-        qtq[2] = q0**2 + q1**2 + q2**2
-        qtq[1, 1:] = q1[:-1] * q0[1:] + q2[:-1] * q1[1:]
-        qtq[0, 2:] = q2[:-2] * q0[2:]
-        r = np.zeros((3, m))
-        r[2] = (h[:-1] + h[1:]) / 3.0
-        r[1, 1:] = h[1:-1] / 6.0
-        self.qtq, self.r = qtq, r
-        self._traces: dict[float, float] = {}
-
-    def qt(self, y: np.ndarray) -> np.ndarray:
-        """Qᵀ y for y (n, c): (n − 2, c)."""
-        return (self.q0[:, None] * y[:-2] + self.q1[:, None] * y[1:-1]
-                + self.q2[:, None] * y[2:])
-
-    def q(self, s: np.ndarray) -> np.ndarray:
-        """Q s for s (n − 2, c): (n, c)."""
-        out = np.zeros((self.n, s.shape[1]))
-        out[:-2] += self.q0[:, None] * s
-        out[1:-1] += self.q1[:, None] * s
-        out[2:] += self.q2[:, None] * s
-        return out
-
-    def residual(self, y: np.ndarray, lam: float) -> np.ndarray:
-        """y − f for y (n, c): λ Q (R + λ QᵀQ)⁻¹ Qᵀ y."""
-        from scipy.linalg import solveh_banded
-
-        return lam * self.q(solveh_banded(self.r + lam * self.qtq, self.qt(y)))
-
-    def trace(self, lam: float) -> float:
-        """tr A(λ) = n − λ tr((R + λ QᵀQ)⁻¹ QᵀQ), the effective number of parameters."""
-        if lam not in self._traces:
-            from scipy.linalg import cholesky_banded
-
-            c = cholesky_banded(self.r + lam * self.qtq)  # M = Cᵀ C, C upper banded
-            self._traces[lam] = self.n - lam * _banded_inverse_trace(c, self.qtq)
-        return self._traces[lam]
-
-
-@numba.njit(cache=True, nogil=True)
-def _banded_inverse_trace(c: np.ndarray, g: np.ndarray) -> float:  # pragma: no cover
-    """tr(M⁻¹ G) for M = Cᵀ C (C upper banded (3, m)) and G symmetric banded (3, m).
-
-    Only the five central bands of M⁻¹ are needed; they follow from M = Uᵀ D U (U unit
-    upper) by the recursion of Hutchinson and de Hoog (1985): ``B_ii = 1/D_i − Σ_k U_i,i+k
-    B_i+k,i`` and ``B_i,j = −Σ_k U_i,i+k B_i+k,j`` (j = i+1, i+2), from the last row up.
-    """
-    m = c.shape[1]
-    b0 = np.zeros(m + 2)  # B[i, i]
-    b1 = np.zeros(m + 2)  # B[i, i+1]
-    b2 = np.zeros(m + 2)  # B[i, i+2]
-    for i in range(m - 1, -1, -1):
-        d = c[2, i]
-        u1 = c[1, i + 1] / d if i + 1 < m else 0.0
-        u2 = c[0, i + 2] / d if i + 2 < m else 0.0
-        # B[i, i+1] = −(u1 B[i+1, i+1] + u2 B[i+2, i+1]); B[i, i+2] likewise
-        b1[i] = -(u1 * b0[i + 1] + u2 * b1[i + 1])
-        b2[i] = -(u1 * b1[i + 1] + u2 * b0[i + 2])
-        b0[i] = 1.0 / (d * d) - (u1 * b1[i] + u2 * b2[i])
-    tr = 0.0
-    for i in range(m):
-        tr += b0[i] * g[2, i]
-        if i + 1 < m:
-            tr += 2.0 * b1[i] * g[1, i + 1]
-        if i + 2 < m:
-            tr += 2.0 * b2[i] * g[0, i + 2]
-    return tr
-
-
-def _gcv_lambda(x: np.ndarray, y: np.ndarray, basis: _Reinsch | None = None
-                ) -> tuple[float, float]:
-    """The smoothing parameter minimising the summed GCV score of the columns of ``y``.
-
-    GCV(λ) = (‖y − f‖² / n) / (1 − tr A(λ) / n)² (Craven and Wahba 1979), the residuals
-    summed over the columns, minimised over log λ (a grid over cutoffs from the Nyquist
-    frequency to 1/50 of the record's, refined by bounded Brent).
-
-    Parameters
-    ----------
-    x : ndarray, shape (n,)
-        Strictly increasing abscissae (time [s]).
-    y : ndarray, shape (n, c)
-        The signals, smoothed with one common parameter.
-    basis : _Reinsch, optional
-        Of ``x`` (shared by every signal of a piece).
-
-    Returns
-    -------
-    lam : float
-        λ of ``make_smoothing_spline`` (penalty ``λ ∫ f''²`` against the sum of squares).
-    cutoff : float
-        Equivalent cutoff frequency [Hz]: where the spline's transfer function
-        ``1 / (1 + λ Δt (2π f)⁴)`` of uniformly spaced data is 1/2.
-    """
-    from scipy.optimize import minimize_scalar
-
-    basis = basis or _Reinsch(x)
-    n = x.shape[0]
-    dt = float(np.mean(np.diff(x)))
-
-    def score(loglam: float) -> float:
-        lam = 10.0 ** loglam
-        rss = float(np.sum(basis.residual(y, lam) ** 2))
-        free = 1.0 - basis.trace(lam) / n
-        return rss / n / max(free, 1e-12) ** 2
-
-    def loglam(f: float) -> float:
-        return -math.log10(dt * (2.0 * math.pi * f) ** 4)
-
-    lo, hi = loglam(0.5 / dt), loglam(1.0 / (50.0 * (x[-1] - x[0])))
-    grid = np.linspace(lo, hi, 41)
-    vals = [score(g) for g in grid]
-    k = int(np.argmin(vals))
-    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
-    best = minimize_scalar(score, bounds=(a, b), method="bounded", options={"xatol": 1e-3})
-    loglam_best = float(best.x) if best.fun <= vals[k] else float(grid[k])
-    lam = 10.0 ** loglam_best
-    return lam, float((lam * dt) ** -0.25 / (2.0 * math.pi))
-
-
-def _smooth(t: np.ndarray, y: np.ndarray, filt: dict[str, Any], basis: _Reinsch | None = None
-            ) -> tuple[np.ndarray, np.ndarray, dict[str, float]]:
-    """Smoothed signals and their time derivatives.
-
-    Parameters
-    ----------
-    t : ndarray, shape (n,)
-    y : ndarray, shape (n, c)
-    filt : dict
-        From :func:`parse_filter`, not ``"none"``.
-    basis : _Reinsch, optional
-        GCV only: the spline basis of ``t``.
-
-    Returns
-    -------
-    value, rate : ndarray, shape (n, c)
-    info : dict
-        The smoothing parameters used (GCV: ``lambda`` and ``cutoff_hz``).
-    """
-    kind = filt["kind"]
-    if kind == "gcv":
-        from scipy.interpolate import make_smoothing_spline
-
-        lam, cutoff = _gcv_lambda(t, y, basis)
-        spl = make_smoothing_spline(t, y, lam=lam)
-        return spl(t), spl.derivative()(t), {"lambda": lam, "cutoff_hz": cutoff}
-    dt = float(np.mean(np.diff(t)))
-    if kind == "butter":
-        from scipy.signal import butter, filtfilt
-
-        nyq = 0.5 / dt
-        if not filt["cutoff"] < nyq:
-            raise MarkerError(
-                f"filter butter:{filt['cutoff']:g}: cutoff above the Nyquist frequency "
-                f"{nyq:.4g} Hz of the {1.0 / dt:.4g} Hz sampling")
-        b, a = butter(filt["order"], filt["cutoff"], fs=1.0 / dt)
-        value = filtfilt(b, a, y, axis=0)
-        return value, np.gradient(value, t, axis=0), {"cutoff_hz": filt["cutoff"],
-                                                      "order": filt["order"]}
-    from scipy.signal import savgol_filter
-
-    w = _sg_window(filt, dt)
-    value = savgol_filter(y, w, filt["order"], axis=0, mode="interp")
-    rate = savgol_filter(y, w, filt["order"], deriv=1, delta=dt, axis=0, mode="interp")
-    return value, rate, {"window_frames": w, "order": filt["order"]}
-
-
-def _project_rotations(r: np.ndarray) -> np.ndarray:
-    """Nearest rotations (SVD, det +1) of matrices ``r`` (..., 3, 3)."""
-    u, _, vt = np.linalg.svd(r)
-    d = np.sign(np.linalg.det(u @ vt))
-    u[..., :, 2] *= d[..., None]
-    return u @ vt
+UNIFORM_RTOL = 1e-3
 
 
 # --------------------------------------------------------------------------- pose fitting
@@ -581,7 +320,7 @@ def _measured(
     gaps = {s: [[float(time[a]), float(time[b - 1]), b - a] for a, b in _runs(~valid[:, j])]
             for j, s in enumerate(seg)}
     dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
-    need = _min_frames(filt, dt)
+    need = min_frames(filt, dt)
     pieces, dropped = [], []
     for a, b in _runs(all_valid):
         (pieces if b - a >= need else dropped).append((a, b))
@@ -598,7 +337,7 @@ def _measured(
         p, r = positions[a:b], rotations[a:b]
         if filt["kind"] in ("butter", "sg"):
             steps = np.diff(t)
-            if steps.max() - steps.min() > _UNIFORM_RTOL * steps.mean():
+            if steps.max() - steps.min() > UNIFORM_RTOL * steps.mean():
                 raise MarkerError(
                     f"filter {filt['kind']!r} needs uniform sampling; frames {a}-{b - 1} are "
                     "not evenly spaced (use gcv)")
@@ -610,14 +349,14 @@ def _measured(
                                          np.ascontiguousarray(t), lo, hi)
             ps, rs = p, r
         else:
-            basis = _Reinsch(t) if filt["kind"] == "gcv" else None
+            basis = spline_basis(t) if filt["kind"] == "gcv" else None
             ps, rs = np.empty_like(p), np.empty_like(r)
             v, w = np.empty_like(p), np.empty_like(p)
             for j, s in enumerate(seg):
-                pv, pd, pinfo = _smooth(t, p[:, j], filt, basis)
-                rv, rd, rinfo = _smooth(t, r[:, j].reshape(-1, 9), filt, basis)
+                pv, pd, pinfo = smooth(t, p[:, j], filt, basis)
+                rv, rd, rinfo = smooth(t, r[:, j].reshape(-1, 9), filt, basis)
                 ps[:, j], v[:, j] = pv, pd
-                rs[:, j] = _project_rotations(rv.reshape(-1, 3, 3))
+                rs[:, j] = project_rotations(rv.reshape(-1, 3, 3))
                 wm = rd.reshape(-1, 3, 3) @ np.swapaxes(rs[:, j], -1, -2)
                 w[:, j] = 0.5 * np.stack([wm[:, 2, 1] - wm[:, 1, 2], wm[:, 0, 2] - wm[:, 2, 0],
                                           wm[:, 1, 0] - wm[:, 0, 1]], axis=-1)
@@ -812,202 +551,3 @@ def from_poses(
     return _measured(t, np.nan_to_num(p), rel, valid, bodies, filt, info, name, rate)
 
 
-# --------------------------------------------------------------------------- files
-@dataclass
-class MarkerData:
-    """Labelled marker trajectories read from a file (:func:`read_markers`).
-
-    Attributes
-    ----------
-    time : ndarray, shape (M,)
-        Frame times [s].
-    labels : tuple of str
-        The N marker labels.
-    points : ndarray, shape (M, N, 3)
-        Marker positions, global frame [m]; NaN where a marker is not seen.
-    source : str
-        The file read.
-    """
-
-    time: np.ndarray
-    labels: tuple[str, ...]
-    points: np.ndarray
-    source: str = ""
-
-    def segments(self, spec: Mapping[str, Sequence[str]]
-                 ) -> tuple[dict[str, np.ndarray], dict[str, tuple[str, ...]]]:
-        """The marker arrays of segments given by their labels.
-
-        Parameters
-        ----------
-        spec : dict of str to sequence of str
-            ``{segment: [label, ...]}``.
-
-        Returns
-        -------
-        markers : dict of str to ndarray, shape (M, K, 3)
-        names : dict of str to tuple of str
-
-        Raises
-        ------
-        MarkerFileError
-            A label not in the file (named with the file and the segment).
-        MarkerError
-            A segment with fewer than three labels.
-        """
-        out, names = {}, {}
-        for seg, labels in spec.items():
-            labels = tuple(labels)
-            if len(labels) < 3:
-                raise MarkerError(f"segment {seg!r}: {len(labels)} marker(s); a rigid pose "
-                                  "needs at least 3")
-            idx = []
-            for lab in labels:
-                if lab not in self.labels:
-                    raise MarkerFileError(
-                        f"{self.source}: no marker {lab!r} (segment {seg!r}); the file has "
-                        f"{_label_list(self.labels)}")
-                idx.append(self.labels.index(lab))
-            out[seg] = self.points[:, idx]
-            names[seg] = labels
-        return out, names
-
-
-def _label_list(labels: Sequence[str], limit: int = 12) -> str:
-    shown = ", ".join(labels[:limit])
-    return shown + (f", ... ({len(labels)} labels)" if len(labels) > limit else "")
-
-
-#: Length units of C3D files and their factor to metres.
-_UNITS = {"mm": 1e-3, "cm": 1e-2, "m": 1.0, "dm": 0.1, "in": 0.0254}
-
-
-def read_markers(path: str | os.PathLike) -> MarkerData:
-    """Read labelled marker trajectories from a C3D, CSV or NPZ file.
-
-    Parameters
-    ----------
-    path : path-like
-        ``.c3d``: read with ``ezc3d`` (``pip install -e ".[c3d]"``), POINT:LABELS,
-        POINT:RATE, POINT:UNITS (converted to metres), points with a negative residual
-        as not seen. ``.csv``: a header ``time, A_x, A_y, A_z, B_x, ...`` and one row per
-        frame, metres, empty or ``nan`` where not seen. ``.npz``: arrays ``time`` (M,),
-        ``labels`` (N,) and ``markers`` (M, N, 3) [m].
-
-    Returns
-    -------
-    data : MarkerData
-
-    Raises
-    ------
-    MarkerFileError
-        The file cannot be read or is not of its kind (one line naming the file).
-    """
-    name = os.fspath(path)
-    shown = name if name.isprintable() else repr(name)
-    if not os.path.isfile(name):
-        raise MarkerFileError(f"{shown}: no such marker file")
-    ext = os.path.splitext(name)[1].lower()
-    if ext == ".c3d":
-        return _read_c3d(name, shown)
-    if ext == ".csv":
-        return _read_csv(name, shown)
-    if ext == ".npz":
-        return _read_npz(name, shown)
-    raise MarkerFileError(f"{shown}: unknown marker file type {ext or '(none)'!r} (expected "
-                          ".c3d, .csv or .npz)")
-
-
-def _read_c3d(name: str, shown: str) -> MarkerData:
-    with open(name, "rb") as fh:
-        head = fh.read(2)
-    if len(head) < 2 or head[1] != 0x50:  # byte 2 of every C3D file: 80 (0x50)
-        raise MarkerFileError(f"{shown}: not a C3D file")
-    try:
-        import ezc3d
-    except ImportError:
-        raise MarkerFileError(f"{shown}: reading C3D needs ezc3d (pip install -e "
-                              '".[c3d]")') from None
-    try:
-        c3d = ezc3d.c3d(name)
-        params = c3d["parameters"]["POINT"]
-        labels = tuple(str(x).strip() for x in params["LABELS"]["value"])
-        rate = float(np.ravel(params["RATE"]["value"])[0])
-        units = str(params["UNITS"]["value"][0]).strip().lower() if "UNITS" in params else "mm"
-        pts = np.asarray(c3d["data"]["points"], dtype=float)  # (4, N, M)
-        residual = c3d["data"]["meta_points"]["residuals"] if "meta_points" in c3d[
-            "data"] else None
-        first = int(c3d["header"]["points"]["first_frame"])
-    except Exception as exc:  # noqa: BLE001 - ezc3d raises plain RuntimeErrors
-        text = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise MarkerFileError(f"{shown}: not a readable C3D file ({text})") from None
-    if units not in _UNITS:
-        raise MarkerFileError(f"{shown}: POINT:UNITS {units!r} not known (expected one of "
-                              f"{', '.join(_UNITS)})")
-    if not rate > 0:
-        raise MarkerFileError(f"{shown}: POINT:RATE {rate!r} is not a sampling rate")
-    xyz = np.transpose(pts[:3], (2, 1, 0)) * _UNITS[units]  # (M, N, 3)
-    if residual is not None:
-        res = np.transpose(np.asarray(residual, dtype=float)[0], (1, 0))
-        xyz[res < 0] = np.nan
-    m = xyz.shape[0]
-    time = (first + np.arange(m)) / rate
-    return MarkerData(time=time, labels=labels, points=xyz, source=shown)
-
-
-def _read_csv(name: str, shown: str) -> MarkerData:
-    try:
-        with open(name, newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeError, csv.Error) as exc:
-        raise MarkerFileError(f"{shown}: cannot be read as CSV ({exc})") from None
-    if not rows:
-        raise MarkerFileError(f"{shown}: empty CSV file")
-    header = [h.strip() for h in rows[0]]
-    if len(header) < 4 or header[0].lower() != "time" or (len(header) - 1) % 3:
-        raise MarkerFileError(f"{shown}: expected a header time, A_x, A_y, A_z, B_x, ...")
-    labels = []
-    for i in range(1, len(header), 3):
-        base = [h[:-2] for h in header[i:i + 3]]
-        axes = [h[-2:].lower() for h in header[i:i + 3]]
-        if axes != ["_x", "_y", "_z"] or len(set(base)) != 1 or not base[0]:
-            raise MarkerFileError(f"{shown}: columns {', '.join(header[i:i + 3])}: expected "
-                                  "LABEL_x, LABEL_y, LABEL_z")
-        labels.append(base[0])
-    data = np.full((len(rows) - 1, len(header)), np.nan)
-    for r, row in enumerate(rows[1:]):
-        if len(row) != len(header):
-            raise MarkerFileError(f"{shown}: row {r + 2} has {len(row)} values, expected "
-                                  f"{len(header)}")
-        for c, text in enumerate(row):
-            text = text.strip()
-            if text:
-                try:
-                    data[r, c] = float(text)
-                except ValueError:
-                    raise MarkerFileError(f"{shown}: row {r + 2}, column {header[c]}: not a "
-                                          f"number ({text[:20]!r})") from None
-    return MarkerData(time=data[:, 0], labels=tuple(labels),
-                      points=data[:, 1:].reshape(len(data), -1, 3), source=shown)
-
-
-def _read_npz(name: str, shown: str) -> MarkerData:
-    try:
-        with np.load(name, allow_pickle=False) as z:
-            arrays = {k: z[k] for k in ("time", "labels", "markers") if k in z.files}
-    except Exception as exc:  # noqa: BLE001 - zipfile/numpy raise many types on bad bytes
-        text = " ".join(str(exc).split())[:160] or type(exc).__name__
-        raise MarkerFileError(f"{shown}: not a readable NPZ file ({text})") from None
-    missing = [k for k in ("time", "labels", "markers") if k not in arrays]
-    if missing:
-        raise MarkerFileError(f"{shown}: no array {missing[0]!r} (expected time, labels, "
-                              "markers)")
-    pts = arrays["markers"]
-    if pts.dtype.kind not in "fiu" or pts.ndim != 3 or pts.shape[2] != 3:
-        raise MarkerFileError(f"{shown}: markers: expected numbers of shape (M, N, 3), got "
-                              f"{pts.shape}")
-    labels = tuple(str(x) for x in np.ravel(arrays["labels"]))
-    if len(labels) != pts.shape[1]:
-        raise MarkerFileError(f"{shown}: {len(labels)} labels for {pts.shape[1]} markers")
-    return MarkerData(time=np.asarray(arrays["time"], dtype=float).ravel(), labels=labels,
-                      points=np.asarray(pts, dtype=float), source=shown)
