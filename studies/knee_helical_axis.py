@@ -260,7 +260,8 @@ def main(argv: list[str] | None = None) -> int:
         a.grid(True, alpha=0.3)
         a.legend(fontsize=8)
     fig.suptitle(f"knee: shank relative to thigh, {args.noise} mm marker noise, 3 markers "
-                 "per segment (steps below 10 % of the peak rate left out)")
+                 "per segment\n(ISA: steps below 10 % of the peak relative rate left out)",
+                 fontsize=11)
     draw.save_figure(fig, out / "truth_vs_estimate.png")
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
     print(json.dumps({k: v for k, v in summary.items() if k != "validation"}, indent=2))
