@@ -40,6 +40,16 @@ __all__ = ["run", "parse_segments", "parse_pairs"]
 def parse_segments(items: Sequence[str] | None) -> dict[str, list[str]]:
     """``NAME=M1,M2,M3`` strings to ``{NAME: [M1, M2, M3]}``.
 
+    Parameters
+    ----------
+    items : sequence of str, length S, or None
+        The ``--segment`` values.
+
+    Returns
+    -------
+    segments : dict of str to list of str
+        S segments, each with at least three marker labels.
+
     Raises
     ------
     MarkerError
@@ -65,7 +75,24 @@ def parse_segments(items: Sequence[str] | None) -> dict[str, list[str]]:
 
 def parse_pairs(items: Sequence[str] | None, segments: Sequence[str]
                 ) -> list[tuple[str, str]]:
-    """``I/J`` strings to pairs of segment names (``ground`` allowed as I)."""
+    """``I/J`` strings to pairs of segment names (``ground`` allowed).
+
+    Parameters
+    ----------
+    items : sequence of str, length P, or None
+        The ``--relative`` values.
+    segments : sequence of str
+        The segment names.
+
+    Returns
+    -------
+    pairs : list of (str, str), length P
+
+    Raises
+    ------
+    MarkerError
+        A malformed pair or one naming no segment (the message quotes it).
+    """
     pairs = []
     for item in items or []:
         parts = [p.strip() for p in item.split("/")]
