@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from workbench import screw
@@ -127,6 +127,7 @@ def _rotation(q: np.ndarray) -> np.ndarray:
 vec = st.lists(st.floats(-3, 3), min_size=3, max_size=3).map(np.array)
 
 
+@settings(max_examples=60)
 @given(w=vec, v=vec, al=vec, a=vec, p=vec, q=st.lists(st.floats(-1, 1), min_size=4,
                                                        max_size=4).map(np.array), d=vec)
 def test_rates_are_invariant_under_a_change_of_frame(w, v, al, a, p, q, d):

@@ -61,7 +61,8 @@ __all__ = [
 ]
 
 #: An axode is cylindrical at a step (all rulings parallel to first order: planar motion,
-#: or a constant axis direction) when ``|ṅ| <= CYLINDER_RTOL · |ω|``.
+#: or a constant axis direction) when ``|ω| |ṅ| <= CYLINDER_RTOL (|α| + |ω|²)``, i.e. the
+#: angular acceleration has no component across ω beyond round-off and drift.
 CYLINDER_RTOL = 1e-8
 
 #: A point path is straight at a step (zero curvature, centre at infinity) when
@@ -76,6 +77,14 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _vectors(value: Any, name: str) -> np.ndarray:
     return check_vectors(value, name, error=ScrewInputError)
+
+
+def _tolerances(value: Any, name: str) -> np.ndarray:
+    """A non-negative finite tolerance, scalar or per sample."""
+    arr = np.asarray(value, dtype=float) if not isinstance(value, bool) else None
+    if arr is None or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ScrewInputError(f"{name}: expected finite values >= 0, got {value!r}")
+    return arr
 
 
 def spatial_acceleration(
@@ -213,6 +222,9 @@ class AxisRate:
         turning has no finite rate (docs/second-order.md).
     omega_norm : ndarray, shape (...)
         ``|ω|`` [rad/s] (0 where not defined), the scale of :attr:`direction_rate`.
+    alpha_norm : ndarray, shape (...)
+        ``|α|`` [rad/s²] (relative motions: of the relative angular acceleration seen from
+        body i), with ``|ω|²`` the scale of ``|ω| |ṅ|`` in :meth:`axode`.
     """
 
     axis: ScrewAxis
@@ -222,6 +234,7 @@ class AxisRate:
     magnitude_rate: np.ndarray
     defined: np.ndarray
     omega_norm: np.ndarray
+    alpha_norm: np.ndarray
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -233,7 +246,7 @@ class AxisRate:
         vec = (*idx, slice(None))
         return AxisRate(self.axis[index], self.direction_rate[vec], self.point_velocity[vec],
                         self.pitch_rate[idx], self.magnitude_rate[idx], self.defined[idx],
-                        self.omega_norm[idx])
+                        self.omega_norm[idx], self.alpha_norm[idx])
 
     def normal_velocity(self, at: Any) -> np.ndarray:
         """Velocity of the moving axis, normal to itself, at points of the axis.
@@ -271,7 +284,8 @@ class AxisRate:
         moving : bool, default False
             The moving axode (expressed in the same frame at this instant).
         rtol : float, default CYLINDER_RTOL
-            ``|ṅ| <= rtol |ω|``: a cylindrical axode (planar motion, fixed direction).
+            ``|ω| |ṅ| <= rtol (|α| + |ω|²)`` (the angular acceleration has no part across ω
+            beyond round-off): a cylindrical axode (planar motion, a fixed direction).
 
         Returns
         -------
@@ -284,8 +298,10 @@ class AxisRate:
         if moving:
             pitch = np.where(self.defined, a.pitch, 0.0)
             cd = cd - (pitch * self.omega_norm)[..., None] * a.direction
+        w = np.where(self.defined, self.omega_norm, 1.0)
+        tol = rtol * (self.alpha_norm + self.omega_norm**2) / w
         return ruling_invariants(a.direction, a.point, self.direction_rate, cd,
-                                 cylinder_tol=rtol * self.omega_norm, defined=self.defined)
+                                 cylinder_tol=tol, defined=self.defined)
 
 
 def _rates(w: np.ndarray, s: np.ndarray, al: np.ndarray, sd: np.ndarray,
@@ -314,6 +330,7 @@ def _rates(w: np.ndarray, s: np.ndarray, al: np.ndarray, sd: np.ndarray,
         mag_dot,
         ok,
         norm,
+        np.linalg.norm(al, axis=-1),
     )
 
 
@@ -335,7 +352,7 @@ def axis_rate(
         Acceleration of the same body point (material) [m/s²].
     point : array-like, shape (..., 3), default origin
         That point, e.g. the centre of mass [m].
-    atol : float, default 0
+    atol : float or array-like, shape (...), default 0
         ``|ω| <= atol`` counts as no rotation (pure translation or rest: rates 0).
 
     Returns
@@ -343,7 +360,7 @@ def axis_rate(
     AxisRate
         Batch shape: the broadcast of the inputs'; never NaN.
     """
-    tol = check_tolerance(atol, "atol", error=ScrewInputError)
+    tol = _tolerances(atol, "atol")
     w = _vectors(omega, "omega")
     s, sd = spatial_acceleration(w, velocity, alpha, acceleration, point)
     al = _vectors(alpha, "alpha")
@@ -357,7 +374,7 @@ def axis_rate(
 def relative_axis_rate(
     omega_i: Any, velocity_i: Any, alpha_i: Any, acceleration_i: Any, point_i: Any,
     omega_j: Any, velocity_j: Any, alpha_j: Any, acceleration_j: Any, point_j: Any,
-    *, rtol: float = 1e-10,
+    *, rtol: float = 1e-10, atol: Any = 0.0,
 ) -> AxisRate:
     """Rate of the relative ISA of body j with respect to body i, seen from body i.
 
@@ -379,6 +396,8 @@ def relative_axis_rate(
     rtol : float, default 1e-10
         ``|ω_j − ω_i| <= rtol (|ω_i| + |ω_j|)`` counts as equal rates (a relative
         translation or rest: rates 0), as :func:`workbench.screw.relative_axis` does.
+    atol : float or array-like, shape (...), default 0
+        ``|ω_j − ω_i| <= atol`` too.
 
     Returns
     -------
@@ -398,7 +417,8 @@ def relative_axis_rate(
     al_r = aj - ai - np.cross(wi, wr)
     sd_r = sdj - sdi - np.cross(wi, sr) + np.cross(wr, si)
     scale = np.linalg.norm(wi, axis=-1) + np.linalg.norm(wj, axis=-1)
-    rest = np.linalg.norm(wr, axis=-1) <= tol * scale
+    wn = np.linalg.norm(wr, axis=-1)
+    rest = (wn <= tol * scale) | (wn <= _tolerances(atol, "atol"))
     return _rates(wr, sr, al_r, sd_r, rest)
 
 

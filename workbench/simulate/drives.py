@@ -53,6 +53,13 @@ class SmoothStroke:
         w = math.pi / self.duration
         return (self.stop - self.start) * 0.5 * w * math.sin(w * t)
 
+    def acceleration(self, t: float) -> float:
+        """d²q/dt² (jumps at both ends of the stroke; 0 outside)."""
+        if t < 0.0 or t > self.duration:
+            return 0.0
+        w = math.pi / self.duration
+        return (self.stop - self.start) * 0.5 * w * w * math.cos(w * t)
+
 
 @dataclass(frozen=True)
 class FreeMotion:
@@ -119,6 +126,9 @@ class _ShiftedStroke(SmoothStroke):
 
     def rate(self, t: float) -> float:
         return SmoothStroke.rate(self, t + self.t0)
+
+    def acceleration(self, t: float) -> float:
+        return SmoothStroke.acceleration(self, t + self.t0)
 
 
 def _stroke_functions(stroke: SmoothStroke, sign: float = 1.0):

@@ -1,0 +1,319 @@
+"""Second-order geometry of simulated motions against independent references.
+
+Accelerations: second differences of the stored poses (order 2, measured), the kinematic
+analysis at the same configuration (another solver), a torque-free body (Euler's
+equations), the acceleration rows to rounding. Axis rates: central differences of the
+closed-form axis series (order 2, measured), relative rates seen from body i. Axodes:
+the spherical four-bar's cones through the centre, the fixed and the moving axode from
+three neighbouring rulings (in the ground and in the body), the constant twist of a free
+helical nut. Planar case: the four-bar's crank and rocker pins have their fixed pivots as
+centres of curvature, the slider-crank's wrist pin a straight path, a coupler point the
+curvature of its integrated path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import mechanisms
+from mechanisms.planar import four_bar_points
+from workbench.kinematics import analyze
+from workbench.kinematics.accelerations import constraint_bias, row_table, rows_along
+from workbench.motion import Trajectory
+from workbench.motion import second_order as so
+from workbench.motion.twist_constraints import constraint_rows, jacobian_blocks
+from workbench.screw.lie import so3_log
+from workbench.simulate import FreeMotion, simulate
+
+
+@pytest.fixture(scope="module")
+def four_bar_runs():
+    """The four-bar on its default stroke at three steps."""
+    return {h: simulate(mechanisms.build("four_bar"), t_end=0.5, step=h)
+            for h in (2e-3, 1e-3, 5e-4)}
+
+
+@pytest.fixture(scope="module")
+def bennett_runs():
+    return {h: simulate(mechanisms.build("bennett"), t_end=0.5, step=h)
+            for h in (2e-3, 1e-3)}
+
+
+def _interior(n: int) -> slice:
+    return slice(n // 10, n - n // 10)
+
+
+def _orders(errors: list[float]) -> np.ndarray:
+    e = np.array(errors)
+    return np.log2(e[:-1] / e[1:])
+
+
+def test_accelerations_are_second_differences_of_the_poses_with_order_two(four_bar_runs):
+    lin, ang = [], []
+    for h, tr in four_bar_runs.items():
+        x, rot = tr.positions, tr.rotations
+        fd = (x[2:] - 2 * x[1:-1] + x[:-2]) / h**2
+        lin.append(np.abs(fd - tr.accelerations[1:-1]).max())
+        # angular: R (log(RᵀR₊) + log(RᵀR₋)) / h² (body-frame second difference on SO(3))
+        num = np.empty_like(tr.angular_accelerations[1:-1])
+        for k in range(1, tr.n_steps - 1):
+            for b in range(len(tr.body_names)):
+                r = rot[k, b]
+                num[k - 1, b] = r @ (so3_log(r.T @ rot[k + 1, b])
+                                     + so3_log(r.T @ rot[k - 1, b])) / h**2
+        ang.append(np.abs(num - tr.angular_accelerations[1:-1]).max())
+    scale = np.abs(tr.accelerations).max()
+    assert lin[-1] < 1e-4 * scale and ang[-1] < 1e-4 * np.abs(tr.angular_accelerations).max()
+    assert np.all(_orders(lin) > 1.9), lin
+    assert np.all(_orders(ang) > 1.9), ang
+
+
+def test_accelerations_satisfy_the_acceleration_rows_to_rounding(four_bar_runs):
+    tr = four_bar_runs[1e-3]
+    res = tr.solve_accelerations()
+    assert not res.dynamic
+    mech = tr.mechanism
+    rows = constraint_rows(mech, drive_input=True)
+    blocks = jacobian_blocks(mech, tr.positions, tr.rotations, rows)
+    table = row_table(mech, rows)
+    gamma = constraint_bias(table, *rows_along(table, tr.rotations), tr.angular_velocities,
+                            tr.velocities)
+    lhs = blocks.apply(np.concatenate([tr.angular_accelerations, tr.accelerations], -1))
+    lhs += gamma
+    lhs[:, 0] -= so.stroke_acceleration(tr.metadata["drive"], tr.time)
+    scale = np.abs(gamma).max() + np.abs(tr.accelerations).max()
+    assert np.abs(lhs).max() < 1e-12 * scale
+    assert res.residual.max() < 1e-12 * scale
+
+
+def test_stored_accelerations_equal_the_kinematic_analysis_at_the_same_state():
+    tr = simulate(mechanisms.build("evolution_door", opening=0.3), t_end=0.2, step=1e-3)
+    from workbench.simulate.drives import SmoothStroke
+
+    d = tr.metadata["drive"]
+    stroke = SmoothStroke(d["start"], d["stop"], d["duration"])
+    for k in (37, 120):
+        t = float(tr.time[k])
+        assert so.stroke_acceleration(d, tr.time[k:k + 1])[0] == pytest.approx(
+            stroke.acceleration(t), rel=1e-14)
+        # every characteristic point at the stored pose (the joints drift by ~1e-6 there:
+        # the analysis moves joint points with the parent, the stored rows with each body)
+        nodes = np.concatenate([
+            tr.positions[k, b] + (np.asarray(body.points) - body.center_of_mass)
+            @ tr.rotations[k, b].T for b, body in enumerate(tr.mechanism.bodies)])
+        ref = analyze(tr.mechanism, node_positions=nodes).accelerations(
+            stroke.rate(t), stroke.acceleration(t))
+        np.testing.assert_allclose(ref.twists_com[:, :3], tr.angular_velocities[k],
+                                   atol=1e-5 * np.abs(tr.angular_velocities[k]).max())
+        scale = np.abs(ref.accelerations_com).max()
+        np.testing.assert_allclose(tr.angular_accelerations[k], ref.accelerations_com[:, :3],
+                                   atol=1e-4 * scale)
+        np.testing.assert_allclose(tr.accelerations[k], ref.accelerations_com[:, 3:],
+                                   atol=1e-4 * scale)
+
+
+def test_a_torque_free_body_follows_euler_equations():
+    tr = simulate(mechanisms.build("free_body"), t_end=0.3, step=1e-3,
+                  drive=FreeMotion(initial_twists_com=[[1.0, 2.0, 0.5, 0.1, 0.2, 0.3]]))
+    res = tr.solve_accelerations()
+    assert res.dynamic
+    body = tr.mechanism.bodies[0]
+    w = tr.angular_velocities[:, 0]
+    inertia = tr.rotations[:, 0] @ body.inertia @ np.swapaxes(tr.rotations[:, 0], 1, 2)
+    # I α = −ω × I ω (independent: solved here with numpy)
+    ref = np.linalg.solve(inertia, -np.cross(w, np.einsum("mij,mj->mi", inertia, w))[..., None])
+    ref = ref[..., 0]
+    np.testing.assert_allclose(tr.angular_accelerations[:, 0], ref, atol=1e-12)
+    assert np.abs(tr.accelerations).max() == 0.0
+
+
+def test_free_run_with_forces_refuses_without_their_values():
+    mech = mechanisms.build("free_body")
+    run = simulate(mech, t_end=0.01, step=1e-3,
+                   drive=FreeMotion(initial_twists_com=[[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]))
+    # the metadata of a run with a force on the body (only its name is stored)
+    tr = Trajectory(mech, time=run.time, positions=run.positions, rotations=run.rotations,
+                    velocities=run.velocities, angular_velocities=run.angular_velocities,
+                    metadata={**run.metadata, "forces": ["body"]})
+    with pytest.raises(ValueError, match="forces"):
+        tr.solve_accelerations()
+    res = tr.solve_accelerations(forces={"body": [0.0, 1.0, 0.0]})
+    np.testing.assert_allclose(res.accelerations[:, 0], [[0.0, 1.0 / mech.bodies[0].mass,
+                                                          0.0]] * tr.n_steps, atol=1e-14)
+
+
+def _axis_series_errors(tr, rates, axes_of) -> float:
+    """Largest difference of the rates from central differences of the axis series."""
+    h = float(tr.time[1] - tr.time[0])
+    sl = _interior(tr.n_steps)
+    worst = 0.0
+    for name, rate in rates.items():
+        axis = axes_of(name)
+        ok = rate.defined[sl]
+        nd = (axis.direction[2:] - axis.direction[:-2]) / (2 * h)
+        xd = (axis.point[2:] - axis.point[:-2]) / (2 * h)
+        hd = (axis.pitch[2:] - axis.pitch[:-2]) / (2 * h)
+        idx = np.arange(tr.n_steps)[sl][ok]
+        worst = max(worst,
+                    np.abs(nd[idx - 1] - rate.direction_rate[idx]).max(),
+                    np.abs(xd[idx - 1] - rate.point_velocity[idx]).max(),
+                    np.abs(hd[idx - 1] - rate.pitch_rate[idx]).max())
+    return worst
+
+
+def test_body_axis_rates_match_the_differentiated_axis_series_with_order_two(bennett_runs):
+    errors = []
+    for tr in bennett_runs.values():
+        body = tr.body_axes()
+        errors.append(_axis_series_errors(tr, tr.axis_rates(), lambda n, b=body: b[n]))
+    print("body axis rates vs differentiated axes:", errors)
+    assert errors[-1] < 1e-2
+    assert np.all(_orders(errors) > 1.8), errors
+
+
+def test_relative_axis_rates_are_the_rates_seen_from_body_i(bennett_runs):
+    errors = []
+    for tr in bennett_runs.values():
+        pairs = [("link1", "link2"), ("link3", "link2")]
+        rates = tr.relative_axis_rates(pairs)
+        rel = tr.relative_axes(pairs)
+        h = float(tr.time[1] - tr.time[0])
+        worst = 0.0
+        for (bi, bj), rate in rates.items():
+            i = tr.body_names.index(bi)
+            ax = rel[(bi, bj)]
+            for k in range(tr.n_steps // 10, tr.n_steps - tr.n_steps // 10, 7):
+                if not rate.defined[k]:
+                    continue
+                # the relative axis at k ± 1 in body i's frame frozen at step k
+                sides = []
+                for q in (k - 1, k + 1):
+                    u, _, vt = np.linalg.svd(tr.rotations[k, i] @ tr.rotations[q, i].T)
+                    g = u @ vt  # the nearest rotation (stored ones drift off by ~1e-7)
+                    sides.append(ax[q].transform(g, tr.positions[k, i] - g @ tr.positions[q, i]))
+                nd = (sides[1].direction - sides[0].direction) / (2 * h)
+                xd = (sides[1].point - sides[0].point) / (2 * h)
+                worst = max(worst, np.abs(nd - rate.direction_rate[k]).max(),
+                            np.abs(xd - rate.point_velocity[k]).max())
+        errors.append(worst)
+    assert errors[-1] < 1e-3
+    assert np.all(_orders(errors) > 1.8), errors
+
+
+def _three_rulings(n: np.ndarray, x: np.ndarray, k: int):
+    """Striction point, central tangent and |δ| from the rulings k − 1 and k + 1."""
+    n1, n2, x1, x2 = n[k - 1], n[k + 1], x[k - 1], x[k + 1]
+    cross = np.cross(n1, n2)
+    angle = np.arctan2(np.linalg.norm(cross), n1 @ n2)
+    e = cross / np.linalg.norm(cross)
+    # feet of the common perpendicular: x1 + s n1, x2 + t n2
+    a = np.array([[n1 @ n1, -n1 @ n2], [n1 @ n2, -n2 @ n2]])
+    s, t = np.linalg.solve(a, [(x2 - x1) @ n1, (x2 - x1) @ n2])
+    f1, f2 = x1 + s * n1, x2 + t * n2
+    delta = (f2 - f1) @ e / angle
+    return 0.5 * (f1 + f2), e, delta
+
+
+def test_axode_invariants_match_three_neighbouring_rulings_fixed_and_moving(bennett_runs):
+    tr = bennett_runs[1e-3]
+    inv = tr.axode_invariants()
+    axes = tr.body_axes()
+    for b, name in enumerate(tr.body_names):
+        n, x = axes[name].direction, axes[name].point
+        # the same rulings in the body frame (moving axode), mapped back at step k
+        rt = np.swapaxes(tr.rotations[:, b], 1, 2)
+        nb = np.einsum("mij,mj->mi", rt, n)
+        xb = np.einsum("mij,mj->mi", rt, x - tr.positions[:, b])
+        checked = 0
+        for k in range(tr.n_steps // 10, tr.n_steps - tr.n_steps // 10, 25):
+            fixed, moving = inv[name].fixed, inv[name].moving
+            if fixed.cylindrical[k]:
+                continue
+            s_num, t_num, d_num = _three_rulings(n, x, k)
+            np.testing.assert_allclose(fixed.striction_point[k], s_num, atol=3e-4)
+            np.testing.assert_allclose(abs(fixed.central_tangent[k] @ t_num), 1.0, atol=1e-5)
+            np.testing.assert_allclose(fixed.distribution_parameter[k], d_num, atol=5e-4)
+            s_b, t_b, d_b = _three_rulings(nb, xb, k)
+            r = tr.rotations[k, b]
+            np.testing.assert_allclose(moving.striction_point[k], r @ s_b + tr.positions[k, b],
+                                       atol=3e-4)
+            np.testing.assert_allclose(abs(moving.central_tangent[k] @ (r @ t_b)), 1.0,
+                                       atol=1e-5)
+            np.testing.assert_allclose(moving.distribution_parameter[k], d_b, atol=5e-4)
+            # the axodes touch along the ISA: the same invariants
+            np.testing.assert_allclose(moving.striction_point[k], fixed.striction_point[k],
+                                       atol=1e-12)
+            checked += 1
+        # a body on a ground pivot has a fixed axis: a cylinder, nothing to compare
+        assert checked >= 5 or inv[name].fixed.cylindrical[_interior(tr.n_steps)].all()
+
+
+def test_spherical_four_bar_axodes_are_cones_through_the_centre():
+    tr = simulate(mechanisms.build("spherical_four_bar"), t_end=0.5, step=1e-3)
+    pairs = [("ground", "coupler"), ("crank", "rocker"), ("crank", "coupler")]
+    sl = _interior(tr.n_steps)
+    for inv in list(tr.axode_invariants().values()) + list(
+            tr.axode_invariants(pairs).values()):
+        for side in (inv.fixed, inv.moving):
+            assert np.all(np.isfinite(side.striction_point))
+            np.testing.assert_allclose(side.striction_point[sl], 0.0, atol=1e-4)
+            np.testing.assert_allclose(side.distribution_parameter[sl], 0.0, atol=2e-5)
+
+
+def test_a_free_helical_nut_has_a_constant_axis():
+    tr = simulate(mechanisms.build("helical"), t_end=0.2, step=1e-3,
+                  drive=FreeMotion(input_rate=2.0))
+    rate = tr.axis_rates()["nut"]
+    assert rate.defined.all()
+    for field in (rate.direction_rate, rate.point_velocity, rate.pitch_rate):
+        assert np.abs(field).max() < 1e-12
+    inv = tr.axode_invariants()["nut"]
+    assert inv.fixed.cylindrical.all() and np.all(inv.fixed.distribution_parameter == 0)
+
+
+def test_four_bar_crank_and_rocker_pins_curve_about_the_fixed_pivots(four_bar_runs):
+    a, b, c, d = four_bar_points(0.6, 1.0, 0.4, 1.0, 0.8)
+    errors = []
+    for tr in four_bar_runs.values():
+        centres = tr.curvature_centres("coupler", np.array([b, c]))
+        sl = _interior(tr.n_steps)
+        inst = tr.planar_instants("coupler")
+        assert inst.planar[sl][inst.defined[sl]].all()  # undefined: the coupler translates
+        assert (~inst.defined[sl]).sum() <= 1
+        errors.append(max(np.abs(centres[sl, 0] - a).max(), np.abs(centres[sl, 1] - d).max()))
+    # exact up to the drift of the integrated joints (O(h²))
+    assert errors[-1] < 1e-5
+    assert np.all(_orders(errors) > 1.8), errors
+
+
+def test_slider_crank_wrist_pin_path_is_straight():
+    tr = simulate(mechanisms.build("slider_crank"), t_end=0.5, step=1e-3)
+    pin = tr.mechanism.joint("wrist_pin").point
+    _, curv = so.curvature_centres(tr, "rod", pin[None])
+    sl = _interior(tr.n_steps)
+    length = tr.size()
+    assert np.abs(curv[sl]).max() * length < 1e-6
+    # the slider itself translates: its points' paths are straight too
+    _, k_slider = so.curvature_centres(tr, "slider", pin[None])
+    assert np.abs(k_slider[sl]).max() * length < 1e-6
+
+
+def test_coupler_point_curvature_matches_its_integrated_path(four_bar_runs):
+    point = np.array([[0.6, 0.5, 0.0]])  # off the coupler line
+    errors = []
+    for h, tr in list(four_bar_runs.items())[:2]:
+        centres, curv = so.curvature_centres(tr, "coupler", point)
+        b = tr.body_names.index("coupler")
+        body = tr.mechanism.bodies[b]
+        y = tr.positions[:, b] + np.einsum("mij,j->mi", tr.rotations[:, b],
+                                            point[0] - body.center_of_mass)
+        v = (y[2:] - y[:-2]) / (2 * h)
+        acc = (y[2:] - 2 * y[1:-1] + y[:-2]) / h**2
+        k_num = np.linalg.norm(np.cross(v, acc), axis=-1) / np.linalg.norm(v, axis=-1) ** 3
+        sl = _interior(tr.n_steps)
+        idx = np.arange(tr.n_steps)[sl]
+        errors.append(np.abs(k_num[idx - 1] - curv[idx, 0]).max() / curv[idx, 0].max())
+        assert np.all(np.isfinite(centres[sl]))
+    assert errors[-1] < 1e-3
+    assert _orders(errors)[0] > 1.8, errors

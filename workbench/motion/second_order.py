@@ -1,0 +1,635 @@
+"""Second-order screw geometry of a recorded motion: accelerations, axis rates, axodes.
+
+* :func:`solve_accelerations` — the angular acceleration and the acceleration of the centre
+  of mass of every body at every stored state, solved from the acceleration-level
+  constraints ``J ẋ = −γ`` (:mod:`workbench.kinematics.accelerations`) with the input's
+  acceleration as a row of its own and, where the drive leaves freedoms (a free run, an
+  idle spin), the Newton–Euler equations with gravity and the applied forces: Gauss'
+  principle, ``ẋ = ẋ_free + M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹ (b − J ẋ_free)``, per step (compiled,
+  pivoted Cholesky over all rows: redundant rows are dropped at every step anew).
+  Not Exudyn's acceleration sensors: in the index-2 Newmark set-up they alternate around
+  the true value from step to step; not central differences of the stored velocities
+  either (too inaccurate for centres of curvature).
+* :func:`axis_rates`, :func:`relative_axis_rates` — :func:`workbench.screw.axis_rate` and
+  :func:`workbench.screw.relative_axis_rate` along the motion.
+* :func:`axode_invariants` — striction point, central tangent and distribution parameter
+  of the fixed and the moving axode of every body (or pair) per step.
+* :func:`planar_instants`, :func:`curvature_centres` — the planar case: pole, pole
+  velocity, inflection circle, and the centres of curvature of body points' paths by the
+  Euler–Savary equation (the osculating circle of the point path where the motion is not
+  planar).
+
+Definitions, signs, units, degenerate cases: ``docs/second-order.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numba
+import numpy as np
+
+from workbench import screw
+from workbench.errors import MechanismError, WorkbenchError
+from workbench.kinematics.accelerations import constraint_bias, row_table, rows_along
+from workbench.model import GROUND
+from workbench.motion.projection import _shared_pairs
+from workbench.motion.twist_constraints import (
+    ConstraintRow,
+    JacobianBlocks,
+    constraint_rows,
+    jacobian_blocks,
+)
+from workbench.screw.rates import CYLINDER_RTOL
+
+if TYPE_CHECKING:  # pragma: no cover
+    from workbench.motion.trajectory import Trajectory
+
+__all__ = [
+    "StoredAccelerations",
+    "Axodes",
+    "PlanarInstants",
+    "stroke_acceleration",
+    "solve_accelerations",
+    "axis_rates",
+    "relative_axis_rates",
+    "axode_invariants",
+    "planar_instants",
+    "curvature_centres",
+    "PLANAR_RTOL",
+    "DRIFT_FACTOR",
+    "SLOW_RTOL",
+    "drift",
+]
+
+#: A body's motion is planar at a step when its axis keeps its direction to first order
+#: and has no pitch: ``|ṅ| <= PLANAR_RTOL |ω|`` and ``|h| |ω| <= PLANAR_RTOL ·`` (the
+#: largest characteristic-point speed of the body).
+PLANAR_RTOL = 1e-6
+
+
+# --------------------------------------------------------------------------- the solve
+@numba.njit(cache=True, nogil=True)
+def _gauss_kernel(
+    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, minv_rot: np.ndarray,
+    minv_lin: np.ndarray, y_free: np.ndarray, rhs: np.ndarray, rank: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """``y = y_free + M⁻¹ J_Sᵀ λ``, ``(J_S M⁻¹ J_Sᵀ) λ = (rhs − J y_free)_S`` per step.
+
+    S: the ``rank`` rows of largest pivots of a pivoted Cholesky of ``J M⁻¹ Jᵀ`` (chosen
+    anew at every step). ``M⁻¹`` per body: ``minv_rot`` (M, B, 3, 3) on ω, ``minv_lin``
+    (B,) on v. Returns y (M, B, 6), ``max |J y − rhs|`` over all rows (M,) and
+    ``(smallest / largest pivot)²`` (M,).
+    """
+    m, nr = coeffs.shape[0], coeffs.shape[1]
+    r_use = min(rank, nr)
+    out = y_free.copy()
+    residual = np.zeros(m)
+    ratio = np.ones(m)
+    a = np.zeros((nr, nr))
+    g = np.zeros(nr)
+    perm = np.zeros(nr, dtype=np.int64)
+    diag = np.zeros(nr)
+    lam = np.zeros(max(r_use, 1))
+    lmat = np.zeros((nr, max(r_use, 1)))
+    mj = np.zeros((nr, 2, 6))
+    for k in range(m):
+        for r in range(nr):
+            acc = rhs[k, r]
+            for s in range(2):
+                b = bodies[r, s]
+                if b < 0:
+                    for c in range(6):
+                        mj[r, s, c] = 0.0
+                    continue
+                for i in range(3):
+                    t = 0.0
+                    for j in range(3):
+                        t += minv_rot[k, b, i, j] * coeffs[k, r, s, j]
+                    mj[r, s, i] = t
+                    mj[r, s, 3 + i] = minv_lin[b] * coeffs[k, r, s, 3 + i]
+                for c in range(6):
+                    acc -= coeffs[k, r, s, c] * y_free[k, b, c]
+            g[r] = acc
+            for q in range(r + 1):
+                a[r, q] = 0.0
+        for e in range(pairs.shape[0]):
+            r, q, s1, s2 = pairs[e, 0], pairs[e, 1], pairs[e, 2], pairs[e, 3]
+            acc = 0.0
+            for c in range(6):
+                acc += coeffs[k, r, s1, c] * mj[q, s2, c]
+            a[r, q] += acc
+        top = 0.0
+        for r in range(nr):
+            perm[r] = r
+            diag[r] = a[r, r]
+            top = max(top, a[r, r])
+        tiny = max(1e-300, 1e-28 * top)
+        lo = np.inf
+        hi = 0.0
+        for j in range(r_use):
+            best = j
+            for t in range(j + 1, nr):
+                if diag[perm[t]] > diag[perm[best]]:
+                    best = t
+            perm[j], perm[best] = perm[best], perm[j]
+            p = perm[j]
+            d = np.sqrt(max(diag[p], tiny))
+            lo = min(lo, d)
+            hi = max(hi, d)
+            inv_d = 1.0 / d
+            for t in range(j, nr):
+                r = perm[t]
+                acc = a[r, p] if r >= p else a[p, r]
+                for q in range(j):
+                    acc -= lmat[r, q] * lmat[p, q]
+                lmat[r, j] = acc * inv_d
+            lmat[p, j] = d
+            for t in range(j + 1, nr):
+                diag[perm[t]] -= lmat[perm[t], j] ** 2
+        ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
+        for j in range(r_use):
+            acc = g[perm[j]]
+            for q in range(j):
+                acc -= lmat[perm[j], q] * lam[q]
+            lam[j] = acc / lmat[perm[j], j]
+        for j in range(r_use - 1, -1, -1):
+            acc = lam[j] / lmat[perm[j], j]
+            lam[j] = acc
+            for q in range(j):
+                lam[q] -= lmat[perm[j], q] * acc
+        for j in range(r_use):
+            r = perm[j]
+            for s in range(2):
+                b = bodies[r, s]
+                if b >= 0:
+                    for c in range(6):
+                        out[k, b, c] += mj[r, s, c] * lam[j]
+        worst = 0.0
+        for r in range(nr):
+            acc = -rhs[k, r]
+            for s in range(2):
+                b = bodies[r, s]
+                if b >= 0:
+                    for c in range(6):
+                        acc += coeffs[k, r, s, c] * out[k, b, c]
+            worst = max(worst, abs(acc))
+        residual[k] = worst
+    return out, residual, ratio
+
+
+def stroke_acceleration(drive: Mapping[str, Any], time: np.ndarray) -> np.ndarray:
+    """``q̈(t)`` of the smooth stroke a run's metadata describes (``metadata["drive"]``).
+
+    The stroke ``q(t) = start + (stop − start)(1 − cos(π t/T))/2`` of
+    :class:`workbench.simulate.SmoothStroke` has ``q̈ = (stop − start)(π/T)² cos(π t/T)/2``
+    on ``0 <= t <= T`` and 0 outside (it jumps at both ends).
+
+    Parameters
+    ----------
+    drive : mapping
+        ``{"kind": "smooth_stroke", "start": …, "stop": …, "duration": T}``.
+    time : ndarray, shape (M,)
+        Times [s].
+
+    Returns
+    -------
+    ndarray, shape (M,)
+        [rad/s² or m/s²].
+    """
+    try:
+        start, stop, duration = (float(drive[k]) for k in ("start", "stop", "duration"))
+    except (KeyError, TypeError, ValueError):
+        raise WorkbenchError(
+            f"drive: expected a smooth stroke with start, stop and duration, got {drive!r}"
+        ) from None
+    w = math.pi / duration
+    t = np.asarray(time, dtype=float)
+    inside = (t >= 0.0) & (t <= duration)
+    return np.where(inside, (stop - start) * 0.5 * w * w * np.cos(w * t), 0.0)
+
+
+@dataclass(frozen=True)
+class StoredAccelerations:
+    """Accelerations at the stored states of a motion.
+
+    Attributes
+    ----------
+    angular_accelerations : ndarray, shape (M, B, 3)
+        α of every body, global frame [rad/s²].
+    accelerations : ndarray, shape (M, B, 3)
+        Acceleration of every body's centre of mass, global frame [m/s²].
+    residual : ndarray, shape (M,)
+        ``max |J ẋ + γ − rhs|`` over all rows, the drive row included (rounding of the
+        solve) [rad/s², m/s²].
+    conditioning : ndarray, shape (M,)
+        ``(smallest / largest pivot of J M⁻¹ Jᵀ)²`` of the rows used.
+    dynamic : bool
+        The solve needed the equations of motion (freedoms left by the drive).
+    """
+
+    angular_accelerations: np.ndarray
+    accelerations: np.ndarray
+    residual: np.ndarray
+    conditioning: np.ndarray
+    dynamic: bool
+
+
+def _input_acceleration(traj: Trajectory, value: Any) -> np.ndarray | None:
+    """q̈ per step (M,) from a value (callable, array, number) or the metadata; None: no drive."""
+    if value is None:
+        drive = traj.metadata.get("drive")
+        if isinstance(drive, Mapping) and drive.get("kind") == "smooth_stroke":
+            return stroke_acceleration(drive, traj.time)
+        return None
+    if callable(value):
+        return np.array([float(value(float(t))) for t in traj.time])
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(traj.n_steps, float(arr))
+    if arr.shape != (traj.n_steps,) or not np.all(np.isfinite(arr)):
+        raise WorkbenchError(
+            f"input_acceleration: expected a callable, a number or {traj.n_steps} finite "
+            f"values, got shape {arr.shape}")
+    return arr
+
+
+def _applied(traj: Trajectory, gravity: Any, forces: Mapping[str, Any] | None) -> np.ndarray:
+    """Applied force per unit mass at every centre of mass, (M, B, 3): gravity + f/m."""
+    m, nb = traj.n_steps, len(traj.body_names)
+    g = traj.metadata.get("gravity") if gravity is None else gravity
+    g = np.zeros(3) if g is None else np.asarray(g, dtype=float)
+    if g.shape != (3,) or not np.all(np.isfinite(g)):
+        raise WorkbenchError(f"gravity: expected 3 finite values [m/s²], got {g!r}")
+    out = np.broadcast_to(g, (m, nb, 3)).copy()
+    for name, force in (forces or {}).items():
+        b = traj._index(name)
+        mass = traj.mechanism.bodies[b].mass
+        if callable(force):
+            f = np.array([np.asarray(force(float(t)), dtype=float) for t in traj.time])
+        else:
+            f = np.broadcast_to(np.asarray(force, dtype=float), (m, 3))
+        if f.shape != (m, 3) or not np.all(np.isfinite(f)):
+            raise WorkbenchError(f"forces[{name!r}]: expected 3 finite numbers [N] per step")
+        out[:, b] += f / mass
+    return out
+
+
+def solve_accelerations(
+    traj: Trajectory, *, input_acceleration: Any = None, gravity: Any = None,
+    forces: Mapping[str, Any] | None = None,
+) -> StoredAccelerations:
+    """Angular accelerations and centre-of-mass accelerations at every stored state.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion (its states: poses and twists).
+    input_acceleration : callable, float or array-like of shape (M,), optional
+        ``q̈`` of the input joint's driven component [rad/s² or m/s²]; default: from
+        ``metadata["drive"]`` (a smooth stroke), none for a free run (no drive row).
+    gravity : array-like, shape (3,), optional
+        Default ``metadata["gravity"]`` (None: no gravity) [m/s²].
+    forces : mapping of str to array-like (3,) or callable ``t -> (3,)``, optional
+        Forces at the bodies' centres of mass [N], as given to
+        :func:`workbench.simulate.simulate` (the metadata stores only their names).
+
+    Returns
+    -------
+    StoredAccelerations
+        α and ``a_com`` per step and body, with the solve's residual.
+
+    Raises
+    ------
+    WorkbenchError
+        The drive leaves freedoms (a free run, an idle spin) and the run had applied forces
+        that are not given, or a body has no mass properties (``MechanismError``); a bad
+        ``input_acceleration``, ``gravity`` or ``forces``.
+    """
+    mech = traj.mechanism
+    nb = len(mech.bodies)
+    qdd = _input_acceleration(traj, input_acceleration)
+    rows: list[ConstraintRow] = constraint_rows(mech, drive_input=qdd is not None)
+    every = traj._blocks()
+    if qdd is not None:
+        drive = jacobian_blocks(mech, traj.positions, traj.rotations, rows[:1])
+        blocks = JacobianBlocks(
+            bodies=np.concatenate([drive.bodies, every.bodies]),
+            coeffs=np.concatenate([drive.coeffs, every.coeffs], axis=1), n_bodies=nb)
+    else:
+        blocks = every
+    table = row_table(mech, rows)
+    e, xp, yc, arms = rows_along(table, traj.rotations)
+    gamma = constraint_bias(table, e, xp, yc, arms, traj.angular_velocities, traj.velocities)
+    rhs = -gamma
+    if qdd is not None:
+        rhs[:, 0] += qdd
+    mobility = traj.mobility
+    free = mobility - (1 if qdd is not None else 0)
+    dynamic = free > 0
+    massive = all(b.has_mass_properties for b in mech.bodies)
+    m = traj.n_steps
+    if dynamic:
+        if not massive:
+            missing = next(b.name for b in mech.bodies if not b.has_mass_properties)
+            raise MechanismError(
+                f"accelerations: the drive leaves {free} freedom(s) of {mech.name!r} to the "
+                f"equations of motion, and body {missing!r} has no mass properties")
+        named = list(traj.metadata.get("forces") or [])
+        if named and forces is None:
+            raise WorkbenchError(
+                f"accelerations: the run had applied forces on {', '.join(map(str, named))} "
+                "whose values are not stored; pass forces= (as given to simulate)")
+    if massive:
+        mass = np.array([b.mass for b in mech.bodies], dtype=float)
+        inertia0 = np.array([np.asarray(b.inertia, dtype=float) for b in mech.bodies])
+        inv0 = np.linalg.inv(inertia0)  # (B, 3, 3), global axes at assembly
+        rot = traj.rotations
+        minv_rot = np.einsum("mbij,bjk,mblk->mbil", rot, inv0, rot)
+        inertia = np.einsum("mbij,bjk,mblk->mbil", rot, inertia0, rot)
+        w = traj.angular_velocities
+        gyro = -np.cross(w, np.einsum("mbij,mbj->mbi", inertia, w))
+        y_free = np.concatenate([np.einsum("mbij,mbj->mbi", minv_rot, gyro),
+                                 _applied(traj, gravity, forces)], axis=-1)
+        minv_lin = 1.0 / mass
+    else:  # fully driven: any metric gives the one solution; rotations per body size
+        size = np.array([np.ptp(np.asarray(b.points), axis=0).max() for b in mech.bodies])
+        size = np.where(size > 0, size, 1.0)
+        minv_rot = np.broadcast_to(np.eye(3) / size[:, None, None] ** 2,
+                                   (m, nb, 3, 3)).copy()
+        minv_lin = np.ones(nb)
+        y_free = np.zeros((m, nb, 6))
+    rank = 6 * nb - mobility + (1 if qdd is not None else 0)
+    bodies = blocks.bodies.astype(np.int64)
+    out, residual, ratio = _gauss_kernel(
+        bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
+        np.ascontiguousarray(minv_rot), np.ascontiguousarray(minv_lin),
+        np.ascontiguousarray(y_free), np.ascontiguousarray(rhs), int(rank),
+    )
+    return StoredAccelerations(out[..., :3], out[..., 3:], residual, ratio, dynamic)
+
+
+# --------------------------------------------------------------------------- axis rates
+def axis_rates(traj: Trajectory) -> screw.AxisRate:
+    """Rates of every body's ISA at every step, batch shape (M, B).
+
+    :func:`workbench.screw.axis_rate` from the stored twists at the centres of mass and
+    :meth:`Trajectory.accelerations`. No rates (``defined`` False, all 0) where a body is at
+    rest relative to the run (as in :meth:`Trajectory.body_axes`), translates, or turns
+    slower than :data:`SLOW_RTOL` of its fastest turn in the run (near a reversal the
+    stored angular velocity's round-off turns the axis more than the motion does).
+    """
+    speed = traj._point_kinematics()[2]  # (M, B) largest point speed
+    rest = speed <= traj.REST_RTOL * float(speed.max(initial=0.0))
+    w = np.where(rest[..., None], 0.0, traj.angular_velocities)
+    v = np.where(rest[..., None], 0.0, traj.velocities)
+    al, acc = traj.angular_accelerations, traj.accelerations
+    wn = np.linalg.norm(w, axis=-1)
+    slow = wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :]
+    return screw.axis_rate(w, v, al, acc, traj.positions, atol=np.where(slow, wn, 0.0))
+
+
+#: Rates of an axis are left undefined where the body (or the relative motion) turns
+#: slower than this fraction of its fastest turn in the run.
+SLOW_RTOL = 1e-3
+
+
+def _pair_state(traj: Trajectory, name: str):
+    if name == GROUND:
+        z = np.zeros((traj.n_steps, 3))
+        return z, z, z, z, z
+    b = traj._index(name)
+    return (traj.angular_velocities[:, b], traj.velocities[:, b],
+            traj.angular_accelerations[:, b], traj.accelerations[:, b], traj.positions[:, b])
+
+
+def relative_axis_rates(traj: Trajectory, pairs: Any = None) -> dict[tuple[str, str],
+                                                                      screw.AxisRate]:
+    """Rates of the relative ISA of body j with respect to body i, seen from body i.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+    pairs : iterable of (str, str), optional
+        ``(body_i, body_j)``; ``"ground"`` allowed. Default: all pairs of moving bodies.
+
+    Returns
+    -------
+    dict of (str, str) to AxisRate, each of batch shape (M,)
+        :func:`workbench.screw.relative_axis_rate` per pair.
+    """
+    out = {}
+    for pair in traj._pairs(pairs):
+        wi, vi, ai, acci, pi = _pair_state(traj, pair[0])
+        wj, vj, aj, accj, pj = _pair_state(traj, pair[1])
+        wn = np.linalg.norm(wj - wi, axis=-1)
+        slow = np.where(wn <= SLOW_RTOL * wn.max(initial=0.0), wn, 0.0)
+        out[pair] = screw.relative_axis_rate(wi, vi, ai, acci, pi, wj, vj, aj, accj, pj,
+                                             atol=slow)
+    return out
+
+
+@dataclass(frozen=True)
+class Axodes:
+    """The fixed and the moving axode of a body (or of a relative motion) per step.
+
+    Attributes
+    ----------
+    fixed : RulingInvariants, batch shape (M,)
+        Of the surface the ISA traces in the ground (or in body i).
+    moving : RulingInvariants, batch shape (M,)
+        Of the surface it traces in the body (or in body j), expressed in the global frame
+        at each step.
+    """
+
+    fixed: screw.RulingInvariants
+    moving: screw.RulingInvariants
+
+
+def axode_invariants(traj: Trajectory, pairs: Any = None) -> dict[Any, Axodes]:
+    """Striction point, central tangent and distribution parameter of the axodes per step.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+    pairs : iterable of (str, str), optional
+        None: every body's axodes (fixed in the ground, moving in the body), keyed by body
+        name. Given: the axodes of the relative motions, fixed in body i and moving in body
+        j, keyed by pair.
+
+    Returns
+    -------
+    dict of str (or (str, str)) to Axodes
+        Each field of batch shape (M,).
+    """
+    if pairs is None:
+        rates = axis_rates(traj)
+        items = [(name, rates[:, b]) for b, name in enumerate(traj.body_names)]
+    else:
+        items = list(relative_axis_rates(traj, pairs).items())
+    rtol = max(CYLINDER_RTOL, DRIFT_FACTOR * drift(traj))
+    return {key: Axodes(r.axode(rtol=rtol), r.axode(moving=True, rtol=rtol))
+            for key, r in items}
+
+
+#: The stored motion resolves the direction of an axis no better than its joints stay
+#: closed: an axode counts as cylindrical below ``DRIFT_FACTOR ·`` :func:`drift` (relative
+#: angular acceleration across ω), where the striction point would be round-off over
+#: round-off.
+DRIFT_FACTOR = 100.0
+
+
+def drift(traj: Trajectory) -> float:
+    """Largest position-level joint residual of the run, relative (``dx / size``, ``dφ``).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+
+    Returns
+    -------
+    float
+        0 for a motion whose joints are exactly closed.
+    """
+    if "drift" not in traj._cache:
+        from workbench.motion.twist_constraints import position_residual_parts
+
+        size = traj.size()
+        worst = 0.0
+        for dx, dphi in position_residual_parts(traj.mechanism, traj.positions,
+                                                traj.rotations).values():
+            worst = max(worst, float(np.max(dx, initial=0.0)) / size,
+                        float(np.max(dphi, initial=0.0)))
+        traj._cache["drift"] = worst
+    return traj._cache["drift"]
+
+
+# --------------------------------------------------------------------------- planar case
+@dataclass(frozen=True)
+class PlanarInstants:
+    """The instantaneous planar geometry of a body's motion per step.
+
+    Attributes
+    ----------
+    planar : ndarray of bool, shape (M,)
+        The step is planar (a rotation about an axis that keeps its direction, no pitch,
+        :data:`PLANAR_RTOL`); elsewhere the other fields are those of the ISA anyway.
+    normal : ndarray, shape (M, 3)
+        Unit normal of the plane of motion (the ISA direction, the sense of ω).
+    pole : ndarray, shape (M, 3)
+        The pole: the ISA's point in the plane through the body's centre of mass [m].
+    pole_velocity : ndarray, shape (M, 3)
+        Velocity of the pole along the fixed centrode (perpendicular to ``normal``) [m/s].
+    inflection_pole : ndarray, shape (M, 3)
+        W = pole + d (Bottema & Roth ch. II) [m].
+    inflection_centre : ndarray, shape (M, 3)
+        Centre of the inflection circle, pole + d/2 [m].
+    inflection_diameter : ndarray, shape (M,)
+        |d| = |pole velocity| / |ω| [m] (0 where not defined).
+    defined : ndarray of bool, shape (M,)
+        The body rotates (an axis exists).
+    """
+
+    planar: np.ndarray
+    normal: np.ndarray
+    pole: np.ndarray
+    pole_velocity: np.ndarray
+    inflection_pole: np.ndarray
+    inflection_centre: np.ndarray
+    inflection_diameter: np.ndarray
+    defined: np.ndarray
+
+
+def planar_instants(traj: Trajectory, body: str) -> PlanarInstants:
+    """Pole, pole velocity and inflection circle of a body's motion per step.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+    body : str
+        A moving body.
+
+    Returns
+    -------
+    PlanarInstants
+        Batch shape (M,).
+    """
+    b = traj._index(body)
+    rate = axis_rates(traj)[:, b]
+    n = rate.axis.direction
+    x = rate.axis.point
+    com = traj.positions[:, b]
+    pole = x + np.einsum("mi,mi->m", com - x, n)[:, None] * n
+    # the pole in that plane moves with Ẋ + ṅ ((pole − X)·n), its in-plane part
+    u = rate.normal_velocity(pole)
+    w_pole, d = screw.inflection_circle(n, pole, u, rate.omega_norm)
+    speed = traj._point_kinematics()[2][:, b]
+    planar = (rate.defined
+              & (np.linalg.norm(rate.direction_rate, axis=-1) <= PLANAR_RTOL * rate.omega_norm)
+              & (np.abs(np.where(rate.defined, rate.axis.pitch, 0.0)) * rate.omega_norm
+                 <= PLANAR_RTOL * speed))
+    return PlanarInstants(planar, n, pole, u, w_pole, pole + 0.5 * d,
+                          np.linalg.norm(d, axis=-1), rate.defined)
+
+
+def _body_points(traj: Trajectory, b: int, points: Any) -> np.ndarray:
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim == 1:
+        pts = pts[None]
+    if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
+        raise WorkbenchError(f"points: expected finite shape (P, 3), got {pts.shape}")
+    arm = pts - np.asarray(traj.mechanism.bodies[b].center_of_mass)
+    return np.einsum("mij,pj->mpi", traj.rotations[:, b], arm)  # (M, P, 3)
+
+
+def curvature_centres(
+    traj: Trajectory, body: str, points: Any
+) -> tuple[np.ndarray, np.ndarray]:
+    """Centres of curvature of the paths of body points, per step.
+
+    Planar steps (:func:`planar_instants`): the Euler–Savary equation
+    (:func:`workbench.screw.euler_savary`) from the pole and the inflection circle; other
+    steps (spatial motion, pure translation): the osculating circle of the point path from
+    its velocity and acceleration (:func:`workbench.screw.path_curvature`).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+    body : str
+        A moving body.
+    points : array-like, shape (P, 3)
+        Body points in the assembled configuration (global coordinates there, like
+        ``Body.points``) [m].
+
+    Returns
+    -------
+    centres : ndarray, shape (M, P, 3)
+        [m]; ``inf`` where the path is straight (on the inflection circle).
+    curvature : ndarray, shape (M, P)
+        ``1/|C − Y|`` [1/m]: 0 for a straight path, ``inf`` at the pole (a cusp).
+    """
+    b = traj._index(body)
+    arm = _body_points(traj, b, points)
+    y = traj.positions[:, b, None] + arm
+    w = traj.angular_velocities[:, b, None]
+    al = traj.angular_accelerations[:, b, None]
+    v = traj.velocities[:, b, None] + np.cross(w, arm)
+    a = traj.accelerations[:, b, None] + np.cross(al, arm) + np.cross(w, np.cross(w, arm))
+    centre, curv = screw.path_curvature(y, v, a)
+    inst = planar_instants(traj, body)
+    if inst.planar.any():
+        d = inst.inflection_pole - inst.pole
+        es_c, es_k = screw.euler_savary(inst.normal, inst.pole, d, y)
+        use = inst.planar
+        centre = np.where(use[:, None, None], es_c, centre)
+        curv = np.where(use[:, None], es_k, curv)
+    return centre, curv
+
