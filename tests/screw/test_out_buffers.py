@@ -130,7 +130,7 @@ def test_relative_axis_out_is_bit_identical_on_every_branch(seed, shape):
 def test_the_pairs_reach_every_relative_branch():
     ai, aj = _pairs(np.random.default_rng(3), (3000,))
     _, branch = relative_axis(ai, aj, return_branch=True)
-    assert set(np.unique(branch)) == set(range(7))  # RelativeBranch.GENERAL ... NEAR_PARALLEL
+    assert set(np.unique(branch)) == set(range(8))  # RelativeBranch.GENERAL ... FAR_AXES
 
 
 @settings(max_examples=20)
@@ -172,7 +172,8 @@ def test_degenerate_pairs_with_out_keep_their_branches():
     slide = axis_from_twist(np.zeros(3), np.array([1.0, 0.0, 0.0]))
     turn = axis_from_twist(z, np.array([0.0, -1.0, 0.0]))  # about z through (1, 0, 0)
     faster = axis_from_twist(2.0 * z, np.array([0.0, 2.0, 0.0]))  # parallel, through (-1, 0, 0)
-    tilted = axis_from_twist(np.array([0.0, 1.0, 1.0]), np.zeros(3))
+    # (v_O != 0: a relative axis through the origin would take the FAR_AXES branch)
+    tilted = axis_from_twist(np.array([0.0, 1.0, 1.0]), np.array([0.0, 0.0, 1.0]))
     ai = ScrewAxis.stack([rest, slide, slide, turn, turn, turn])
     aj = ScrewAxis.stack([turn, slide, turn, turn, faster, tilted])
     out = (*_buffers((6,)), np.zeros(6, dtype=np.int8))

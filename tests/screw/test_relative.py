@@ -123,13 +123,19 @@ def test_closed_form_equals_direct_relative_twist_and_numpy_reference(seed):
         scale=scale,
         kappa=kappa,
     )
-    # random directions: the general closed form (or, rarely, the near-parallel branch)
+    # random directions: the general closed form (or, rarely, the near-parallel branch, or
+    # the exact twist where the result passes > 1e3 times closer to the origin than the
+    # input axes: eq. 10 would cancel digits)
     sin_g = np.linalg.norm(np.cross(ai.direction, aj.direction), axis=1)
+    far = np.maximum(np.linalg.norm(ai.point, axis=1), np.linalg.norm(aj.point, axis=1)) > (
+        1e3 * np.linalg.norm(closed.point, axis=1))
     expected = np.where(
-        sin_g <= NEAR_PARALLEL, RelativeBranch.NEAR_PARALLEL, RelativeBranch.GENERAL
+        sin_g <= NEAR_PARALLEL, RelativeBranch.NEAR_PARALLEL,
+        np.where(far, RelativeBranch.FAR_AXES, RelativeBranch.GENERAL),
     )
     np.testing.assert_array_equal(branch, expected)
-    assert np.mean(branch == RelativeBranch.GENERAL) > 0.99
+    assert np.mean(branch == RelativeBranch.GENERAL) > 0.95
+    assert np.mean(branch == RelativeBranch.NEAR_PARALLEL) < 0.01
 
 
 @settings(max_examples=3)

@@ -171,6 +171,28 @@ def axis_from_twist_kernel(
     return -1
 
 
+@numba.njit(inline="always", **_NJIT)
+def _norm3(x: float, y: float, z: float) -> float:  # pragma: no cover - compiled
+    """|(x, y, z)|: directly while the square is in (_S_LO, _S_HI), else scaled."""
+    s = x * x + y * y + z * z
+    if s > _S_LO and s < _S_HI:
+        return math.sqrt(s)
+    return _norm3_scaled(x, y, z)
+
+
+@numba.njit(**_NJIT)
+def _norm3_scaled(x: float, y: float, z: float) -> float:  # pragma: no cover - compiled
+    """|(x, y, z)| for any finite vector: scaled by its largest component first."""
+    sc = max(abs(x), abs(y), abs(z))
+    if sc == 0.0:
+        return 0.0
+    e = math.frexp(sc)[1]
+    x = math.ldexp(x, -e)
+    y = math.ldexp(y, -e)
+    z = math.ldexp(z, -e)
+    return math.ldexp(math.sqrt(x * x + y * y + z * z), e)
+
+
 @numba.njit(**_NJIT)
 def relative_twist_kernel(
     omega_i: np.ndarray, velocity_i: np.ndarray, omega_j: np.ndarray, velocity_j: np.ndarray,
@@ -218,10 +240,10 @@ def relative_twist_kernel(
                 return 8 * k + 3
             if not _finite3(px, py, pz):
                 return 8 * k + 4
-        wi = math.sqrt(wix * wix + wiy * wiy + wiz * wiz)
-        wj = math.sqrt(wjx * wjx + wjy * wjy + wjz * wjz)
-        vi = math.sqrt(vix * vix + viy * viy + viz * viz)
-        vj = math.sqrt(vjx * vjx + vjy * vjy + vjz * vjz)
+        wi = _norm3(wix, wiy, wiz)
+        wj = _norm3(wjx, wjy, wjz)
+        vi = _norm3(vix, viy, viz)
+        vj = _norm3(vjx, vjy, vjz)
         r = _axis(
             wjx - wix, wjy - wiy, wjz - wiz, vjx - vix, vjy - viy, vjz - viz, px, py, pz,
             rtol * (wi + wj), rtol * (vi + vj),
@@ -237,15 +259,175 @@ def relative_twist_kernel(
     return -1
 
 
+#: Range of the direct closed form of :func:`point_velocities_kernel`: the larger squared
+#: edge |a|^2, |b|^2 within (_L2_LO, _L2_HI) and the largest point speed within
+#: (_U_LO, _U_HI) (or exactly 0). There, with a smallest-angle sine >= ``thin``, no
+#: intermediate (up to |a|^6 in the determinant) overflows or underflows; everything else
+#: takes :func:`_point_velocities_slow`.
+_L2_LO = 1e-60
+_L2_HI = 1e60
+_U_LO = 1e-100
+_U_HI = 1e100
+
+
+@numba.njit(**_NJIT)
+def _point_velocities_slow(
+    x1: float, y1: float, z1: float,
+    ax: float, ay: float, az: float,
+    bx: float, by: float, bz: float,
+    u1x: float, u1y: float, u1z: float,
+    u2x: float, u2y: float, u2z: float,
+    u3x: float, u3y: float, u3z: float,
+    rtol: float, collinear_tol: float,
+) -> tuple[int, float, float, float, float, float, float, float, float]:  # pragma: no cover
+    """Eq. 3 for thin triangles and extreme scales: a scaled least-squares solve.
+
+    Edges a, b and the velocities are scaled by powers of two (exact) to a largest component
+    in [0.5, 1); the least-squares problem ``min |psi x a - du_a|^2 + |psi x b - du_b|^2``
+    (the same solution as eq. 3's normal equations, which square its condition number) is
+    solved in the orthonormal frame e1 = a/|a|, e2 (Gram-Schmidt of b, twice), e3 = e1 x e2,
+    where it decouples into a triangular 2x2 system for (psi.e1, psi.e2) and a scalar
+    least-squares fit for psi.e3: an error ~ eps/s instead of eps/s^2 for a smallest angle
+    sine s. The axis is formed in the scaled units relative to X_1 and scaled back.
+
+    Returns (status, 8 fields): status 0 ok, 2 nearly collinear (s < collinear_tol),
+    3 the angular velocity overflows.
+    """
+    sl = max(abs(ax), abs(ay), abs(az), abs(bx), abs(by), abs(bz))
+    if sl == 0.0:
+        return 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    el = math.frexp(sl)[1]
+    ax = math.ldexp(ax, -el)
+    ay = math.ldexp(ay, -el)
+    az = math.ldexp(az, -el)
+    bx = math.ldexp(bx, -el)
+    by = math.ldexp(by, -el)
+    bz = math.ldexp(bz, -el)
+    # smallest angle sine of the triangle: |a x b| over the product of the two longer sides
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    dx = bx - ax
+    dy = by - ay
+    dz = bz - az
+    la = math.sqrt(ax * ax + ay * ay + az * az)
+    lb = math.sqrt(bx * bx + by * by + bz * bz)
+    ld = math.sqrt(dx * dx + dy * dy + dz * dz)
+    longest = max(la, lb, ld)
+    middle = la + lb + ld - longest - min(la, lb, ld)
+    s = math.sqrt(cx * cx + cy * cy + cz * cz) / (longest * middle) if middle > 0.0 else 0.0
+    if not (s >= collinear_tol) or la == 0.0:
+        return 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    su = max(
+        abs(u1x), abs(u1y), abs(u1z), abs(u2x), abs(u2y), abs(u2z),
+        abs(u3x), abs(u3y), abs(u3z),
+    )
+    if su == 0.0:
+        return 0, 0.0, 0.0, 0.0, x1, y1, z1, 0.0, 0.0
+    eu = math.frexp(su)[1]
+    u1x = math.ldexp(u1x, -eu)
+    u1y = math.ldexp(u1y, -eu)
+    u1z = math.ldexp(u1z, -eu)
+    u2x = math.ldexp(u2x, -eu)
+    u2y = math.ldexp(u2y, -eu)
+    u2z = math.ldexp(u2z, -eu)
+    u3x = math.ldexp(u3x, -eu)
+    u3y = math.ldexp(u3y, -eu)
+    u3z = math.ldexp(u3z, -eu)
+    # orthonormal frame of the triangle
+    e1x = ax / la
+    e1y = ay / la
+    e1z = az / la
+    t = bx * e1x + by * e1y + bz * e1z
+    px = bx - t * e1x
+    py = by - t * e1y
+    pz = bz - t * e1z
+    t2 = px * e1x + py * e1y + pz * e1z  # second Gram-Schmidt pass: e2 . e1 ~ eps
+    px -= t2 * e1x
+    py -= t2 * e1y
+    pz -= t2 * e1z
+    lp = math.sqrt(px * px + py * py + pz * pz)
+    if lp == 0.0:
+        return 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    e2x = px / lp
+    e2y = py / lp
+    e2z = pz / lp
+    e3x = e1y * e2z - e1z * e2y
+    e3y = e1z * e2x - e1x * e2z
+    e3z = e1x * e2y - e1y * e2x
+    b1 = bx * e1x + by * e1y + bz * e1z
+    b2 = bx * e2x + by * e2y + bz * e2z
+    dax = u2x - u1x
+    day = u2y - u1y
+    daz = u2z - u1z
+    dbx = u3x - u1x
+    dby = u3y - u1y
+    dbz = u3z - u1z
+    da2 = dax * e2x + day * e2y + daz * e2z
+    da3 = dax * e3x + day * e3y + daz * e3z
+    db1 = dbx * e1x + dby * e1y + dbz * e1z
+    db2 = dbx * e2x + dby * e2y + dbz * e2z
+    db3 = dbx * e3x + dby * e3y + dbz * e3z
+    # psi x a = la (0, w3, -w2), psi x b = (-b2 w3, b1 w3, b2 w1 - b1 w2) in the frame
+    w2 = -da3 / la
+    w1 = (db3 + b1 * w2) / b2
+    w3 = (la * da2 - b2 * db1 + b1 * db2) / (la * la + b1 * b1 + b2 * b2)
+    wx = w1 * e1x + w2 * e2x + w3 * e3x
+    wy = w1 * e1y + w2 * e2y + w3 * e3y
+    wz = w1 * e1z + w2 * e2z + w3 * e3z
+    # the zero tests of the direct path, in the scaled units (they are scale invariant)
+    umax = max(
+        math.sqrt(u1x * u1x + u1y * u1y + u1z * u1z),
+        math.sqrt(u2x * u2x + u2y * u2y + u2z * u2z),
+        math.sqrt(u3x * u3x + u3y * u3y + u3z * u3z),
+    )
+    r = _axis(
+        wx, wy, wz, u1x, u1y, u1z, 0.0, 0.0, 0.0,
+        rtol * umax / max(la, lb), rtol * umax,
+    )
+    mag = r[7]
+    if mag == 0.0:
+        return 0, 0.0, 0.0, 0.0, x1, y1, z1, 0.0, 0.0
+    if math.isinf(r[6]):  # translation: the speed scales with the velocities
+        return 0, r[0], r[1], r[2], x1, y1, z1, r[6], math.ldexp(mag, eu)
+    # rotation: rate in units 2^(eu - el), lengths in units 2^el, point relative to X_1
+    rate = math.ldexp(mag, eu - el)
+    if not math.isfinite(rate):
+        return 3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nx, ny, nz = r[0], r[1], r[2]
+    qx = x1 + math.ldexp(r[3], el)
+    qy = y1 + math.ldexp(r[4], el)
+    qz = z1 + math.ldexp(r[5], el)
+    h = math.ldexp(r[6], el)
+    dq = qx * nx + qy * ny + qz * nz
+    qx -= dq * nx
+    qy -= dq * ny
+    qz -= dq * nz
+    if rate == 0.0 or not (_finite3(qx, qy, qz) and math.isfinite(h)):
+        # rate underflows or the axis point overflows: a translation with u_1 at X_1
+        sp = math.ldexp(math.sqrt(u1x * u1x + u1y * u1y + u1z * u1z), eu)
+        if sp == 0.0:
+            return 0, 0.0, 0.0, 0.0, x1, y1, z1, 0.0, 0.0
+        iu = 1.0 / math.sqrt(u1x * u1x + u1y * u1y + u1z * u1z)
+        return 0, u1x * iu, u1y * iu, u1z * iu, x1, y1, z1, np.inf, sp
+    return 0, nx, ny, nz, qx, qy, qz, h, rate
+
+
 @numba.njit(**_NJIT)
 def point_velocities_kernel(
-    points: np.ndarray, velocities: np.ndarray, rtol: float, collinear_tol: float,
+    points: np.ndarray, velocities: np.ndarray, rtol: float, thin: float,
+    collinear_tol: float,
     direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray,
 ) -> int:  # pragma: no cover - compiled
     """Paper eq. 3 in the simplified form psi = M^-1 (a x (u2 - u1) + b x (u3 - u1)).
 
-    Returns -1, 8k (points not finite), 8k+1 (velocities not finite) or 8k+2 (collinear).
+    The closed form is taken for well-shaped triangles (smallest angle sine > ``thin``) of
+    moderate scale (see ``_L2_LO`` ... ``_U_HI``); every other sample goes to
+    :func:`_point_velocities_slow` (scaled least squares; a sine below ``collinear_tol``
+    is refused). Returns -1, 8k (points not finite), 8k+1 (velocities not finite), 8k+2
+    (nearly collinear) or 8k+3 (the angular velocity overflows).
     """
+    thin2 = thin * thin
     n = direction.shape[0]
     sp = points.shape[0] > 1
     su = velocities.shape[0] > 1
@@ -278,8 +460,13 @@ def point_velocities_kernel(
         cy = az * bx - ax * bz
         cz = ax * by - ay * bx
         cc = cx * cx + cy * cy + cz * cz
-        if not (cc > collinear_tol * collinear_tol * aa * bb) or aa == 0.0 or bb == 0.0:
-            return 8 * k + 2
+        # smallest angle sine^2 = cc min(aa, bb, dd) / (aa bb dd), dd = |b - a|^2
+        ex = bx - ax
+        ey = by - ay
+        ez = bz - az
+        dd = ex * ex + ey * ey + ez * ez
+        l2 = max(aa, bb)
+        fast = cc * min(aa, bb, dd) > thin2 * (aa * bb) * dd and _L2_LO < l2 < _L2_HI
         u1x = velocities[iu, 0, 0]
         u1y = velocities[iu, 0, 1]
         u1z = velocities[iu, 0, 2]
@@ -319,11 +506,23 @@ def point_velocities_kernel(
                 velocities[iu, r, 0] ** 2 + velocities[iu, r, 1] ** 2 + velocities[iu, r, 2] ** 2
             )
             umax = max(umax, ur)
-        length = math.sqrt(max(aa, bb))
-        r = _axis(
-            wx, wy, wz, u1x, u1y, u1z, x1, y1, z1,
-            rtol * umax / length, rtol * umax,
-        )
+        if fast and (umax == 0.0 or _U_LO < umax < _U_HI):
+            length = math.sqrt(max(aa, bb))
+            r = _axis(
+                wx, wy, wz, u1x, u1y, u1z, x1, y1, z1,
+                rtol * umax / length, rtol * umax,
+            )
+        else:
+            st = _point_velocities_slow(
+                x1, y1, z1, ax, ay, az, bx, by, bz,
+                velocities[iu, 0, 0], velocities[iu, 0, 1], velocities[iu, 0, 2],
+                velocities[iu, 1, 0], velocities[iu, 1, 1], velocities[iu, 1, 2],
+                velocities[iu, 2, 0], velocities[iu, 2, 1], velocities[iu, 2, 2],
+                rtol, collinear_tol,
+            )
+            if st[0] != 0:
+                return 8 * k + st[0]
+            r = st[1:]
         direction[k, 0] = r[0]
         direction[k, 1] = r[1]
         direction[k, 2] = r[2]
@@ -344,6 +543,78 @@ def _kind(pitch: float, magnitude: float) -> int:  # pragma: no cover - compiled
     return _ROTATION
 
 
+#: :func:`relative_axis_kernel` takes the larger rate (or speed) of a pair as it is within
+#: (_M_LO, _M_HI) or at 0 (no square or product of two of them over/underflows); others
+#: are flagged for the caller to scale.
+_M_LO = 1e-150
+_M_HI = 1e150
+
+#: (Distance of the farther input axis / distance of the result)^2 above which
+#: :func:`relative_axis_kernel` recomputes the general and the one-translating branch from
+#: the exact relative twist: their closed forms (eq. 10, X - n x t/m) subtract vectors of
+#: the inputs' size and lose log10(ratio) digits; the twist loses none where a far axis
+#: belongs to a slow rotation (its velocity at the origin is moderate). 1e3: at most 3 of
+#: the closed form's digits are given up before the switch.
+_FAR2 = 1e6
+
+
+#: Branch codes the hot loop of :func:`relative_axis_kernel` leaves for later: rates to be
+#: scaled by the caller, and far samples for the kernel's own second pass (then code 7).
+_SCALE_FLAG = -1
+_FAR_FLAG = -2
+
+
+@numba.njit(inline="always", **_NJIT)
+def _write(
+    direction: np.ndarray, point: np.ndarray, pitch: np.ndarray, magnitude: np.ndarray,
+    k: int, r: tuple[float, float, float, float, float, float, float, float],
+) -> None:  # pragma: no cover - compiled
+    """Store the 8 fields of an :func:`_axis` result as sample k."""
+    direction[k, 0] = r[0]
+    direction[k, 1] = r[1]
+    direction[k, 2] = r[2]
+    point[k, 0] = r[3]
+    point[k, 1] = r[4]
+    point[k, 2] = r[5]
+    pitch[k] = r[6]
+    magnitude[k] = r[7]
+
+
+@numba.njit(**_NJIT)
+def _pair_twist_axis(
+    nix: float, niy: float, niz: float, xix: float, xiy: float, xiz: float,
+    h_i: float, m_i: float, ki: int,
+    njx: float, njy: float, njz: float, xjx: float, xjy: float, xjz: float,
+    h_j: float, m_j: float, kj: int,
+) -> tuple[float, float, float, float, float, float, float, float]:  # pragma: no cover
+    """ISA of the exact relative twist (psi_j - psi_i, v_j(O) - v_i(O)) of two axes.
+
+    v(O) = m (h n - n x X) for a rotation, m n for a translation, 0 at rest: one product
+    per term, accurate however far the axis is (the slow rotation that puts it far away
+    makes the product moderate again).
+    """
+    wix = wiy = wiz = vix = viy = viz = 0.0
+    wjx = wjy = wjz = vjx = vjy = vjz = 0.0
+    if ki == _ROTATION:
+        wix, wiy, wiz = m_i * nix, m_i * niy, m_i * niz
+        vix = m_i * (h_i * nix - (niy * xiz - niz * xiy))
+        viy = m_i * (h_i * niy - (niz * xix - nix * xiz))
+        viz = m_i * (h_i * niz - (nix * xiy - niy * xix))
+    elif ki == _TRANSLATION:
+        vix, viy, viz = m_i * nix, m_i * niy, m_i * niz
+    if kj == _ROTATION:
+        wjx, wjy, wjz = m_j * njx, m_j * njy, m_j * njz
+        vjx = m_j * (h_j * njx - (njy * xjz - njz * xjy))
+        vjy = m_j * (h_j * njy - (njz * xjx - njx * xjz))
+        vjz = m_j * (h_j * njz - (njx * xjy - njy * xjx))
+    elif kj == _TRANSLATION:
+        vjx, vjy, vjz = m_j * njx, m_j * njy, m_j * njz
+    return _axis(
+        wjx - wix, wjy - wiy, wjz - wiz, vjx - vix, vjy - viy, vjz - viz, 0.0, 0.0, 0.0,
+        0.0, 0.0,
+    )
+
+
 @numba.njit(**_NJIT)
 def relative_axis_kernel(
     di: np.ndarray, pi: np.ndarray, hi: np.ndarray, mi: np.ndarray,
@@ -360,6 +631,8 @@ def relative_axis_kernel(
     in this, the heaviest of the kernels.
     """
     n = direction.shape[0]
+    n_scale = 0
+    n_far = 0
     for k in range(n):
         nix = di[k, 0]
         niy = di[k, 1]
@@ -442,12 +715,20 @@ def relative_axis_kernel(
             qy = xy - (nz * tx - nx * tz) * im
             qz = xz - (nx * ty - ny * tx) * im
             dq = qx * nx + qy * ny + qz * nz
+            ox = qx - dq * nx
+            oy = qy - dq * ny
+            oz = qz - dq * nz
+            if xx * xx + xy * xy + xz * xz > _FAR2 * (ox * ox + oy * oy + oz * oz):
+                # the rotating body's axis is far, the result near: X - n x t/m cancels
+                branch[k] = _FAR_FLAG
+                n_far += 1
+                continue
             direction[k, 0] = sgn * nx
             direction[k, 1] = sgn * ny
             direction[k, 2] = sgn * nz
-            point[k, 0] = qx - dq * nx
-            point[k, 1] = qy - dq * ny
-            point[k, 2] = qz - dq * nz
+            point[k, 0] = ox
+            point[k, 1] = oy
+            point[k, 2] = oz
             pitch[k] = h - (nx * tx + ny * ty + nz * tz) * im
             magnitude[k] = m
             branch[k] = 3
@@ -457,7 +738,17 @@ def relative_axis_kernel(
         wx = m_j * njx - m_i * nix
         wy = m_j * njy - m_i * niy
         wz = m_j * njz - m_i * niz
-        wn = math.sqrt(wx * wx + wy * wy + wz * wz)
+        ws = wx * wx + wy * wy + wz * wz
+        if not (ws > _S_LO and ws < _S_HI) and not (
+            max(m_i, m_j) > _M_LO and max(m_i, m_j) < _M_HI
+        ):
+            # rates whose squares over/underflow (the only squares of rates are here and
+            # below): left to the caller, which scales both by a power of two (every
+            # branch is homogeneous in them) and calls again
+            branch[k] = _SCALE_FLAG
+            n_scale += 1
+            continue
+        wn = math.sqrt(ws)
         cxx = niy * njz - niz * njy
         cxy = niz * njx - nix * njz
         cxz = nix * njy - niy * njx
@@ -536,7 +827,8 @@ def relative_axis_kernel(
         # sin(delta) = y / r, cos(delta) = x / r with r = hypot(x, y) (no trigonometry)
         dy = m_j * sin_g
         dx = m_i + m_j * cos_g
-        ir2 = 1.0 / (dx * dx + dy * dy)
+        iw = 1.0 / wn
+        ir2 = iw * iw  # 1 / (dx^2 + dy^2): dx^2 + dy^2 = |psi_j - psi_i|^2
         s2d = dy * dy * ir2  # sin^2(delta)
         scd = dy * dx * ir2  # sin(delta) cos(delta)
         ex = -cxx * isg  # e = n_j x n_i / |n_i x n_j|
@@ -559,18 +851,39 @@ def relative_axis_kernel(
         qx = xix + alpha * nix + z * ex  # eq. 10
         qy = xiy + alpha * niy + z * ey
         qz = xiz + alpha * niz + z * ez
-        iw = 1.0 / wn
         ux = wx * iw
         uy = wy * iw
         uz = wz * iw
         dq = qx * ux + qy * uy + qz * uz
+        ox = qx - dq * ux
+        oy = qy - dq * uy
+        oz = qz - dq * uz
+        if max(xix * xix + xiy * xiy + xiz * xiz, xjx * xjx + xjy * xjy + xjz * xjz) > _FAR2 * (
+            ox * ox + oy * oy + oz * oz
+        ):
+            # far input axes, a near result: eq. 10 cancels digits, the twist does not
+            branch[k] = _FAR_FLAG
+            n_far += 1
+            continue
         direction[k, 0] = ux
         direction[k, 1] = uy
         direction[k, 2] = uz
-        point[k, 0] = qx - dq * ux
-        point[k, 1] = qy - dq * uy
-        point[k, 2] = qz - dq * uz
+        point[k, 0] = ox
+        point[k, 1] = oy
+        point[k, 2] = oz
         pitch[k] = h
         magnitude[k] = wn
         branch[k] = 0
-    return -1
+    if n_far:
+        # second pass, off the hot loop: the flagged far samples from the exact twist
+        for k in range(n):
+            if branch[k] == _FAR_FLAG:
+                r = _pair_twist_axis(
+                    di[k, 0], di[k, 1], di[k, 2], pi[k, 0], pi[k, 1], pi[k, 2], hi[k], mi[k],
+                    _kind(hi[k], mi[k]),
+                    dj[k, 0], dj[k, 1], dj[k, 2], pj[k, 0], pj[k, 1], pj[k, 2], hj[k], mj[k],
+                    _kind(hj[k], mj[k]),
+                )
+                _write(direction, point, pitch, magnitude, k, r)
+                branch[k] = 7
+    return n_scale

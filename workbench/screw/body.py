@@ -28,6 +28,8 @@ __all__ = [
     "angular_velocity_from_point_velocities",
     "helper_matrices",
     "COLLINEAR_TOL",
+    "THIN_TRIANGLE",
+    "smallest_angle_sine",
 ]
 
 
@@ -101,12 +103,20 @@ def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
     """
     x = check_point_triples(points, "points", error=ScrewInputError)
     check_finite(x, "points", error=ScrewInputError)
-    _check_not_collinear(x)
+    sine = _check_not_collinear(x)
     a = x[..., 1, :] - x[..., 0, :]
     b = x[..., 2, :] - x[..., 0, :]
     amat = np.concatenate([-skew(a), -skew(b)], axis=-2)
     ata = np.swapaxes(amat, -1, -2) @ amat
-    t = np.linalg.solve(ata, np.swapaxes(amat, -1, -2))
+    thin = sine < THIN_TRIANGLE
+    if not np.any(thin):
+        t = np.linalg.solve(ata, np.swapaxes(amat, -1, -2))
+    else:
+        # thin triangles: the pseudo-inverse from an SVD of A (condition ~1/s) instead of
+        # the normal equations (condition ~1/s^2); the same matrix in exact arithmetic
+        t = np.empty((*thin.shape, 3, 6))
+        t[~thin] = np.linalg.solve(ata[~thin], np.swapaxes(amat[~thin], -1, -2))
+        t[thin] = np.linalg.pinv(amat[thin], rcond=1e-300)
     eye = np.eye(3)
     zero = np.zeros((3, 3))
     r = np.block([[-eye, eye, zero], [-eye, zero, eye]])
@@ -115,18 +125,67 @@ def helper_matrices(points: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 
-#: Points count as collinear when |a × b| <= COLLINEAR_TOL·|a|·|b| (sine of the angle).
-COLLINEAR_TOL = 1e-9
+#: Smallest-angle sine ``s`` of the triangle X_1 X_2 X_α below which eq. 3 refuses the
+#: points as (nearly) collinear. Any solve of eq. 3 from rounded data has an error of about
+#: ε/s relative to the data's scale (the angular velocity about the triangle's long direction
+#: is seen only through its short height); at s = 1e-6 that is ~5e-10 (measured), safely
+#: inside the 1e-8 that ``tests/screw/test_thin_and_scaling.py`` demands of every accepted
+#: triangle.
+COLLINEAR_TOL = 1e-6
+
+#: Smallest-angle sine at or above which eq. 3's closed form (normal equations, error
+#: ~ε/s², measured 6e-12 relative at s = 1e-2 and 7e-10 at 1e-3) is used; thinner
+#: triangles take a scaled least-squares solve in the triangle's own orthonormal frame
+#: (error ~ε/s, 3e-14 at s = 1e-2). Every mechanism of the library has s >= 0.17.
+THIN_TRIANGLE = 1e-2
 
 
-def _check_not_collinear(x: np.ndarray) -> None:
+def smallest_angle_sine(points: Any) -> np.ndarray:
+    """Sine of the smallest angle of the triangles X_1 X_2 X_α: the conditioning of eq. 3.
+
+    Parameters
+    ----------
+    points : array-like, shape (..., 3, 3)
+        Points X_1, X_2, X_α (rows), finite.
+
+    Returns
+    -------
+    s : ndarray, shape (...)
+        ``|a × b| / (l_mid · l_max)`` (a, b the edges from X_1; l the sorted side lengths),
+        in [0, 1]; 0 for coincident points. The condition number of eq. 3's least-squares
+        problem is at most 4/s.
+    """
+    x = check_point_triples(points, "points", error=ScrewInputError)
+    check_finite(x, "points", error=ScrewInputError)
+    # scaled by the largest edge component (an exact power of two) against over/underflow
     a = x[..., 1, :] - x[..., 0, :]
     b = x[..., 2, :] - x[..., 0, :]
-    c = np.linalg.norm(np.cross(a, b), axis=-1)
-    bad = ~(c > COLLINEAR_TOL * np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1))
+    big = np.maximum(np.abs(a).max(axis=-1), np.abs(b).max(axis=-1))
+    scale = np.ldexp(1.0, -np.frexp(np.where(big > 0, big, 1.0))[1])[..., None]
+    a, b = a * scale, b * scale
+    sides = np.sort(np.stack([np.linalg.norm(v, axis=-1) for v in (a, b, b - a)]), axis=0)
+    area2 = np.linalg.norm(np.cross(a, b), axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = area2 / (sides[1] * sides[2])
+    return np.where(sides[1] > 0, np.minimum(s, 1.0), 0.0)
+
+
+def _collinear_message(s: float, where: str) -> str:
+    return (
+        f"points: the three points are (nearly) collinear: smallest angle sine {s:.3g} "
+        f"< {COLLINEAR_TOL:g}{where}, eq. 3 cannot determine the rotation about their line"
+    )
+
+
+def _check_not_collinear(x: np.ndarray) -> np.ndarray:
+    """The smallest angle sines, shape (...); raise when one is below COLLINEAR_TOL."""
+    s = smallest_angle_sine(x)
+    bad = ~(s >= COLLINEAR_TOL)
     if np.any(bad):
-        where = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0]) if bad.ndim else ()
-        raise ScrewInputError(f"points: the three points are collinear (batch index {where})")
+        idx = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0]) if bad.ndim else ()
+        where = f" (batch index {idx})" if bad.ndim else ""
+        raise ScrewInputError(_collinear_message(float(s[idx]) if idx else float(s), where))
+    return s
 
 
 def angular_velocity_from_point_velocities(
@@ -212,11 +271,18 @@ def axis_from_point_velocities(
     tol = check_tolerance(rtol, "rtol", error=ScrewInputError)
     shape = _batch_shape([("points", x, 2), ("velocities", u, 2)])
     result, flat = axis_outputs(out, shape, (("points", x), ("velocities", u)))
+    fx = _flat(x, shape, (3, 3))
     code = _k.point_velocities_kernel(
-        _flat(x, shape, (3, 3)), _flat(u, shape, (3, 3)), tol, COLLINEAR_TOL, *flat
+        fx, _flat(u, shape, (3, 3)), tol, THIN_TRIANGLE, COLLINEAR_TOL, *flat
     )
     if code >= 0:
-        what = "non-finite value" if code % 8 < 2 else "the three points are collinear"
-        names = ("points", "velocities", "points")
-        _raise_kernel(code, names, shape, what)
+        index, kind = divmod(int(code), 8)
+        if kind == 2:
+            s = float(smallest_angle_sine(fx[index if fx.shape[0] > 1 else 0]))
+            where = np.unravel_index(index, shape) if shape else ()
+            txt = f" (batch index {tuple(int(i) for i in where)})" if shape else ""
+            raise ScrewInputError(_collinear_message(s, txt))
+        what = "non-finite value" if kind < 2 else (
+            "the angular velocity |u|/|X_2 - X_1| overflows float64")
+        _raise_kernel(code, ("points", "velocities", "points", "velocities"), shape, what)
     return ScrewAxis._trusted(*result)

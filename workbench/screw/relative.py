@@ -46,6 +46,7 @@ class RelativeBranch:
     EQUAL_RATES = 4  #: ψ_i = ψ_j: relative translation or rest (identical motions)
     PARALLEL = 5  #: exactly parallel axes: the planar relative centre
     NEAR_PARALLEL = 6  #: near-parallel axes: exact relative twist formed directly
+    FAR_AXES = 7  #: an input axis far away, the result near: exact relative twist
 
 
 def relative_axis(
@@ -132,11 +133,49 @@ def relative_axis(
         for ax in (axis_i, axis_j)
         for arr in (ax.direction, ax.point, ax.pitch, ax.magnitude)
     ]
-    _k.relative_axis_kernel(*args, tol, par, *flat, branch)
+    if _k.relative_axis_kernel(*args, tol, par, *flat, branch):
+        _scaled_samples(args, tol, par, flat, branch)
     result = ScrewAxis._trusted(*shaped)
     if return_branch:
         return result, branch_out
     return result
+
+
+def _scaled_samples(
+    args: list[np.ndarray], tol: float, par: float, flat: tuple[np.ndarray, ...],
+    branch: np.ndarray,
+) -> None:
+    """The samples the kernel left (rates whose squares over/underflow), scaled and redone.
+
+    Both magnitudes of a pair are multiplied by one power of two 2^-e that brings the larger
+    into [0.5, 1) (exact; every branch is homogeneous in the rates and speeds, directions,
+    points and pitches are scale free), the kernel runs on them, and the result's magnitude
+    is multiplied by 2^e.
+
+    Parameters
+    ----------
+    args : list of 8 ndarray, shapes (n, 3), (n, 3), (n,), (n,) twice
+        The kernel's inputs (fields of axis_i, then axis_j, a row per sample).
+    tol, par : float
+        rtol and near_parallel.
+    flat : tuple of 4 ndarray, shapes (n, 3), (n, 3), (n,), (n,)
+        The kernel's outputs, completed in place.
+    branch : ndarray of int8, shape (n,)
+        Branch codes; the flagged samples get theirs.
+    """
+    idx = np.flatnonzero(branch == _k._SCALE_FLAG)
+    sub = [a[idx] for a in args]
+    e = np.frexp(np.maximum(sub[3], sub[7]))[1]
+    sub[3] = np.ldexp(sub[3], -e)
+    sub[7] = np.ldexp(sub[7], -e)
+    out = (np.empty((idx.size, 3)), np.empty((idx.size, 3)), np.empty(idx.size),
+           np.empty(idx.size))
+    sub_branch = np.empty(idx.size, dtype=np.int8)
+    _k.relative_axis_kernel(*sub, tol, par, *out, sub_branch)
+    for field, value in zip(flat[:3], out[:3], strict=True):
+        field[idx] = value
+    flat[3][idx] = np.ldexp(out[3], e)
+    branch[idx] = sub_branch
 
 
 def relative_axis_from_twists(
