@@ -71,6 +71,7 @@ __all__ = [
     "GROUND",
     "MAX_BODIES",
     "MAX_COORDINATE",
+    "MIN_POINT_SINE",
     "JOINT_KINDS",
     "CONSTRAINT_COUNT",
     "SHAPE_KINDS",
@@ -89,7 +90,29 @@ MAX_BODIES = 100_000
 every request, documented so that a typo (``links=1e6``) is refused at once instead of
 filling the memory. The kinematic analysis of 10⁵ bodies needs a few GB."""
 
-_COLLINEAR_RTOL = 1e-9
+MIN_POINT_SINE = 1e-4
+"""Smallest sine of an angle of the triangle of a body's first three characteristic points
+(its conditioning: the rotation about the triangle's long direction is seen only through
+its short height) below which :class:`Body` refuses the points. The screw axes of
+:func:`workbench.kinematics.analyze` were measured within 2e-12 relative at this sine and
+within 3e-10 at 1e-6 (the limit below which :func:`workbench.screw.axis_from_point_velocities`
+refuses), on pendulums and four-bars with random orientations; before that solve was
+made well conditioned a sine of 1e-8 cost 0.27 rad. The factor 100 over the screw limit is
+headroom for the rest of the house (poses, accelerations); every library mechanism has
+a sine of at least 0.17."""
+
+
+def _smallest_angle_sine(x: np.ndarray) -> float:
+    """Sine of the smallest angle of the triangle of the rows of ``x`` (shape (3, 3))."""
+    a, b = x[1] - x[0], x[2] - x[0]
+    big = float(max(np.abs(a).max(), np.abs(b).max()))
+    if big == 0.0:
+        return 0.0
+    a, b = a / big, b / big  # against over/underflow of the squares
+    sides = sorted(float(np.linalg.norm(v)) for v in (a, b, b - a))
+    if sides[1] == 0.0:
+        return 0.0
+    return min(float(np.linalg.norm(_cross(a, b))) / (sides[1] * sides[2]), 1.0)
 _PERPENDICULAR_ATOL = 1e-6
 
 
@@ -120,8 +143,9 @@ class Body:
         Unique name, not ``"ground"``.
     points : ndarray, shape (K, 3)
         K >= 3 characteristic points (the nodes of the kinematic method) in the assembled
-        configuration [m]. The first three must not be collinear: they are the points
-        ``X_1, X_2, X_alpha`` of the paper's eq. 3.
+        configuration [m]. The first three must not be (nearly) collinear: they are the
+        points ``X_1, X_2, X_alpha`` of the paper's eq. 3, and the sine of their
+        triangle's smallest angle must be at least :data:`MIN_POINT_SINE` (1e-4).
     mass : float or None
         Mass [kg], > 0 (None: a kinematic body).
     center_of_mass : ndarray, shape (3,)
@@ -138,8 +162,8 @@ class Body:
     Raises
     ------
     MechanismError
-        Bad name, points (too few, non-finite, first three collinear), no way to get mass
-        properties, non-positive mass or an inertia that is not symmetric positive definite;
+        Bad name, points (too few, non-finite, first three nearly collinear), no way to get
+        mass properties, non-positive mass or an inertia that is not symmetric positive definite;
         the message names the body.
     """
 
@@ -175,11 +199,12 @@ class Body:
             raise MechanismError(
                 f"body {name!r}: points must lie within ±{MAX_COORDINATE:g} m of the origin"
             )
-        a, b = pts[1] - pts[0], pts[2] - pts[0]
-        spread = max(float(np.linalg.norm(a)), float(np.linalg.norm(b)))
-        if spread == 0 or np.linalg.norm(_cross(a, b)) <= _COLLINEAR_RTOL * spread**2:
+        sine = _smallest_angle_sine(pts[:3])
+        if not sine >= MIN_POINT_SINE:
             raise MechanismError(
-                f"body {name!r}: the first three characteristic points are collinear"
+                f"body {name!r}: the first three characteristic points are (nearly) "
+                f"collinear: the smallest angle of their triangle has sine {sine:.3g} < "
+                f"{MIN_POINT_SINE:g} (MIN_POINT_SINE), too thin to give its screw axis"
             )
         object.__setattr__(self, "points", _readonly(pts))
         if self.shape is not None and not isinstance(self.shape, Shape):
