@@ -2,28 +2,50 @@
 
 Internal module: use :mod:`workbench.study`, which documents what a study file defines and
 re-exports the public names of this one. Nothing here runs a study or writes a file.
+
+Source digests. A row of ``results.csv`` is keyed by its parameter set *and* by two digests:
+one of the study file, one of the project sources it depends on (:func:`source_digests`);
+blank lines, comment-only lines and trailing whitespace do not count (:func:`code_digest`),
+nor the study file's top-level ``parameters``, ``OUTPUT``, ``RESULTS`` and ``MAX_RUNS``
+assignments (the parameter values are in the run key: a changed grid keeps its common rows).
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import importlib.util
 import itertools
 import json
 import math
 import os
+import re
 import sys
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from workbench.errors import WorkbenchError
+from workbench.errors import StudyError, WorkbenchError
 
 __all__ = [
     "Scalar", "STATUS_COLUMNS", "Study", "load_study", "parameter_grid", "run_key",
-    "to_scalar", "check_results",
+    "to_scalar", "check_results", "DEFAULT_MAX_RUNS", "MAX_VALUES", "PROJECT_PACKAGES",
+    "source_digests", "source_files", "row_key", "split_key",
 ]
+
+DEFAULT_MAX_RUNS = 100_000
+"""Largest grid :func:`workbench.study.run_study` runs unless raised (``MAX_RUNS`` in the study
+file, or ``run_study(max_runs=...)``): the grid and its keys are held in memory."""
+
+MAX_VALUES = 1_000_000
+"""Most values one parameter may list (checked before they are read)."""
+
+PROJECT_PACKAGES: tuple[str, ...] = ("workbench", "mechanisms")
+"""Top-level packages next to ``workbench/`` whose sources a study's digest covers."""
+
+_PROJECT_ROOT = Path(__file__).resolve().parents[2]  # the folder that holds workbench/
+_DIGEST_LEN = 10
 
 Scalar = int | float | bool | str | None
 
@@ -51,6 +73,11 @@ class Study:
         The study's ``OUTPUT`` (default output folder), if it defines one.
     results : tuple of str or None
         The study's ``RESULTS`` (result column order), if it defines one.
+    max_runs : int or None
+        The study's ``MAX_RUNS`` (raises :data:`DEFAULT_MAX_RUNS`), if it defines one.
+    digest : str
+        Digest of the code that was executed (10 hex digits; comments and docstrings do not
+        count): part of every row key, so that rows of an edited study are not reused.
     """
 
     name: str
@@ -59,6 +86,8 @@ class Study:
     evaluate: Callable[[dict[str, Any]], Mapping[str, Any]]
     output: str | None = None
     results: tuple[str, ...] | None = None
+    max_runs: int | None = None
+    digest: str = ""
 
     @property
     def size(self) -> int:
@@ -66,7 +95,7 @@ class Study:
         return math.prod(len(v) for v in self.parameters.values())
 
 
-_LOADED: dict[tuple[str, int, int], Study] = {}  # per process: (path, mtime, size) -> Study
+_LOADED: dict[tuple[str, str], Study] = {}  # per process: (path, digest of its bytes) -> Study
 
 
 def _is_scalar(value: Any) -> bool:
@@ -115,16 +144,22 @@ def load_study(path: str | os.PathLike) -> Study:
 
     Raises
     ------
-    WorkbenchError
+    StudyError
         The file does not exist or cannot be imported, ``parameters`` is missing or not a
         dict of non-empty lists of scalars, ``evaluate`` is missing or not callable, or
         ``OUTPUT`` / ``RESULTS`` are malformed.
     """
-    file = Path(path).expanduser().resolve()
-    if not file.is_file():
-        raise WorkbenchError(f"study file {str(path)!r} does not exist")
-    stat = file.stat()
-    cache_key = (str(file), stat.st_mtime_ns, stat.st_size)  # an edited file is loaded anew
+    try:
+        file = Path(path).expanduser().resolve()
+        if not file.is_file():
+            raise StudyError(f"study file {_short(path)!r} does not exist")
+        source = file.read_bytes()
+    except (OSError, RuntimeError, ValueError) as exc:  # too long, unreadable, a loop
+        if isinstance(exc, WorkbenchError):
+            raise
+        raise StudyError(f"study file {_short(path)!r} cannot be read: "
+                         f"{_os_reason(exc)}") from exc
+    cache_key = (str(file), hashlib.sha1(source).hexdigest())  # an edited file is loaded anew
     cached = _LOADED.get(cache_key)
     if cached is not None:
         return cached
@@ -132,7 +167,7 @@ def load_study(path: str | os.PathLike) -> Study:
     module_name = f"_workbench_study_{file.stem}_{digest}"
     spec = importlib.util.spec_from_file_location(module_name, file)
     if spec is None or spec.loader is None:
-        raise WorkbenchError(f"study file {str(path)!r} is not a Python file")
+        raise StudyError(f"study file {str(path)!r} is not a Python file")
     module = importlib.util.module_from_spec(spec)
     if str(file.parent) not in sys.path:
         sys.path.insert(0, str(file.parent))
@@ -140,69 +175,105 @@ def load_study(path: str | os.PathLike) -> Study:
     previous = sys.dont_write_bytecode
     sys.dont_write_bytecode = True  # no __pycache__ next to the study file
     try:
-        spec.loader.exec_module(module)
+        # the bytes read above are the ones executed and digested (an edit during the run
+        # cannot make a row claim the wrong version)
+        exec(compile(source, str(file), "exec", dont_inherit=True), module.__dict__)
     except WorkbenchError:
         del sys.modules[module_name]
         raise
     except Exception as exc:
         del sys.modules[module_name]
-        raise WorkbenchError(
+        raise StudyError(
             f"study file {file.name}: importing it failed: {type(exc).__name__}: {exc}"
         ) from exc
     finally:
         sys.dont_write_bytecode = previous
-    study = _validate(file, module)
+    study = _validate(file, module, code_digest(_without_settings(source)))
     _LOADED[cache_key] = study
     return study
 
 
-def _validate(file: Path, module: Any) -> Study:
+_SETTINGS = ("parameters", "OUTPUT", "RESULTS", "MAX_RUNS")
+
+
+def _without_settings(source: bytes) -> bytes:
+    """``source`` without its top-level ``parameters = ...`` (``OUTPUT``, ``RESULTS``,
+    ``MAX_RUNS``) statements: they do not change what a parameter set computes (the values
+    are in the run key), so a changed grid keeps the rows of the sets it still has."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return source
+    lines = source.splitlines(keepends=True)
+    drop: set[int] = set()
+    for node in tree.body:
+        targets = (node.targets if isinstance(node, ast.Assign)
+                   else [node.target] if isinstance(node, ast.AnnAssign) else [])
+        if targets and all(isinstance(t, ast.Name) and t.id in _SETTINGS for t in targets):
+            drop.update(range(node.lineno - 1, (node.end_lineno or node.lineno)))
+    return b"".join(line for i, line in enumerate(lines) if i not in drop)
+
+
+def _validate(file: Path, module: Any, digest: str = "") -> Study:
     where = f"study file {file.name}"
     if not hasattr(module, "parameters"):
-        raise WorkbenchError(f"{where}: no `parameters` (a dict: name -> list of values)")
+        raise StudyError(f"{where}: no `parameters` (a dict: name -> list of values)")
     params = module.parameters
     if not isinstance(params, Mapping) or not params:
-        raise WorkbenchError(
+        raise StudyError(
             f"{where}: `parameters` must be a non-empty dict name -> list of values, "
             f"got {type(params).__name__}"
         )
     grid: dict[str, tuple[Scalar, ...]] = {}
     for name, values in params.items():
         if not isinstance(name, str) or not name:
-            raise WorkbenchError(f"{where}: parameter names must be strings, got {name!r}")
+            raise StudyError(f"{where}: parameter names must be strings, got {name!r}")
         if name in STATUS_COLUMNS:
-            raise WorkbenchError(f"{where}: parameter name {name!r} is reserved")
+            raise StudyError(f"{where}: parameter name {name!r} is reserved")
         if isinstance(values, (str, bytes, Mapping)) or not isinstance(values, Iterable):
-            raise WorkbenchError(
+            raise StudyError(
                 f"{where}: parameter {name!r} must be a list of values, "
                 f"got {type(values).__name__}"
             )
-        vals = tuple(to_scalar(v) for v in values)
+        vals = _bounded_values(where, name, values)
         if not vals:
-            raise WorkbenchError(f"{where}: parameter {name!r} has an empty list of values")
+            raise StudyError(f"{where}: parameter {name!r} has an empty list of values")
         for v in vals:
             if not _is_scalar(v) or v is None:
-                raise WorkbenchError(
+                raise StudyError(
                     f"{where}: parameter {name!r}: values must be int, float, bool or str, "
                     f"got {type(v).__name__} {v!r}"
                 )
         if len({_canonical(v) for v in vals}) != len(vals):
-            raise WorkbenchError(f"{where}: parameter {name!r} lists a value twice")
+            raise StudyError(f"{where}: parameter {name!r} lists a value twice")
         grid[name] = vals
     evaluate = getattr(module, "evaluate", None)
     if evaluate is None:
-        raise WorkbenchError(f"{where}: no `evaluate(params: dict) -> dict` function")
+        raise StudyError(f"{where}: no `evaluate(params: dict) -> dict` function")
     if not callable(evaluate):
-        raise WorkbenchError(f"{where}: `evaluate` must be a function")
+        raise StudyError(f"{where}: `evaluate` must be a function")
     output = getattr(module, "OUTPUT", None)
     if output is not None and not isinstance(output, (str, os.PathLike)):
-        raise WorkbenchError(f"{where}: `OUTPUT` must be a folder path, got {output!r}")
+        raise StudyError(f"{where}: `OUTPUT` must be a folder path, got {output!r}")
     results = getattr(module, "RESULTS", None)
     if results is not None:
-        if isinstance(results, str) or not all(isinstance(r, str) for r in results):
-            raise WorkbenchError(f"{where}: `RESULTS` must be a list of column names")
-        results = tuple(results)
+        if not isinstance(results, (str, bytes, Mapping)) and isinstance(results, Iterable):
+            results = tuple(itertools.islice(results, 100_001))
+        if not isinstance(results, tuple) or not all(isinstance(r, str) and r for r in results):
+            raise StudyError(
+                f"{where}: `RESULTS` must be a list of column names, got "
+                f"{_short(repr(results))}"
+            )
+        if len(set(results)) != len(results):
+            raise StudyError(f"{where}: `RESULTS` lists a column twice")
         _check_result_names(where, results, grid)
+    max_runs = getattr(module, "MAX_RUNS", None)
+    if max_runs is not None:
+        max_runs = to_scalar(max_runs)
+        if isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 1:
+            raise StudyError(
+                f"{where}: `MAX_RUNS` must be a positive integer, got {_short(repr(max_runs))}"
+            )
     return Study(
         name=file.stem,
         path=file,
@@ -210,13 +281,57 @@ def _validate(file: Path, module: Any) -> Study:
         evaluate=evaluate,
         output=None if output is None else str(output),
         results=results,
+        max_runs=max_runs,
+        digest=digest,
     )
+
+
+def _bounded_values(where: str, name: str, values: Iterable[Any]) -> tuple[Scalar, ...]:
+    """The values of one parameter, refused above :data:`MAX_VALUES` before reading them all."""
+    try:
+        n = len(values)  # type: ignore[arg-type]
+    except Exception:  # an iterator: read one more than allowed
+        n = None
+    if n is not None and n > MAX_VALUES:
+        raise StudyError(
+            f"{where}: parameter {name!r} lists {n:,} values, above the limit of "
+            f"{MAX_VALUES:,} values per parameter"
+        )
+    try:
+        vals = tuple(to_scalar(v) for v in itertools.islice(values, MAX_VALUES + 1))
+    except Exception as exc:
+        raise StudyError(
+            f"{where}: parameter {name!r}: reading its values failed: "
+            f"{type(exc).__name__}: {exc}"
+        ) from exc
+    if len(vals) > MAX_VALUES:
+        raise StudyError(
+            f"{where}: parameter {name!r} lists more than {MAX_VALUES:,} values (the limit "
+            "per parameter)"
+        )
+    return vals
+
+
+def _short(text: Any, limit: int = 120) -> str:
+    """``text`` (a path or a repr) cut in the middle to ``limit`` characters, on one line."""
+    text = " ".join(str(text).split())
+    if len(text) <= limit:
+        return text
+    half = (limit - 5) // 2
+    return f"{text[:half]} ... {text[-half:]}"
+
+
+def _os_reason(exc: BaseException) -> str:
+    """The reason of an OSError without its (maybe very long) file name."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
 
 
 def _check_result_names(where: str, names: Iterable[str], grid: Mapping[str, Any]) -> None:
     for r in names:
         if r in grid or r in STATUS_COLUMNS:
-            raise WorkbenchError(
+            raise StudyError(
                 f"{where}: result {r!r} clashes with a parameter or a status column "
                 f"({', '.join(STATUS_COLUMNS)})"
             )
@@ -266,6 +381,243 @@ def run_key(params: Mapping[str, Scalar]) -> str:
     return hashlib.sha1(text.encode()).hexdigest()[:16]
 
 
+_KEY = re.compile(r"([0-9a-f]{16})(?:-([0-9a-f]{10})-([0-9a-f]{10}))?")  # 10: _DIGEST_LEN
+
+
+def row_key(params: Mapping[str, Scalar], study_digest: str, deps_digest: str) -> str:
+    """The ``key`` column of a row: ``RUNKEY-STUDY-DEPS`` (16 + 1 + 10 + 1 + 10 characters).
+
+    Parameters
+    ----------
+    params : mapping of str to scalar
+        The parameter set (:func:`run_key`).
+    study_digest, deps_digest : str
+        :func:`source_digests` of the study whose code computed the row.
+
+    Returns
+    -------
+    str
+    """
+    return f"{run_key(params)}-{study_digest}-{deps_digest}"
+
+
+def split_key(key: str) -> tuple[str, str | None, str | None] | None:
+    """``(run key, study digest, deps digest)`` of a ``key`` column, or None if it is broken.
+
+    A key of 16 hex digits alone (written before the digests existed) gives ``(key, None,
+    None)``; anything else that is not a whole key (e.g. a row cut off by a crash) gives None.
+    """
+    m = _KEY.fullmatch(key or "")
+    if m is None:
+        return None
+    return m.group(1), m.group(2), m.group(3)
+
+
+# --------------------------------------------------------------------------- source digests
+def code_digest(source: bytes, python: bool = True) -> str:
+    """Digest of a source file (10 hex digits).
+
+    Of a Python file, blank lines, lines holding only a comment and trailing whitespace do not
+    count; every other byte does (docstrings included). Other files count byte for byte.
+    """
+    if python:
+        kept = [line.rstrip() for line in source.splitlines()]
+        text = b"py:" + b"\n".join(x for x in kept if x and not x.lstrip().startswith(b"#"))
+    else:
+        text = b"bytes:" + source
+    return hashlib.sha1(text).hexdigest()[:_DIGEST_LEN]
+
+
+_IMPORT = re.compile(
+    rb"^[ \t]*(?:from[ \t]+(\.*)([\w.]*)[ \t]+import[ \t]+(\([^)]*\)|[^\n#;]*)"
+    rb"|import[ \t]+([^\n#;]+))",
+    re.M,
+)
+_FILE_NAME = re.compile(rb"""["']([^"'\n\\]{1,300}\.(?:json|py|yaml|yml|toml|csv))["']""")
+_PARSED: dict[tuple[str, int, int], tuple[str, list[tuple[int, str, list[str]]], list[str]]] = {}
+
+
+def _names(text: bytes) -> list[str]:
+    """Module or imported names of ``a.b as c, d`` (parentheses and line breaks allowed)."""
+    names = []
+    for item in text.strip(b"()").replace(b"\\\n", b" ").split(b","):
+        words = item.split()
+        if words:
+            names.append(words[0].decode("ascii", "replace"))
+    return names
+
+
+def _parse_source(file: Path) -> tuple[str, list[tuple[int, str, list[str]]], list[str]]:
+    """(digest, imports as (level, module, names), quoted file names) of a Python file.
+
+    Imports are found line by line anywhere in the file (inside functions too; a line of a
+    docstring that reads like one counts as well: a digest that covers too much is safe).
+    """
+    stat = file.stat()
+    cache_key = (str(file), stat.st_mtime_ns, stat.st_size)
+    cached = _PARSED.get(cache_key)
+    if cached is not None:
+        return cached
+    source = file.read_bytes()
+    imports: list[tuple[int, str, list[str]]] = []
+    for m in _IMPORT.finditer(source):
+        if m.group(4) is not None:
+            imports += [(0, name, []) for name in _names(m.group(4))]
+        else:
+            module = m.group(2).decode("ascii", "replace")
+            imports.append((len(m.group(1)), module, _names(m.group(3))))
+    strings = [m.group(1).decode("utf-8", "replace") for m in _FILE_NAME.finditer(source)]
+    result = (code_digest(source), imports, strings)
+    _PARSED[cache_key] = result
+    return result
+
+
+def _module_file(parts: list[str], roots: list[Path]) -> tuple[Path, list[Path]] | None:
+    """(root, files executed by importing ``parts``: the packages' __init__ and the module)."""
+    if not parts or not all(parts):
+        return None
+    for root in roots:
+        if root == _PROJECT_ROOT and parts[0] not in PROJECT_PACKAGES:
+            continue
+        files = []
+        for i in range(1, len(parts)):
+            init = root.joinpath(*parts[:i], "__init__.py")
+            if not init.is_file():
+                break
+            files.append(init)
+        else:
+            base = root.joinpath(*parts)
+            for candidate in (base / "__init__.py", base.with_name(parts[-1] + ".py")):
+                if candidate.is_file():
+                    return root, [*files, candidate]
+    return None
+
+
+def source_files(study: Study) -> list[Path]:
+    """The files a study's digest covers, besides the study file itself.
+
+    The project sources the study file imports (anywhere in it, functions included): every
+    ``.py`` file of each package of :data:`PROJECT_PACKAGES` it imports (they may import
+    their modules dynamically), the modules next to the study file that it imports and theirs
+    in turn; plus the files named by a quoted name in the study file that exist (relative to
+    its folder or the working directory), e.g. a mechanism description ``"mine.json"``.
+
+    Parameters
+    ----------
+    study : Study
+
+    Returns
+    -------
+    list of Path
+        Sorted, absolute.
+    """
+    roots = [study.path.parent, _PROJECT_ROOT]
+    seen: set[Path] = {study.path}
+    queue = [study.path]
+    extra: set[Path] = set()
+    expanded: set[str] = set()
+    while queue:
+        file = queue.pop()
+        try:
+            _, imports, strings = _parse_source(file)
+        except OSError:
+            continue
+        if file == study.path:
+            for text in strings:
+                for base in (study.path.parent, Path.cwd()):
+                    try:
+                        candidate = (base / text).resolve()
+                        if candidate.is_file():
+                            extra.add(candidate)
+                            break
+                    except (OSError, RuntimeError, ValueError):
+                        continue
+        package = _package_of(file, roots)
+        for level, module, names in imports:
+            if level:
+                if package is None or level - 1 > len(package):
+                    continue
+                base_parts = package[: len(package) - (level - 1)]
+                parts = base_parts + (module.split(".") if module else [])
+            else:
+                parts = module.split(".")
+            targets = [parts] + [parts + [n] for n in names if n != "*"]
+            for target in targets:
+                found = _module_file(target, roots)
+                if found is None:
+                    continue
+                root, files = found
+                if root == _PROJECT_ROOT:  # all of the package: it may import dynamically
+                    if target[0] in expanded:
+                        continue
+                    expanded.add(target[0])
+                    files = _package_files(root / target[0])
+                for f in files:
+                    if f not in seen:
+                        seen.add(f)
+                        queue.append(f)
+    seen.discard(study.path)
+    return sorted(seen | (extra - {study.path}))
+
+
+_PACKAGE_FILES: dict[Path, list[Path]] = {}
+
+
+def _package_files(package: Path) -> list[Path]:
+    """The ``.py`` files of a project package (listed once per process)."""
+    if package not in _PACKAGE_FILES:
+        _PACKAGE_FILES[package] = sorted(
+            f for f in package.rglob("*.py") if "__pycache__" not in f.parts)
+    return _PACKAGE_FILES[package]
+
+
+def _package_of(file: Path, roots: list[Path]) -> list[str] | None:
+    for root in roots:
+        try:
+            rel = file.relative_to(root)
+        except ValueError:
+            continue
+        return list(rel.parts[:-1])
+    return None
+
+
+def source_digests(study: Study) -> tuple[str, str]:
+    """``(study digest, deps digest)``: of the study file, and of :func:`source_files`.
+
+    Parameters
+    ----------
+    study : Study
+
+    Returns
+    -------
+    tuple of str
+        10 hex digits each. The study digest is :attr:`Study.digest` (of the code that was
+        loaded); the deps digest is over the files' paths (relative to their root) and
+        contents.
+    """
+    h = hashlib.sha1(b"deps:")
+    for file in source_files(study):
+        try:
+            if file.suffix == ".py":
+                digest = _parse_source(file)[0]
+            else:
+                digest = code_digest(file.read_bytes(), python=False)
+        except OSError:
+            digest = "unreadable"
+        name = _relative_name(file, [_PROJECT_ROOT, study.path.parent])
+        h.update(f"{name}={digest}\n".encode("utf-8", "surrogateescape"))
+    return study.digest or code_digest(study.path.read_bytes()), h.hexdigest()[:_DIGEST_LEN]
+
+
+def _relative_name(file: Path, roots: list[Path]) -> str:
+    for root in roots:
+        try:
+            return file.relative_to(root).as_posix()
+        except ValueError:
+            continue
+    return file.as_posix()
+
+
 # --------------------------------------------------------------------------- results of a run
 def check_results(study: Study, index: int, params: Mapping[str, Any], out: Any) -> None:
     """Check what ``evaluate`` returned for run ``index``: a dict of scalars, no name clashes.
@@ -282,18 +634,18 @@ def check_results(study: Study, index: int, params: Mapping[str, Any], out: Any)
 
     Raises
     ------
-    WorkbenchError
+    StudyError
         ``out`` is not a dict, a result name is not a non-empty string, a value is not a
         scalar, or a name clashes with a parameter or a status column.
     """
     where = f"study file {study.path.name}: evaluate({dict(params)!r}) (run {index})"
     if not isinstance(out, Mapping):
-        raise WorkbenchError(f"{where} returned {type(out).__name__}, expected a dict")
+        raise StudyError(f"{where} returned {type(out).__name__}, expected a dict")
     for name, value in out.items():
         if not isinstance(name, str) or not name:
-            raise WorkbenchError(f"{where}: result names must be strings, got {name!r}")
+            raise StudyError(f"{where}: result names must be strings, got {name!r}")
         if not _is_scalar(value):
-            raise WorkbenchError(
+            raise StudyError(
                 f"{where}: result {name!r} is not a scalar ({type(value).__name__}); "
                 "return numbers, booleans or strings"
             )
