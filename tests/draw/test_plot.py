@@ -54,17 +54,19 @@ def _red(img: np.ndarray) -> float:
 
 
 def _gids(fig) -> list[str]:
-    ax = fig.axes[0]
-    return [a.get_gid() for a in (*ax.collections, *ax.lines) if a.get_gid()]
+    """Gids of the visible artists of every axes of ``fig``."""
+    return [a.get_gid() for ax in fig.axes for a in (*ax.collections, *ax.lines)
+            if a.get_gid() and a.get_visible()]
 
 
 # --------------------------------------------------------------------------- scene
 def test_scene_door_shows_panels_blue_and_red_axes(door, tmp_path):
     fig = plot_scene(door)
     gids = _gids(fig)
-    assert sum(g.startswith("body:") for g in gids) == 4 * 4  # 4 panels x 4 configurations
+    assert sum(g.startswith("bodies:") for g in gids) == 1  # one configuration by default
     assert "body-axis" in gids and "relative-axis" in gids
-    assert "body-triangle" in gids  # U2/L2 screw: nonzero pitch
+    # U2/L2 screw: nonzero pitch, one of them right-, the other left-handed
+    assert "body-triangle" in gids and "body-triangle-negative" in gids
     out = save_figure(fig, tmp_path / "scene.png")
     assert not fig.axes  # closed (cleared)
     img = _rgb(out)
@@ -99,10 +101,12 @@ def test_translation_drawn_as_arrow(slider, tmp_path):
 
 
 def test_rest_step_draws_no_axis(door):
-    # step 0 starts from rest: no body axis, no triangle
+    # step 0 starts from rest: no body axis, no triangle, and the panel says so
     fig = plot_scene(door, 0, relative=None)
     gids = _gids(fig)
     assert not any(g.startswith("body-") for g in gids)
+    notes = [t.get_text() for t in fig.axes[0].texts if t.get_gid() == "rest-label"]
+    assert notes == ["at rest: no screw axes"]
     fig.clear()
 
 
@@ -144,8 +148,8 @@ def test_axodes_of_a_translating_body_say_so(slider, tmp_path):
 def test_time_series_with_report(door, tmp_path):
     report = door.validate()
     fig = plot_time_series(door, report)
-    assert len(fig.axes) == 4
-    assert fig.axes[2].get_yscale() == "log"
+    assert len(fig.axes) == 8  # 4 rows: bodies | joined pairs
+    assert fig.axes[4].get_yscale() == "log"  # angle errors
     img = _rgb(save_figure(fig, tmp_path / "series.png"))
     assert _drawn(img) > 0.05
 

@@ -107,8 +107,12 @@ def default_view(lo: np.ndarray, hi: np.ndarray) -> dict[str, Any]:
     return {"elev": 24.0, "azim": -58.0, "vertical_axis": "z"}  # x right, z up
 
 
-def set_equal_3d(ax: Any, lo: np.ndarray, hi: np.ndarray, pad: float = 0.04) -> None:
-    """Limits [lo, hi] (padded) with equal scaling on the three axes, labels in metres."""
+def set_equal_3d(ax: Any, lo: np.ndarray, hi: np.ndarray, pad: float = 0.04,
+                 zoom: float = 1.0) -> None:
+    """Limits [lo, hi] (padded) with equal scaling on the three axes, labels in metres.
+
+    ``zoom`` enlarges the box within the axes (matplotlib's ``set_box_aspect``).
+    """
     lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
     ext = hi - lo
     big = max(float(ext.max()), 1e-9)
@@ -118,7 +122,7 @@ def set_equal_3d(ax: Any, lo: np.ndarray, hi: np.ndarray, pad: float = 0.04) -> 
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_zlim(lo[2], hi[2])
-    ax.set_box_aspect(tuple(hi - lo))
+    ax.set_box_aspect(tuple(hi - lo), zoom=zoom)
     ax.set_proj_type("persp", focal_length=0.6)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")

@@ -41,8 +41,13 @@ __all__ = [
     "nice_floor",
     "resolve_pairs",
     "prepare_scene",
+    "run_extent",
+    "run_scale",
+    "rest_bodies",
     "scene_axes",
     "axis_primitive",
+    "slot_keys",
+    "slot_primitives",
     "step_primitives",
     "scene_limits",
 ]
@@ -283,37 +288,102 @@ def resolve_pairs(traj: Any, relative: Any, bodies: list[int]) -> list[tuple[str
     return out
 
 
+#: Steps of a run sampled for its extent (evenly spread, ends included; all if fewer).
+EXTENT_SAMPLES = 201
+
+
+def run_extent(traj: Any, bodies: list[int] | None = None,
+               steps: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Corners (3,), (3,) of the box around the bodies' shapes over the run.
+
+    Over ``steps`` if given, else over :data:`EXTENT_SAMPLES` evenly spread steps (all
+    steps of a shorter run): the same box for every figure of a run.
+    """
+    idx = list(range(len(traj.body_names))) if bodies is None else list(bodies)
+    if steps is None:
+        m = traj.n_steps
+        steps = np.unique(np.round(np.linspace(0, m - 1, min(m, EXTENT_SAMPLES))).astype(int))
+    steps = np.asarray(steps, dtype=int)
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for b in idx:
+        body = traj.mechanism.bodies[b]
+        x0 = np.concatenate(body_polygons(body)) - np.asarray(body.center_of_mass, float)
+        # x = r + R x0 for every sampled step at once: (K, P, 3)
+        pts = traj.positions[steps, b][:, None, :] + np.einsum(
+            "kij,pj->kpi", traj.rotations[steps, b], x0)
+        lo = np.minimum(lo, pts.min(axis=(0, 1)))
+        hi = np.maximum(hi, pts.max(axis=(0, 1)))
+    return lo, hi
+
+
+def _relative_significant(traj: Any, pair: tuple[str, str], axis: Any) -> np.ndarray:
+    """Steps where a relative axis is well conditioned: its rate above MIN_RATE of the
+    bodies' own rates (a small difference of two large rates has an arbitrary axis)."""
+    names = traj.body_names
+    own = sum(np.linalg.norm(traj.angular_velocities[:, names.index(n)], axis=-1)
+              for n in pair if n != GROUND)
+    return axis.is_rotation & (axis.magnitude > MIN_RATE * own)
+
+
+def run_scale(traj: Any, axis_length: float | None = None) -> tuple[float, float | None]:
+    """The run's axis length [m] and pitch scale k [m per m/rad], shared by every figure.
+
+    ``axis_length`` defaults to 0.6 times the largest extent of the bodies over the run
+    (:func:`run_extent`). The scale k (triangle base ``w = k·|h|``) is a 1-2-5 number that
+    maps the largest |h| of the run, over every body axis and every relative axis of joined
+    moving bodies where they are significant (the body moves, ``significant_motion``; the
+    relative rate is not a round-off difference), to about 0.3 ``axis_length``, with |h|
+    taken as at least 0.01 ``axis_length`` per rad (round-off pitches stay invisible).
+    None when no pitch exceeds ``ZERO_PITCH·axis_length`` (every axis a pure rotation).
+    The scene, the animation and the Exudyn view of a run all use these defaults, so a
+    triangle has the same size for the same pitch in all of them.
+    """
+    if axis_length is None:
+        lo, hi = run_extent(traj)
+        length = max(0.6 * float(np.max(hi - lo)), 1e-6)
+    else:
+        length = float(axis_length)
+    moving = significant_motion(traj)
+    hmax = 0.0
+    for b, axis in enumerate(traj.body_axes().values()):
+        h = np.abs(axis.pitch[axis.is_rotation & moving[:, b]])
+        hmax = max(hmax, float(h.max(initial=0.0)))
+    pairs = [p for p in traj.joined_pairs() if GROUND not in p]
+    for pair, axis in (traj.relative_axes(pairs) if pairs else {}).items():
+        h = np.abs(axis.pitch[_relative_significant(traj, pair, axis)])
+        hmax = max(hmax, float(h.max(initial=0.0)))
+    if hmax <= ZERO_PITCH * length:
+        return length, None
+    return length, nice_floor(0.3 * length / max(hmax, 0.01 * length))
+
+
 def prepare_scene(traj: Any, steps: np.ndarray, bodies: Any, relative: Any,
-             axis_length: float | None, pitch_scale: float | None) -> Scene:
+                  axis_length: float | None, pitch_scale: float | None) -> Scene:
+    """What is drawn of ``bodies`` and ``relative`` pairs at ``steps``.
+
+    ``lo``/``hi`` bound the bodies at ``steps``; the axis length and the pitch scale are
+    the run's (:func:`run_scale`) unless given.
+    """
     idx = check_bodies(traj, bodies)
     pairs = resolve_pairs(traj, relative, idx)
     scene = Scene(traj=traj, bodies=idx, pairs=pairs, body_axes=traj.body_axes(),
-                   rel_axes=traj.relative_axes(pairs) if pairs else {},
-                   faces=[body_polygons(traj.mechanism.bodies[b]) for b in idx],
-                   moving=significant_motion(traj))
-    verts = [transform_points(traj, k, b, np.concatenate(f))
-             for k in steps for b, f in zip(idx, scene.faces, strict=True)]
-    allv = np.concatenate(verts)
-    scene.lo, scene.hi = allv.min(axis=0), allv.max(axis=0)
-    size = float(np.max(scene.hi - scene.lo))
-    if axis_length is None:
-        scene.length = max(0.6 * size, 1e-6)
-    else:
-        if not (np.isfinite(axis_length) and axis_length > 0):
-            raise PlotError(f"axis_length: expected a positive length [m], got {axis_length!r}")
-        scene.length = float(axis_length)
-    if pitch_scale is not None:
-        if not (np.isfinite(pitch_scale) and pitch_scale >= 0):
-            raise PlotError(f"pitch_scale: expected a length per pitch >= 0, got {pitch_scale!r}")
-        scene.scale = float(pitch_scale) or None
-    else:
-        ok = scene.moving[steps][:, idx].all(axis=1)  # steps where all drawn bodies move
-        hs = [np.abs(a.pitch[steps][a.is_rotation[steps] & ok]) for a in scene_axes(scene)]
-        hmax = max((float(h.max()) for h in hs if h.size), default=0.0)
-        if hmax > ZERO_PITCH * scene.length:
-            # pitches below 1 % of the axis length per rad (round-off, drift) stay small
-            scene.scale = nice_floor(0.3 * scene.length / max(hmax, 0.01 * scene.length))
+                  rel_axes=traj.relative_axes(pairs) if pairs else {},
+                  faces=[body_polygons(traj.mechanism.bodies[b]) for b in idx],
+                  moving=significant_motion(traj))
+    scene.lo, scene.hi = run_extent(traj, idx, steps)
+    if axis_length is not None and not (np.isfinite(axis_length) and axis_length > 0):
+        raise PlotError(f"axis_length: expected a positive length [m], got {axis_length!r}")
+    if pitch_scale is not None and not (np.isfinite(pitch_scale) and pitch_scale >= 0):
+        raise PlotError(f"pitch_scale: expected a length per pitch >= 0, got {pitch_scale!r}")
+    scene.length, scale = run_scale(traj, axis_length)
+    scene.scale = scale if pitch_scale is None else (float(pitch_scale) or None)
     return scene
+
+
+def rest_bodies(scene: Scene, k: int) -> list[str]:
+    """Names of the drawn bodies at rest at step k (no significant motion: no axis drawn)."""
+    names = scene.traj.body_names
+    return [names[b] for b in scene.bodies if not scene.moving[k, b]]
 
 
 def scene_axes(scene: Scene) -> list:
@@ -345,26 +415,32 @@ def axis_primitive(scene: Scene, axis: Any, k: int, ref: np.ndarray, color: str,
     return AxisPrimitive(color, kind, segment=seg, triangle=tri, pitch_sign=sign)
 
 
-def step_primitives(scene: Scene, k: int) -> list[AxisPrimitive]:
+def slot_keys(scene: Scene) -> list[tuple[str, Any]]:
+    """The axes a scene can draw, in drawing order: ``("body", b)`` and ``("relative", pair)``."""
+    return [("body", b) for b in scene.bodies] + [("relative", p) for p in scene.rel_axes]
+
+
+def slot_primitives(scene: Scene, k: int) -> dict[tuple[str, Any], AxisPrimitive | None]:
+    """Every axis slot of the scene (:func:`slot_keys`) at step k: its primitive or None."""
     traj, names = scene.traj, scene.traj.body_names
-    out = []
+    out: dict[tuple[str, Any], AxisPrimitive | None] = {}
     for b in scene.bodies:
-        if not scene.moving[k, b]:
-            continue
-        p = axis_primitive(scene, scene.body_axes[names[b]], k, traj.positions[k, b],
-                            BODY_AXIS_COLOR, "body")
-        if p is not None:
-            out.append(p)
-    for (bi, bj), axis in scene.rel_axes.items():
-        both = [names.index(n) for n in (bi, bj) if n != GROUND]
+        out[("body", b)] = None if not scene.moving[k, b] else axis_primitive(
+            scene, scene.body_axes[names[b]], k, traj.positions[k, b], BODY_AXIS_COLOR, "body")
+    for pair, axis in scene.rel_axes.items():
+        both = [names.index(n) for n in pair if n != GROUND]
         if not scene.moving[k, both].any():
+            out[("relative", pair)] = None
             continue
-        refs = [traj.positions[k, i] for i in both]
-        p = axis_primitive(scene, axis, k, np.mean(refs, axis=0), RELATIVE_AXIS_COLOR,
-                            "relative")
-        if p is not None:
-            out.append(p)
+        ref = np.mean([traj.positions[k, i] for i in both], axis=0)
+        out[("relative", pair)] = axis_primitive(scene, axis, k, ref, RELATIVE_AXIS_COLOR,
+                                                 "relative")
     return out
+
+
+def step_primitives(scene: Scene, k: int) -> list[AxisPrimitive]:
+    """The axes drawn at step k (body axes, then relative axes)."""
+    return [p for p in slot_primitives(scene, k).values() if p is not None]
 
 
 def scene_limits(scene: Scene, prims: list[AxisPrimitive]) -> tuple[np.ndarray, np.ndarray]:

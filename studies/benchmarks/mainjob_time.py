@@ -1,0 +1,165 @@
+"""Where the main job's time goes: every stage of ``workbench.mainjob.run``, timed in one run.
+
+Runs the main job (default: the Evolution Door, as ``workbench run``) twice in this process
+and reports the second, warm run (imports done, numba caches loaded, files in the page
+cache): the kinematic analysis, the Exudyn simulation, the validation, writing
+``trajectory.npz`` and ``axes.csv``, the summary (with the singular points met along the
+run), each figure (built and written) and the animation, each with its share of the whole
+run. The stages are timed by wrapping the functions the main job calls (nothing in the job
+itself changes); time outside them is listed as "other".
+
+Then, unless ``--no-cli``, the whole command ``workbench run`` is timed twice as a fresh
+process (imports and start-up included) and the second, warm wall time is printed: the
+number the README's timing claim is about (goal: <= 5 s on two cores). The table also gives
+each stage's CPU time (all threads of the process): on a shared, loaded machine the wall
+times grow with the load, the CPU times much less.
+
+Run: ``python studies/benchmarks/mainjob_time.py [NAME] [--no-cli]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from collections import defaultdict
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import workbench.draw as draw
+import workbench.mainjob as mainjob
+from workbench.motion.trajectory import Trajectory
+
+#: (owner, attribute, stage): the functions the main job calls, by stage.
+STAGES = [
+    (mainjob, "analyze", "analysis"),
+    (mainjob, "simulate", "simulate"),
+    (Trajectory, "validate", "validate"),
+    (Trajectory, "save", "save npz"),
+    (Trajectory, "axes_csv", "csv"),
+    (mainjob, "summarize", "summary"),
+    (mainjob, "singular_points_met", "singular points"),
+    (draw, "plot_scene", "scene.png"),
+    (draw, "plot_axodes", "axodes.png"),
+    (draw, "plot_time_series", "validation.png"),
+    (draw, "animate", "animation.gif"),
+]
+
+
+@contextlib.contextmanager
+def timed_stages(totals: dict[str, float], cpu: dict[str, float]) -> Iterator[None]:
+    """Wrap the stage functions so that their wall (and CPU) times add up in ``totals``
+    (and ``cpu``).
+
+    A figure's stage also gets the time of the :func:`workbench.draw.save_figure` call that
+    writes it (the figure carries its stage until then).
+    """
+    saved: list[tuple[Any, str, Any]] = []
+    active: list[str] = []  # nested calls (validate inside a figure) count once
+
+    def wrap(fn: Callable[..., Any], stage: str) -> Callable[..., Any]:
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            if active:
+                return fn(*args, **kwargs)
+            active.append(stage)
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                result = fn(*args, **kwargs)
+            finally:
+                totals[stage] += time.perf_counter() - t0
+                cpu[stage] += time.process_time() - c0
+                active.pop()
+            if hasattr(result, "savefig"):
+                result._benchmark_stage = stage
+            return result
+
+        return timed
+
+    def save(fig: Any, *args: Any, **kwargs: Any) -> Any:
+        stage = getattr(fig, "_benchmark_stage", "other figures")
+        t0, c0 = time.perf_counter(), time.process_time()
+        try:
+            return original_save(fig, *args, **kwargs)
+        finally:
+            totals[stage] += time.perf_counter() - t0
+            cpu[stage] += time.process_time() - c0
+
+    original_save = draw.save_figure
+    for owner, attr, stage in STAGES:
+        saved.append((owner, attr, getattr(owner, attr)))
+        setattr(owner, attr, wrap(getattr(owner, attr), stage))
+    saved.append((draw, "save_figure", original_save))
+    draw.save_figure = save
+    try:
+        yield
+    finally:
+        for owner, attr, fn in reversed(saved):
+            setattr(owner, attr, fn)
+
+
+class Run:
+    """Wall and CPU time [s] of one ``mainjob.run`` and of its stages."""
+
+    def __init__(self, name: str, folder: Path) -> None:
+        self.stages: dict[str, float] = defaultdict(float)
+        self.cpu_stages: dict[str, float] = defaultdict(float)
+        with timed_stages(self.stages, self.cpu_stages):
+            t0, c0 = time.perf_counter(), time.process_time()
+            mainjob.run(name, out=folder, progress=False)
+            self.wall, self.cpu = time.perf_counter() - t0, time.process_time() - c0
+
+    def table(self) -> str:
+        """Stage, wall time, share of the wall time, CPU time (all threads of the process)."""
+        order = list(dict.fromkeys(s for *_, s in STAGES))
+        order += [s for s in self.stages if s not in order]
+        rows = [(s, self.stages.get(s, 0.0), self.cpu_stages.get(s, 0.0)) for s in order]
+        rows.append(("other", max(self.wall - sum(r[1] for r in rows), 0.0),
+                     max(self.cpu - sum(r[2] for r in rows), 0.0)))
+        width = max(len(r[0]) for r in rows) + 2
+        lines = [f"{'stage':<{width}}{'wall [s]':>9}{'share':>8}{'cpu [s]':>9}"]
+        lines += [f"{s:<{width}}{w:>9.2f}{100 * w / self.wall:>7.1f}%{c:>9.2f}"
+                  for s, w, c in rows]
+        lines.append(f"{'total (in process)':<{width}}{self.wall:>9.2f}{100.0:>7.1f}%"
+                     f"{self.cpu:>9.2f}")
+        return "\n".join(lines)
+
+
+def cli_wall(name: str, folder: Path) -> float:
+    """Wall time [s] of ``workbench run NAME --out FOLDER`` as a fresh process."""
+    exe = shutil.which("workbench", path=os.path.dirname(sys.executable)) or "workbench"
+    t0 = time.perf_counter()
+    subprocess.run([exe, "run", name, "--out", os.fspath(folder)], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("name", nargs="?", default="evolution_door")
+    parser.add_argument("--no-cli", action="store_true",
+                        help="skip timing the whole command as a fresh process")
+    args = parser.parse_args(argv)
+    print(f"cores available: {len(os.sched_getaffinity(0))}")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp) / "out"
+        cold = Run(args.name, folder)
+        warm = Run(args.name, folder)
+        print(f"main job {args.name!r}: first run {cold.wall:.2f} s; second (warm) run by "
+              f"stage (load average: {os.getloadavg()[0]:.2f}):")
+        print(warm.table())
+        if not args.no_cli:
+            print(f"load average: {os.getloadavg()[0]:.2f}")
+            walls = [cli_wall(args.name, Path(tmp) / "cli") for _ in range(2)]
+            print(f"`workbench run {args.name}` as a fresh process: {walls[0]:.2f} s, "
+                  f"warm {walls[1]:.2f} s (imports and start-up included)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
