@@ -242,3 +242,18 @@ def test_floor_band_lies_below_the_data_and_its_note_is_in_the_legend(door, repo
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert any(re.search(r"1e-17", t) for t in labels)
     fig.clear()
+
+
+def test_plotted_pitch_masks_rest_and_translation(door):
+    from workbench.draw import plotted_pitch
+
+    slider = simulate(mechanisms.build("slider_crank"), t_end=0.5, step=5e-3)
+    translating = slider.body_axes()["slider"]
+    assert np.all(np.isnan(plotted_pitch(translating)))  # translation: no finite pitch
+    u2 = door.body_axes()["U2"]
+    h = plotted_pitch(u2)
+    assert np.all(np.isnan(h[u2.is_rest]))
+    ok = np.isfinite(h)
+    np.testing.assert_array_equal(h[ok], u2.pitch[ok])
+    with pytest.raises(PlotError, match="min_rate"):
+        plotted_pitch(u2, min_rate=2.0)

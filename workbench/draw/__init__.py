@@ -6,17 +6,21 @@ and work with the Agg backend. Every function reads a
 :class:`~workbench.motion.trajectory.ValidationReport`); none builds or simulates a model.
 
 ========================  ==============================================================
-:func:`plot_scene`        several configurations with body (blue) and relative (red) ISAs
-                          and the pitch triangles (the paper's Fig. 1)
+:func:`plot_scene`        one configuration, or small multiples of several, with body
+                          (blue) and relative (red) ISAs and the pitch triangles (Fig. 1)
 :func:`animate`           GIF (Pillow) or MP4 (ffmpeg) of the run with the axes moving
 :func:`plot_axodes`       fixed and moving axode of one body as ruled surfaces
 :func:`plot_time_series`  pitch, axis position and validation errors over time
+:func:`plotted_pitch`     a pitch series with rest, translation and round-off steps as NaN
 :func:`save_figure`       write a figure and close it
 ========================  ==============================================================
 
 Pitch encoding: the triangle linking an axis to its body has its base on the axis, of
-length ``k·|h|`` (k in m per m/rad, stated in the legend); filled for h > 0, hatched
-for h < 0, a line with a dot for h = 0. Bad arguments raise :class:`PlotError` (a
+length ``k·|h|`` (k in m per m/rad, stated in the legend; one k per run, shared by the
+scene, the animation and the Exudyn view: :func:`workbench.motion.scene.run_scale`); filled
+for h > 0, hatched for h < 0, a line with a dot for h = 0. Rest steps (pitch 0 by
+convention) are never plotted as a pitch: gaps in the time plots, "at rest" in the scene
+and the animation. Bad arguments raise :class:`PlotError` (a
 :class:`~workbench.errors.WorkbenchError`, hence a ``ValueError``) naming the argument.
 """
 
@@ -25,7 +29,7 @@ from __future__ import annotations
 from workbench.draw.axodes import plot_axodes
 from workbench.draw.common import PlotError, save_figure
 from workbench.draw.scene3d import animate, plot_scene
-from workbench.draw.series import plot_time_series
+from workbench.draw.series import plot_time_series, plotted_pitch
 
 __all__ = ["PlotError", "plot_scene", "animate", "plot_axodes", "plot_time_series",
-           "save_figure"]
+           "plotted_pitch", "save_figure"]

@@ -19,13 +19,14 @@ from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from workbench.draw.common import (
     BODY_AXIS_COLOR,
     PlotError,
     body_color,
     body_polygons,
+    caption,
     check_body,
     check_steps,
     default_view,
@@ -175,8 +176,10 @@ def plot_axodes(
         coll.set_gid(f"axode-{label}")
         ax.add_collection3d(coll)
         every = max(1, len(a) // 25)
-        for i in range(0, len(a), every):
-            ax.plot(*np.array([a[i], e[i]]).T, color=colormaps[cmap](0.9), lw=0.5, alpha=0.6)
+        rulings = Line3DCollection(np.stack([a[::every], e[::every]], axis=1),
+                                   colors=[colormaps[cmap](0.9)], linewidths=0.5, alpha=0.6)
+        rulings.set_gid(f"rulings-{label}")
+        ax.add_collection3d(rulings, autolim=False)
     moved = [transform_points(traj, k_star, b, f) for f in faces0]
     ax.add_collection3d(Poly3DCollection(moved, facecolors=to_rgba(body_color(b), 0.45),
                                          edgecolors="0.25", linewidths=0.8))
@@ -213,10 +216,10 @@ def plot_axodes(
     if fig is not None and len(fig.axes) == 1:
         fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.72, 0.88),
                    fontsize=9, frameon=False, title="darker = later", title_fontsize=9)
-        fig.text(0.02, 0.015, f"{len(steps)} rulings of {traj.n_steps} steps, each "
-                 f"{length:.3g} m long, centred on the foot of the perpendicular from the "
-                 f"centre of mass; skipped: steps with |ω| ≤ {min_rate:g}·max|ω| and axes "
-                 f"farther than {2 * size:.3g} m.", fontsize=8, wrap=True, color="0.2")
+        caption(fig, f"{len(steps)} rulings of {traj.n_steps} steps, each {length:.3g} m "
+                f"long, centred on the foot of the perpendicular from the centre of mass; "
+                f"skipped: steps with |ω| ≤ {min_rate:g}·max|ω| (rest, pure translation, "
+                f"barely turning) and axes farther than {2 * size:.3g} m.")
     else:
         ax.legend(handles=handles, loc="upper left", fontsize=7)
     return fig

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import sys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -53,6 +54,7 @@ __all__ = [
     "clip_segment",
     "nice_floor",
     "save_figure",
+    "caption",
 ]
 
 def moving_steps(traj: Any) -> np.ndarray:
@@ -131,6 +133,20 @@ def set_equal_3d(ax: Any, lo: np.ndarray, hi: np.ndarray, pad: float = 0.04,
     for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
         axis.pane.set_alpha(0.25)
         axis.label.set_fontsize(9)
+
+
+def caption(fig: Figure, text: str, *, fontsize: float = 8.0, x: float = 0.015,
+            y: float = 0.012, **kwargs: Any) -> Any:
+    """A caption along the bottom of ``fig``, wrapped to its width.
+
+    Wrapped here by an estimate of the characters per line (DejaVu Sans averages about
+    0.55 em per character) instead of matplotlib's ``wrap=True``, which measures the text
+    word by word each time the figure is drawn.
+    """
+    width_in = fig.get_figwidth() * (1.0 - 2.0 * x)
+    chars = max(int(width_in * 72.0 / (0.56 * fontsize)), 20)
+    return fig.text(x, y, textwrap.fill(text, chars), fontsize=fontsize, color="0.2",
+                    va="bottom", **kwargs)
 
 
 # --------------------------------------------------------------------------- output

@@ -45,6 +45,7 @@ from workbench.draw.common import (
     RELATIVE_AXIS_COLOR,
     PlotError,
     body_color,
+    caption,
     check_steps,
     default_view,
     joint_positions,
@@ -519,8 +520,7 @@ def plot_scene(
                bbox_to_anchor=(cols * pw / width, 1 - top_h / height), fontsize=9,
                frameon=False, handlelength=2.2, title="blue: bodies, red: relative",
                title_fontsize=9)
-    fig.text(0.015, 0.012, _caption(scene, traj.time[k_steps], False), fontsize=8,
-             wrap=True, color="0.2", va="bottom")
+    caption(fig, _caption(scene, traj.time[k_steps], False))
     return fig
 
 

@@ -18,7 +18,7 @@ from workbench import screw
 from workbench.draw.common import PlotError, check_bodies
 from workbench.model import GROUND
 
-__all__ = ["plot_time_series", "FLOOR"]
+__all__ = ["plot_time_series", "plotted_pitch", "FLOOR"]
 
 #: Errors below this are drawn at this value on the log scale (a shaded band below it).
 FLOOR = 1e-17
@@ -49,6 +49,18 @@ def _turning(axis: Any, min_rate: float, own: np.ndarray | None = None) -> np.nd
     if own is not None:
         out &= rate > min_rate * own
     return out
+
+
+def plotted_pitch(axis: Any, min_rate: float = 1e-3) -> np.ndarray:
+    """The pitch of an axis series (M,) as a plot should draw it: NaN where it has no meaning.
+
+    Rest (pitch 0 only by convention), pure translation (pitch infinite) and steps where the
+    axis barely turns (|ω| ≤ ``min_rate`` times its largest |ω| over the series: its axis is
+    round-off) are NaN, so that they are gaps instead of drops to 0 at the ends of a stroke.
+    """
+    if not (np.isfinite(min_rate) and 0 <= min_rate < 1):
+        raise PlotError(f"min_rate: expected a number in [0, 1), got {min_rate!r}")
+    return np.where(_turning(axis, min_rate), axis.pitch, np.nan)
 
 
 def _body_series(traj: Any, idx: list[int], order: int, min_rate: float) -> list[_Series]:
