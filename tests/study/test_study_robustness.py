@@ -522,3 +522,81 @@ def test_every_study_error_is_a_workbench_error():
 
     assert "StudyError" in errors.__all__ and "StudyInterrupted" in errors.__all__
     assert issubclass(errors.StudyInterrupted, KeyboardInterrupt)
+
+
+def test_system_exit_in_evaluate_is_a_failed_run(tmp_path):
+    study = write_study(tmp_path / "exits.py", """
+        import sys
+        parameters = {"a": [0, 1]}
+        def evaluate(p):
+            if p["a"]:
+                sys.exit(4)
+            return {"v": 1}
+    """)
+    rows = read_rows(run_study(study, out=tmp_path / "out", progress=False))
+    assert [(r["status"], r["error"]) for r in rows] == [("ok", ""), ("error", "SystemExit: 4")]
+
+
+# --------------------------------------------------------------------------- stale-row sweep
+def stale_sweep(folder: Path, edits: int = 1) -> tuple[int, int, int]:
+    """Run, cut results.csv to k rows, edit the study file / its helper / its JSON, rerun.
+
+    Returns (cases, silently reused stale rows, rows recomputed without any edit).
+    """
+    import json
+    import random
+
+    rng = random.Random(3)
+    cases = reused = redone = 0
+    values: dict[str, int] = {}
+    case = folder
+    body = """
+        import json, os
+        from pathlib import Path
+        import sweep_helper
+        parameters = {{"i": list(range(6))}}
+        def build(i):
+            return i * {factor}
+        def evaluate(p):
+            with open(os.environ["STUDY_TEST_LOG"], "a") as f:
+                f.write(f"{{p['i']}}\\n")
+            extra = json.loads((Path(__file__).parent / "sweep.json").read_text())["add"]
+            return {{"v": build(p["i"]) + sweep_helper.OFFSET + extra}}
+    """
+    log = folder / "log"
+
+    def write() -> None:
+        write_study(case / "sweep.py", body.format(factor=values["factor"]))
+        (case / "sweep_helper.py").write_text(f"OFFSET = {values['offset']}\n")
+        (case / "sweep.json").write_text(json.dumps({"add": values["add"]}))
+
+    for where in ("study", "helper", "json", "none"):
+        for k in range(7):
+            case = folder / f"{where}-{k}"
+            case.mkdir()
+            values.update(factor=2, offset=0, add=0)
+
+            write()
+            out = case / "out"
+            run_study(case / "sweep.py", out=out, progress=False)
+            text = (out / "results.csv").read_text().splitlines(keepends=True)
+            (out / "results.csv").write_text("".join(text[: 1 + k]))  # k rows survived
+            if where != "none":
+                key = {"study": "factor", "helper": "offset", "json": "add"}[where]
+                values[key] += rng.randint(1, 9)
+                write()
+            log.unlink(missing_ok=True)
+            rows = read_rows(run_study(case / "sweep.py", out=out, progress=False))
+            expected = [str(i * values["factor"] + values["offset"] + values["add"])
+                        for i in range(6)]
+            reused += sum(r["v"] != e for r, e in zip(rows, expected, strict=True))
+            if where == "none":
+                redone += len(_lines(log)) - (6 - k)
+            cases += 1
+    return cases, reused, redone
+
+
+def test_no_stale_row_is_reused_silently(tmp_path, monkeypatch):
+    monkeypatch.setenv("STUDY_TEST_LOG", str(tmp_path / "log"))
+    cases, reused, redone = stale_sweep(tmp_path)
+    assert cases == 28 and reused == 0 and redone == 0

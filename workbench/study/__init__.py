@@ -10,7 +10,8 @@ analyses them; this package runs it over a parameter grid and keeps the resumabl
 :mod:`.engines`           the engines (serial, local processes, MPI) and a worker's run
 ========================  ==============================================================
 
-See :mod:`workbench.study.runner` for the study-file format and the resume rules.
+See :mod:`workbench.study.runner` for the study-file format, the resume rules (rows of an
+edited study are *stale* and run again), the lock of an output folder and how workers end.
 
 Example
 -------
@@ -20,10 +21,20 @@ Example
 
 from __future__ import annotations
 
-from workbench.study.files import STATUS_COLUMNS, Scalar, Study, load_study, parameter_grid, run_key
+from workbench.study.files import (
+    DEFAULT_MAX_RUNS,
+    STATUS_COLUMNS,
+    Scalar,
+    Study,
+    load_study,
+    parameter_grid,
+    run_key,
+    source_digests,
+    source_files,
+)
 from workbench.study.runner import run_script, run_study
 
 __all__ = [
     "Study", "Scalar", "load_study", "parameter_grid", "run_key", "run_study", "run_script",
-    "STATUS_COLUMNS",
+    "STATUS_COLUMNS", "DEFAULT_MAX_RUNS", "source_digests", "source_files",
 ]

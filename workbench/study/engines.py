@@ -69,7 +69,7 @@ def run_one(path: str, index: int, params: dict[str, Scalar]) -> dict[str, Any]:
             check_results(study, index, params, results)
         except WorkbenchError as exc:
             results, status, error = {}, "invalid", str(exc)
-    except Exception as exc:  # recorded, the study goes on
+    except (Exception, SystemExit) as exc:  # recorded, the study goes on
         results = {}
         status = "error"
         try:

@@ -13,6 +13,8 @@ assignments (the parameter values are in the run key: a changed grid keeps its c
 from __future__ import annotations
 
 import ast
+import contextlib
+import dataclasses
 import hashlib
 import importlib.util
 import itertools
@@ -88,6 +90,8 @@ class Study:
     results: tuple[str, ...] | None = None
     max_runs: int | None = None
     digest: str = ""
+    helpers: tuple[tuple[str, int, int, str], ...] = ()
+    """Modules next to the study file loaded with it: (path, mtime_ns, size, digest)."""
 
     @property
     def size(self) -> int:
@@ -161,8 +165,9 @@ def load_study(path: str | os.PathLike) -> Study:
                          f"{_os_reason(exc)}") from exc
     cache_key = (str(file), hashlib.sha1(source).hexdigest())  # an edited file is loaded anew
     cached = _LOADED.get(cache_key)
-    if cached is not None:
+    if cached is not None and _helpers_unchanged(cached.helpers):
         return cached
+    _forget_local_modules(file.parent)  # an edited helper module is imported anew too
     digest = hashlib.sha1(str(file).encode()).hexdigest()[:10]
     module_name = f"_workbench_study_{file.stem}_{digest}"
     spec = importlib.util.spec_from_file_location(module_name, file)
@@ -189,8 +194,70 @@ def load_study(path: str | os.PathLike) -> Study:
     finally:
         sys.dont_write_bytecode = previous
     study = _validate(file, module, code_digest(_without_settings(source)))
+    study = dataclasses.replace(study, helpers=_local_modules(file.parent, module_name))
     _LOADED[cache_key] = study
     return study
+
+
+def _local_files(folder: Path, skip: str = "", shadowed: bool = False) -> dict[str, str]:
+    """Module name -> file of the modules in ``sys.modules`` that live in ``folder`` (or
+    below; with ``shadowed``, also those a module in ``folder`` has the name of), except
+    project packages and installed ones."""
+    inside = os.path.join(str(folder), "")
+    installed = tuple(os.path.join(os.path.realpath(p), "")
+                      for p in {sys.prefix, sys.base_prefix, sys.exec_prefix})
+    names = set()
+    if shadowed:
+        with contextlib.suppress(OSError):
+            names = {e.name[:-3] if e.name.endswith(".py") else e.name
+                     for e in os.scandir(folder)
+                     if e.name.endswith(".py") or os.path.isfile(os.path.join(e.path,
+                                                                              "__init__.py"))}
+    found = {}
+    for name, mod in list(sys.modules.items()):
+        path = getattr(mod, "__file__", None)
+        if name == skip or name.startswith("__") or not isinstance(path, str):
+            continue  # __main__ (a script next to its study file), __mp_main__ ...
+        top = name.split(".")[0]
+        if top in PROJECT_PACKAGES or not (path.startswith(inside) or top in names):
+            continue
+        file = os.path.realpath(path)
+        if file.startswith(installed) or f"{os.sep}site-packages{os.sep}" in file:
+            continue
+        found[name] = file
+    return found
+
+
+def _forget_local_modules(folder: Path) -> None:
+    for name in _local_files(folder, shadowed=True):
+        sys.modules.pop(name, None)
+
+
+def _local_modules(folder: Path, skip: str) -> tuple[tuple[str, int, int, str], ...]:
+    helpers = []
+    for file in sorted({f for f in _local_files(folder, skip).values()
+                        if folder in Path(f).parents}):
+        try:
+            stat = os.stat(file)
+            with open(file, "rb") as f:
+                helpers.append((file, stat.st_mtime_ns, stat.st_size, code_digest(f.read())))
+        except OSError:
+            continue
+    return tuple(helpers)
+
+
+def _helpers_unchanged(helpers: tuple[tuple[str, int, int, str], ...]) -> bool:
+    for file, mtime, size, digest in helpers:
+        try:
+            stat = os.stat(file)
+            if (stat.st_mtime_ns, stat.st_size) == (mtime, size):
+                continue
+            with open(file, "rb") as f:
+                if code_digest(f.read()) != digest:
+                    return False
+        except OSError:
+            return False
+    return True
 
 
 _SETTINGS = ("parameters", "OUTPUT", "RESULTS", "MAX_RUNS")
@@ -593,12 +660,19 @@ def source_digests(study: Study) -> tuple[str, str]:
     tuple of str
         10 hex digits each. The study digest is :attr:`Study.digest` (of the code that was
         loaded); the deps digest is over the files' paths (relative to their root) and
-        contents.
+        contents: of the helper modules as they were imported with the study, of the project
+        packages' files as they were the first time this process digested them (the code it
+        runs: a module is imported once), of other files as they are now.
     """
+    loaded = {Path(file): digest for file, _, _, digest in study.helpers}
     h = hashlib.sha1(b"deps:")
     for file in source_files(study):
         try:
-            if file.suffix == ".py":
+            if file in loaded:  # the helper module as it was imported
+                digest = loaded[file]
+            elif file.suffix == ".py" and file.parent != study.path.parent and _in_project(file):
+                digest = _FROZEN.setdefault(file, _parse_source(file)[0])
+            elif file.suffix == ".py":
                 digest = _parse_source(file)[0]
             else:
                 digest = code_digest(file.read_bytes(), python=False)
@@ -607,6 +681,15 @@ def source_digests(study: Study) -> tuple[str, str]:
         name = _relative_name(file, [_PROJECT_ROOT, study.path.parent])
         h.update(f"{name}={digest}\n".encode("utf-8", "surrogateescape"))
     return study.digest or code_digest(study.path.read_bytes()), h.hexdigest()[:_DIGEST_LEN]
+
+
+_FROZEN: dict[Path, str] = {}
+"""Digests of project package files, taken once per process: the code this process runs
+(imported once), not the file as edited since; a fresh process sees an edit."""
+
+
+def _in_project(file: Path) -> bool:
+    return any(_PROJECT_ROOT / p in file.parents for p in PROJECT_PACKAGES)
 
 
 def _relative_name(file: Path, roots: list[Path]) -> str:
