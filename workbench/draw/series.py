@@ -5,6 +5,7 @@ Internal module: use :func:`workbench.draw.plot_time_series`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -164,7 +165,9 @@ def _styles(n: int, first: int, m: int) -> list[dict]:
     """Colour, marker, staggered marker positions and width of n curves."""
     every = max(m // _MARKS_PER_CURVE, 1)
     widths = np.linspace(2.6, 1.2, n) if n > 1 else np.array([1.6])
-    return [{"color": f"C{(first + i) % 10}", "marker": _MARKERS[(first + i) % len(_MARKERS)],
+    # marker and colour cycles of different phase: no two curves share both (up to 100)
+    return [{"color": f"C{(first + i) % 10}",
+             "marker": _MARKERS[(first + i + (first + i) // 10) % len(_MARKERS)],
              # markers of coinciding curves fall between each other
              "markevery": (int(every * (i + 0.5) / n), every), "lw": float(widths[i])}
             for i in range(n)]
@@ -227,8 +230,11 @@ def plot_time_series(traj: Any, report: Any = None, *, bodies: Any = None,
         if pairs:
             columns.append(("relative axes of joined bodies (j w.r.t. i)", pairs))
     ncol = len(columns)
+    # the legend: one entry per curve and about 8 more, in columns of at most 40
+    lcols = math.ceil((sum(len(series) for _, series in columns) + 8) / 40)
     # fixed margins (inches) instead of a layout engine: one draw when saved
-    width, height, legend_w = 6.4 * ncol + 1.1 + 2.5, 10.0, 2.5
+    legend_w = 2.5 + 1.5 * (lcols - 1)
+    width, height = 6.4 * ncol + 1.1 + legend_w, 10.0
     fig = Figure(figsize=(width, height), layout="none")
     grid = np.asarray(fig.subplots(4, ncol, sharex=True, sharey="row", squeeze=False,
                                    gridspec_kw={"left": 1.05 / width,
@@ -295,7 +301,7 @@ def plot_time_series(traj: Any, report: Any = None, *, bodies: Any = None,
             f"last step")
     handles.append(Line2D([], [], ls="none", label=gaps))
     handles += [Line2D([], [], ls="none", label=n) for n in notes]
-    fig.legend(handles=handles, loc="upper left", fontsize=8, frameon=False,
+    fig.legend(handles=handles, loc="upper left", fontsize=8, frameon=False, ncols=lcols,
                bbox_to_anchor=(1 - legend_w / width + 0.1 / width, 1 - 0.7 / height))
     fig.suptitle(f"{traj.mechanism.name}: screw axes over the run", fontsize=12,
                  y=1 - 0.12 / height, va="top")
