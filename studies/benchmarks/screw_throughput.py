@@ -25,6 +25,14 @@ kernel rework (fresh outputs only): 0.14–0.17 and 0.04. What limited them: for
 buffers, was at 0.25: four divisions per axis in the scaled formulas,
 now one of each on the direct path); for ``relative_axis`` arithmetic (atan2, sin and cos
 per axis, now none, and a choice of row per input field and sample, now none).
+
+Issue 14 (thin triangles, scaling, far axes) added to the hot loops only range tests and,
+in ``relative_axis``'s general branch, one distance comparison; the scaled and far samples
+are flagged and redone off the loop. Measured alternately with the previous version under a
+load average of 7 on the 2 cores: ``relative_axis`` with ``out=`` 0.13–0.155 before and
+0.13–0.154 after, ``axis_from_twist`` 0.31–0.42 and 0.29–0.39 (its kernel is unchanged);
+in cache, the general branch of ``relative_axis`` costs ~15 % more compute (the distance
+comparison).
 """
 
 from __future__ import annotations

@@ -265,6 +265,18 @@ def axis_from_point_velocities(
     printed ``h = n·u_1`` is the translation along the axis, equal to the pitch only for
     |ψ| = 1), and the axis point from ``X_S = X_1 + n × u_1/|ψ|``, stored as the point of the
     axis closest to the origin.
+
+    The closed form is used for triangles whose smallest angle has a sine of at least
+    :data:`THIN_TRIANGLE` and for moderate scales, bit for bit as it always was. Thinner
+    triangles, and edges or velocities whose squares would over- or underflow, take a
+    least-squares solve of the same equations, scaled by powers of two, in the triangle's
+    orthonormal frame: its error grows like ε/s (s the sine) instead of ε/s².
+
+    Raises
+    ------
+    ScrewInputError
+        Non-finite points or velocities, a smallest-angle sine below :data:`COLLINEAR_TOL`
+        (the message gives it), or an angular velocity beyond the float range.
     """
     x = check_point_triples(points, "points", error=ScrewInputError)
     u = check_point_triples(velocities, "velocities", error=ScrewInputError)

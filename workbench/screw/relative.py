@@ -100,7 +100,12 @@ def relative_axis(
 
     Special cases (own branches): a body at rest, one or both translating, equal rates,
     exactly parallel axes (planar relative centre ``(a_j P_j − a_i P_i)/(a_j − a_i)`` with
-    signed rates a = ψ·n_i) and near-parallel axes.
+    signed rates a = ψ·n_i) and near-parallel axes. Where an input axis point is more than
+    1e3 times farther from the origin than the result (eq. 10, or X − n × t/m with one body
+    translating, would cancel that many digits), the sample is recomputed from the exact
+    relative twist (``RelativeBranch.FAR_AXES``). Rates whose squares would over- or
+    underflow are scaled by one power of two per pair first (finite results for rates over
+    1e−300..1e300).
     """
     for name, ax in (("axis_i", axis_i), ("axis_j", axis_j)):
         if not isinstance(ax, ScrewAxis):
