@@ -174,7 +174,7 @@ def test_every_exception_type_lives_in_errors():
         for match in re.finditer(r"^class (\w+)\((\w*(Error|Exception|Warning))\)", source, re.M):
             pytest.fail(f"{path.relative_to(ROOT)} defines exception {match.group(1)}")
     names = [n for n, obj in inspect.getmembers(errors, inspect.isclass)
-             if issubclass(obj, Exception) and obj.__module__ == errors.__name__]
+             if issubclass(obj, BaseException) and obj.__module__ == errors.__name__]
     assert set(names) == set(errors.__all__)
 
 
