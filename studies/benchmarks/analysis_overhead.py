@@ -1,11 +1,19 @@
 """Cost of the per-step screw analysis relative to the Exudyn solve that produced it.
 
 For the Evolution Door (10⁴ steps), a 50-link chain (2000 steps) and the rotating-squares
-lattice 10 x 10 (1000 steps), measured in the same run: the Exudyn solve (``simulate``), then on the trajectory ``body_axes``, ``relative_axes``
-of all joined pairs, ``mode_axes`` (projection onto the mode space at every step) and
-``validate`` (numerical twists, residuals, energy, comparisons). Each analysis runs on a
-fresh copy of the trajectory (no cached intermediate results). Prints each time (best
-of 3) as a fraction of the solve time (best of 2); goal: <= 10 % together.
+lattice 10 x 10 (1000 steps), measured in the same run: the Exudyn solve (``simulate``),
+then on the trajectory ``body_axes``, ``relative_axes`` of all joined pairs,
+``mode_axes`` (projection onto the mode space at every step) and ``validate`` (numerical
+twists, residuals, energy, comparisons). Each analysis runs on a fresh copy of the
+trajectory (no cached intermediate results). Prints each time (best of 3) as a fraction
+of the solve time (best of 2); goal: <= 10 % together.
+
+Second order (issue 17): the accelerations at every stored state
+(``solve_accelerations``), the axis rates of every body, the relative rates of the joined
+pairs and the fixed and moving axode invariants of both, on a fresh copy; goal: <= 5 %
+of the solve. Wall and CPU times are both printed (the machine is shared). Measured for
+the door only: the per-step solve is dense (pivoted Cholesky of ``J M⁻¹ Jᵀ``, O(R³) in the
+R rows), which the 50-link chain already makes slower than the Exudyn solve.
 
 Run: ``python studies/benchmarks/analysis_overhead.py``.
 """
@@ -28,22 +36,24 @@ def fresh(traj: Trajectory) -> Trajectory:
     )
 
 
-def timed(fn, repeat: int = 3) -> float:
-    """Best of ``repeat`` wall times [s] (the machine is shared and noisy)."""
+def timed(fn, repeat: int = 3, clock=time.perf_counter) -> float:
+    """Best of ``repeat`` wall (or ``clock``) times [s] (the machine is shared and noisy)."""
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 
-def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float]) -> None:
-    solve = float("inf")
+def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float],
+         *, with_second_order: bool = False) -> None:
+    solve = solve_cpu = float("inf")
     for _ in range(2):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         traj = simulate(mech, t_end=t_end, step=step, stroke=stroke)
         solve = min(solve, time.perf_counter() - t0)
+        solve_cpu = min(solve_cpu, time.process_time() - c0)
     pairs = traj.joined_pairs()
     parts = {
         "body_axes": timed(lambda: fresh(traj).body_axes()),
@@ -65,13 +75,40 @@ def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float
     for name, t in parts.items():
         print(f"  {name:<24}{t:>9.3f} s {t / solve:>8.1%} of solve")
     print(f"  {'all (one pass)':<24}{total:>9.3f} s {total / solve:>8.1%} of solve  (goal <= 10%)")
+    if with_second_order:
+        second_order(traj, solve, solve_cpu)
+
+
+def second_order(traj: Trajectory, solve: float, solve_cpu: float) -> None:
+    """Time the second-order pass (accelerations, rates, axodes of bodies and joined pairs)."""
+    pairs = traj.joined_pairs()
+
+    def everything() -> None:
+        t = fresh(traj)
+        t.solve_accelerations()
+        t.axis_rates()
+        t.relative_axis_rates(pairs)
+        t.axode_invariants()
+        t.axode_invariants(pairs)
+
+    wall = timed(lambda: fresh(traj).solve_accelerations())
+    cpu = timed(lambda: fresh(traj).solve_accelerations(), clock=time.process_time)
+    print(f"  {'accelerations':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
+          f"(CPU {cpu / solve_cpu:.1%})")
+    wall = timed(everything)
+    cpu = timed(everything, clock=time.process_time)
+    print(f"  {'second order (all)':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
+          f"(CPU {cpu / solve_cpu:.1%})  (goal <= 5%)")
 
 
 def main() -> None:
     door = mechanisms.build("evolution_door", opening=0.08)
     # warm up: load the compiled kernels once (numba caches them on disk)
-    fresh(simulate(door, t_end=0.01, step=1e-3, stroke=(0.0, 0.01))).validate()
-    case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3))
+    warm = fresh(simulate(door, t_end=0.01, step=1e-3, stroke=(0.0, 0.01)))
+    warm.validate()
+    warm.axode_invariants(warm.joined_pairs())
+    case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3),
+         with_second_order=True)
     chain = mechanisms.build("chain", links=50)
     case("chain, 50 links", chain, t_end=2.0, step=1e-3, stroke=(0.0, 0.5))
     lattice = mechanisms.build("rotating_squares", rows=10, cols=10)

@@ -52,6 +52,7 @@ __all__ = [
     "row_table",
     "rows_along",
     "constraint_bias",
+    "constraint_bias_along",
     "row_matrix",
     "ConfigurationAccelerations",
     "configuration_accelerations",
@@ -273,6 +274,83 @@ def constraint_bias(
         table.bodies, table.kind, table.pitch, np.ascontiguousarray(e, dtype=float),
         np.ascontiguousarray(x_parent, dtype=float), np.ascontiguousarray(y_child, dtype=float),
         np.ascontiguousarray(arms, dtype=float), np.ascontiguousarray(omega, dtype=float),
+        np.ascontiguousarray(velocity, dtype=float),
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _bias_along_kernel(
+    bodies: np.ndarray, kind: np.ndarray, pitch: np.ndarray, column: np.ndarray,
+    frames: np.ndarray, arms0: np.ndarray, rotations: np.ndarray, w: np.ndarray,
+    v: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """:func:`rows_along` and :func:`_bias_kernel` fused, step by step; (M, R)."""
+    m, nr = rotations.shape[0], bodies.shape[0]
+    out = np.zeros((m, nr))
+    e = np.zeros((1, nr, 3))
+    xp = np.zeros((1, nr, 3))
+    yc = np.zeros((1, nr, 3))
+    arms = np.zeros((1, nr, 2, 3))
+    rot = np.zeros((2, 3, 3))
+    for k in range(m):
+        for r in range(nr):
+            for side in range(2):
+                b = bodies[r, side]
+                for i in range(3):
+                    for j in range(3):
+                        rot[side, i, j] = rotations[k, b, i, j] if b >= 0 else (
+                            1.0 if i == j else 0.0)
+            for i in range(3):
+                ce = 0.0
+                cx = 0.0
+                cy = 0.0
+                a_c = 0.0
+                a_p = 0.0
+                for j in range(3):
+                    ce += rot[1, i, j] * frames[r, j, column[r]]
+                    cx += rot[1, i, j] * frames[r, j, 0]
+                    cy += rot[0, i, j] * frames[r, j, 1]
+                    a_c += rot[0, i, j] * arms0[r, 0, j]
+                    a_p += rot[1, i, j] * arms0[r, 1, j]
+                e[0, r, i] = ce
+                xp[0, r, i] = cx
+                yc[0, r, i] = cy
+                arms[0, r, 0, i] = a_c
+                arms[0, r, 1, i] = a_p
+            if kind[r] == 3:
+                n0 = xp[0, r, 1] * yc[0, r, 2] - xp[0, r, 2] * yc[0, r, 1]
+                n1 = xp[0, r, 2] * yc[0, r, 0] - xp[0, r, 0] * yc[0, r, 2]
+                n2 = xp[0, r, 0] * yc[0, r, 1] - xp[0, r, 1] * yc[0, r, 0]
+                nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+                e[0, r, 0], e[0, r, 1], e[0, r, 2] = n0 / nn, n1 / nn, n2 / nn
+        out[k] = _bias_kernel(bodies, kind, pitch, e, xp, yc, arms, w[k:k + 1], v[k:k + 1])[0]
+    return out
+
+
+def constraint_bias_along(
+    table: RowTable, rotations: np.ndarray, omega: np.ndarray, velocity: np.ndarray,
+) -> np.ndarray:
+    """:func:`constraint_bias` of the rows along a motion (:func:`rows_along` fused in).
+
+    Parameters
+    ----------
+    table : RowTable
+        Per-row constants.
+    rotations : ndarray, shape (M, B, 3, 3)
+        Body rotations relative to the assembled configuration.
+    omega : ndarray, shape (M, B, 3)
+        Angular velocities [rad/s].
+    velocity : ndarray, shape (M, B, 3)
+        Velocities of the centres of mass [m/s].
+
+    Returns
+    -------
+    ndarray, shape (M, R)
+        γ per step and row.
+    """
+    return _bias_along_kernel(
+        table.bodies, table.kind, table.pitch, table.column, table.frames, table.arms0,
+        np.ascontiguousarray(rotations, dtype=float), np.ascontiguousarray(omega, dtype=float),
         np.ascontiguousarray(velocity, dtype=float),
     )
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from workbench import screw
 from workbench.errors import MechanismError, WorkbenchError
-from workbench.kinematics.accelerations import constraint_bias, row_table, rows_along
+from workbench.kinematics.accelerations import constraint_bias_along, row_table
 from workbench.model import GROUND
 from workbench.motion.projection import _shared_pairs
 from workbench.motion.twist_constraints import (
@@ -72,20 +72,53 @@ PLANAR_RTOL = 1e-6
 
 
 # --------------------------------------------------------------------------- the solve
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz"})
 def _gauss_kernel(
-    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, minv_rot: np.ndarray,
-    minv_lin: np.ndarray, y_free: np.ndarray, rhs: np.ndarray, rank: int,
+    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, rotations: np.ndarray,
+    inv0: np.ndarray, inertia0: np.ndarray, omega: np.ndarray, lin_free: np.ndarray,
+    minv_lin: np.ndarray, rhs: np.ndarray, rank: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """``y = y_free + M⁻¹ J_Sᵀ λ``, ``(J_S M⁻¹ J_Sᵀ) λ = (rhs − J y_free)_S`` per step.
 
     S: the ``rank`` rows of largest pivots of a pivoted Cholesky of ``J M⁻¹ Jᵀ`` (chosen
-    anew at every step). ``M⁻¹`` per body: ``minv_rot`` (M, B, 3, 3) on ω, ``minv_lin``
-    (B,) on v. Returns y (M, B, 6), ``max |J y − rhs|`` over all rows (M,) and
-    ``(smallest / largest pivot)²`` (M,).
+    anew at every step). ``M⁻¹`` per body: ``R inv0 Rᵀ`` on ω, ``minv_lin`` (B,) on v;
+    ``y_free = [M⁻¹(−ω × I ω), lin_free]`` with ``I = R inertia0 Rᵀ``. Returns y (M, B, 6),
+    ``max |J y − rhs|`` over all rows (M,) and ``(smallest / largest pivot)²`` (M,).
     """
     m, nr = coeffs.shape[0], coeffs.shape[1]
+    nb = rotations.shape[1]
     r_use = min(rank, nr)
+    y_free = np.zeros((m, nb, 6))
+    minv_rot = np.zeros((m, nb, 3, 3))
+    tmp = np.zeros((3, 3))
+    iw = np.zeros(3)
+    for k in range(m):
+        for b in range(nb):
+            for mat in range(2):
+                src = inv0 if mat == 0 else inertia0
+                for i in range(3):
+                    for j in range(3):
+                        t = 0.0
+                        for q in range(3):
+                            t += rotations[k, b, i, q] * src[b, q, j]
+                        tmp[i, j] = t
+                for i in range(3):
+                    for j in range(3):
+                        t = 0.0
+                        for q in range(3):
+                            t += tmp[i, q] * rotations[k, b, j, q]
+                        if mat == 0:
+                            minv_rot[k, b, i, j] = t
+                        else:
+                            iw[i] = iw[i] + t * omega[k, b, j] if j else t * omega[k, b, j]
+            w0, w1, w2 = omega[k, b, 0], omega[k, b, 1], omega[k, b, 2]
+            g0 = -(w1 * iw[2] - w2 * iw[1])
+            g1 = -(w2 * iw[0] - w0 * iw[2])
+            g2 = -(w0 * iw[1] - w1 * iw[0])
+            for i in range(3):
+                y_free[k, b, i] = (minv_rot[k, b, i, 0] * g0 + minv_rot[k, b, i, 1] * g1
+                                   + minv_rot[k, b, i, 2] * g2)
+                y_free[k, b, 3 + i] = lin_free[k, b, i]
     out = y_free.copy()
     residual = np.zeros(m)
     ratio = np.ones(m)
@@ -130,7 +163,23 @@ def _gauss_kernel(
         tiny = max(1e-300, 1e-28 * top)
         lo = np.inf
         hi = 0.0
-        for j in range(r_use):
+        if r_use == nr:  # independent rows: plain left-looking Cholesky, no pivot search
+            for j in range(nr):
+                perm[j] = j
+                acc = a[j, j]
+                for q in range(j):
+                    acc -= lmat[j, q] * lmat[j, q]
+                d = np.sqrt(max(acc, tiny))
+                lo = min(lo, d)
+                hi = max(hi, d)
+                lmat[j, j] = d
+                inv_d = 1.0 / d
+                for t in range(j + 1, nr):
+                    acc = a[t, j]
+                    for q in range(j):
+                        acc -= lmat[t, q] * lmat[j, q]
+                    lmat[t, j] = acc * inv_d
+        for j in range(r_use if r_use < nr else 0):
             best = j
             for t in range(j + 1, nr):
                 if diag[perm[t]] > diag[perm[best]]:
@@ -322,8 +371,8 @@ def solve_accelerations(
     else:
         blocks = every
     table = row_table(mech, rows)
-    e, xp, yc, arms = rows_along(table, traj.rotations)
-    gamma = constraint_bias(table, e, xp, yc, arms, traj.angular_velocities, traj.velocities)
+    gamma = constraint_bias_along(table, traj.rotations, traj.angular_velocities,
+                                  traj.velocities)
     rhs = -gamma
     if qdd is not None:
         rhs[:, 0] += qdd
@@ -347,27 +396,23 @@ def solve_accelerations(
         mass = np.array([b.mass for b in mech.bodies], dtype=float)
         inertia0 = np.array([np.asarray(b.inertia, dtype=float) for b in mech.bodies])
         inv0 = np.linalg.inv(inertia0)  # (B, 3, 3), global axes at assembly
-        rot = traj.rotations
-        minv_rot = np.einsum("mbij,bjk,mblk->mbil", rot, inv0, rot)
-        inertia = np.einsum("mbij,bjk,mblk->mbil", rot, inertia0, rot)
-        w = traj.angular_velocities
-        gyro = -np.cross(w, np.einsum("mbij,mbj->mbi", inertia, w))
-        y_free = np.concatenate([np.einsum("mbij,mbj->mbi", minv_rot, gyro),
-                                 _applied(traj, gravity, forces)], axis=-1)
+        lin_free = _applied(traj, gravity, forces)
         minv_lin = 1.0 / mass
     else:  # fully driven: any metric gives the one solution; rotations per body size
         size = np.array([np.ptp(np.asarray(b.points), axis=0).max() for b in mech.bodies])
         size = np.where(size > 0, size, 1.0)
-        minv_rot = np.broadcast_to(np.eye(3) / size[:, None, None] ** 2,
-                                   (m, nb, 3, 3)).copy()
+        inv0 = np.eye(3)[None] / size[:, None, None] ** 2
+        inertia0 = np.zeros((nb, 3, 3))
+        lin_free = np.zeros((m, nb, 3))
         minv_lin = np.ones(nb)
-        y_free = np.zeros((m, nb, 6))
     rank = 6 * nb - mobility + (1 if qdd is not None else 0)
     bodies = blocks.bodies.astype(np.int64)
     out, residual, ratio = _gauss_kernel(
         bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
-        np.ascontiguousarray(minv_rot), np.ascontiguousarray(minv_lin),
-        np.ascontiguousarray(y_free), np.ascontiguousarray(rhs), int(rank),
+        np.ascontiguousarray(traj.rotations), np.ascontiguousarray(inv0),
+        np.ascontiguousarray(inertia0), np.ascontiguousarray(traj.angular_velocities),
+        np.ascontiguousarray(lin_free), np.ascontiguousarray(minv_lin),
+        np.ascontiguousarray(rhs), int(rank),
     )
     return StoredAccelerations(out[..., :3], out[..., 3:], residual, ratio, dynamic)
 
@@ -382,6 +427,8 @@ def axis_rates(traj: Trajectory) -> screw.AxisRate:
     slower than :data:`SLOW_RTOL` of its fastest turn in the run (near a reversal the
     stored angular velocity's round-off turns the axis more than the motion does).
     """
+    if "second_order_axis_rates" in traj._cache:
+        return traj._cache["second_order_axis_rates"]
     speed = traj._point_kinematics()[2]  # (M, B) largest point speed
     rest = speed <= traj.REST_RTOL * float(speed.max(initial=0.0))
     w = np.where(rest[..., None], 0.0, traj.angular_velocities)
@@ -389,21 +436,14 @@ def axis_rates(traj: Trajectory) -> screw.AxisRate:
     al, acc = traj.angular_accelerations, traj.accelerations
     wn = np.linalg.norm(w, axis=-1)
     slow = wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :]
-    return screw.axis_rate(w, v, al, acc, traj.positions, atol=np.where(slow, wn, 0.0))
+    rates = screw.axis_rate(w, v, al, acc, traj.positions, atol=np.where(slow, wn, 0.0))
+    traj._cache["second_order_axis_rates"] = rates
+    return rates
 
 
 #: Rates of an axis are left undefined where the body (or the relative motion) turns
 #: slower than this fraction of its fastest turn in the run.
 SLOW_RTOL = 1e-3
-
-
-def _pair_state(traj: Trajectory, name: str):
-    if name == GROUND:
-        z = np.zeros((traj.n_steps, 3))
-        return z, z, z, z, z
-    b = traj._index(name)
-    return (traj.angular_velocities[:, b], traj.velocities[:, b],
-            traj.angular_accelerations[:, b], traj.accelerations[:, b], traj.positions[:, b])
 
 
 def relative_axis_rates(traj: Trajectory, pairs: Any = None) -> dict[tuple[str, str],
@@ -420,17 +460,33 @@ def relative_axis_rates(traj: Trajectory, pairs: Any = None) -> dict[tuple[str, 
     Returns
     -------
     dict of (str, str) to AxisRate, each of batch shape (M,)
-        :func:`workbench.screw.relative_axis_rate` per pair.
+        :func:`workbench.screw.relative_axis_rate` per pair (all pairs in one batch);
+        undefined where the relative motion turns slower than :data:`SLOW_RTOL` of its
+        fastest turn in the run.
     """
-    out = {}
-    for pair in traj._pairs(pairs):
-        wi, vi, ai, acci, pi = _pair_state(traj, pair[0])
-        wj, vj, aj, accj, pj = _pair_state(traj, pair[1])
-        wn = np.linalg.norm(wj - wi, axis=-1)
-        slow = np.where(wn <= SLOW_RTOL * wn.max(initial=0.0), wn, 0.0)
-        out[pair] = screw.relative_axis_rate(wi, vi, ai, acci, pi, wj, vj, aj, accj, pj,
-                                             atol=slow)
-    return out
+    plist = traj._pairs(pairs)
+    done = traj._cache.setdefault("relative_axis_rates", {})
+    todo = list(dict.fromkeys(p for p in plist if p not in done))
+    if todo:
+        done.update(_relative_rates(traj, todo))
+    return {pair: done[pair] for pair in plist}
+
+
+def _relative_rates(traj: Trajectory, plist: list[tuple[str, str]]
+                    ) -> dict[tuple[str, str], screw.AxisRate]:
+    """:func:`relative_axis_rates` of ``plist`` in one batch (not cached)."""
+    m, nb = traj.n_steps, len(traj.body_names)
+    zero = np.zeros((m, 1, 3))
+    state = [np.concatenate([a, zero], axis=1) for a in (
+        traj.angular_velocities, traj.velocities, traj.angular_accelerations,
+        traj.accelerations, traj.positions)]
+    idx = np.array([[nb if n == GROUND else traj._index(n) for n in p] for p in plist])
+    side_i = [a[:, idx[:, 0]] for a in state]
+    side_j = [a[:, idx[:, 1]] for a in state]
+    wn = np.linalg.norm(side_j[0] - side_i[0], axis=-1)  # (M, P)
+    slow = np.where(wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :], wn, 0.0)
+    rates = screw.relative_axis_rate(*side_i, *side_j, atol=slow)
+    return {pair: rates[:, k] for k, pair in enumerate(plist)}
 
 
 @dataclass(frozen=True)

@@ -773,6 +773,8 @@ class Trajectory:
                                      gravity=gravity, forces=forces)
         self._cache["accelerations"] = (res.angular_accelerations, res.accelerations,
                                         res.residual, res.conditioning)
+        for key in ("second_order_axis_rates", "relative_axis_rates"):  # from older ones
+            self._cache.pop(key, None)
         return res
 
     def _second_order_state(self) -> tuple[np.ndarray, ...]:
@@ -802,9 +804,7 @@ class Trajectory:
         """
         from workbench.motion import second_order as so
 
-        if "axis_rates" not in self._cache:
-            self._cache["axis_rates"] = so.axis_rates(self)
-        rates = self._cache["axis_rates"]
+        rates = so.axis_rates(self)  # cached there
         return {name: rates[:, b] for b, name in enumerate(self.body_names)}
 
     def relative_axis_rates(self, pairs: Any = None) -> dict[tuple[str, str], screw.AxisRate]:

@@ -42,13 +42,6 @@ from workbench.screw.body import (
     axis_from_twist,
     helper_matrices,
 )
-from workbench.screw.relative import (
-    NEAR_PARALLEL,
-    RelativeBranch,
-    relative_axis,
-    relative_axis_from_twists,
-    rest_below,
-)
 from workbench.screw.rates import (
     AxisRate,
     RulingInvariants,
@@ -59,6 +52,13 @@ from workbench.screw.rates import (
     relative_axis_rate,
     ruling_invariants,
     spatial_acceleration,
+)
+from workbench.screw.relative import (
+    NEAR_PARALLEL,
+    RelativeBranch,
+    relative_axis,
+    relative_axis_from_twists,
+    rest_below,
 )
 
 __all__ = [

@@ -39,6 +39,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+import numba
 import numpy as np
 
 from workbench.checks import check_tolerance, check_vectors
@@ -181,22 +182,50 @@ def ruling_invariants(
     shape = np.broadcast_shapes(n.shape, c.shape, nd.shape, cd.shape)[:-1]
     ok = np.broadcast_to(np.asarray(defined, dtype=bool), shape)
     tol = np.broadcast_to(np.asarray(cylinder_tol, dtype=float), shape)
-    g = _dot(nd, nd)
-    rate = np.sqrt(g)
-    cyl = ok & (rate <= tol)
-    ruled = ok & ~cyl
-    safe_g = np.where(ruled, g, 1.0)
-    u = np.where(ruled, -_dot(cd, nd) / safe_g, 0.0)
-    striction = np.broadcast_to(c, (*shape, 3)) + u[..., None] * n
-    tangent = np.cross(n, nd) / np.where(ruled, rate, 1.0)[..., None]
-    normal_v = cd - _dot(cd, n)[..., None] * n
-    speed = np.linalg.norm(normal_v, axis=-1)
-    moving = cyl & (speed > 0)
-    cyl_tangent = normal_v / np.where(moving, speed, 1.0)[..., None]
-    tangent = np.where(ruled[..., None], tangent,
-                       np.where(moving[..., None], cyl_tangent, 0.0))
-    delta = np.where(ruled, _dot(cd, np.cross(n, nd)) / safe_g, 0.0)
-    return RulingInvariants(striction, tangent, delta, np.broadcast_to(cyl, shape).copy())
+
+    def flat(x: np.ndarray, trailing: tuple[int, ...] = (3,)) -> np.ndarray:
+        return np.ascontiguousarray(np.broadcast_to(x, (*shape, *trailing))).reshape(
+            -1, *trailing)
+
+    sp, ct, dp, cyl = _ruling_kernel(flat(n), flat(c), flat(nd), flat(cd),
+                                     flat(tol, ()).astype(float), flat(ok, ()))
+    return RulingInvariants(sp.reshape(*shape, 3), ct.reshape(*shape, 3), dp.reshape(shape),
+                            cyl.reshape(shape))
+
+
+@numba.njit(cache=True, nogil=True)
+def _ruling_kernel(n: np.ndarray, c: np.ndarray, nd: np.ndarray, cd: np.ndarray,
+                   tol: np.ndarray, ok: np.ndarray):  # pragma: no cover - compiled
+    """Striction point, central tangent, δ, cylindrical per sample (flat inputs)."""
+    m = n.shape[0]
+    sp = c.copy()
+    ct = np.zeros((m, 3))
+    dp = np.zeros(m)
+    cyl = np.zeros(m, dtype=np.bool_)
+    for i in range(m):
+        if not ok[i]:
+            continue
+        e0, e1, e2 = n[i, 0], n[i, 1], n[i, 2]
+        f0, f1, f2 = nd[i, 0], nd[i, 1], nd[i, 2]
+        v0, v1, v2 = cd[i, 0], cd[i, 1], cd[i, 2]
+        g = f0 * f0 + f1 * f1 + f2 * f2
+        rate = np.sqrt(g)
+        if rate <= tol[i]:
+            cyl[i] = True
+            ve = v0 * e0 + v1 * e1 + v2 * e2
+            p0, p1, p2 = v0 - ve * e0, v1 - ve * e1, v2 - ve * e2
+            sp_ = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+            if sp_ > 0.0:
+                ct[i, 0], ct[i, 1], ct[i, 2] = p0 / sp_, p1 / sp_, p2 / sp_
+            continue
+        u = -(v0 * f0 + v1 * f1 + v2 * f2) / g
+        sp[i, 0] += u * e0
+        sp[i, 1] += u * e1
+        sp[i, 2] += u * e2
+        t0, t1, t2 = e1 * f2 - e2 * f1, e2 * f0 - e0 * f2, e0 * f1 - e1 * f0
+        ct[i, 0], ct[i, 1], ct[i, 2] = t0 / rate, t1 / rate, t2 / rate
+        dp[i] = (v0 * t0 + v1 * t1 + v2 * t2) / g
+    return sp, ct, dp, cyl
 
 
 @dataclass(frozen=True)
@@ -304,34 +333,64 @@ class AxisRate:
                                  cylinder_tol=tol, defined=self.defined)
 
 
+@numba.njit(cache=True, nogil=True)
+def _rates_kernel(w: np.ndarray, s: np.ndarray, al: np.ndarray, sd: np.ndarray,
+                  rest: np.ndarray):  # pragma: no cover - compiled
+    """Rates per sample of flat (n, 3) inputs (module docstring formulas)."""
+    n = w.shape[0]
+    nd = np.zeros((n, 3))
+    xd = np.zeros((n, 3))
+    hd = np.zeros(n)
+    md = np.zeros(n)
+    ok = np.zeros(n, dtype=np.bool_)
+    wn = np.zeros(n)
+    an = np.zeros(n)
+    for i in range(n):
+        w0, w1, w2 = w[i, 0], w[i, 1], w[i, 2]
+        a0, a1, a2 = al[i, 0], al[i, 1], al[i, 2]
+        an[i] = np.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+        ww = w0 * w0 + w1 * w1 + w2 * w2
+        if rest[i] or ww == 0.0:
+            md[i] = an[i]
+            continue
+        ok[i] = True
+        s0, s1, s2 = s[i, 0], s[i, 1], s[i, 2]
+        d0, d1, d2 = sd[i, 0], sd[i, 1], sd[i, 2]
+        inv = 1.0 / ww
+        norm = np.sqrt(ww)
+        wn[i] = norm
+        inv_n = 1.0 / norm
+        n0, n1, n2 = w0 * inv_n, w1 * inv_n, w2 * inv_n
+        na = n0 * a0 + n1 * a1 + n2 * a2
+        md[i] = na
+        nd[i, 0] = (a0 - n0 * na) * inv_n
+        nd[i, 1] = (a1 - n1 * na) * inv_n
+        nd[i, 2] = (a2 - n2 * na) * inv_n
+        w_al = w0 * a0 + w1 * a1 + w2 * a2
+        w_s = w0 * s0 + w1 * s1 + w2 * s2
+        hd[i] = (a0 * s0 + a1 * s1 + a2 * s2 + w0 * d0 + w1 * d1 + w2 * d2) * inv \
+            - 2.0 * w_s * w_al * inv * inv
+        c = 2.0 * w_al * inv * inv
+        xd[i, 0] = (a1 * s2 - a2 * s1 + w1 * d2 - w2 * d1) * inv - c * (w1 * s2 - w2 * s1)
+        xd[i, 1] = (a2 * s0 - a0 * s2 + w2 * d0 - w0 * d2) * inv - c * (w2 * s0 - w0 * s2)
+        xd[i, 2] = (a0 * s1 - a1 * s0 + w0 * d1 - w1 * d0) * inv - c * (w0 * s1 - w1 * s0)
+    return nd, xd, hd, md, ok, wn, an
+
+
 def _rates(w: np.ndarray, s: np.ndarray, al: np.ndarray, sd: np.ndarray,
            rest: np.ndarray) -> AxisRate:
     """AxisRate from the spatial twist (w, s) and its derivative (al, sd); ``rest``: no axis."""
+    shape = w.shape[:-1]
     axis = axis_from_twist(np.where(rest[..., None], 0.0, w), s)
-    ww = _dot(w, w)
-    ok = ~rest & (ww > 0)
-    inv = 1.0 / np.where(ok, ww, 1.0)
-    norm = np.sqrt(np.where(ok, ww, 0.0))
-    inv_norm = 1.0 / np.where(ok, norm, 1.0)
-    n = w * inv_norm[..., None]
-    w_al = _dot(w, al)
-    w_s = _dot(w, s)
-    n_dot = (al - n * _dot(n, al)[..., None]) * inv_norm[..., None]
-    h_dot = (_dot(al, s) + _dot(w, sd)) * inv - 2.0 * w_s * w_al * inv * inv
-    x_dot = ((np.cross(al, s) + np.cross(w, sd)) * inv[..., None]
-             - (2.0 * w_al * inv * inv)[..., None] * np.cross(w, s))
-    mag_dot = np.where(ok, _dot(n, al), np.linalg.norm(al, axis=-1))
-    zero3 = np.zeros_like(n_dot)
-    return AxisRate(
-        axis,
-        np.where(ok[..., None], n_dot, zero3),
-        np.where(ok[..., None], x_dot, zero3),
-        np.where(ok, h_dot, 0.0),
-        mag_dot,
-        ok,
-        norm,
-        np.linalg.norm(al, axis=-1),
-    )
+
+    def flat(x: np.ndarray) -> np.ndarray:
+        return np.ascontiguousarray(x, dtype=float).reshape(-1, 3)
+
+    nd, xd, hd, md, ok, wn, an = _rates_kernel(
+        flat(w), flat(s), flat(al), flat(sd),
+        np.ascontiguousarray(np.broadcast_to(rest, shape)).reshape(-1))
+    return AxisRate(axis, nd.reshape(*shape, 3), xd.reshape(*shape, 3), hd.reshape(shape),
+                    md.reshape(shape), ok.reshape(shape), wn.reshape(shape), an.reshape(shape))
 
 
 def axis_rate(
