@@ -249,13 +249,13 @@ def build_model(
             raise MechanismError(f"forces: unknown body {name!r}")
         if callable(force):
             mbs.CreateForce(
-                bodyNumber=body_numbers[b],
+                itemNumber=body_numbers[b],
                 loadVectorUserFunction=lambda mbs_, t, load, _f=force: list(
                     map(float, _f(t))
                 ),
             )
         else:
-            mbs.CreateForce(bodyNumber=body_numbers[b], loadVector=list(map(float, force)))
+            mbs.CreateForce(itemNumber=body_numbers[b], loadVector=list(map(float, force)))
 
     sensors: dict[str, list[int]] = {}
     for key, ovt in (
