@@ -288,7 +288,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     traj.save(out / "trajectory.npz")
-    traj.axes_csv(out / "axes.csv")
+    traj.axes_csv(out / "axes.csv", layout=args.csv_layout)
     report = traj.validate()
     (out / "validation.json").write_text(json.dumps(report.to_dict(), indent=2))
     print(report)
@@ -300,7 +300,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from workbench.mainjob import run
 
     files = run(args.name, out=args.out, params=_parse_params(args.param),
-                progress=not args.quiet, **_sim_kwargs(args))
+                progress=not args.quiet, csv_layout=args.csv_layout, **_sim_kwargs(args))
     print(f"results of {args.name} in {files['summary'].parent}/:")
     for kind, path in files.items():
         print(f"  {kind:<11} {path}")
@@ -388,6 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
     def sim_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--t-end", type=float, help="end time [s]")
         p.add_argument("--step", type=float, help="fixed time step [s]")
+        p.add_argument("--csv-layout", choices=("long", "wide"), default="long",
+                       help="axes.csv: one row per step and axis (long, default) or per "
+                            "step (wide)")
         p.add_argument("--max-memory", metavar="SIZE",
                        help="refuse runs estimated above SIZE (e.g. 8G; default 4G or "
                             "$WORKBENCH_MAX_MEMORY)")

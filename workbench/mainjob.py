@@ -150,6 +150,7 @@ def run(
     frames: int = 48,
     progress: bool = True,
     max_memory: Any = None,
+    csv_layout: str = "long",
 ) -> dict[str, Path]:
     """Run the main job for mechanism ``name`` and write its results.
 
@@ -171,6 +172,8 @@ def run(
     max_memory : int or str, optional
         Limit of the run's estimated memory (:mod:`workbench.simulate.budget`; default
         4 GiB or ``$WORKBENCH_MAX_MEMORY``): a larger request is refused before it starts.
+    csv_layout : {"long", "wide"}, default "long"
+        Layout of ``axes.csv`` (:meth:`~workbench.motion.Trajectory.axes_csv`).
 
     Returns
     -------
@@ -186,6 +189,8 @@ def run(
     step = check_real(step if step is not None else defaults.get("step", 1e-3), "step",
                       positive=True, error=WorkbenchError)
     n_steps = check_run_size(len(mech.bodies), t_end, step, max_memory)
+    if csv_layout not in ("long", "wide"):
+        raise WorkbenchError(f"csv_layout: expected 'long' or 'wide', got {csv_layout!r}")
     folder = Path(out) if out is not None else Path("results") / source_label(name)
     folder.mkdir(parents=True, exist_ok=True)
 
@@ -201,7 +206,7 @@ def run(
     files["npz"] = folder / "trajectory.npz"
     traj.save(files["npz"])
     files["csv"] = folder / "axes.csv"
-    traj.axes_csv(files["csv"])
+    traj.axes_csv(files["csv"], layout=csv_layout)
     summary = summarize(traj, report, analysis)
     summary["singular_points_met"] = singular_points_met(traj)
 

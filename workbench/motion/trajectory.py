@@ -705,25 +705,75 @@ class Trajectory:
             raise ResultFileError(f"{shown}: {exc}") from None
         return cls._trusted(mech, checked, metadata)
 
-    def axes_csv(self, path: str | os.PathLike | None = None, *, relative: bool = True) -> str:
-        """Per-step axes as CSV (one row per step and axis); returns the text.
+    def axes_csv(
+        self,
+        path: str | os.PathLike | None = None,
+        *,
+        relative: bool = True,
+        layout: str = "long",
+    ) -> str:
+        """Per-step axes as CSV; returns the text (and writes it to ``path`` if given).
 
-        Columns: ``time, kind, body_i, body_j, dx, dy, dz, px, py, pz, pitch, magnitude``;
-        ``kind`` is ``body`` or ``relative`` (body_i = ``ground`` for body axes).
+        Parameters
+        ----------
+        path : path-like, optional
+            File to write.
+        relative : bool, default True
+            Also the relative axes of the joined pairs.
+        layout : {"long", "wide"}, default "long"
+            ``"long"``: one row per step and axis, columns ``step, time, kind, body_i,
+            body_j, motion, dx, dy, dz, px, py, pz, pitch, magnitude``; ``kind`` is ``body``
+            (``body_i`` = ``ground``) or ``relative``; ``motion`` is ``rotation``,
+            ``translation`` or ``rest``, and ``pitch`` is empty (NaN for pandas) unless it
+            is a rotation (``px..pz`` too for rest). ``"wide"``: one row per step, columns
+            ``step, time`` and, for each axis ``NAME`` (a body, or ``I/J``),
+            ``NAME.motion, NAME.dx ... NAME.pz, NAME.pitch, NAME.magnitude``
+            (``pandas.read_csv`` reads either directly).
+
+        Returns
+        -------
+        str
+            The CSV text.
         """
+        if layout not in ("long", "wide"):
+            raise WorkbenchError(f"layout: expected 'long' or 'wide', got {layout!r}")
+        groups = [("body", GROUND, n, a) for n, a in self.body_axes().items()]
+        if relative:
+            groups += [("relative", i, j, a) for (i, j), a in self.relative_axes().items()]
+        fields = ("dx", "dy", "dz", "px", "py", "pz", "pitch", "magnitude")
+        columns = []  # per group: (motion labels (M,), 8 lists of strings (M,))
+        for _, _, _, ax in groups:
+            motion = np.where(ax.is_rotation, "rotation",
+                              np.where(ax.is_translation, "translation", "rest")).tolist()
+            rot = np.asarray(ax.is_rotation)
+            rest = np.asarray(ax.is_rest)
+            values = [[f"{x:.12g}" for x in ax.direction[:, c].tolist()] for c in range(3)]
+            values += [[("" if r else f"{x:.12g}") for x, r in
+                        zip(ax.point[:, c].tolist(), rest.tolist(), strict=True)]
+                       for c in range(3)]
+            values.append([(f"{x:.12g}" if ok else "") for x, ok in
+                           zip(ax.pitch.tolist(), rot.tolist(), strict=True)])
+            values.append([f"{x:.12g}" for x in ax.magnitude.tolist()])
+            columns.append((motion, values))
+        times = [f"{t:.9g}" for t in self.time.tolist()]
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(["time", "kind", "body_i", "body_j", "dx", "dy", "dz",
-                         "px", "py", "pz", "pitch", "magnitude"])
-        groups = [("body", (GROUND, n), a) for n, a in self.body_axes().items()]
-        if relative:
-            groups += [("relative", p, a) for p, a in self.relative_axes().items()]
-        for k in range(self.n_steps):
-            for kind, (bi, bj), ax in groups:
-                writer.writerow([f"{self.time[k]:.9g}", kind, bi, bj,
-                                 *(f"{x:.12g}" for x in ax.direction[k]),
-                                 *(f"{x:.12g}" for x in ax.point[k]),
-                                 f"{ax.pitch[k]:.12g}", f"{ax.magnitude[k]:.12g}"])
+        if layout == "long":
+            writer.writerow(["step", "time", "kind", "body_i", "body_j", "motion", *fields])
+            for k in range(self.n_steps):
+                for (kind, bi, bj, _), (motion, values) in zip(groups, columns, strict=True):
+                    writer.writerow([k, times[k], kind, bi, bj, motion[k],
+                                     *(v[k] for v in values)])
+        else:
+            names = [bj if kind == "body" else f"{bi}/{bj}" for kind, bi, bj, _ in groups]
+            writer.writerow(["step", "time", *(f"{n}.{f}" for n in names
+                                               for f in ("motion", *fields))])
+            for k in range(self.n_steps):
+                row: list[Any] = [k, times[k]]
+                for motion, values in columns:
+                    row.append(motion[k])
+                    row.extend(v[k] for v in values)
+                writer.writerow(row)
         text = buf.getvalue()
         if path is not None:
             with open(path, "w", encoding="utf-8") as fh:
