@@ -421,6 +421,7 @@ def _read_trajectory(model: ExudynModel, settings, exu, *, index2: bool, drive) 
     # body reference frame = global axes at assembly: R = A A_ref^T
     rotations = node_rot @ np.swapaxes(model.reference_rotations, -1, -2)[None]
     meta = {
+        "starts_at_assembly": True,  # step 0 is the mechanism's assembled configuration
         "solver": {
             "integrator": "generalized-alpha",
             "index2": index2,

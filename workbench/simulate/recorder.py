@@ -329,5 +329,7 @@ def _trajectory(imported: ImportedModel, time: np.ndarray, pos: np.ndarray, rot:
             "recording": recording,
             "skipped": list(imported.skipped),
             "exudyn_version": exu.config.Version(),
+            # sensors store the initial state at t = 0: the imported (assembled) configuration
+            "starts_at_assembly": bool(time.size and float(time[0]) == 0.0),
         },
     )
