@@ -363,7 +363,8 @@ def _caption(scene: Scene, times: np.ndarray, overlay: bool) -> str:
             f"the two); axes drawn over {scene.length:.3g} m around the foot of the "
             f"perpendicular; dotted: paths of the centres of mass.")
     if scene.off_view:
-        text += f" {scene.off_view} axes far outside the scene not drawn."
+        n = scene.off_view
+        text += f" {n} {'axis' if n == 1 else 'axes'} far outside the scene not drawn."
     return text
 
 
@@ -468,12 +469,13 @@ def plot_scene(
     n = len(k_steps)
     if ax is not None:  # overlay in the caller's axes, earlier fainter
         fig = ax.get_figure()
+        prims = []
         for i, k in enumerate(k_steps):
+            slots = slot_primitives(scene, int(k))  # once per step: off-view axes counted once
+            prims += [p for p in slots.values() if p is not None]
             panel = _Panel(ax, scene, fade=(i + 1) / n, labels=i == n - 1)
-            panel.update(int(k))
+            panel.update(int(k), slots)
             panel.rest.set_visible(i == n - 1)  # one note, of the last configuration
-        prims = [p for k in k_steps for p in slot_primitives(scene, int(k)).values()
-                 if p is not None]
         _draw_paths(ax, scene)
         _setup_axes(ax, scene, *_limits(scene, prims), view)
         ax.set_gid(f"scene-panel:{int(k_steps[-1])}")
@@ -502,9 +504,10 @@ def plot_scene(
     for a, k in zip(axes, k_steps, strict=True):
         panel = _Panel(a, scene, fontsize=9.0 if n == 1 else 7.5,
                        note_at=(0.02, 0.97, "left") if n == 1 else (0.5, 1.0, "center"))
-        panel.update(int(k))
+        slots = slot_primitives(scene, int(k))  # once per step: off-view axes counted once
+        panel.update(int(k), slots)
         panels.append(panel)
-        prims += [p for p in slot_primitives(scene, int(k)).values() if p is not None]
+        prims += [p for p in slots.values() if p is not None]
         _draw_paths(a, scene)
         a.set_gid(f"scene-panel:{int(k)}")
     lo, hi = _limits(scene, prims)
@@ -528,7 +531,7 @@ class SceneAnimation:
     """The animation's figure, built once: :meth:`update` moves it to frame i.
 
     One axes with fixed camera and limits (over every frame), the legend beside it (inside
-    the figure), the title with time, frame number and "at rest" on rest frames. Used by
+    the figure), the title with the time and "at rest" on rest frames. Used by
     :func:`animate`; the tests inspect it frame by frame.
 
     Attributes
