@@ -600,3 +600,16 @@ def test_no_stale_row_is_reused_silently(tmp_path, monkeypatch):
     monkeypatch.setenv("STUDY_TEST_LOG", str(tmp_path / "log"))
     cases, reused, redone = stale_sweep(tmp_path)
     assert cases == 28 and reused == 0 and redone == 0
+
+
+def test_a_file_system_without_locks_runs_unlocked_and_says_so(tmp_path, monkeypatch, capsys):
+    import errno
+    import fcntl
+
+    def no_locks(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", no_locks)
+    err = cli_ok(capsys, ["study", str(ARITH), "--out", str(tmp_path / "out")])
+    assert "cannot lock .study.lock; running without the lock" in err
+    assert len(read_rows(tmp_path / "out" / "results.csv")) == N_ARITH

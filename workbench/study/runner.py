@@ -415,7 +415,11 @@ class _FolderLock:
         deadline = None if timeout is None else time.monotonic() + max(0.0, timeout)
         told, pause = False, 0.05
         try:
-            while not _try_lock(fd):
+            while not (locked := _try_lock(fd)):
+                if locked is None:  # no locks on this file system: go on, said once
+                    say(f"output folder {_short(self.folder)}: its file system cannot lock "
+                        f"{LOCK_FILE}; running without the lock")
+                    break
                 holder = _holder(fd)
                 busy = (f"output folder {_short(self.folder)} is in use by another study "
                         f"(pid {holder})")
@@ -442,7 +446,8 @@ class _FolderLock:
             self.fd = None
 
 
-def _try_lock(fd: int) -> bool:
+def _try_lock(fd: int) -> bool | None:
+    """Take the lock: True, False (held by another process) or None (not supported)."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - Windows
@@ -459,7 +464,10 @@ def _try_lock(fd: int) -> bool:
     except OSError as exc:
         if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
             return False
-        raise
+        if exc.errno in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOTSUP, errno.ENOSYS,
+                         errno.EINVAL):
+            return None
+        raise StudyError(f"cannot lock {LOCK_FILE}: {_os_reason(exc)}") from exc
 
 
 def _holder(fd: int) -> str:
