@@ -34,10 +34,12 @@ from typing import Any
 
 import numpy as np
 from matplotlib import animation
+from matplotlib.artist import Artist
 from matplotlib.colors import to_rgba
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
+from mpl_toolkits.mplot3d import proj3d
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from workbench.draw.common import (
@@ -139,6 +141,49 @@ def _arrow_segments(start: np.ndarray, vec: np.ndarray) -> list[np.ndarray]:
     width = 0.12 * float(np.linalg.norm(vec))
     return [np.array([start, tip]), np.array([tip, back + width * e]),
             np.array([tip, back - width * e])]
+
+
+class _Stamp(Artist):
+    """A text at a 3D point, rendered once into a bitmap and stamped there frame by frame.
+
+    For the animation: laying out and rasterising the same label again in every frame is
+    the costliest part of drawing a frame. Draws like ``ax.text(x, y, z, text)`` (left,
+    baseline at the point), into the renderer directly (Agg).
+    """
+
+    def __init__(self, ax: Any, text: str, *, dpi: float, **props: Any) -> None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+        super().__init__()
+        self.axes = ax
+        self.set_figure(ax.get_figure())
+        self.text = text
+        self.xyz = np.zeros(3)
+        fig = Figure(figsize=(4.0, 1.0), dpi=dpi)
+        fig.patch.set_alpha(0.0)
+        canvas = FigureCanvasAgg(fig)
+        label = fig.text(0.0, 0.5, text, ha="left", va="baseline", **props)
+        canvas.draw()
+        box = label.get_window_extent(canvas.get_renderer())
+        buf = np.asarray(canvas.buffer_rgba())
+        height = buf.shape[0]
+        x0, x1 = max(int(math.floor(box.x0)), 0), int(math.ceil(box.x1))
+        y0, y1 = max(int(math.floor(box.y0)), 0), int(math.ceil(box.y1))
+        self.image = np.ascontiguousarray(buf[height - y1:height - y0, x0:x1])
+        self.offset = (x0 - 0.0, y0 - 0.5 * height)  # bitmap corner from the anchor [px]
+
+    def set_position_3d(self, xyz: Any) -> None:
+        self.xyz = np.asarray(xyz, dtype=float)
+
+    def draw(self, renderer: Any) -> None:
+        if not self.get_visible() or self.image.size == 0:
+            return
+        x, y, _ = proj3d.proj_transform(*self.xyz, self.axes.M)
+        px, py = self.axes.transData.transform((x, y))
+        gc = renderer.new_gc()
+        renderer.draw_image(gc, round(px + self.offset[0]), round(py + self.offset[1]),
+                            self.image[::-1])
+        gc.restore()
 
 
 class _Layer:
@@ -245,9 +290,13 @@ class _Panel:
         self.marks: list[Any] = []
         if labels:
             for b in scene.bodies:
-                txt = ax.text(0.0, 0.0, 0.0, f"  {traj.body_names[b]}", fontsize=fontsize,
-                              fontweight="bold", color="0.1", zorder=_Z_LABEL,
-                              animated=animated)
+                props = dict(fontsize=fontsize, fontweight="bold", color="0.1")
+                text = f"  {traj.body_names[b]}"
+                if animated:  # drawn by the animation itself: a stamp, rendered once
+                    txt = _Stamp(ax, text, dpi=ax.get_figure().dpi, **props)
+                    txt.set_zorder(_Z_LABEL)
+                else:
+                    txt = ax.text(0.0, 0.0, 0.0, text, zorder=_Z_LABEL, **props)
                 txt.set_gid(f"label:{traj.body_names[b]}")
                 self.labels.append(txt)
             style = dict(ls="none", zorder=_Z_LABEL, animated=animated)
@@ -690,7 +739,8 @@ def _write_gif(anim: SceneAnimation, out: Path, fps: int) -> None:
     background = canvas.copy_from_bbox(anim.fig.bbox)
     n = len(anim.steps)
     sample = np.unique(np.round(np.linspace(0, n - 1, min(n, 5))).astype(int))
-    strip = np.concatenate([_frame_rgb(anim, background, int(i)) for i in sample])
+    # every second pixel of a few frames: all their colours, a quarter of the work
+    strip = np.concatenate([_frame_rgb(anim, background, int(i))[::2, ::2] for i in sample])
     palette = Image.fromarray(strip).quantize(colors=255, method=Image.Quantize.MEDIANCUT,
                                               dither=Image.Dither.NONE)
     images = [Image.fromarray(_frame_rgb(anim, background, i)).quantize(

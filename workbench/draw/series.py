@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
-from matplotlib.ticker import LogFormatter
+from matplotlib.ticker import LogFormatter, NullLocator
 
 from workbench import screw
 from workbench.draw.common import PlotError, check_bodies
@@ -278,6 +278,7 @@ def plot_time_series(traj: Any, report: Any = None, *, bodies: Any = None,
         for a in grid[2:].ravel():
             a.set_yscale("log")
             a.yaxis.set_major_formatter(LogFormatter())  # "1e-08": no mathtext to typeset
+            a.yaxis.set_minor_locator(NullLocator())  # 20 decades: minor ticks are noise
         for row in grid[2:]:
             top = max(a.get_ylim()[1] for a in row)
             for a in row:
