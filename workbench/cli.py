@@ -12,8 +12,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
-
-import numpy as np
+from typing import Any
 
 from workbench import __version__
 from workbench.errors import SimulationError, WorkbenchError
@@ -30,7 +29,9 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(2)
 
 
-def _fmt(v: np.ndarray) -> str:
+def _fmt(v: Any) -> str:
+    import numpy as np
+
     vals = np.round(np.asarray(v, dtype=float), 4) + 0.0  # no "-0.0000"
     return "(" + ", ".join(f"{x: .4f}" for x in vals) + ")"
 
@@ -49,6 +50,8 @@ def _describe_axis(label: str, axis) -> str:
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     """Screw axes of two bodies with known twists, by the closed form and the direct twist."""
+    import numpy as np
+
     from workbench import screw
 
     # body i: screw about the z axis through (1, 0, 0), pitch 0.1 m/rad, 2 rad/s
