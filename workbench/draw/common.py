@@ -54,6 +54,7 @@ __all__ = [
     "clip_segment",
     "nice_floor",
     "save_figure",
+    "close_figure",
     "caption",
 ]
 
@@ -185,4 +186,12 @@ def _close(fig: Figure) -> None:
     if plt is not None and fig.canvas.manager is not None:
         plt.close(fig)
     else:
-        fig.clear()
+        close_figure(fig)
+
+
+def close_figure(fig: Figure) -> None:
+    """Empty a pyplot-free figure: its axes removed (not reset one by one, as
+    ``Figure.clear`` does, which rebuilds every tick only to throw it away)."""
+    for ax in tuple(fig.axes):
+        fig.delaxes(ax)
+    fig.clear()

@@ -49,6 +49,7 @@ from workbench.draw.common import (
     body_color,
     caption,
     check_steps,
+    close_figure,
     default_view,
     joint_positions,
     moving_steps,
@@ -710,7 +711,7 @@ def animate(
                     anim.update(i)
                     writer.grab_frame()
     finally:
-        anim.fig.clear()
+        close_figure(anim.fig)
     return out
 
 
