@@ -8,13 +8,14 @@ run), each figure (built and written) and the animation, each with its share of 
 run. The stages are timed by wrapping the functions the main job calls (nothing in the job
 itself changes); time outside them is listed as "other".
 
-Then, unless ``--no-cli``, the whole command ``workbench run`` is timed twice as a fresh
-process (imports and start-up included) and the second, warm wall time is printed: the
-number the README's timing claim is about (goal: <= 5 s on two cores). The table also gives
+Then, unless ``--no-cli``, the whole command ``workbench run`` is timed as a fresh process
+(imports and start-up included): once cold, then ``--repeat`` (default 3) warm runs, whose
+best and median wall times are printed: the number the README's timing claim is about
+(goal: <= 5 s on two cores). The table also gives
 each stage's CPU time (all threads of the process): on a shared, loaded machine the wall
 times grow with the load, the CPU times much less.
 
-Run: ``python studies/benchmarks/mainjob_time.py [NAME] [--no-cli]``.
+Run: ``python studies/benchmarks/mainjob_time.py [NAME] [--no-cli] [--repeat N]``.
 """
 
 from __future__ import annotations
@@ -144,6 +145,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("name", nargs="?", default="evolution_door")
     parser.add_argument("--no-cli", action="store_true",
                         help="skip timing the whole command as a fresh process")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="warm runs of the whole command (best and median reported)")
     args = parser.parse_args(argv)
     print(f"cores available: {len(os.sched_getaffinity(0))}")
     with tempfile.TemporaryDirectory() as tmp:
@@ -155,9 +158,11 @@ def main(argv: list[str] | None = None) -> int:
         print(warm.table())
         if not args.no_cli:
             print(f"load average: {os.getloadavg()[0]:.2f}")
-            walls = [cli_wall(args.name, Path(tmp) / "cli") for _ in range(2)]
-            print(f"`workbench run {args.name}` as a fresh process: {walls[0]:.2f} s, "
-                  f"warm {walls[1]:.2f} s (imports and start-up included)")
+            walls = [cli_wall(args.name, Path(tmp) / "cli") for _ in range(1 + args.repeat)]
+            warm = sorted(walls[1:])
+            print(f"`workbench run {args.name}` as a fresh process (imports and start-up "
+                  f"included): first {walls[0]:.2f} s; warm, best of {args.repeat} "
+                  f"{warm[0]:.2f} s, median {warm[len(warm) // 2]:.2f} s")
     return 0
 
 
