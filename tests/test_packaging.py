@@ -193,7 +193,7 @@ def test_public_simulate_is_callable_whichever_import_came_first():
             "print(t.n_steps)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
-    assert out == "21"
+    assert out.splitlines()[-1] == "21"  # (Exudyn may print a note first, e.g. under CI)
 
 
 def test_the_mpi_extra_names_what_the_readme_mpi_line_needs():
