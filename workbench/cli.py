@@ -303,11 +303,41 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from workbench.mainjob import run
 
     files = run(args.name, out=args.out, params=_parse_params(args.param),
-                progress=not args.quiet, csv_layout=args.csv_layout, **_sim_kwargs(args))
+                progress=not args.quiet, csv_layout=args.csv_layout,
+                **_sim_kwargs(args), **_figure_kwargs(args))
     print(f"results of {args.name} in {files['summary'].parent}/:")
     for kind, path in files.items():
         print(f"  {kind:<11} {path}")
     return 0
+
+
+def _instants(text: str | None) -> object:
+    """``--instants``: a count (``4``) or comma-separated times (``0.5,1,1.5``)."""
+    if text is None:
+        return None
+    import math
+
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    try:
+        if len(items) == 1 and items[0].isdigit():
+            return int(items[0])
+        values = [float(t) for t in items]
+    except ValueError:
+        raise WorkbenchError(f"--instants {text!r}: expected a count or times in s, e.g. "
+                             "4 or 0.5,1,1.5") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise WorkbenchError(f"--instants {text!r}: expected a count or finite times")
+    return values
+
+
+def _figure_kwargs(args: argparse.Namespace) -> dict[str, object]:
+    if args.frames is not None and args.frames < 2:
+        raise WorkbenchError(f"--frames: at least 2, got {args.frames}")
+    kw: dict[str, object] = {"instants": _instants(args.instants),
+                             "animation": not args.no_animation, "body": args.body}
+    if args.frames is not None:
+        kw["frames"] = args.frames
+    return kw
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
@@ -319,7 +349,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     traj = Trajectory.load(args.result)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    files = write_figures(traj, traj.validate(), out)
+    files = write_figures(traj, traj.validate(), out, **_figure_kwargs(args))
     for kind, path in files.items():
         print(f"  {kind:<11} {path}")
     return 0
@@ -388,6 +418,14 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--param", action="append", metavar="KEY=VALUE",
                        help="builder parameter (repeatable)")
 
+    def figure_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--instants", metavar="N|T1,T2,...",
+                       help="scene: N panels spread over the motion, or these times [s] "
+                            "(default: one configuration)")
+        p.add_argument("--frames", type=int, help="animation frames (default 48)")
+        p.add_argument("--no-animation", action="store_true", help="skip animation.gif")
+        p.add_argument("--body", help="body of the axode figure (default: the most spatial)")
+
     def sim_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--t-end", type=float, help="end time [s]")
         p.add_argument("--step", type=float, help="fixed time step [s]")
@@ -423,9 +461,11 @@ def build_parser() -> argparse.ArgumentParser:
     sim_args(p)
     p.add_argument("--out", help="output folder (default results/NAME)")
     p.add_argument("--quiet", action="store_true", help="no progress messages")
+    figure_args(p)
     p = add("plot", _cmd_plot, "figures of a saved trajectory")
     p.add_argument("result", help="trajectory.npz written by run or simulate")
     p.add_argument("--out", required=True, help="output folder")
+    figure_args(p)
     p = add("view", _cmd_view, "a run and its screw axes in Exudyn's renderer")
     p.add_argument("source", metavar="MECHANISM_OR_NPZ",
                    help="library mechanism or description file (simulated, default stroke), "

@@ -151,6 +151,9 @@ def run(
     progress: bool = True,
     max_memory: Any = None,
     csv_layout: str = "long",
+    instants: Any = None,
+    animation: bool = True,
+    body: str | None = None,
 ) -> dict[str, Path]:
     """Run the main job for mechanism ``name`` and write its results.
 
@@ -174,6 +177,8 @@ def run(
         4 GiB or ``$WORKBENCH_MAX_MEMORY``): a larger request is refused before it starts.
     csv_layout : {"long", "wide"}, default "long"
         Layout of ``axes.csv`` (:meth:`~workbench.motion.Trajectory.axes_csv`).
+    instants, animation, body
+        Of the figures (:func:`write_figures`).
 
     Returns
     -------
@@ -211,7 +216,8 @@ def run(
     summary["singular_points_met"] = singular_points_met(traj)
 
     say("figures")
-    files.update(write_figures(traj, report, folder, frames=frames, say=say))
+    files.update(write_figures(traj, report, folder, frames=frames, say=say,
+                               instants=instants, animation=animation, body=body))
     files["summary"] = folder / "summary.json"
     summary["files"] = {k: str(v) for k, v in files.items()}
     files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
@@ -220,21 +226,52 @@ def run(
 
 
 def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
-                  say: Callable[[str], None] | None = None) -> dict[str, Path]:
-    """Write the scene, animation, axodes and validation figures of a run."""
+                  say: Callable[[str], None] | None = None, instants: Any = None,
+                  animation: bool = True, body: str | None = None) -> dict[str, Path]:
+    """Write the scene, animation, axodes and validation figures of a run.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        Any recorded motion.
+    report : ValidationReport
+        ``traj.validate()``.
+    folder : Path
+        Existing output folder.
+    frames : int, default 48
+        Frames of the animation.
+    say : callable, optional
+        Progress messages.
+    instants : int, float or sequence of float, optional
+        The scene's instants (:func:`workbench.draw.plot_scene`): a count n of panels
+        spread over the motion, or times [s]; default one configuration.
+    animation : bool, default True
+        Write ``animation.gif`` (the slowest figure).
+    body : str, optional
+        Body of the axode figure (default :func:`most_spatial_body`).
+
+    Returns
+    -------
+    dict of str to Path
+        What was written, by kind.
+    """
     from workbench import draw as plot
+    from workbench.errors import PlotError
 
     say = say or (lambda _m: None)
+    if body is not None and body not in traj.body_names:
+        raise PlotError(f"--body {body!r}: no such body; bodies: {', '.join(traj.body_names)}")
     files = {}
     files["scene"] = folder / "scene.png"
-    plot.save_figure(plot.plot_scene(traj), files["scene"])
+    plot.save_figure(plot.plot_scene(traj, instants=instants), files["scene"])
     files["axodes"] = folder / "axodes.png"
-    plot.save_figure(plot.plot_axodes(traj, most_spatial_body(traj)), files["axodes"])
+    plot.save_figure(plot.plot_axodes(traj, body or most_spatial_body(traj)), files["axodes"])
     files["validation"] = folder / "validation.png"
     plot.save_figure(plot.plot_time_series(traj, report), files["validation"])
-    say("animation")
-    files["animation"] = folder / "animation.gif"
-    plot.animate(traj, files["animation"], frames=frames)
+    if animation:
+        say("animation")
+        files["animation"] = folder / "animation.gif"
+        plot.animate(traj, files["animation"], frames=frames)
     return files
 
 
