@@ -114,13 +114,17 @@ def figures(results_csv: Path, out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from workbench.draw import plotted_pitch
+
     paths = []
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.5))
     for a in parameters["side"]:
         run = door_run(a, 0.02, 700.0, 1.0)
         u2 = run["axes"]["U2"]
-        ax[0].plot(run["theta"], u2.pitch / a, label=f"a = {a:g} m")
-        ax[1].plot(run["theta"], np.linalg.norm(u2.point, axis=-1) / a, label=f"a = {a:g} m")
+        turning = np.isfinite(plotted_pitch(u2))  # rest and barely turning: gaps, not 0
+        ax[0].plot(run["theta"], plotted_pitch(u2) / a, label=f"a = {a:g} m")
+        ax[1].plot(run["theta"], np.where(turning, np.linalg.norm(u2.point, axis=-1), np.nan)
+                   / a, label=f"a = {a:g} m")
     ax[0].set_ylabel("pitch of U2 / a [1/rad]")
     ax[1].set_ylabel("|axis point of U2| / a [-]")
     for axis in ax:
