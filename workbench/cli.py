@@ -378,10 +378,10 @@ def _cmd_view(args: argparse.Namespace) -> int:
         mech = load_mechanism(args.source, **_parse_params(args.param))
         traj = simulate(mech, drive=default_drive(args.source, mech))
     if args.image is None:
-        view.show(traj, relative=args.relative)
+        view.show(traj, relative=args.relative, up=args.up)
         return 0
     step = traj.n_steps // 2 if args.step is None else args.step
-    path = view.render_image(traj, step, args.image, relative=args.relative)
+    path = view.render_image(traj, step, args.image, relative=args.relative, up=args.up)
     print(f"wrote {path} (step {step}, t = {traj.time[step]:.4g} s)")
     return 0
 
@@ -473,6 +473,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--param", action="append", metavar="KEY=VALUE",
                    help="builder parameter (repeatable; with NAME)")
     p.add_argument("--relative", action="store_true", help="also relative axes of joined pairs")
+    p.add_argument("--up", choices=("x", "y", "z"),
+                   help="world axis shown up (default: guessed from the mechanism)")
     p.add_argument("--image", metavar="FILE.png",
                    help="render one frame headless (raytracer) instead of opening a window")
     p.add_argument("--step", type=int, metavar="K",

@@ -188,7 +188,7 @@ def _shape_graphics(g: Any, body: Any, color: list[float]) -> dict:
 class _Frames:
     """The graphics of every frame of a trajectory (built on demand, cached)."""
 
-    def __init__(self, traj: Any, relative: bool) -> None:
+    def __init__(self, traj: Any, relative: bool, up: str | None = None) -> None:
         import exudyn.graphics as g
 
 
@@ -204,7 +204,7 @@ class _Frames:
         self.centres = np.array([b.center_of_mass for b in traj.mechanism.bodies], dtype=float)
         self._cache: dict[int, list[dict]] = {}
         self.box = self._bounds()
-        self.rotation = _view_rotation(*self.box)
+        self.rotation = _view_rotation(*self.box, up=up)
         self.centre, self.half = self.box_on_screen()
         self.aspect = 4.0 / 3.0  # width / height of the window (Exudyn's default 1024 x 768)
 
@@ -300,8 +300,21 @@ class _Frames:
 
 
 # --------------------------------------------------------------------------- model
-def _view_rotation(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+UP_AXES = ("x", "y", "z")
+"""The world axes a view can put up (``up=``)."""
+
+
+def _check_up(up: Any) -> str | None:
+    if up is None or up in UP_AXES:
+        return up
+    raise ViewError(f"up: expected one of {', '.join(UP_AXES)} or None, got {up!r}")
+
+
+def _view_rotation(lo: np.ndarray, hi: np.ndarray, up: str | None = None) -> np.ndarray:
     """Model rotation (3, 3) of Exudyn's view: along the thinnest direction, tilted.
+
+    ``up`` (``"x"``, ``"y"`` or ``"z"``) puts that world axis up on the screen instead of
+    the guess from the box.
 
     Exudyn maps a world point x to view coordinates ``Rᵀ x`` (measured), so the columns of
     R are the screen's right, up and toward-the-viewer directions in world coordinates.
@@ -313,6 +326,12 @@ def _view_rotation(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     thin = int(np.argmin(np.asarray(hi) - np.asarray(lo)))
+    if up is not None:  # columns: screen right, up, toward the viewer (right-handed)
+        base = {"x": [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]],
+                "y": [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                "z": [[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]}[up]
+        tilt = Rotation.from_euler("xy", [20.0, -25.0], degrees=True).as_matrix()
+        return np.array(base).T @ tilt
     if thin == 2:  # x right, y up, seen from +z, tilted down and turned
         rot = Rotation.from_euler("xy", [-50.0, -25.0], degrees=True)
     elif thin == 0:  # y right, z up, seen from +x
@@ -322,7 +341,8 @@ def _view_rotation(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return rot.as_matrix()
 
 
-def view_model(traj: Any, *, relative: bool = False, step: int | None = None) -> tuple[Any, Any]:
+def view_model(traj: Any, *, relative: bool = False, step: int | None = None,
+               up: str | None = None) -> tuple[Any, Any]:
     """An Exudyn scene of the trajectory with its screw axes at one step.
 
     The model is a single ``ObjectGround`` without a node; its ``graphicsDataUserFunction``
@@ -338,6 +358,8 @@ def view_model(traj: Any, *, relative: bool = False, step: int | None = None) ->
     step : int, optional
         Frame to show first, in [0, M - 1]; default 0. Change it later with
         ``mbs.variables[STEP_VARIABLE] = k``.
+    up : {"x", "y", "z"}, optional
+        The world axis shown up (default: guessed from the mechanism's extent).
 
     Returns
     -------
@@ -351,17 +373,18 @@ def view_model(traj: Any, *, relative: bool = False, step: int | None = None) ->
     ViewError
         ``step`` not an integer index in range.
     """
-    sc, mbs, _ = _build(traj, relative, step)
+    sc, mbs, _ = _build(traj, relative, step, up)
     return sc, mbs
 
 
-def _build(traj: Any, relative: bool, step: int | None) -> tuple[Any, Any, _Frames]:
+def _build(traj: Any, relative: bool, step: int | None,
+           up: str | None = None) -> tuple[Any, Any, _Frames]:
     """:func:`view_model` and the graphics user function it installed."""
     import exudyn as exu
     import exudyn.itemInterface as items
 
     k = 0 if step is None else _check_step(traj, step)
-    frames = _Frames(traj, bool(relative))
+    frames = _Frames(traj, bool(relative), _check_up(up))
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     mbs.variables[STEP_VARIABLE] = k
@@ -400,6 +423,7 @@ def render_image(
     *,
     relative: bool = False,
     size: tuple[int, int] = (800, 600),
+    up: str | None = None,
 ) -> Path:
     """One frame rendered with Exudyn's software raytracer to a PNG; never opens a window.
 
@@ -415,6 +439,8 @@ def render_image(
         Also draw the relative axes of joined pairs (red).
     size : (int, int), default (800, 600)
         Image width and height [pixels].
+    up : {"x", "y", "z"}, optional
+        The world axis shown up (default: guessed from the mechanism's extent).
 
     Returns
     -------
@@ -432,7 +458,7 @@ def render_image(
     if out.suffix.lower() != ".png":
         raise ViewError(f"path: expected a .png file, got {os.fspath(path)!r}")
     width, height = _check_size(size)
-    sc, _, frames = _build(traj, relative, _check_step(traj, step))
+    sc, _, frames = _build(traj, relative, _check_step(traj, step), up)
     _set_camera(sc, frames, width, height)
     sc.visualizationSettings.raytracer.numberOfThreads = max(1, min(8, os.cpu_count() or 1))
     image = np.asarray(sc.renderer.RedrawAndGetImage(useRaytracer=True))
@@ -443,7 +469,8 @@ def render_image(
     return out
 
 
-def show(traj: Any, *, relative: bool = False, speed: float = 1.0) -> None:
+def show(traj: Any, *, relative: bool = False, speed: float = 1.0,
+         up: str | None = None) -> None:
     """Play a trajectory back in Exudyn's renderer until its window is closed (Q or Escape).
 
     Parameters
@@ -454,6 +481,8 @@ def show(traj: Any, *, relative: bool = False, speed: float = 1.0) -> None:
         Also draw the relative axes of joined pairs (red).
     speed : float, default 1
         Playback speed relative to real time (> 0); the run repeats.
+    up : {"x", "y", "z"}, optional
+        The world axis shown up (default: guessed from the mechanism's extent).
 
     Raises
     ------
@@ -467,7 +496,8 @@ def show(traj: Any, *, relative: bool = False, speed: float = 1.0) -> None:
             math.isfinite(speed) and speed > 0):
         raise ViewError(f"speed: expected a positive number, got {speed!r}")
     require_display()
-    sc, mbs = view_model(traj, relative=relative, step=0)
+    _check_up(up)
+    sc, mbs = view_model(traj, relative=relative, step=0, up=up)
     if not sc.renderer.Start():
         raise ViewError("Exudyn's renderer could not open a window")
     try:
