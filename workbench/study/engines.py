@@ -37,6 +37,11 @@ _ERROR_CHARS = 2000  # an error message is cut to this in results.csv (the log h
 
 
 # --------------------------------------------------------------------------- one run
+
+#: environment variables set by mpiexec launchers (MPICH/Hydra, Open MPI, Slurm's PMI)
+_MPIEXEC_VARIABLES = ("PMI_RANK", "PMI_SIZE", "PMIX_RANK", "OMPI_COMM_WORLD_SIZE",
+                      "MPI_LOCALNRANKS", "HYDRA_CONTROL_FD")
+
 def run_one(path: str, index: int, params: dict[str, Scalar]) -> dict[str, Any]:
     """Evaluate one parameter set (in whatever process this runs); never raises Exception.
 
@@ -218,9 +223,13 @@ def make_executor(workers: int, mpi: bool) -> tuple[Executor | None, str]:
         if MPI.COMM_WORLD.Get_size() < 2:
             # outside `mpiexec -n K python -m mpi4py.futures ...` the executor would try to
             # spawn workers (and hang where spawning is not available)
+            under_mpiexec = any(k in os.environ for k in _MPIEXEC_VARIABLES)
             raise StudyError(
-                "--mpi: not started under MPI; run `mpiexec -n K python -m mpi4py.futures "
-                "-m workbench study FILE --mpi` with K >= 2"
+                ("--mpi: started with 1 MPI rank; at least two are needed (one runs the "
+                 "study, the others evaluate): `mpiexec -n K ...` with K >= 2")
+                if under_mpiexec else
+                ("--mpi: not started under MPI; run `mpiexec -n K python -m mpi4py.futures "
+                 "-m workbench study FILE --mpi` with K >= 2")
             )
         ex = MPIPoolExecutor()
         return ex, "MPI workers"
