@@ -23,17 +23,19 @@ from __future__ import annotations
 import time
 
 import mechanisms
-from workbench.motion.trajectory import Trajectory
+from workbench.motion.trajectory import ARRAYS, Trajectory
 from workbench.simulate import simulate
 
 
 def fresh(traj: Trajectory) -> Trajectory:
-    """A copy without cached analysis results."""
-    return Trajectory(
-        traj.mechanism, time=traj.time, positions=traj.positions, rotations=traj.rotations,
-        velocities=traj.velocities, angular_velocities=traj.angular_velocities,
-        metadata=traj.metadata,
-    )
+    """A copy without cached analysis results.
+
+    Made as ``Trajectory.slice`` makes one (the arrays were checked when ``simulate`` built
+    the trajectory, inside the solve's time): the constructor's checks of user-given arrays
+    are no part of the analysis.
+    """
+    return Trajectory._trusted(
+        traj.mechanism, {name: getattr(traj, name) for name in ARRAYS}, dict(traj.metadata))
 
 
 def timed(fn, repeat: int = 3, clock=time.perf_counter) -> float:

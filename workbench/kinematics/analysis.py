@@ -293,8 +293,10 @@ class KinematicAnalysis:
         Greedy in row order (a row is redundant when it depends on the rows before it), so
         the rows of later joints (typically the loop-closing ones) are the ones reported.
         Add ``n_rigidity_rows`` for the row index in C. See :attr:`row_labels` for the
-        joint and the direction of each row. Computed densely (up to 3000 twist coordinates,
-        i.e. 500 bodies; larger systems raise MechanismError).
+        joint and the direction of each row. Computed on the sparse scaled joint rows
+        (:func:`workbench.kinematics.independent_rows`' frontal QR: the rows the dense
+        Gram–Schmidt keeps, in time linear in a chain's length; a 30 x 30 lattice or an
+        800-link chain in a fraction of a second).
 
         Returns
         -------
@@ -302,12 +304,7 @@ class KinematicAnalysis:
         """
         if self.redundant == 0:
             return np.zeros(0, dtype=np.int64)
-        n = self._scaled.shape[1]
-        if n > 3000:
-            raise MechanismError(
-                f"redundant_rows: {n} twist coordinates is too large for the dense selection"
-            )
-        keep = independent_rows(self._scaled.toarray(), rtol=min(10 * self.tol, 0.5))
+        keep = independent_rows(self._scaled, rtol=min(10 * self.tol, 0.5))
         return np.setdiff1d(np.arange(self.layout.n_rows), keep).astype(np.int64)
 
     @property

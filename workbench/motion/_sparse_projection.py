@@ -48,6 +48,12 @@ PIVOT_FLOOR = 1e-15
 
 _ORDERINGS = ("mmd", "rcm", "natural")
 
+#: Steps factorised together by :func:`project_sparse` and :func:`conditioning_sparse`
+#: (the innermost, vectorised index of the block kernel's work arrays). Measured per step
+#: against one step at a time: 16 about 2x faster for a 50-link chain and the 10 x 10 and
+#: 30 x 30 lattices, 32 no better, 4 slower.
+LANES = 16
+
 
 @dataclass(frozen=True)
 class SparsePattern:
@@ -87,7 +93,11 @@ class SparsePattern:
         Slot in L's value storage of the entry (k, ``row_col``).
     terms : ndarray of int64, shape (T, 3)
         Per product contributing to A's lower triangle: flat offsets into one step's
-        ``coeffs`` (R·2·6 values) of the two 6-vectors, and the slot of L it is added into.
+        ``coeffs`` (R·2·6 values) of the two 6-vectors, and the slot of L it is added into
+        (the scalar factorisation, :func:`_project_sparse_scalar`).
+    blocks : BlockPattern
+        The same factor in dense blocks of rows with the same bodies (what
+        :func:`project_sparse` and :func:`conditioning_sparse` run on).
     """
 
     bodies: np.ndarray
@@ -104,6 +114,7 @@ class SparsePattern:
     row_col: np.ndarray
     row_slot: np.ndarray
     terms: np.ndarray
+    blocks: BlockPattern
 
     @property
     def n_rows(self) -> int:
@@ -421,11 +432,433 @@ def analyse(bodies: np.ndarray, *, ordering: str | np.ndarray = "mmd") -> Sparse
     l_colptr, l_rowidx, row_ptr, row_col, row_slot = _factor_pattern(
         a_colptr, a_rowidx, parent)
     terms = _terms(iperm, inc_ptr, inc_row, inc_side, l_colptr, row_ptr, row_col, row_slot)
+    blocks = _blocks_of((arr, perm, parent, l_colptr, l_rowidx), n_bodies)
     return SparsePattern(
         bodies=arr, n_bodies=n_bodies, ordering=name, perm=perm, iperm=iperm, parent=parent,
         a_colptr=a_colptr, a_rowidx=a_rowidx, l_colptr=l_colptr, l_rowidx=l_rowidx,
-        row_ptr=row_ptr, row_col=row_col, row_slot=row_slot, terms=terms,
+        row_ptr=row_ptr, row_col=row_col, row_slot=row_slot, terms=terms, blocks=blocks,
     )
+
+
+# --------------------------------------------------------------------------- blocks
+#
+# The rows of one joint touch the same bodies, so they have identical rows in A = J Jᵀ,
+# and minimum degree eliminates them one after the other (indistinguishable nodes): in
+# elimination order they form runs whose columns of L have nested patterns (a supernode).
+# Each such run is a dense block: A is assembled by small dense products of the blocks'
+# coefficients (no per-entry index), and L is stored as one dense panel per block (its own
+# rows, then the rows below it). The scalar elimination order, and so every pivot, is
+# unchanged: only the arithmetic is grouped.
+
+
+@dataclass(frozen=True)
+class BlockPattern:
+    """Dense-block (supernodal) layout of L for :func:`project_sparse` (see :func:`analyse`).
+
+    Positions are elimination positions (``SparsePattern.perm``). Block s covers positions
+    ``start[s] : start[s] + size[s]`` (same bodies, nested columns of L); its panel is the
+    dense ``rows × size[s]`` matrix (row-major, at ``panel_off[s]`` of the value storage)
+    of L restricted to its columns, whose rows are the positions
+    ``panel_rows[row_ptr[s] : row_ptr[s + 1]]`` (its own first, then the rows below).
+
+    Attributes
+    ----------
+    start, size : ndarray of int64, shape (S,)
+    key : ndarray of int64, shape (S, 2)
+        The distinct bodies of the block's rows (−1: none), the two coefficient slots.
+    slot : ndarray of int64, shape (R, 2)
+        Per original row and side: the slot of its block its coefficients go to (−1: the
+        ground; both sides on one body add up in one slot).
+    row_ptr : ndarray of int64, shape (S + 1,)
+    panel_rows : ndarray of int64
+    panel_off : ndarray of int64, shape (S + 1,)
+    assemble : ndarray of int64, shape (T, 5)
+        ``(t, slot_t, s, slot_s, i)``: ``C_t,slot_t · C_s,slot_sᵀ`` (a shared body) is added
+        to panel s from its row i on (block t's rows; t = s: the diagonal block).
+    update : ndarray of int64, shape (U, 5)
+        ``(s, u, i0, cnt, rel)``: after block s is factorised, its panel rows ``i0 :`` times
+        its rows ``i0 : i0 + cnt`` (columns of block u) are subtracted from panel u, at the
+        panel rows ``rel_rows[rel : rel + rows_s − i0]``; ordered by s.
+    update_ptr : ndarray of int64, shape (S + 1,)
+        The updates of block s are ``update[update_ptr[s] : update_ptr[s + 1]]``.
+    rel_rows : ndarray of int64
+    """
+
+    start: np.ndarray
+    size: np.ndarray
+    key: np.ndarray
+    slot: np.ndarray
+    row_ptr: np.ndarray
+    panel_rows: np.ndarray
+    panel_off: np.ndarray
+    assemble: np.ndarray
+    update: np.ndarray
+    update_ptr: np.ndarray
+    rel_rows: np.ndarray
+
+    @property
+    def n_blocks(self) -> int:
+        """Number of blocks S."""
+        return int(self.start.shape[0])
+
+
+@numba.njit(cache=True, nogil=True)
+def _search(a: np.ndarray, lo: int, hi: int, value: int) -> int:  # pragma: no cover
+    """Index of ``value`` in the sorted ``a[lo:hi]`` (−1 if absent)."""
+    end = hi
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if a[mid] < value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo if lo < end and a[lo] == value else -1
+
+
+@numba.njit(cache=True, nogil=True)
+def _block_layout(
+    bodies: np.ndarray, perm: np.ndarray, parent: np.ndarray, l_colptr: np.ndarray,
+    l_rowidx: np.ndarray, n_bodies: int,
+):  # pragma: no cover - compiled
+    """Blocks, panels, assembly and update lists (see :class:`BlockPattern`)."""
+    n = perm.shape[0]
+    # distinct bodies of each position's row, sorted
+    k0 = np.full(n, -1, dtype=np.int64)
+    k1 = np.full(n, -1, dtype=np.int64)
+    for p in range(n):
+        a, b = bodies[perm[p], 0], bodies[perm[p], 1]
+        if a < 0 or a == b:
+            a, b = b, -1
+        if b >= 0 and b < a:
+            a, b = b, a
+        k0[p], k1[p] = a, b
+    # blocks: same bodies and nested columns (parent p + 1, one entry fewer below)
+    blk = np.empty(n, dtype=np.int64)
+    starts = np.empty(n, dtype=np.int64)
+    s = -1
+    for p in range(n):
+        cnt = l_colptr[p + 1] - l_colptr[p]
+        if (p > 0 and k0[p] == k0[p - 1] and k1[p] == k1[p - 1] and parent[p - 1] == p
+                and l_colptr[p] - l_colptr[p - 1] == cnt + 1):
+            blk[p] = s
+        else:
+            s += 1
+            starts[s] = p
+            blk[p] = s
+    nblk = s + 1
+    start = starts[:nblk].copy()
+    size = np.empty(nblk, dtype=np.int64)
+    for s in range(nblk):
+        size[s] = (start[s + 1] if s + 1 < nblk else n) - start[s]
+    key = np.empty((nblk, 2), dtype=np.int64)
+    for s in range(nblk):
+        key[s, 0], key[s, 1] = k0[start[s]], k1[start[s]]
+    slot = np.full((n, 2), -1, dtype=np.int64)  # by original row
+    for p in range(n):
+        r = perm[p]
+        for side in range(2):
+            b = bodies[r, side]
+            if b >= 0:
+                slot[r, side] = 0 if b == key[blk[p], 0] else 1
+    # panels: the pattern of each block's first column of L
+    row_ptr = np.zeros(nblk + 1, dtype=np.int64)
+    panel_off = np.zeros(nblk + 1, dtype=np.int64)
+    for s in range(nblk):
+        nr = l_colptr[start[s] + 1] - l_colptr[start[s]]
+        row_ptr[s + 1] = row_ptr[s] + nr
+        panel_off[s + 1] = panel_off[s] + nr * size[s]
+    panel_rows = np.empty(row_ptr[nblk], dtype=np.int64)
+    for s in range(nblk):
+        f = start[s]
+        panel_rows[row_ptr[s]:row_ptr[s + 1]] = l_rowidx[l_colptr[f]:l_colptr[f + 1]]
+    # assembly: pairs of blocks sharing a body (t placed at or after s)
+    inc_ptr = np.zeros(n_bodies + 1, dtype=np.int64)
+    for s in range(nblk):
+        for q in range(2):
+            if key[s, q] >= 0:
+                inc_ptr[key[s, q] + 1] += 1
+    for b in range(n_bodies):
+        inc_ptr[b + 1] += inc_ptr[b]
+    inc_blk = np.empty(inc_ptr[n_bodies], dtype=np.int64)
+    inc_slot = np.empty(inc_ptr[n_bodies], dtype=np.int64)
+    nxt = inc_ptr[:-1].copy()
+    for s in range(nblk):
+        for q in range(2):
+            b = key[s, q]
+            if b >= 0:
+                inc_blk[nxt[b]] = s
+                inc_slot[nxt[b]] = q
+                nxt[b] += 1
+    count = 0
+    for b in range(n_bodies):
+        m = inc_ptr[b + 1] - inc_ptr[b]
+        count += m * (m + 1) // 2
+    assemble = np.empty((count, 5), dtype=np.int64)
+    c = 0
+    for b in range(n_bodies):
+        for p1 in range(inc_ptr[b], inc_ptr[b + 1]):
+            for p2 in range(inc_ptr[b], inc_ptr[b + 1]):
+                t, s = inc_blk[p1], inc_blk[p2]
+                if t < s or (t == s and p1 != p2):
+                    continue
+                i = _search(panel_rows, row_ptr[s], row_ptr[s + 1], start[t]) - row_ptr[s]
+                assemble[c, 0], assemble[c, 1] = t, inc_slot[p1]
+                assemble[c, 2], assemble[c, 3], assemble[c, 4] = s, inc_slot[p2], i
+                c += 1
+    assemble = assemble[:c]
+    # right-looking updates: the rows below each block, by the block they belong to
+    n_upd = 0
+    n_rel = 0
+    for s in range(nblk):
+        i = row_ptr[s] + size[s]
+        while i < row_ptr[s + 1]:
+            u = blk[panel_rows[i]]
+            n_upd += 1
+            n_rel += row_ptr[s + 1] - i
+            while i < row_ptr[s + 1] and blk[panel_rows[i]] == u:
+                i += 1
+    update = np.empty((n_upd, 5), dtype=np.int64)
+    update_ptr = np.zeros(nblk + 1, dtype=np.int64)
+    rel_rows = np.empty(n_rel, dtype=np.int64)
+    e = 0
+    o = 0
+    ok = True
+    for s in range(nblk):
+        i = row_ptr[s] + size[s]
+        while i < row_ptr[s + 1]:
+            u = blk[panel_rows[i]]
+            i0 = i
+            while i < row_ptr[s + 1] and blk[panel_rows[i]] == u:
+                i += 1
+            update[e, 0], update[e, 1], update[e, 2] = s, u, i0 - row_ptr[s]
+            update[e, 3], update[e, 4] = i - i0, o
+            for a in range(i0, row_ptr[s + 1]):
+                j = _search(panel_rows, row_ptr[u], row_ptr[u + 1], panel_rows[a])
+                if j < 0:
+                    ok = False
+                rel_rows[o] = j - row_ptr[u]
+                o += 1
+            e += 1
+        update_ptr[s + 1] = e
+    return (ok, start, size, key, slot, row_ptr, panel_rows, panel_off, assemble, update,
+            update_ptr, rel_rows)
+
+
+def _blocks_of(pattern_fields: tuple, n_bodies: int) -> BlockPattern:
+    """:class:`BlockPattern` from the scalar symbolic factorisation."""
+    bodies, perm, parent, l_colptr, l_rowidx = pattern_fields
+    ok, *arrays = _block_layout(bodies, perm, parent, l_colptr, l_rowidx, n_bodies)
+    if not ok:  # pragma: no cover - the fill of L contains every update
+        raise WorkbenchError("internal: block update outside the pattern of L")
+    return BlockPattern(*arrays)
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"contract"})
+def _block_project_kernel(
+    start: np.ndarray, size: np.ndarray, key: np.ndarray, slot: np.ndarray,
+    iperm: np.ndarray, row_ptr: np.ndarray, panel_rows: np.ndarray,
+    panel_off: np.ndarray, assemble: np.ndarray, update: np.ndarray,
+    update_ptr: np.ndarray, rel_rows: np.ndarray, coeffs: np.ndarray, x: np.ndarray,
+    tikhonov: float, solve: bool, lanes: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """All M steps by blocks, ``lanes`` steps at a time: factorise, solve, x − Jᵀ λ.
+
+    Every step has the same pattern, so ``lanes`` consecutive steps run through the same
+    loops together, the step being the innermost (contiguous) index of every work array:
+    the short, irregular loops over a block's rows are paid once per ``lanes`` steps and
+    the arithmetic is vectorised across the steps. Per step and lane the operations, their
+    order and so the rounding are those of one step alone.
+    """
+    m = coeffs.shape[0]
+    n = iperm.shape[0]
+    nblk = start.shape[0]
+    nw = lanes
+    out = x.copy() if solve else x[:0].copy()
+    ratio = np.ones(m)
+    jx_max = np.zeros(m)
+    nb = x.shape[1]
+    g = np.empty((n * 12, nw))  # (position, slot, component) x lane
+    xl = np.zeros((nb * 6, nw))  # the twists (body, component) x lane
+    lx = np.empty((panel_off[nblk], nw))
+    dinv = np.empty((n, nw))
+    y = np.empty((n, nw))
+    mu = np.empty(nw)
+    floor = np.empty(nw)
+    lo = np.empty(nw)
+    hi = np.empty(nw)
+    big = np.empty(nw)
+    for k0 in range(0, m, nw):
+        used = min(nw, m - k0)
+        # gather the rows' coefficients by block slot, in elimination order (a lane past
+        # the last step repeats the last step)
+        g[:] = 0.0
+        for w in range(nw):
+            cf = coeffs[k0 + min(w, used - 1)]
+            for r in range(n):
+                p = iperm[r]
+                for side in range(2):
+                    q = slot[r, side]
+                    if q >= 0:
+                        o = (2 * p + q) * 6
+                        for c in range(6):
+                            g[o + c, w] += cf[r, side, c]
+        # assemble the lower triangle of A = J Jᵀ into the panels
+        lx[:] = 0.0
+        for e in range(assemble.shape[0]):
+            t, qt, s, qs, i = (assemble[e, 0], assemble[e, 1], assemble[e, 2],
+                               assemble[e, 3], assemble[e, 4])
+            nt, ns = size[t], size[s]
+            ot = 2 * start[t] * 6 + qt * 6
+            os_ = 2 * start[s] * 6 + qs * 6
+            base = panel_off[s] + i * ns
+            for a in range(nt):
+                for c in range(ns if t != s else a + 1):
+                    d = base + a * ns + c
+                    for kk in range(6):
+                        ga = ot + a * 12 + kk
+                        gc = os_ + c * 12 + kk
+                        for w in range(nw):
+                            lx[d, w] += g[ga, w] * g[gc, w]
+        # A + μ I, μ = tikhonov · max diag A per step
+        for w in range(nw):
+            mu[w] = 0.0
+        for s in range(nblk):
+            ns = size[s]
+            for c in range(ns):
+                d = panel_off[s] + c * ns + c
+                for w in range(nw):
+                    mu[w] = max(mu[w], lx[d, w])
+        for w in range(nw):
+            mu[w] *= tikhonov
+            floor[w] = max(mu[w], 1e-300)
+            lo[w] = np.inf
+            hi[w] = 0.0
+        # right-looking block Cholesky
+        for s in range(nblk):
+            ns = size[s]
+            base = panel_off[s]
+            nr = row_ptr[s + 1] - row_ptr[s]
+            for c in range(ns):
+                dd = base + c * ns + c
+                for w in range(nw):
+                    lx[dd, w] += mu[w]
+                for q in range(c):
+                    cq = base + c * ns + q
+                    for w in range(nw):
+                        lx[dd, w] -= lx[cq, w] * lx[cq, w]
+                for w in range(nw):
+                    d = lx[dd, w]
+                    if not d > floor[w]:  # NaN: floored too
+                        d = floor[w]
+                    lo[w] = min(lo[w], d)
+                    hi[w] = max(hi[w], d)
+                    root = np.sqrt(d)
+                    lx[dd, w] = root
+                    dinv[start[s] + c, w] = 1.0 / root
+                for i in range(c + 1, nr):
+                    ic = base + i * ns + c
+                    for q in range(c):
+                        iq = base + i * ns + q
+                        cq = base + c * ns + q
+                        for w in range(nw):
+                            lx[ic, w] -= lx[iq, w] * lx[cq, w]
+                    for w in range(nw):
+                        lx[ic, w] *= dinv[start[s] + c, w]
+            for e in range(update_ptr[s], update_ptr[s + 1]):
+                u, i0, cnt, rel = update[e, 1], update[e, 2], update[e, 3], update[e, 4]
+                nu = size[u]
+                ubase = panel_off[u]
+                first = start[u]
+                for a in range(i0, nr):
+                    ra = ubase + rel_rows[rel + a - i0] * nu
+                    for j in range(i0, min(i0 + cnt, a + 1)):
+                        dst = ra + panel_rows[row_ptr[s] + j] - first
+                        for q in range(ns):
+                            aq = base + a * ns + q
+                            jq = base + j * ns + q
+                            for w in range(nw):
+                                lx[dst, w] -= lx[aq, w] * lx[jq, w]
+        for w in range(used):
+            ratio[k0 + w] = lo[w] / hi[w]
+        if not solve:
+            continue
+        # the chunk's twists by lane
+        for w in range(used):
+            for b in range(nb):
+                for i in range(6):
+                    xl[6 * b + i, w] = x[k0 + w, b, i]
+        # y = J x in elimination order
+        for w in range(nw):
+            big[w] = 0.0
+        for s in range(nblk):
+            for c in range(size[s]):
+                p = start[s] + c
+                for w in range(nw):
+                    y[p, w] = 0.0
+                for q in range(2):
+                    b = key[s, q]
+                    if b >= 0:
+                        o = (2 * p + q) * 6
+                        for i in range(6):
+                            for w in range(nw):
+                                y[p, w] += g[o + i, w] * xl[6 * b + i, w]
+                for w in range(nw):
+                    big[w] = max(big[w], abs(y[p, w]))
+        for w in range(used):
+            jx_max[k0 + w] = big[w]
+        # L z = y by blocks, then Lᵀ λ = z
+        for s in range(nblk):
+            ns = size[s]
+            base = panel_off[s]
+            f = start[s]
+            nr = row_ptr[s + 1] - row_ptr[s]
+            for c in range(ns):
+                for q in range(c):
+                    cq = base + c * ns + q
+                    for w in range(nw):
+                        y[f + c, w] -= lx[cq, w] * y[f + q, w]
+                for w in range(nw):
+                    y[f + c, w] *= dinv[f + c, w]
+            for i in range(ns, nr):
+                pi = panel_rows[row_ptr[s] + i]
+                for q in range(ns):
+                    iq = base + i * ns + q
+                    for w in range(nw):
+                        y[pi, w] -= lx[iq, w] * y[f + q, w]
+        for s in range(nblk - 1, -1, -1):
+            ns = size[s]
+            base = panel_off[s]
+            f = start[s]
+            nr = row_ptr[s + 1] - row_ptr[s]
+            for i in range(ns, nr):
+                pi = panel_rows[row_ptr[s] + i]
+                for q in range(ns):
+                    iq = base + i * ns + q
+                    for w in range(nw):
+                        y[f + q, w] -= lx[iq, w] * y[pi, w]
+            for c in range(ns - 1, -1, -1):
+                for i in range(c + 1, ns):
+                    ic = base + i * ns + c
+                    for w in range(nw):
+                        y[f + c, w] -= lx[ic, w] * y[f + i, w]
+                for w in range(nw):
+                    y[f + c, w] *= dinv[f + c, w]
+        # x − Jᵀ λ
+        for s in range(nblk):
+            for q in range(2):
+                b = key[s, q]
+                if b >= 0:
+                    for c in range(size[s]):
+                        p = start[s] + c
+                        o = (2 * p + q) * 6
+                        for i in range(6):
+                            for w in range(nw):
+                                xl[6 * b + i, w] -= g[o + i, w] * y[p, w]
+        for w in range(used):
+            for b in range(nb):
+                for i in range(6):
+                    out[k0 + w, b, i] = xl[6 * b + i, w]
+    return out, ratio, jx_max
 
 
 # --------------------------------------------------------------------------- numeric
@@ -548,27 +981,6 @@ def _project_kernel(
     return out, ratio, jx_max
 
 
-@numba.njit(cache=True, nogil=True)
-def _conditioning_kernel(
-    l_colptr: np.ndarray, l_rowidx: np.ndarray, row_ptr: np.ndarray, row_col: np.ndarray,
-    row_slot: np.ndarray, terms: np.ndarray, coeffs: np.ndarray, tikhonov: float,
-) -> np.ndarray:  # pragma: no cover - compiled
-    """``(min / max pivot)²`` of the Cholesky factorisation of J Jᵀ per step (no solve)."""
-    m = coeffs.shape[0]
-    n = l_colptr.shape[0] - 1
-    flat = coeffs.reshape(m, n * 12)
-    ratio = np.ones(m)
-    lx = np.empty(l_rowidx.shape[0])
-    dinv = np.empty(n)
-    w = np.zeros(n)
-    for k in range(m):
-        _assemble(terms, flat[k], lx)
-        lo, hi = _cholesky(l_colptr, l_rowidx, row_ptr, row_col, row_slot, lx, dinv, w,
-                           tikhonov)
-        ratio[k] = lo / hi
-    return ratio
-
-
 def conditioning_sparse(
     pattern: SparsePattern, coeffs: np.ndarray, *, tikhonov: float = PIVOT_FLOOR
 ) -> np.ndarray:
@@ -590,9 +1002,18 @@ def conditioning_sparse(
         raise WorkbenchError(f"tikhonov must be >= 0, got {tikhonov!r}")
     if pattern.n_rows == 0:
         return np.ones(cf.shape[0])
-    return _conditioning_kernel(
-        pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr, pattern.row_col,
-        pattern.row_slot, pattern.terms, cf, float(tikhonov),
+    return _run_blocks(pattern, cf, np.zeros((0, 1, 6)), float(tikhonov), False)[1]
+
+
+def _run_blocks(
+    pattern: SparsePattern, cf: np.ndarray, x: np.ndarray, tikhonov: float, solve: bool
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_block_project_kernel` on a pattern's blocks."""
+    b = pattern.blocks
+    return _block_project_kernel(
+        b.start, b.size, b.key, b.slot, pattern.iperm, b.row_ptr, b.panel_rows, b.panel_off,
+        b.assemble, b.update, b.update_ptr, b.rel_rows, cf, x, tikhonov, solve,
+        max(1, min(LANES, cf.shape[0])),
     )
 
 
@@ -663,6 +1084,22 @@ def project_sparse(
     m = xs.shape[0]
     if pattern.n_rows == 0:
         return xs.copy(), np.ones(m), np.zeros(m)
+    return _run_blocks(pattern, cf, xs, float(tikhonov), True)
+
+
+def _project_sparse_scalar(
+    pattern: SparsePattern, coeffs: np.ndarray, x: np.ndarray, *,
+    tikhonov: float = PIVOT_FLOOR,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`project_sparse` entry by entry (the former kernel; the tests' reference).
+
+    The same elimination order and pivots, A assembled by scalar products (``terms``) and
+    factorised by an up-looking scalar Cholesky.
+    """
+    cf = _check_coeffs(pattern, coeffs, 4)
+    xs = np.ascontiguousarray(x, dtype=np.float64)
+    if pattern.n_rows == 0:
+        return xs.copy(), np.ones(xs.shape[0]), np.zeros(xs.shape[0])
     return _project_kernel(
         pattern.bodies, pattern.perm, pattern.l_colptr, pattern.l_rowidx, pattern.row_ptr,
         pattern.row_col, pattern.row_slot, pattern.terms, cf, xs, float(tikhonov),

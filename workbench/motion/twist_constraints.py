@@ -188,8 +188,11 @@ def jacobian_blocks(
     frames = np.zeros((nr, 3, 3))
     arms0 = np.zeros((nr, 2, 3))  # joint point minus each side's centre of mass, assembled
     frame_of: dict[str, np.ndarray] = {}
+    joint_of = np.full(nr, -1, dtype=np.int64)  # rows of one joint in a run share its frame
+    number: dict[str, int] = {}
     for i, row in enumerate(rows):
         joint = mechanism.joint(row.joint)
+        joint_of[i] = number.setdefault(row.joint, len(number))
         comp[i] = row.component
         pitch[i] = joint.pitch
         universal[i] = joint.kind == "universal"
@@ -203,7 +206,7 @@ def jacobian_blocks(
                 arms0[i, side] = np.asarray(joint.point) - mechanism.bodies[b].center_of_mass
     coeffs = _blocks_kernel(
         bodies, comp, pitch, universal, frames, arms0,
-        np.ascontiguousarray(rotations, dtype=np.float64), HELIX,
+        np.ascontiguousarray(rotations, dtype=np.float64), HELIX, joint_of,
     )
     return JacobianBlocks(bodies=bodies, coeffs=coeffs, n_bodies=nb)
 
@@ -212,18 +215,33 @@ def jacobian_blocks(
 def _blocks_kernel(
     bodies: np.ndarray, comp: np.ndarray, pitch: np.ndarray, universal: np.ndarray,
     frames: np.ndarray, arms0: np.ndarray, rotations: np.ndarray, helix: int,
+    joint_of: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover - compiled
-    """Coefficients (M, R, 2, 6) of the twist Jacobian rows (see :func:`jacobian_blocks`)."""
+    """Coefficients (M, R, 2, 6) of the twist Jacobian rows (see :func:`jacobian_blocks`).
+
+    The rotated joint frame and arms are computed once per joint and step (``joint_of``:
+    consecutive rows of one joint share them).
+    """
     m = rotations.shape[0]
     nr = bodies.shape[0]
-    out = np.zeros((m, nr, 2, 6))
+    out = np.empty((m, nr, 2, 6))
     rot = np.empty((2, 3, 3))
     arm = np.empty((2, 3))
+    fr = np.empty((3, 3))  # the joint frame moved with the parent: columns x, y, z
     e = np.empty(3)
     for k in range(m):
+        last = -1
         for i in range(nr):
-            for side in range(2):
-                load_side(rotations, k, bodies[i, side], arms0[i, side], rot[side], arm[side])
+            if joint_of[i] != last or joint_of[i] < 0:
+                last = joint_of[i]
+                for side in range(2):
+                    load_side(rotations, k, bodies[i, side], arms0[i, side], rot[side],
+                              arm[side])
+                for r in range(3):
+                    for col in range(3):
+                        fr[r, col] = (rot[1, r, 0] * frames[i, 0, col]
+                                      + rot[1, r, 1] * frames[i, 1, col]
+                                      + rot[1, r, 2] * frames[i, 2, col])
             c_ = comp[i]
             if universal[i] and c_ == 5:
                 # x on the parent, y on the child: e = (R_p x) × (R_c y), normalised
@@ -243,10 +261,11 @@ def _blocks_kernel(
             else:
                 col = 2 if c_ == helix else c_ % 3
                 for r in range(3):
-                    e[r] = (rot[1, r, 0] * frames[i, 0, col] + rot[1, r, 1] * frames[i, 1, col]
-                            + rot[1, r, 2] * frames[i, 2, col])
+                    e[r] = fr[r, col]
             for side in range(2):
                 if bodies[i, side] < 0:
+                    for c in range(6):
+                        out[k, i, side, c] = 0.0
                     continue
                 sgn = 1.0 if side == 0 else -1.0
                 if c_ < 3 or c_ == helix:
@@ -269,6 +288,9 @@ def _blocks_kernel(
                     out[k, i, side, 0] = sgn * e[0]
                     out[k, i, side, 1] = sgn * e[1]
                     out[k, i, side, 2] = sgn * e[2]
+                    out[k, i, side, 3] = 0.0
+                    out[k, i, side, 4] = 0.0
+                    out[k, i, side, 5] = 0.0
     return out
 
 
