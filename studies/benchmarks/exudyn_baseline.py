@@ -59,9 +59,10 @@ CASES = {
     "chain200": ("chain", {"links": 200}, 1000, 1e-3, None),
     "chain800": ("chain", {"links": 800}, 1000, 1e-3, None),
     "squares10x10": ("rotating_squares", {"rows": 10, "cols": 10}, 1000, 1e-3, None),
-    # 1000 steps over 1 s: simulate's Newton iteration (index 3, tolerance 1e-8) fails at
-    # the first step (open); 300 steps over 0.3 s run
-    "squares30x30": ("rotating_squares", {"rows": 30, "cols": 30}, 300, 1e-3, None),
+    # 1000 steps over 1 s: at index 3 the first step cannot reach a relative Newton
+    # residual of 1e-8 (3e-8, with Exudyn's joints as with the workbench's); simulate runs
+    # it again at 1e-7 and the baseline takes the tolerance simulate used
+    "squares30x30": ("rotating_squares", {"rows": 30, "cols": 30}, 1000, 1e-3, None),
     "door": ("evolution_door", {}, 4000, 1e-3, None),
     "bennett": ("bennett", {}, 2000, 1e-3, (0.0, 1.0)),
 }
@@ -99,8 +100,12 @@ def released_components(mech) -> dict[str, set[int]]:
     return out
 
 
-def baseline(mech, steps: int, step: float, stroke, released) -> dict[str, np.ndarray]:
-    """Build, solve and read back the hand-written Exudyn model; returns the sensor arrays."""
+def baseline(mech, steps: int, step: float, stroke, released,
+             tolerance: float = NEWTON_TOLERANCE) -> dict[str, np.ndarray]:
+    """Build, solve and read back the hand-written Exudyn model; returns the sensor arrays.
+
+    ``tolerance``: the relative Newton tolerance (index 3: at least 1e-8, as simulate).
+    """
     import exudyn as exu
     import exudyn.itemInterface as eii
     from exudyn.utilities import RigidBodyInertia
@@ -192,7 +197,7 @@ def baseline(mech, steps: int, step: float, stroke, released) -> dict[str, np.nd
     mbs.Assemble()
 
     index2 = coordinate_drive
-    tol = NEWTON_TOLERANCE if index2 else max(NEWTON_TOLERANCE, 1e-8)
+    tol = tolerance if index2 else max(tolerance, 1e-8)
     settings = exu.SimulationSettings()
     ti = settings.timeIntegration
     ti.endTime = t_end
@@ -232,7 +237,10 @@ def measure(label: str, steps: int | None, repeat: int, linear_solver: str) -> d
         traj = simulate(mech, t_end=t_end, step=step, stroke=stroke,
                         linear_solver=linear_solver)
         c1, w1 = time.process_time(), time.perf_counter()
-        ref = baseline(mech, n_steps, step, stroke, released)
+        # the tolerance simulate ended up with (index 3: looser where the first step
+        # cannot reach it), so that both solve the same equations to the same accuracy
+        tol = traj.metadata["solver"]["newton_relative_tolerance"]
+        ref = baseline(mech, n_steps, step, stroke, released, tol)
         c2, w2 = time.process_time(), time.perf_counter()
         cpu_wb, cpu_ex = min(cpu_wb, c1 - c0), min(cpu_ex, c2 - c1)
         wall_wb, wall_ex = min(wall_wb, w1 - w0), min(wall_ex, w2 - w1)
@@ -241,7 +249,8 @@ def measure(label: str, steps: int | None, repeat: int, linear_solver: str) -> d
             "simulate": cpu_wb, "baseline": cpu_ex, "ratio": cpu_wb / cpu_ex,
             "wall_ratio": wall_wb / wall_ex,
             "position_difference": diff, "segments": len(traj.metadata.get("segments", [0])),
-            "solver": traj.metadata["solver"]["linear_solver"]}
+            "solver": traj.metadata["solver"]["linear_solver"],
+            "tolerance": traj.metadata["solver"]["newton_relative_tolerance"]}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -261,7 +270,7 @@ def main(argv: list[str] | None = None) -> None:
     # warm up: numba's compiled kernels load once per process
     simulate(mechanisms.build("four_bar"), t_end=0.01, step=1e-3)
     print(f"{'case':<14}{'bodies':>7}{'steps':>7}{'simulate [s]':>14}{'baseline [s]':>14}"
-          f"{'ratio':>8}{'wall':>7}{'max |dx| [m]':>14}  solver, segments")
+          f"{'ratio':>8}{'wall':>7}{'max |dx| [m]':>14}  solver, segments, tolerance")
     worst = 0.0
     for label in labels:
         steps = args.steps or (QUICK[label] if args.quick and label in QUICK else None)
@@ -270,7 +279,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"{r['label']:<14}{r['bodies']:>7}{r['steps']:>7}{r['simulate']:>14.3f}"
               f"{r['baseline']:>14.3f}{r['ratio']:>8.2f}{r['wall_ratio']:>7.2f}"
               f"{r['position_difference']:>14.1e}"
-              f"  {r['solver']}, {r['segments']}", flush=True)
+              f"  {r['solver']}, {r['segments']}, Newton {r['tolerance']:.0e}", flush=True)
     print(f"largest ratio {worst:.2f} (goal <= 1.2)")
 
 

@@ -15,9 +15,19 @@ only, not on the configuration, so everything symbolic is done **once** by
    blocks and the slot of L's storage it is added into, so the numeric phase assembles A
    by a plain scatter, without searching.
 
-:func:`project_sparse` then runs one compiled loop over the M steps: assemble A's values
-into a single reused buffer of L's values, factorise it (up-looking sparse Cholesky with a
-dense work vector), solve ``L Lᵀ λ = J x`` and return ``x − Jᵀ λ``.
+4. the dense blocks of that factor (:class:`BlockPattern`): the rows of a joint touch the
+   same bodies, so minimum degree eliminates them one after the other and their columns of
+   L have nested patterns; each such run of rows is one block, whose part of L is a dense
+   panel (its own rows, then the rows below it), and whose part of A is assembled by small
+   dense products of the rows' coefficients.
+
+:func:`project_sparse` then runs one compiled loop over the M steps, :data:`LANES` steps at
+a time (the step is the innermost, vectorised index of every work array, so the short loops
+over a block's rows are paid once per ``LANES`` steps): gather the rows' coefficients by
+block, assemble A into the panels, factorise them (right-looking block Cholesky), solve
+``L Lᵀ λ = J x`` and return ``x − Jᵀ λ``. The elimination order is the scalar one, so the
+pivots are those of an entry-by-entry factorisation (:func:`_project_sparse_scalar`, the
+former kernel, kept as the tests' reference) to rounding.
 
 Regularisation (as the block-diagonal SuperLU solve this replaces did): a Tikhonov term
 ``μ = PIVOT_FLOOR · max_r A[r, r]`` of the step (``PIVOT_FLOOR = 1e-15``) is added to the

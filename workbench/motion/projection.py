@@ -10,8 +10,8 @@ At every stored configuration the mode space is the null space of the constraint
   joint component to another along the motion are handled); a plain Cholesky when every
   row is independent;
 * more rows: the rows independent at assembly, with a per-step sparse Cholesky whose
-  ordering and symbolic factorisation are computed once
-  (:mod:`workbench.motion._sparse_projection`).
+  ordering and symbolic factorisation are computed once, factorised by dense blocks of the
+  rows of one joint, several steps at a time (:mod:`workbench.motion._sparse_projection`).
 
 Both report the per-step conditioning ``(smallest / largest pivot)²`` (configuration
 singularities) and ``‖J x‖∞`` (the velocity residual, free since ``J x`` is formed anyway).

@@ -342,13 +342,42 @@ def _helical_constraint(
     )
 
 
+#: Index-3 runs: relative Newton tolerances tried in turn (from the run's own, at least the
+#: first) when the solver fails within the first ``INDEX3_EARLY_STEPS`` steps. There the
+#: residual Newton can reach is a rounding floor relative to the first step's small motion
+#: (the stroke starts at rest): measured for the rotating-squares lattice at h = 1e-3 over a
+#: 1 s stroke, 3e-9 (10 x 10), 1.2e-8 (20 x 20), 3e-8 (30 x 30), growing with the steps
+#: per stroke squared (30 x 30 over 0.3 s: 4e-9, over 3 s: 2.6e-7), as cond(J) of the kept
+#: rows grows with the lattice (2e3, 2e4, 8e4). Exudyn's own joints fail the same way
+#: (``studies/benchmarks/exudyn_baseline.py``).
+INDEX3_TOLERANCES = (1e-8, 1e-7, 1e-6)
+#: A failure within this many steps of an index-3 run is retried at the next tolerance.
+INDEX3_EARLY_STEPS = 10
+
+
 def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n_kept=None,
                  t0: float = 0.0, t_total: float | None = None):
     """One Exudyn run; returns (trajectory or None, model, error or None).
 
     ``t0`` and ``t_total``: where this segment starts in the whole run and the run's length
     [s], for the error message (the solver's own clock starts at 0 in every segment).
+    An index-3 run whose Newton iteration fails within its first steps is rebuilt and run
+    again at the next of :data:`INDEX3_TOLERANCES` (the one used is in the trajectory's
+    ``metadata["solver"]["newton_relative_tolerance"]``).
     """
+    tol = float(options["newton_tolerance"])
+    while True:
+        traj, model, error, early = _run_once(mech, drive, gravity, forces, twists, step,
+                                              n_steps, options, n_kept, t0, t_total, tol)
+        looser = [t for t in INDEX3_TOLERANCES if t > max(tol, INDEX3_TOLERANCES[0])]
+        if error is None or not early or not looser:
+            return traj, model, error
+        tol = looser[0]
+
+
+def _run_once(mech, drive, gravity, forces, twists, step, n_steps, options, n_kept, t0,
+              t_total, newton_tolerance):
+    """:func:`_run_segment` at one Newton tolerance; also whether an index-3 run failed early."""
     exu, _ = _exudyn()
     model = build_model(mech, drive=drive, gravity=gravity, forces=forces,
                         initial_twists_com=twists, n_kept=n_kept)
@@ -361,7 +390,7 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
     ti.minimumStepSize = min(float(ti.minimumStepSize), float(step))  # steps below 1e-8 s
     ti.verboseMode = 1 if options["verbose"] else 0
     # index-3 runs (drive through a joint offset) stagnate near 1e-9 on larger loops
-    tol = options["newton_tolerance"] if use_index2 else max(options["newton_tolerance"], 1e-8)
+    tol = newton_tolerance if use_index2 else max(newton_tolerance, INDEX3_TOLERANCES[0])
     ti.newton.relativeTolerance = tol
     ti.newton.absoluteTolerance = tol * 1e-2
     ti.generalizedAlpha.spectralRadius = options["spectral_radius"]
@@ -386,19 +415,29 @@ def _run_segment(mech, drive, gravity, forces, twists, step, n_steps, options, n
                   "(check the stroke), or the step is too large")
     finally:
         exu.config.printToConsole = previous
+    early = False
     if not ok:
         total = n_steps * step if t_total is None else t_total
         error = SimulationError(
             f"Exudyn solver failed for {mech.name!r} at t = {_solver_time(model, t0)} s of "
             f"{total:g} s ({reason})"
         )
+        early = not use_index2 and _stored_steps(model) <= INDEX3_EARLY_STEPS
     try:
         traj = _read_trajectory(model, settings, exu, index2=use_index2, drive=drive)
     except Exception:  # nothing stored (failure at the first step)
         traj = None
     if traj is not None and traj.n_steps < 3:
         traj = None
-    return traj, model, error
+    return traj, model, error, early
+
+
+def _stored_steps(model: ExudynModel) -> int:
+    """Steps the sensors stored (0 when nothing could be read)."""
+    try:
+        return len(model.mbs.GetSensorStoredData(model.sensors["position"][0]))
+    except Exception:  # pragma: no cover - best effort
+        return 0
 
 
 def _solver_time(model: ExudynModel, t0: float = 0.0) -> str:

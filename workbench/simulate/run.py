@@ -82,7 +82,10 @@ def simulate(
         Generalized-α / Newmark numerical damping parameter.
     newton_tolerance : float, default 1e-10
         Relative Newton tolerance (at least 1e-8 for index-3 runs, which stagnate near 1e-9
-        on larger closed loops).
+        on larger closed loops; an index-3 run that fails within its first steps is run
+        again at 1e-7, then 1e-6: the first step of a large lattice cannot reach 1e-8,
+        :data:`workbench.simulate.model.INDEX3_TOLERANCES`; the tolerance used is in
+        ``trajectory.metadata["solver"]["newton_relative_tolerance"]``).
     verbose : bool, default False
         Let Exudyn print its solver output.
     save_to : path-like, optional
