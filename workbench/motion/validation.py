@@ -223,11 +223,10 @@ def validate(
         centre, w_i, v_i, w_j, v_j = pair_twists_kernel(*twist, traj.positions, ii, jj)
         # a relative motion that is a small difference of two large ones is conditioned by
         # the bodies' own rates: compared only where it is not negligible against them
-        scales = (np.linalg.norm(w_i, axis=-1) + np.linalg.norm(w_j, axis=-1),
-                  np.linalg.norm(v_i, axis=-1) + np.linalg.norm(v_j, axis=-1))
+        scales = (_norm3(w_i) + _norm3(w_j), _norm3(v_i) + _norm3(v_j))
         pair_cmp = _compare(closed_rel, rel_refs, (w_j - w_i, v_j - v_i), centre, size,
                             min_rate, far, traj.REST_RTOL, scales)
-        rate = np.linalg.norm(w_j - w_i, axis=-1)
+        rate = _norm3(w_j - w_i)
         pair_rates = {f"{i}/{j}": rate[:, k] for k, (i, j) in enumerate(pairs)}
         pair_records = {f"{i}/{j}": _records(pair_cmp, k, traj.n_steps, n_singular)
                         for k, (i, j) in enumerate(pairs)}
@@ -260,6 +259,11 @@ def validate(
         measured=({} if measured is None else _measured_record(
             measured, traj, pair_rates, min_rate)),
     )
+
+
+def _norm3(a: np.ndarray) -> np.ndarray:
+    """``np.linalg.norm(a, axis=-1)`` of 3-vectors, the same sums, without its temporaries."""
+    return np.sqrt(a[..., 0] * a[..., 0] + a[..., 1] * a[..., 1] + a[..., 2] * a[..., 2])
 
 
 def _piece_ends(measured: dict[str, Any], n_steps: int) -> np.ndarray:
