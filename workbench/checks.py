@@ -23,6 +23,7 @@ __all__ = [
     "check_scalars",
     "check_tolerance",
     "check_real",
+    "short_repr",
     "check_vector",
     "check_unit_vector",
     "check_matrix",
@@ -174,9 +175,23 @@ def check_tolerance(value: Any, name: str, *, error: ErrorType = WorkbenchError)
     return tol
 
 
-def _short_repr(value: Any) -> str:
+def short_repr(value: Any, limit: int = 40) -> str:
+    """``repr(value)`` cut to ``limit`` characters (``...`` at the end), for messages.
+
+    Parameters
+    ----------
+    value : object
+        Anything.
+    limit : int, default 40
+        Longest result.
+
+    Returns
+    -------
+    str
+        The representation, at most ``limit`` characters.
+    """
     text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def check_real(
@@ -209,7 +224,7 @@ def check_real(
     """
     import numbers
 
-    shown = _short_repr(value)
+    shown = short_repr(value)
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise error(f"{name}: expected a number, got {shown}")
     try:

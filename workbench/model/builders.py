@@ -15,6 +15,7 @@ import re
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from workbench.checks import short_repr
 from workbench.errors import MechanismError
 from workbench.model.mechanism import Mechanism
 
@@ -117,7 +118,7 @@ def check_parameter(label: str, key: str, value: Any, default: Any) -> None:
         A value of another kind, a non-finite number, or an integer beyond ±10⁹.
     """
 
-    shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+    shown = short_repr(value)
 
     def bad(kind: str) -> MechanismError:
         return MechanismError(f"{label}: parameter {key!r} must be {kind}, got {shown}")

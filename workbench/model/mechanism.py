@@ -602,6 +602,8 @@ class Mechanism:
             raise MechanismError(f"input {self._input!r} names no joint")
         self._body_index = body_index
         self._joint_index = joint_index
+        self._body_names = tuple(body_index)
+        self._joint_names = tuple(joint_index)
         # reachability from the ground
         neighbours: dict[str, list[str]] = {GROUND: []}
         for body in self._bodies:
@@ -636,12 +638,12 @@ class Mechanism:
     @property
     def body_names(self) -> tuple[str, ...]:
         """Names of the moving bodies, in order."""
-        return tuple(b.name for b in self._bodies)
+        return self._body_names  # built once (per-step callers)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         """Names of the joints, in order."""
-        return tuple(j.name for j in self._joints)
+        return self._joint_names
 
     @property
     def input(self) -> str | None:

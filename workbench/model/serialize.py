@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from workbench.checks import short_repr
 from workbench.errors import DescriptionError, MechanismError
 from workbench.model.mechanism import MAX_BODIES, Body, Joint, Mechanism
 from workbench.model.shape import DEFAULT_DENSITY, Shape
@@ -162,7 +163,7 @@ def _text(value: Any, where: str, *, optional: bool = False) -> str | None:
 
 def _name(value: Any) -> str:
     if not isinstance(value, str):
-        raise _fail("name", f"expected a string, got {_short(value)}")
+        raise _fail("name", f"expected a string, got {short_repr(value, 60)}")
     return value
 
 
@@ -184,7 +185,8 @@ def _array(value: Any, where: str, shape: tuple[int | None, ...], text: str,
     try:
         arr = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise _fail(where, f"expected numbers of shape {text}, got {_short(value)}") from None
+        shown = short_repr(value, 60)
+        raise _fail(where, f"expected numbers of shape {text}, got {shown}") from None
     ok = arr.ndim == len(shape) and all(
         s is None or n == s for n, s in zip(arr.shape, shape, strict=True)
     ) and (arr.ndim == 0 or arr.shape[0] >= min_rows)
@@ -193,11 +195,6 @@ def _array(value: Any, where: str, shape: tuple[int | None, ...], text: str,
     if not np.all(np.isfinite(arr)):
         raise _fail(where, "values must be finite")
     return arr
-
-
-def _short(value: Any) -> str:
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _shape_from_dict(data: Any, where: str) -> Shape | None:
@@ -264,7 +261,7 @@ def _joint_from_dict(data: Any, where: str) -> Joint:
     if locked is not None:
         if not isinstance(locked, list) or not all(isinstance(x, str) for x in locked):
             raise _fail(f"{where}.locked", f"expected a list of component labels, got "
-                                           f"{_short(locked)}")
+                                           f"{short_repr(locked, 60)}")
         kw["locked"] = tuple(locked)
     if kw["kind"] != "generic" and kw["axis2"] is None and "axis2" in d:
         kw.pop("axis2")
@@ -299,10 +296,10 @@ def mechanism_from_dict(data: Any) -> Mechanism:
     d = _object(data, "", _TOP)
     fmt = d.get("format", FORMAT)
     if fmt != FORMAT:
-        raise _fail("format", f"expected {FORMAT!r}, got {_short(fmt)}")
+        raise _fail("format", f"expected {FORMAT!r}, got {short_repr(fmt, 60)}")
     version = d.get("version", 1)
     if isinstance(version, bool) or not isinstance(version, int) or version < 1:
-        raise _fail("version", f"expected a positive integer, got {_short(version)}")
+        raise _fail("version", f"expected a positive integer, got {short_repr(version, 60)}")
     if version > FORMAT_VERSION:
         raise _fail("version", f"{version} is newer than this workbench reads "
                                f"({FORMAT_VERSION}); update the workbench")
@@ -319,7 +316,7 @@ def mechanism_from_dict(data: Any) -> Mechanism:
         raise _fail("parameters", f"expected an object, got {type(params).__name__}")
     allow_free = d.get("allow_free", False)
     if not isinstance(allow_free, bool):
-        raise _fail("allow_free", f"expected true or false, got {_short(allow_free)}")
+        raise _fail("allow_free", f"expected true or false, got {short_repr(allow_free, 60)}")
     input_range = d.get("input_range")
     if input_range is not None:
         input_range = tuple(_array(input_range, "input_range", (2,), "(2,)").tolist())
