@@ -261,6 +261,30 @@ def test_projection_matches_dense_svd(kind: str, seed: int, ordering: str) -> No
     assert np.all((ratio > 1e-8) & (ratio <= 1.0))
 
 
+@settings(max_examples=40)
+@given(kind=KINDS, seed=st.integers(0, 2**32 - 1), ordering=st.sampled_from(["mmd", "rcm",
+                                                                              "natural"]))
+def test_affine_solve_matches_the_pseudo_inverse(kind: str, seed: int, ordering: str) -> None:
+    """With rhs b: x − J⁺ (J x − b) per step (numpy's pinv), J y = b, residual of the input."""
+    rng = np.random.default_rng(seed)
+    bodies = random_bodies(rng, kind)
+    blocks, x = random_blocks(rng, bodies, m=5)
+    assume(cond_jjt(blocks) < 1e4)
+    b = rng.normal(size=(5, bodies.shape[0]))
+    out, ratio, jx_max = project_sparse(analyse(bodies, ordering=ordering), blocks.coeffs, x,
+                                        rhs=b)
+    jac = blocks.dense()
+    for k in range(5):
+        xf = x[k].reshape(-1)
+        ref = xf - np.linalg.pinv(jac[k]) @ (jac[k] @ xf - b[k])
+        assert rel_err(out[k].reshape(-1), ref, np.concatenate([xf, b[k]])) < 1e-10
+    assert np.abs(blocks.apply(out) - b).max() < 1e-10 * max(1.0, np.abs(x).max(),
+                                                             np.abs(b).max())
+    np.testing.assert_allclose(jx_max, np.abs(blocks.apply(x) - b).max(axis=1), rtol=1e-12)
+    with pytest.raises(WorkbenchError, match="rhs"):
+        project_sparse(analyse(bodies), blocks.coeffs, x, rhs=b[:, :-1])
+
+
 def test_extra_bodies_untouched_and_orderings_agree() -> None:
     """Twists of bodies no row refers to pass through; all orderings give one answer."""
     rng = np.random.default_rng(11)

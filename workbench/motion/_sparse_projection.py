@@ -669,9 +669,13 @@ def _block_project_kernel(
     iperm: np.ndarray, row_ptr: np.ndarray, panel_rows: np.ndarray,
     panel_off: np.ndarray, assemble: np.ndarray, update: np.ndarray,
     update_ptr: np.ndarray, rel_rows: np.ndarray, coeffs: np.ndarray, x: np.ndarray,
-    tikhonov: float, solve: bool, lanes: int,
+    rhs: np.ndarray, tikhonov: float, solve: bool, lanes: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """All M steps by blocks, ``lanes`` steps at a time: factorise, solve, x − Jᵀ λ.
+
+    ``rhs`` (M, R) in the rows' original order, or shape (0, 0): none. With it the solve is
+    ``L Lᵀ λ = J x − rhs`` (so ``J (x − Jᵀ λ) = rhs``: the point of the affine constraint
+    set closest to x) and ``jx_max`` is ``max |J x − rhs|``.
 
     Every step has the same pattern, so ``lanes`` consecutive steps run through the same
     loops together, the step being the innermost (contiguous) index of every work array:
@@ -687,6 +691,10 @@ def _block_project_kernel(
     ratio = np.ones(m)
     jx_max = np.zeros(m)
     nb = x.shape[1]
+    with_rhs = rhs.shape[0] > 0
+    perm = np.empty(n, dtype=np.int64)
+    for r in range(n):
+        perm[iperm[r]] = r
     g = np.empty((n * 12, nw))  # (position, slot, component) x lane
     xl = np.zeros((nb * 6, nw))  # the twists (body, component) x lane
     lx = np.empty((panel_off[nblk], nw))
@@ -803,8 +811,12 @@ def _block_project_kernel(
         for s in range(nblk):
             for c in range(size[s]):
                 p = start[s] + c
-                for w in range(nw):
-                    y[p, w] = 0.0
+                if with_rhs:
+                    for w in range(nw):
+                        y[p, w] = -rhs[k0 + min(w, used - 1), perm[p]]
+                else:
+                    for w in range(nw):
+                        y[p, w] = 0.0
                 for q in range(2):
                     b = key[s, q]
                     if b >= 0:
@@ -1016,13 +1028,15 @@ def conditioning_sparse(
 
 
 def _run_blocks(
-    pattern: SparsePattern, cf: np.ndarray, x: np.ndarray, tikhonov: float, solve: bool
+    pattern: SparsePattern, cf: np.ndarray, x: np.ndarray, tikhonov: float, solve: bool,
+    rhs: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`_block_project_kernel` on a pattern's blocks."""
     b = pattern.blocks
     return _block_project_kernel(
         b.start, b.size, b.key, b.slot, pattern.iperm, b.row_ptr, b.panel_rows, b.panel_off,
-        b.assemble, b.update, b.update_ptr, b.rel_rows, cf, x, tikhonov, solve,
+        b.assemble, b.update, b.update_ptr, b.rel_rows, cf, x,
+        np.zeros((0, 0)) if rhs is None else rhs, tikhonov, solve,
         max(1, min(LANES, cf.shape[0])),
     )
 
@@ -1039,9 +1053,12 @@ def _check_coeffs(pattern: SparsePattern, coeffs: np.ndarray, ndim: int) -> np.n
 
 def project_sparse(
     pattern: SparsePattern, coeffs: np.ndarray, x: np.ndarray, *,
-    tikhonov: float = PIVOT_FLOOR,
+    tikhonov: float = PIVOT_FLOOR, rhs: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-step projection ``x − Jᵀ (J Jᵀ)⁻¹ J x`` with a sparse Cholesky factorisation.
+
+    With ``rhs`` (b): ``x − Jᵀ (J Jᵀ)⁻¹ (J x − b)``, the solution of ``J y = b`` closest to
+    x (the acceleration solve of :mod:`workbench.motion.second_order`).
 
     Parameters
     ----------
@@ -1055,18 +1072,21 @@ def project_sparse(
         Relative Tikhonov term: ``tikhonov · max_r A[r, r]`` is added to the diagonal of
         ``A = J Jᵀ`` of each step and floors the pivots (see the module docstring); 0 for
         a plain Cholesky solve (pivots floored at 1e-300 only).
+    rhs : ndarray, shape (M, R), optional
+        Right-hand sides b of the rows, per step (default 0).
 
     Returns
     -------
     projected : ndarray, shape (M, B, 6)
-        The twists projected onto the null space of the rows, per step.
+        The twists projected onto the null space of the rows (with ``rhs``: onto the
+        affine set ``J y = b``), per step.
     ratio : ndarray, shape (M,)
         ``(smallest / largest Cholesky pivot)²`` per step: ~``tikhonov`` (1e-15) where
         rows become dependent, 1 when there are no rows. It bounds ``1 / cond(J Jᵀ)``
         from above only: with a fixed elimination order it can stay far above it.
     jx_max : ndarray, shape (M,)
-        ``max_r |(J x)_r|`` per step (0 when there are no rows): the constraint residual
-        of the input.
+        ``max_r |(J x − b)_r|`` per step (0 when there are no rows): the constraint
+        residual of the input.
 
     Raises
     ------
@@ -1092,9 +1112,14 @@ def project_sparse(
         raise WorkbenchError(f"tikhonov must be >= 0, got {tikhonov!r}")
     xs = np.ascontiguousarray(xs, dtype=np.float64)
     m = xs.shape[0]
+    if rhs is not None:
+        rhs = np.ascontiguousarray(rhs, dtype=np.float64)
+        if rhs.shape != (m, pattern.n_rows) or not np.all(np.isfinite(rhs)):
+            raise WorkbenchError(
+                f"rhs must be finite of shape ({m}, {pattern.n_rows}), got {rhs.shape}")
     if pattern.n_rows == 0:
         return xs.copy(), np.ones(m), np.zeros(m)
-    return _run_blocks(pattern, cf, xs, float(tikhonov), True)
+    return _run_blocks(pattern, cf, xs, float(tikhonov), True, rhs)
 
 
 def _project_sparse_scalar(
