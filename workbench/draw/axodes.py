@@ -7,6 +7,14 @@ lines in the body frame, ``y = Rᵀ(X_S − r)`` and ``m = Rᵀ n`` (R = rotatio
 the centre of mass), drawn attached to the body at one configuration k*:
 ``x = r(k*) + R(k*) y``. The two surfaces touch along the ISA at k* (they roll and slide
 on each other there).
+
+Striction curves (second order, :meth:`Trajectory.axode_invariants`): the path of the
+central point S of the ruling (the foot of the common perpendicular with the neighbouring
+ruling) over the fixed axode, in the ground frame, and over the moving axode in the body
+frame, ``y = Rᵀ(S − r)``, drawn at k* like the moving rulings. Only at steps whose ruling
+is drawn (as above) where S is defined (the axis has a rate, the axode is not cylindrical)
+and lies on the drawn segment of its ruling; the curve is broken wherever steps are left
+out. A cylinder (planar motion, a fixed axis) has no striction curve: the caption says so.
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
 from workbench.draw.common import (
     BODY_AXIS_COLOR,
+    SECOND_ORDER_COLOR,
     PlotError,
     body_color,
     body_polygons,
@@ -31,6 +40,7 @@ from workbench.draw.common import (
     check_steps,
     default_view,
     new_figure_3d,
+    second_order,
     set_equal_3d,
     transform_points,
 )
@@ -63,6 +73,72 @@ def _rulings(traj: Any, b: int, min_rate: float, max_rulings: int, far: float):
         stride = max(1, int(np.ceil(len(all_ok) / max_rulings))) + 1
         joined[1:] = np.diff(pos) <= stride
     return ok, foot, n, joined
+
+
+def _runs(steps: np.ndarray) -> list[np.ndarray]:
+    """Indices into ``steps`` (K,) of its runs of consecutive steps with at least 2 entries."""
+    if steps.size == 0:
+        return []
+    cuts = np.flatnonzero(np.diff(steps) != 1) + 1
+    return [r for r in np.split(np.arange(steps.size), cuts) if r.size >= 2]
+
+
+def _striction(traj: Any, b: int, usable: np.ndarray, half: float, far: float
+               ) -> tuple[dict[str, Any], str | None]:
+    """Striction points of the fixed and the moving axode to draw, or why there are none.
+
+    Parameters
+    ----------
+    usable : ndarray of bool, shape (M,)
+        Steps whose ruling the figure would draw (rate above the threshold).
+    half : float
+        Half the drawn ruling length [m]: S must lie on the drawn segment.
+    far : float
+        Largest distance of the ruling's foot from the centre of mass [m].
+
+    Returns
+    -------
+    curves : dict
+        ``steps`` (K,) the drawn steps, ``fixed`` (K, 3) the fixed axode's striction points
+        (global), ``moving`` (K, 3) the moving axode's, in the body frame ``Rᵀ(S − r)``,
+        ``cylindrical``, ``outside`` (counts of usable steps left out), ``undefined``.
+    reason : str or None
+        Why nothing is drawn (accelerations not solved, cylinders, all outside).
+    """
+    name = traj.body_names[b]
+
+    def compute() -> tuple[Any, np.ndarray]:
+        return traj.axode_invariants()[name], traj.axis_rates()[name].defined
+
+    got, failed = second_order(compute)
+    if failed is not None:
+        return {}, f"accelerations could not be solved ({failed})"
+    inv, defined = got
+    axis = traj.body_axes()[name]
+    c = traj.positions[:, b]
+    n, x = axis.direction, axis.point
+    foot = x + np.sum((c - x) * n, axis=-1, keepdims=True) * n
+    s_fix, s_mov = inv.fixed.striction_point, inv.moving.striction_point
+    finite = np.isfinite(s_fix).all(axis=-1) & np.isfinite(s_mov).all(axis=-1)
+    cyl = inv.fixed.cylindrical | inv.moving.cylindrical
+    cand = usable & defined & finite
+    on = ((np.linalg.norm(foot - c, axis=-1) <= far)
+          & (np.linalg.norm(s_fix - foot, axis=-1) <= half)
+          & (np.linalg.norm(s_mov - foot, axis=-1) <= half))
+    ok = np.flatnonzero(cand & ~cyl & on)
+    info = {"cylindrical": int(np.sum(cand & cyl)), "outside": int(np.sum(cand & ~cyl & ~on)),
+            "undefined": int(np.sum(usable & ~defined)), "steps": ok}
+    rot = traj.rotations[ok, b]
+    info["fixed"] = s_fix[ok]
+    info["moving"] = np.einsum("kji,kj->ki", rot, s_mov[ok] - c[ok])  # Rᵀ(S − r)
+    if not _runs(ok):
+        if info["cylindrical"] and not info["outside"]:
+            return info, ("the axodes are cylinders (planar motion or a fixed axis: "
+                          "neighbouring rulings are parallel, no central point)")
+        if info["outside"]:
+            return info, "its points lie off the drawn rulings"
+        return info, "no step has a striction point"
+    return info, None
 
 
 def _strips(a: np.ndarray, b: np.ndarray, joined: np.ndarray) -> tuple[list, list]:
@@ -127,7 +203,7 @@ def plot_axodes(
         raise PlotError(f"max_rulings: expected an integer >= 2, got {max_rulings!r}")
     k_user = None if step is None else int(check_steps(traj, [step])[0])
     if ax is None:
-        fig, ax = new_figure_3d(size=(10.0, 7.5), rect=(0.0, 0.08, 0.72, 0.85))
+        fig, ax = new_figure_3d(size=(10.0, 7.5), rect=(0.0, 0.1, 0.72, 0.83))
     else:
         if getattr(ax, "name", "") != "3d":
             raise PlotError("ax: plot_axodes needs a 3D axes (projection='3d')")
@@ -158,6 +234,7 @@ def plot_axodes(
                  fontsize=10)
         return fig
     k_star = int(steps[-1]) if k_user is None else k_user
+    axis_all = traj.body_axes()[body]
     r_s, rot_s = traj.positions[k_star, b], traj.rotations[k_star, b]
     rot = traj.rotations[steps, b]
     y = np.einsum("kji,kj->ki", rot, foot - traj.positions[steps, b])  # Rᵀ(F − r)
@@ -180,6 +257,25 @@ def plot_axodes(
                                    colors=[colormaps[cmap](0.9)], linewidths=0.5, alpha=0.6)
         rulings.set_gid(f"rulings-{label}")
         ax.add_collection3d(rulings, autolim=False)
+    rate = np.where(axis_all.is_rotation, axis_all.magnitude, 0.0)
+    usable = rate > min_rate * max(float(rate.max(initial=0.0)), 1e-300)
+    curves, no_curve = _striction(traj, b, usable, half, 2.0 * size)
+    drawn_curve = []
+    if no_curve is None:
+        runs = _runs(curves["steps"])
+        fixed_c = curves["fixed"]
+        moving_c = r_s + curves["moving"] @ rot_s.T
+        for label, pts, style in (("fixed", fixed_c, "-"), ("moving", moving_c, "--")):
+            coll = Line3DCollection([pts[r] for r in runs], colors=[SECOND_ORDER_COLOR],
+                                    linewidths=2.0, linestyles=style, zorder=6.0)
+            coll.set_gid(f"striction-{label}")
+            ax.add_collection3d(coll, autolim=False)
+            drawn_curve.append(np.concatenate([pts[r] for r in runs]))
+        at = np.flatnonzero(curves["steps"] == k_star)
+        if at.size:
+            (dot,) = ax.plot(*fixed_c[at[0]][:, None], ls="none", marker="o", ms=6,
+                             mfc=SECOND_ORDER_COLOR, mec="white", zorder=7.0)
+            dot.set_gid("striction-point")
     moved = [transform_points(traj, k_star, b, f) for f in faces0]
     ax.add_collection3d(Poly3DCollection(moved, facecolors=to_rgba(body_color(b), 0.45),
                                          edgecolors="0.25", linewidths=0.8))
@@ -191,7 +287,8 @@ def plot_axodes(
         ax.plot(*np.array([f - half * d, f + half * d]).T, color=BODY_AXIS_COLOR, lw=2.5)
     ax.scatter(*r_s, s=14, c="0.1", depthshade=False)
     ax.text(*r_s, f"  {body}", fontsize=9, fontweight="bold")
-    pts = np.concatenate([fixed_a, fixed_b, mov_a, mov_b, np.concatenate(moved), path])
+    pts = np.concatenate([fixed_a, fixed_b, mov_a, mov_b, np.concatenate(moved), path,
+                          *drawn_curve])
     set_equal_3d(ax, pts.min(axis=0), pts.max(axis=0))
     lo, hi = np.concatenate([path, *moved]).min(axis=0), np.concatenate([path, *moved]).max(0)
     ax.view_init(**default_view(lo, hi))
@@ -213,13 +310,41 @@ def plot_axodes(
     if fixed_line:
         handles.append(Line2D([], [], ls="none", label="fixed axis: both axodes\n"
                               "degenerate to this line"))
+    if no_curve is None:
+        handles += [
+            Line2D([], [], color=SECOND_ORDER_COLOR, lw=2.0,
+                   label="striction curve, fixed axode\n(central points, ground)"),
+            Line2D([], [], color=SECOND_ORDER_COLOR, lw=2.0, ls="--",
+                   label="striction curve, moving axode\n(body frame)"),
+        ]
+        if k_star in curves["steps"]:
+            handles.append(Line2D([], [], ls="none", marker="o", ms=6, mec="white",
+                                  mfc=SECOND_ORDER_COLOR,
+                                  label=f"striction point at t = {t_s:.3g} s\n(shared)"))
+        curve_text = _striction_caption(curves, traj.n_steps)
+    else:
+        short = ("accelerations not solved" if no_curve.startswith("accelerations")
+                 else "cylindrical axodes" if no_curve.startswith("the axodes are cylinders")
+                 else "none on the drawn rulings")
+        handles.append(Line2D([], [], ls="none", label=f"no striction curve:\n{short}"))
+        curve_text = f"No striction curve: {no_curve}."
     if fig is not None and len(fig.axes) == 1:
         fig.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.72, 0.88),
                    fontsize=9, frameon=False, title="darker = later", title_fontsize=9)
         caption(fig, f"{len(steps)} rulings of {traj.n_steps} steps, each {length:.3g} m "
                 f"long, centred on the foot of the perpendicular from the centre of mass; "
                 f"skipped: steps with |ω| ≤ {min_rate:g}·max|ω| (rest, pure translation, "
-                f"barely turning) and axes farther than {2 * size:.3g} m.")
+                f"barely turning) and axes farther than {2 * size:.3g} m. {curve_text}")
     else:
         ax.legend(handles=handles, loc="upper left", fontsize=7)
     return fig
+
+
+def _striction_caption(curves: dict[str, Any], m: int) -> str:
+    """What the striction curves show and which steps they leave out."""
+    text = (f"Purple: striction curves (central points of the rulings; solid: fixed axode, "
+            f"dashed: moving axode in the body frame) at {len(curves['steps'])} of {m} steps")
+    left = [f"{curves[key]} {what}" for key, what in (
+        ("cylindrical", "cylindrical"), ("undefined", "without an axis rate"),
+        ("outside", "off the drawn rulings")) if curves[key]]
+    return text + (f"; steps left out: {', '.join(left)}." if left else ".")

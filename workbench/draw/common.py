@@ -11,14 +11,14 @@ from __future__ import annotations
 import os
 import sys
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from workbench.errors import PlotError
+from workbench.errors import PlotError, WorkbenchError
 from workbench.motion.scene import (
     BODY_AXIS_COLOR,
     MIN_RATE,
@@ -38,6 +38,8 @@ __all__ = [
     "PlotError",
     "BODY_AXIS_COLOR",
     "RELATIVE_AXIS_COLOR",
+    "SECOND_ORDER_COLOR",
+    "second_order",
     "body_color",
     "body_polygons",
     "check_body",
@@ -57,6 +59,27 @@ __all__ = [
     "close_figure",
     "caption",
 ]
+
+#: Colour of the second-order geometry (striction curves of the axodes; inflection circle,
+#: poles and centres of curvature of a planar scene): purple, apart from the body axes'
+#: blue, the relative axes' red and the muted body colours.
+SECOND_ORDER_COLOR = "#7b2cbf"
+
+
+def second_order(compute: Callable[[], Any]) -> tuple[Any, str | None]:
+    """``(compute(), None)``, or ``(None, reason)`` when the run's accelerations cannot be
+    solved (any :class:`~workbench.errors.WorkbenchError` of the second-order pass, e.g. a
+    free run whose applied forces are not stored, or bodies without mass properties).
+
+    The figures draw their second-order parts only when this succeeds and say why not in
+    the caption otherwise; they never fail because of it.
+    """
+    try:
+        return compute(), None
+    except WorkbenchError as exc:
+        text = " ".join(str(exc).split())
+        return None, text if len(text) <= 160 else text[:157] + "..."
+
 
 def moving_steps(traj: Any) -> np.ndarray:
     """Steps at which at least one body moves noticeably (else the whole run), shape (K,)."""
