@@ -282,7 +282,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
-    from workbench.mainjob import default_drive
+    from workbench.mainjob import default_drive, write_axes_csv
     from workbench.simulate import simulate
     from workbench.sources import load_mechanism
 
@@ -291,23 +291,35 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     traj.save(out / "trajectory.npz")
-    traj.axes_csv(out / "axes.csv", layout=args.csv_layout)
+    columns = write_axes_csv(traj, out / "axes.csv", layout=args.csv_layout,
+                             second_order=False if args.no_second_order else None)
     report = traj.validate()
     (out / "validation.json").write_text(json.dumps(report.to_dict(), indent=2))
     print(report)
     print(f"wrote {out / 'trajectory.npz'}, {out / 'axes.csv'}, {out / 'validation.json'}")
+    _note_second_order(columns)
     return 0
 
 
+def _note_second_order(columns: dict[str, object]) -> None:
+    """The note of an ``axes.csv`` written without its second-order columns by default."""
+    if columns.get("second_order_missing"):
+        print(f"note: axes.csv has no second-order columns: {columns['second_order_missing']}")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    import json
+
     from workbench.mainjob import run
 
     files = run(args.name, out=args.out, params=_parse_params(args.param),
                 progress=not args.quiet, csv_layout=args.csv_layout,
+                second_order=False if args.no_second_order else None,
                 **_sim_kwargs(args), **_figure_kwargs(args))
     print(f"results of {args.name} in {files['summary'].parent}/:")
     for kind, path in files.items():
         print(f"  {kind:<11} {path}")
+    _note_second_order(json.loads(files["summary"].read_text()).get("axes_csv", {}))
     return 0
 
 
@@ -432,6 +444,10 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--csv-layout", choices=("long", "wide"), default="long",
                        help="axes.csv: one row per step and axis (long, default) or per "
                             "step (wide)")
+        p.add_argument("--no-second-order", action="store_true",
+                       help="axes.csv without the second-order columns (axis rates, "
+                            "axode invariants; default: with them where the accelerations "
+                            "can be solved)")
         p.add_argument("--max-memory", metavar="SIZE",
                        help="refuse runs estimated above SIZE (e.g. 8G; default 4G or "
                             "$WORKBENCH_MAX_MEMORY)")

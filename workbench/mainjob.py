@@ -10,7 +10,8 @@ modes, and writes into the output folder (default ``results/NAME/``):
 * ``animation.gif`` — the motion with its axes;
 * ``axodes.png`` — fixed and moving axodes of the most spatial body;
 * ``validation.png`` — pitch, axis position and validation errors over the run;
-* ``trajectory.npz`` and ``axes.csv`` — the per-step results;
+* ``trajectory.npz`` and ``axes.csv`` — the per-step results (``axes.csv`` with the
+  second-order columns where the accelerations can be solved, :func:`write_axes_csv`);
 * ``summary.json`` — mobility, redundancy, singular points met, pitch range per body,
   validation errors, versions.
 """
@@ -36,7 +37,7 @@ from workbench.simulate import FreeMotion, simulate
 from workbench.simulate.budget import check_run_size
 from workbench.sources import load_mechanism, source_label
 
-__all__ = ["run", "DEFAULTS", "summarize"]
+__all__ = ["run", "DEFAULTS", "summarize", "write_axes_csv"]
 
 #: Per-mechanism defaults of the main job: builder parameters and run length.
 DEFAULTS: dict[str, dict[str, Any]] = {
@@ -154,6 +155,7 @@ def run(
     instants: Any = None,
     animation: bool = True,
     body: str | None = None,
+    second_order: bool | None = None,
 ) -> dict[str, Path]:
     """Run the main job for mechanism ``name`` and write its results.
 
@@ -179,6 +181,11 @@ def run(
         Layout of ``axes.csv`` (:meth:`~workbench.motion.Trajectory.axes_csv`).
     instants, animation, body
         Of the figures (:func:`write_figures`).
+    second_order : bool or None, default None
+        The second-order columns of ``axes.csv`` (:func:`write_axes_csv`): None where the
+        accelerations can be solved (else left out, with a progress note and the reason
+        in ``summary.json``'s ``axes_csv``), True always, False never
+        (``--no-second-order``).
 
     Returns
     -------
@@ -211,8 +218,10 @@ def run(
     files["npz"] = folder / "trajectory.npz"
     traj.save(files["npz"])
     files["csv"] = folder / "axes.csv"
-    traj.axes_csv(files["csv"], layout=csv_layout)
+    columns = write_axes_csv(traj, files["csv"], layout=csv_layout,
+                             second_order=second_order, say=say)
     summary = summarize(traj, report, analysis)
+    summary["axes_csv"] = columns
     summary["singular_points_met"] = singular_points_met(traj)
 
     say("figures")
@@ -223,6 +232,46 @@ def run(
     files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
     say("done")
     return files
+
+
+def write_axes_csv(traj: Trajectory, path: str | os.PathLike, *, layout: str = "long",
+                   second_order: bool | None = None,
+                   say: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Write a run's ``axes.csv`` and say which columns it has.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The run.
+    path : path-like
+        File to write.
+    layout : {"long", "wide"}, default "long"
+        :meth:`~workbench.motion.Trajectory.axes_csv`.
+    second_order : bool or None, default None
+        The second-order columns: None where the accelerations can be solved
+        (:func:`workbench.motion.tables.second_order_unavailable`), else left out with a
+        note to ``say``; True always (raises the solve's ``WorkbenchError`` where they
+        cannot be solved); False never.
+    say : callable, optional
+        Progress messages.
+
+    Returns
+    -------
+    dict
+        ``{"layout": ..., "second_order": bool, "second_order_missing": reason or None}``
+        (the reason only where ``second_order`` was None and the solve failed).
+    """
+    reason = None
+    if second_order is None:
+        from workbench.motion.tables import second_order_unavailable
+
+        reason = second_order_unavailable(traj)
+        second_order = reason is None
+        if reason is not None and say is not None:
+            say(f"axes.csv without the second-order columns: {reason}")
+    traj.axes_csv(path, layout=layout, second_order=second_order)
+    return {"layout": layout, "second_order": bool(second_order),
+            "second_order_missing": reason}
 
 
 def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,

@@ -7,7 +7,7 @@ smooths and differentiates them (:func:`workbench.motion.from_markers`), and wri
 the output folder:
 
 * ``axes.csv`` — the instantaneous screw axes of every segment and every pair per step
-  (:meth:`Trajectory.axes_csv`);
+  (:meth:`Trajectory.axes_csv`, first-order columns);
 * ``fha.csv`` — the finite helical axes of each ``--relative`` pair over windows of
   ``--step-deg`` relative rotation, in the first segment's reference frame and globally;
 * ``scene.png`` (the Fig.-1 scene with the relative axes), ``axodes.png`` (of the second
@@ -170,7 +170,9 @@ def run(
     folder.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
     files["csv"] = folder / "axes.csv"
-    traj.axes_csv(files["csv"])
+    # first order only: measured segments have no joints and no masses, their accelerations
+    # are not determined by equations of motion (they would come from the filter)
+    traj.axes_csv(files["csv"], second_order=False)
     files["fha"] = folder / "fha.csv"
     with open(files["fha"], "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")

@@ -27,9 +27,7 @@ Version-1 files (no checksum) are read with the other checks; their metadata the
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import math
 import os
@@ -711,74 +709,51 @@ class Trajectory:
         *,
         relative: bool = True,
         layout: str = "long",
+        second_order: bool | None = None,
     ) -> str:
         """Per-step axes as CSV; returns the text (and writes it to ``path`` if given).
+
+        :func:`workbench.motion.tables.axes_csv` ``(self, ...)``; every column is
+        documented in ``docs/result-files.md``.
 
         Parameters
         ----------
         path : path-like, optional
             File to write.
         relative : bool, default True
-            Also the relative axes of the joined pairs.
+            Also the relative axes of all pairs of moving bodies (:meth:`relative_axes`).
         layout : {"long", "wide"}, default "long"
             ``"long"``: one row per step and axis, columns ``step, time, kind, body_i,
-            body_j, motion, dx, dy, dz, px, py, pz, pitch, magnitude``; ``kind`` is ``body``
-            (``body_i`` = ``ground``) or ``relative``; ``motion`` is ``rotation``,
-            ``translation`` or ``rest``, and ``pitch`` is empty (NaN for pandas) unless it
-            is a rotation (``px..pz`` too for rest). ``"wide"``: one row per step, columns
-            ``step, time`` and, for each axis ``NAME`` (a body, or ``I/J``),
-            ``NAME.motion, NAME.dx ... NAME.pz, NAME.pitch, NAME.magnitude``
-            (``pandas.read_csv`` reads either directly).
+            body_j, motion, dx, dy, dz, px, py, pz, pitch, magnitude`` and the second-order
+            columns ``axode, dx_rate, dy_rate, dz_rate, px_rate, py_rate, pz_rate,
+            pitch_rate, sx, sy, sz, tx, ty, tz, distribution_parameter``; ``kind`` is
+            ``body`` (``body_i`` = ``ground``) or ``relative``; ``motion`` is
+            ``rotation``, ``translation`` or ``rest``, and ``pitch`` is empty (NaN for
+            pandas) unless it is a rotation (``px..pz`` too for rest). ``axode`` is
+            ``ruled``, ``cylindrical`` or ``undefined``; ``dx_rate..pz_rate`` are ṅ and the
+            velocity of the axis point ``px..pz``, ``sx..sz`` the striction point and
+            ``tx..tz`` the central tangent of the fixed axode (in the ground; for a pair
+            in body i), empty where not defined (docs/second-order.md). ``"wide"``: one
+            row per step, columns ``step, time`` and, for each axis ``NAME`` (a body, or
+            ``I/J``), ``NAME.motion, NAME.dx ... NAME.magnitude, NAME.axode,
+            NAME.dx_rate ... NAME.distribution_parameter`` (``pandas.read_csv`` reads
+            either directly).
+        second_order : bool or None, default None
+            The second-order columns. None: when the accelerations can be solved
+            (:meth:`solve_accelerations`; call it first with ``forces=`` for a free run
+            with applied forces), else the first-order columns only, with a
+            ``UserWarning`` giving the reason; True: always (raises the solve's
+            ``WorkbenchError`` when they cannot be solved); False: never.
 
         Returns
         -------
         str
             The CSV text.
         """
-        if layout not in ("long", "wide"):
-            raise WorkbenchError(f"layout: expected 'long' or 'wide', got {layout!r}")
-        groups = [("body", GROUND, n, a) for n, a in self.body_axes().items()]
-        if relative:
-            groups += [("relative", i, j, a) for (i, j), a in self.relative_axes().items()]
-        fields = ("dx", "dy", "dz", "px", "py", "pz", "pitch", "magnitude")
-        columns = []  # per group: (motion labels (M,), 8 lists of strings (M,))
-        for _, _, _, ax in groups:
-            motion = np.where(ax.is_rotation, "rotation",
-                              np.where(ax.is_translation, "translation", "rest")).tolist()
-            rot = np.asarray(ax.is_rotation)
-            rest = np.asarray(ax.is_rest)
-            values = [[f"{x:.12g}" for x in ax.direction[:, c].tolist()] for c in range(3)]
-            values += [[("" if r else f"{x:.12g}") for x, r in
-                        zip(ax.point[:, c].tolist(), rest.tolist(), strict=True)]
-                       for c in range(3)]
-            values.append([(f"{x:.12g}" if ok else "") for x, ok in
-                           zip(ax.pitch.tolist(), rot.tolist(), strict=True)])
-            values.append([f"{x:.12g}" for x in ax.magnitude.tolist()])
-            columns.append((motion, values))
-        times = [f"{t:.9g}" for t in self.time.tolist()]
-        buf = io.StringIO()
-        writer = csv.writer(buf, lineterminator="\n")
-        if layout == "long":
-            writer.writerow(["step", "time", "kind", "body_i", "body_j", "motion", *fields])
-            for k in range(self.n_steps):
-                for (kind, bi, bj, _), (motion, values) in zip(groups, columns, strict=True):
-                    writer.writerow([k, times[k], kind, bi, bj, motion[k],
-                                     *(v[k] for v in values)])
-        else:
-            names = [bj if kind == "body" else f"{bi}/{bj}" for kind, bi, bj, _ in groups]
-            writer.writerow(["step", "time", *(f"{n}.{f}" for n in names
-                                               for f in ("motion", *fields))])
-            for k in range(self.n_steps):
-                row: list[Any] = [k, times[k]]
-                for motion, values in columns:
-                    row.append(motion[k])
-                    row.extend(v[k] for v in values)
-                writer.writerow(row)
-        text = buf.getvalue()
-        if path is not None:
-            with open(path, "w", encoding="utf-8") as fh:
-                fh.write(text)
-        return text
+        from workbench.motion.tables import axes_csv
+
+        return axes_csv(self, path, relative=relative, layout=layout,
+                        second_order=second_order)
 
     def finite_helical_axes(self, pair: Any, step_deg: float = 10.0):
         """Finite helical axes of body j relative to body i over windows of ``step_deg``.

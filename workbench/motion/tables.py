@@ -1,0 +1,290 @@
+"""Per-step tables of a recorded motion: ``axes.csv``, first- and second-order columns.
+
+:func:`axes_csv` (behind :meth:`Trajectory.axes_csv`) writes every axis of a run per step:
+the body axes and the relative axes of the pairs, each with its first-order columns (the
+ISA: direction, point, pitch, magnitude) and, unless left out, its second-order columns
+(how the axis moves: direction rate, foot-point velocity, pitch rate, and the invariants of
+the fixed axode at the ISA: striction point, central tangent, distribution parameter).
+Definitions of the second-order quantities, signs and units: ``docs/second-order.md``; the
+file's columns: ``docs/result-files.md``.
+
+Cells are empty where a quantity is not defined (never ``nan`` text): the pitch of a pure
+translation or of rest, the point of rest, every rate where the axis has none (rest,
+translation, a turn slower than :data:`workbench.motion.second_order.SLOW_RTOL` of the
+fastest), and the striction point and central tangent of a cylindrical axode (neighbouring
+rulings parallel: every point of the ruling is central, and the API's stand-ins, the axis
+point and the unit normal velocity of the ruling, are ``px..pz`` again and, for a body
+turning about a fixed axis, the direction of round-off). The distribution parameter of a
+cylindrical axode is 0 (developable).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+import warnings
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from workbench.errors import WorkbenchError
+from workbench.model import GROUND
+
+if TYPE_CHECKING:  # pragma: no cover
+    from workbench import screw
+    from workbench.motion.trajectory import Trajectory
+
+__all__ = [
+    "axes_csv",
+    "second_order_unavailable",
+    "FIRST_ORDER_COLUMNS",
+    "SECOND_ORDER_COLUMNS",
+    "AXODE_KINDS",
+]
+
+#: The first-order columns of every axis (after its ``motion`` label), in file order.
+FIRST_ORDER_COLUMNS = ("dx", "dy", "dz", "px", "py", "pz", "pitch", "magnitude")
+
+#: The second-order columns of every axis, in file order: the ``axode`` label, the rates of
+#: ``dx..dz`` (ṅ), of ``px..pz`` (the velocity of the axis point closest to the origin)
+#: and of the pitch, the striction point ``sx..sz`` and the central tangent ``tx..tz`` of
+#: the fixed axode, and its distribution parameter.
+SECOND_ORDER_COLUMNS = (
+    "axode", "dx_rate", "dy_rate", "dz_rate", "px_rate", "py_rate", "pz_rate", "pitch_rate",
+    "sx", "sy", "sz", "tx", "ty", "tz", "distribution_parameter",
+)
+
+#: Values of the ``axode`` column: ``ruled`` (neighbouring rulings not parallel: a proper
+#: striction point; skew, or developable with δ = 0 as a cone), ``cylindrical``
+#: (neighbouring rulings parallel: planar motion, a fixed axis direction), ``undefined``
+#: (no axis rate: rest, translation, a turn too slow to resolve).
+AXODE_KINDS = ("ruled", "cylindrical", "undefined")
+
+_NUMBER = "%.12g"
+
+
+def second_order_unavailable(traj: Trajectory) -> str | None:
+    """Why the second-order columns of ``traj`` cannot be computed, or None.
+
+    Solves (and keeps, as the trajectory's second-order methods do) the accelerations at
+    every stored state unless they are kept already (:meth:`Trajectory.solve_accelerations`,
+    e.g. called with the run's ``forces=``).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+
+    Returns
+    -------
+    str or None
+        The one-line reason (the :class:`~workbench.errors.WorkbenchError` of the solve: a
+        free run whose applied forces are not stored, a body without mass properties where
+        the drive leaves freedoms), or None when the accelerations are there.
+    """
+    exc = _solve_error(traj)
+    return None if exc is None else _one_line(exc)
+
+
+def _solve_error(traj: Trajectory) -> WorkbenchError | None:
+    """The error of solving (and keeping) the accelerations, or None when they are kept."""
+    try:
+        traj._second_order_state()
+    except WorkbenchError as exc:
+        return exc
+    return None
+
+
+def _one_line(exc: BaseException) -> str:
+    return " ".join(str(exc).split()) or type(exc).__name__
+
+
+def axes_csv(
+    traj: Trajectory,
+    path: str | os.PathLike | None = None,
+    *,
+    relative: bool = True,
+    layout: str = "long",
+    second_order: bool | None = None,
+) -> str:
+    """Per-step axes of a motion as CSV; returns the text (and writes it to ``path``).
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+    path : path-like, optional
+        File to write.
+    relative : bool, default True
+        Also the relative axes of all pairs of moving bodies (body j w.r.t. body i,
+        :meth:`Trajectory.relative_axes`).
+    layout : {"long", "wide"}, default "long"
+        ``"long"``: one row per step and axis, columns ``step, time, kind, body_i, body_j,
+        motion,`` :data:`FIRST_ORDER_COLUMNS` and :data:`SECOND_ORDER_COLUMNS`; ``"wide"``:
+        one row per step, ``step, time`` and per axis ``NAME`` (a body, or ``I/J``)
+        ``NAME.motion, NAME.dx ... NAME.magnitude, NAME.axode, NAME.dx_rate ...
+        NAME.distribution_parameter``.
+    second_order : bool or None, default None
+        The second-order columns. None: when the accelerations can be solved
+        (:func:`second_order_unavailable`), else the first-order columns only, with a
+        ``UserWarning`` giving the reason. True: always; False: never.
+
+    Returns
+    -------
+    str
+        The CSV text.
+
+    Raises
+    ------
+    WorkbenchError
+        A bad ``layout``; with ``second_order=True``, accelerations that cannot be solved
+        (the solve's own error type, e.g. :class:`~workbench.errors.MechanismError`, its
+        message prefixed ``second-order columns:``).
+    """
+    if layout not in ("long", "wide"):
+        raise WorkbenchError(f"layout: expected 'long' or 'wide', got {layout!r}")
+    if second_order not in (None, True, False):
+        raise WorkbenchError(f"second_order: expected True, False or None, got "
+                             f"{second_order!r}")
+    with_rates = second_order is not False
+    if with_rates:
+        exc = _solve_error(traj)
+        if exc is not None:
+            reason = _one_line(exc)
+            if second_order:
+                raise type(exc)(
+                    f"second-order columns: {reason}; solve them first "
+                    "(trajectory.solve_accelerations(forces=...)) or leave them out "
+                    "(second_order=False, --no-second-order)") from exc
+            warnings.warn(f"axes CSV without the second-order columns: {reason}",
+                          UserWarning, stacklevel=3)
+            with_rates = False
+
+    # groups: (kind, body_i, body_j, first-order axis, rates or None, fixed axode or None)
+    groups: list[tuple[str, str, str, Any, Any, Any]] = []
+    body_axes = traj.body_axes()
+    pairs = list(traj.relative_axes()) if relative else []
+    if with_rates:
+        rates = traj.axis_rates()
+        axodes = traj.axode_invariants()
+        rel_rates = traj.relative_axis_rates(pairs) if pairs else {}
+        rel_axodes = traj.axode_invariants(pairs) if pairs else {}
+    for name, ax in body_axes.items():
+        groups.append(("body", GROUND, name, ax, rates[name] if with_rates else None,
+                       axodes[name].fixed if with_rates else None))
+    for pair, ax in traj.relative_axes(pairs).items() if pairs else ():
+        groups.append(("relative", pair[0], pair[1], ax,
+                       rel_rates[pair] if with_rates else None,
+                       rel_axodes[pair].fixed if with_rates else None))
+
+    m = traj.n_steps
+    labels, values, empty = [], [], []  # per group: (M, L) str, (M, K) float, (M, K) bool
+    for _, _, _, ax, rate, fixed in groups:
+        lab, val, emp = _first_order(ax)
+        if rate is not None:
+            lab2, val2, emp2 = _second_order(ax, rate, fixed)
+            lab = np.concatenate([lab, lab2], axis=1)
+            val = np.concatenate([val, val2], axis=1)
+            emp = np.concatenate([emp, emp2], axis=1)
+        labels.append(lab)
+        values.append(val)
+        empty.append(emp)
+    fields = list(FIRST_ORDER_COLUMNS) + (list(SECOND_ORDER_COLUMNS) if with_rates else [])
+    # cells per step and group, in file order: motion, first order, [axode, second order]
+    n_num = len(FIRST_ORDER_COLUMNS)
+    g = len(groups)
+    width = 1 + len(fields)
+    cells = np.empty((m, g, width), dtype=object)
+    if g:
+        numbers = _format(np.stack(values, axis=1), np.stack(empty, axis=1))  # (M, G, K)
+        words = np.stack(labels, axis=1)  # (M, G, L)
+        cells[..., 0] = words[..., 0]
+        cells[..., 1:1 + n_num] = numbers[..., :n_num]
+        if with_rates:
+            cells[..., 1 + n_num] = words[..., 1]
+            cells[..., 2 + n_num:] = numbers[..., n_num:]
+    steps = [str(k) for k in range(m)]
+    times = [f"{t:.9g}" for t in traj.time.tolist()]
+    buf = io.StringIO()
+    if layout == "long":
+        head = ["step", "time", "kind", "body_i", "body_j", "motion", *fields]
+        buf.write(_row(head))
+        prefix = np.empty((m, g, 3), dtype=object)
+        for c, (kind, bi, bj, *_) in enumerate(groups):
+            prefix[:, c, 0] = kind
+            prefix[:, c, 1] = _quote(bi)
+            prefix[:, c, 2] = _quote(bj)
+        index = np.empty((m, g, 2), dtype=object)
+        index[..., 0] = np.array(steps, dtype=object)[:, None]
+        index[..., 1] = np.array(times, dtype=object)[:, None]
+        table = np.concatenate([index, prefix, cells], axis=2).reshape(m * g, -1)
+    else:
+        names = [bj if kind == "body" else f"{bi}/{bj}" for kind, bi, bj, *_ in groups]
+        head = ["step", "time", *(f"{n}.{f}" for n in names for f in ("motion", *fields))]
+        buf.write(_row(head))
+        index = np.empty((m, 2), dtype=object)
+        index[:, 0] = steps
+        index[:, 1] = times
+        table = np.concatenate([index, cells.reshape(m, g * width)], axis=1)
+    buf.writelines(",".join(r) + "\n" for r in table.tolist())
+    text = buf.getvalue()
+    if path is not None:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    return text
+
+
+def _first_order(ax: screw.ScrewAxis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``motion`` (M, 1) and the 8 first-order values (M, 8) with their empty cells."""
+    rot = np.asarray(ax.is_rotation)
+    rest = np.asarray(ax.is_rest)
+    motion = np.where(rot, "rotation", np.where(ax.is_translation, "translation", "rest"))
+    values = np.concatenate([ax.direction, ax.point, ax.pitch[:, None],
+                             ax.magnitude[:, None]], axis=1)
+    empty = np.zeros(values.shape, dtype=bool)
+    empty[:, 3:6] = rest[:, None]
+    empty[:, 6] = ~rot
+    return motion.astype(object)[:, None], values, empty
+
+
+def _second_order(ax: screw.ScrewAxis, rate: screw.AxisRate, fixed: screw.RulingInvariants
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``axode`` (M, 1) and the 14 second-order values (M, 14) with their empty cells.
+
+    Defined where the first-order axis is a rotation and its rate is defined; striction
+    point and central tangent only on a ruled (not cylindrical) axode.
+    """
+    ok = np.asarray(rate.defined) & np.asarray(ax.is_rotation)
+    cyl = np.asarray(fixed.cylindrical) & ok
+    values = np.concatenate([rate.direction_rate, rate.point_velocity,
+                             rate.pitch_rate[:, None], fixed.striction_point,
+                             fixed.central_tangent,
+                             fixed.distribution_parameter[:, None]], axis=1)
+    empty = np.empty(values.shape, dtype=bool)
+    empty[:] = ~ok[:, None]
+    empty[:, 7:13] |= cyl[:, None]
+    kind = np.where(ok, np.where(cyl, "cylindrical", "ruled"), "undefined")
+    return kind.astype(object)[:, None], values, empty
+
+
+def _format(values: np.ndarray, empty: np.ndarray) -> np.ndarray:
+    """``%.12g`` text of every value, ``""`` where ``empty``; object array of that shape."""
+    out = np.full(values.shape, "", dtype=object)
+    keep = ~empty
+    flat = values[keep].tolist()
+    if flat:
+        out[keep] = ((_NUMBER + "\x1f") * len(flat) % tuple(flat)).split("\x1f")[:-1]
+    return out
+
+
+def _row(fields: list[str]) -> str:
+    """One CSV line (``csv`` quoting, ``\\n`` terminated)."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(fields)
+    return buf.getvalue()
+
+
+def _quote(field: str) -> str:
+    """A text field as ``csv`` writes it (quoted only where it must be)."""
+    return _row([field])[:-1]
