@@ -1,0 +1,184 @@
+"""axes.csv's second-order columns (issue 17): the Trajectory's rates and axode invariants,
+empty exactly where undefined, long and wide alike, and runs whose accelerations cannot be
+solved."""
+
+from __future__ import annotations
+
+import csv
+import io
+import warnings
+
+import numpy as np
+import pytest
+
+import mechanisms
+from workbench.errors import WorkbenchError
+from workbench.motion.tables import FIRST_ORDER_COLUMNS, SECOND_ORDER_COLUMNS
+from workbench.motion.trajectory import Trajectory
+from workbench.simulate import FreeMotion, simulate
+
+RATES = ("dx_rate", "dy_rate", "dz_rate", "px_rate", "py_rate", "pz_rate", "pitch_rate")
+AXODE = ("sx", "sy", "sz", "tx", "ty", "tz")
+
+
+@pytest.fixture(scope="module")
+def runs() -> dict[str, Trajectory]:
+    return {name: simulate(mechanisms.build(name), t_end=0.3, step=2e-3)
+            for name in ("bennett", "four_bar", "slider_crank", "spherical_four_bar")}
+
+
+def _fresh(traj: Trajectory) -> Trajectory:
+    """The same motion without the cached results of ``traj`` (an independent path)."""
+    return Trajectory(traj.mechanism, time=traj.time, positions=traj.positions,
+                      rotations=traj.rotations, velocities=traj.velocities,
+                      angular_velocities=traj.angular_velocities, metadata=traj.metadata)
+
+
+def _long(traj: Trajectory, **kw) -> list[dict[str, str]]:
+    return list(csv.DictReader(io.StringIO(traj.axes_csv(**kw))))
+
+
+def _expected(ref: Trajectory) -> dict[tuple[str, str], tuple]:
+    """(body_i, body_j) -> (first-order axis, AxisRate, fixed axode) from the API."""
+    pairs = list(ref.relative_axes())
+    rates, rel_rates = ref.axis_rates(), ref.relative_axis_rates(pairs)
+    axodes, rel_axodes = ref.axode_invariants(), ref.axode_invariants(pairs)
+    out = {("ground", n): (ax, rates[n], axodes[n].fixed) for n, ax in ref.body_axes().items()}
+    for pair, ax in ref.relative_axes(pairs).items():
+        out[pair] = (ax, rel_rates[pair], rel_axodes[pair].fixed)
+    return out
+
+
+@pytest.mark.parametrize("name", ["bennett", "four_bar", "slider_crank", "spherical_four_bar"])
+def test_columns_read_back_equal_the_trajectory_arrays(runs, name):
+    traj = runs[name]
+    rows = _long(_fresh(traj))
+    expected = _expected(_fresh(traj))
+    assert list(rows[0])[-len(SECOND_ORDER_COLUMNS):] == list(SECOND_ORDER_COLUMNS)
+    assert len(rows) == traj.n_steps * len(expected)
+    seen = {"ruled": 0, "cylindrical": 0, "undefined": 0}
+    for row in rows:
+        ax, rate, fixed = expected[(row["body_i"], row["body_j"])]
+        k = int(row["step"])
+        ok = bool(rate.defined[k] and ax.is_rotation[k])
+        cyl = ok and bool(fixed.cylindrical[k])
+        kind = "cylindrical" if cyl else "ruled" if ok else "undefined"
+        assert row["axode"] == kind
+        seen[kind] += 1
+        values = {f: row[f] for f in (*RATES, *AXODE, "distribution_parameter")}
+        assert "nan" not in "".join(values.values()).lower()
+        # empty exactly where not defined
+        for f in RATES + ("distribution_parameter",):
+            assert (values[f] == "") == (not ok), (row, f)
+        for f in AXODE:
+            assert (values[f] == "") == (not ok or cyl), (row, f)
+        if not ok:
+            continue
+        got = np.array([float(values[f]) for f in RATES])
+        want = np.concatenate([rate.direction_rate[k], rate.point_velocity[k],
+                               [rate.pitch_rate[k]]])
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-300)
+        assert float(values["distribution_parameter"]) == pytest.approx(
+            fixed.distribution_parameter[k], rel=1e-11, abs=1e-300)
+        if cyl:
+            assert fixed.distribution_parameter[k] == 0.0
+            continue
+        got = np.array([float(values[f]) for f in AXODE])
+        want = np.concatenate([fixed.striction_point[k], fixed.central_tangent[k]])
+        np.testing.assert_allclose(got, want, rtol=1e-11, atol=1e-300)
+    if name == "slider_crank":  # the slider only translates
+        assert {r["axode"] for r in rows if r["body_j"] == "slider"
+                and r["body_i"] == "ground"} == {"undefined"}
+    if name == "bennett":  # the coupler's axodes are skew
+        assert seen["ruled"] > traj.n_steps
+    if name == "four_bar":  # planar: every axode is a cylinder
+        assert seen["ruled"] == 0 and seen["cylindrical"] > traj.n_steps
+
+
+def test_first_order_columns_do_not_change(runs):
+    traj = runs["bennett"]
+    n = 6 + len(FIRST_ORDER_COLUMNS)
+    with_rates = [line.split(",")[:n] for line in traj.axes_csv().splitlines()]
+    without = [line.split(",") for line in traj.axes_csv(second_order=False).splitlines()]
+    assert with_rates == without
+
+
+@pytest.mark.parametrize("name", ["bennett", "slider_crank"])
+def test_wide_and_long_layouts_agree(runs, name):
+    traj = runs[name]
+    long = {(r["step"], r["body_j"] if r["kind"] == "body" else f"{r['body_i']}/{r['body_j']}",
+             f): r[f]
+            for r in _long(traj) for f in ("motion", *FIRST_ORDER_COLUMNS,
+                                           *SECOND_ORDER_COLUMNS)}
+    wide = list(csv.reader(io.StringIO(traj.axes_csv(layout="wide"))))
+    head = wide[0]
+    assert head[:2] == ["step", "time"] and len(wide) == traj.n_steps + 1
+    got = {}
+    for row in wide[1:]:
+        for col, value in zip(head[2:], row[2:], strict=True):
+            axis, field = col.rsplit(".", 1)
+            got[(row[0], axis, field)] = value
+    assert got == long
+
+
+def test_spherical_four_bar_axodes_are_cones_through_the_centre_in_the_file(runs):
+    # closed form: every joint axis passes through the origin, so every ISA does, and the
+    # axodes are cones with their vertex (the striction point) there, developable (δ = 0)
+    traj = runs["spherical_four_bar"]
+    rows = [r for r in _long(traj) if r["axode"] == "ruled"
+            and 0.1 * traj.n_steps < int(r["step"]) < 0.9 * traj.n_steps]
+    assert len(rows) > traj.n_steps
+    s = np.array([[float(r[f]) for f in ("sx", "sy", "sz")] for r in rows])
+    np.testing.assert_allclose(s, 0.0, atol=1e-4)
+    dp = np.array([float(r["distribution_parameter"]) for r in rows])
+    np.testing.assert_allclose(dp, 0.0, atol=2e-5)
+    t = np.array([[float(r[f]) for f in ("tx", "ty", "tz")] for r in rows])
+    n = np.array([[float(r[f]) for f in ("dx", "dy", "dz")] for r in rows])
+    np.testing.assert_allclose(np.linalg.norm(t, axis=1), 1.0, atol=1e-9)
+    np.testing.assert_allclose(np.einsum("ij,ij->i", t, n), 0.0, atol=1e-9)
+
+
+def test_a_pivoted_rocker_has_a_cylindrical_axode_with_no_rate(runs):
+    # closed form: the four-bar's rocker turns about its fixed ground pivot (the z axis
+    # through D): the axis does not move
+    rows = [r for r in _long(runs["four_bar"]) if r["kind"] == "body"
+            and r["body_j"] == "rocker" and r["axode"] != "undefined"]
+    assert rows and {r["axode"] for r in rows} == {"cylindrical"}
+    for r in rows:
+        assert float(r["distribution_parameter"]) == 0.0
+        assert all(r[f] == "" for f in AXODE)
+        assert max(abs(float(r[f])) for f in RATES) < 1e-9
+
+
+def _forced_run() -> Trajectory:
+    return simulate(mechanisms.build("free_body"), t_end=0.02, step=1e-3,
+                    drive=FreeMotion(initial_twists_com=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]),
+                    forces={"body": [0.0, 1.0, 0.0]})
+
+
+def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(tmp_path):
+    traj = _forced_run()
+    with pytest.raises(WorkbenchError, match="forces"):  # the reason, independently
+        _fresh(traj).solve_accelerations()
+    with pytest.warns(UserWarning, match="second-order columns.*forces"):
+        text = traj.axes_csv(tmp_path / "axes.csv")
+    head = text.splitlines()[0].split(",")
+    assert head == ["step", "time", "kind", "body_i", "body_j", "motion",
+                    *FIRST_ORDER_COLUMNS]
+    assert text == traj.axes_csv(second_order=False)
+    with pytest.raises(WorkbenchError, match="second-order columns: .*forces=.*second_order"):
+        traj.axes_csv(second_order=True)
+    # with the forces given again, the columns are there (also by default)
+    traj.solve_accelerations(forces={"body": [0.0, 1.0, 0.0]})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rows = _long(traj)
+    assert {r["axode"] for r in rows} <= {"ruled", "cylindrical"}
+    rate = traj.axis_rates()["body"]
+    np.testing.assert_allclose([float(r["dx_rate"]) for r in rows],
+                               rate.direction_rate[:, 0], rtol=1e-11, atol=1e-300)
+
+
+def test_bad_second_order_value_is_refused(runs):
+    with pytest.raises(WorkbenchError, match="second_order"):
+        runs["four_bar"].axes_csv(second_order="yes")
