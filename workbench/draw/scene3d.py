@@ -22,6 +22,19 @@ Drawing rules (the legend and caption of every figure repeat them)
 * A pure translation is an arrow at the body's centre of mass. A body at rest (its rate
   below ``workbench.motion.scene.MIN_RATE`` = 1e-3 of its largest over the run: its axis is
   round-off, see ``significant_motion``) has no axis; the panel or frame says "at rest".
+* Planar scenes (second order, purple, ``curvature=True``): at a step where every drawn
+  body that turns moves in parallel planes (:meth:`Trajectory.planar_instants`), each such
+  body whose pole moves gets its inflection circle (through the pole P, diameter d), P
+  (dot) and the inflection pole W = P + d (triangle), and the centre of curvature of the
+  path of each of its characteristic points (``Body.points``; Euler–Savary,
+  :meth:`Trajectory.curvature_centres`): a cross, joined to its point by a thin line.
+  Not drawn, and counted in the caption: centres at infinity (straight paths: points on
+  the inflection circle) and centres farther from the centre of the bodies' box than 1.5
+  times its half diagonal (:func:`curvature_reach`; the circle is drawn up to there). A
+  body turning about a fixed pivot (pole at rest, ``d`` below :data:`FIXED_POLE_RTOL` of
+  the scene size) has every centre on its pivot: named in the caption, not drawn. Spatial
+  scenes (the Evolution Door) get nothing; a run whose accelerations cannot be solved gets
+  a caption note.
 """
 
 from __future__ import annotations
@@ -29,6 +42,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -45,6 +59,7 @@ from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from workbench.draw.common import (
     BODY_AXIS_COLOR,
     RELATIVE_AXIS_COLOR,
+    SECOND_ORDER_COLOR,
     PlotError,
     body_color,
     caption,
@@ -54,6 +69,7 @@ from workbench.draw.common import (
     joint_positions,
     moving_steps,
     nice_floor,
+    second_order,
     set_equal_3d,
     significant_motion,
     transform_points,
@@ -69,15 +85,25 @@ from workbench.motion.scene import (
 )
 
 __all__ = ["plot_scene", "animate", "SceneAnimation", "choose_steps", "MAX_PANELS",
-           "MAX_FRAMES"]
+           "MAX_FRAMES", "PlanarCurvature", "CurvatureStep", "curvature_reach",
+           "PLANE_TOL", "FIXED_POLE_RTOL"]
 
 #: Most panels of one scene figure (small multiples).
 MAX_PANELS = 12
 #: Most frames of one animation.
 MAX_FRAMES = 2000
 
+#: Bodies move in parallel planes at a step when their plane normals differ by less than
+#: this (``|n_b × n_ref|``).
+PLANE_TOL = 1e-6
+#: A planar body's pole is at rest (it turns about a fixed pivot, the inflection circle
+#: degenerates to the pole) when its inflection diameter is below this fraction of the
+#: scene size.
+FIXED_POLE_RTOL = 1e-6
+
 # drawing order (computed_zorder off: an axis is never hidden behind a translucent body)
-_Z_BODY, _Z_PATH, _Z_TRIANGLE, _Z_AXIS, _Z_LABEL = 1.0, 1.5, 3.0, 4.0, 5.0
+_Z_BODY, _Z_PATH, _Z_TRIANGLE, _Z_CURVATURE, _Z_AXIS, _Z_LABEL = 1.0, 1.5, 3.0, 3.5, 4.0, 5.0
+_Z_POLES = 5.2  # poles and centres of curvature: above the axes' dots and the joint marks
 
 
 # --------------------------------------------------------------------------- steps
@@ -249,6 +275,276 @@ class _Layer:
         self.dots.set_visible(bool(zero))
 
 
+# --------------------------------------------------------------------------- planar scenes
+def curvature_reach(scene: Scene) -> tuple[np.ndarray, float]:
+    """Centre q (3,) and radius F [m] of the ball in which second-order items are drawn.
+
+    q is the centre of the bodies' box (at the steps drawn), F 1.5 times half its diagonal
+    (the box with a margin of a quarter of its size).
+    """
+    lo, hi = np.asarray(scene.lo, dtype=float), np.asarray(scene.hi, dtype=float)
+    return 0.5 * (lo + hi), max(0.75 * float(np.linalg.norm(hi - lo)), 1e-9)
+
+
+def _circle_arc(centre: np.ndarray, radius: float, e1: np.ndarray, e2: np.ndarray,
+                q: np.ndarray, reach: float, n: int = 241) -> np.ndarray | None:
+    """The part of the circle ``centre + radius (cos θ e1 + sin θ e2)`` within the ball
+    ``|x − q| <= reach``, as (n, 3) points (one arc: a circle meets a ball in one arc), or
+    None."""
+    v = centre - q
+    a = float(v @ v) + radius * radius
+    b1, b2 = float(v @ e1), float(v @ e2)
+    b = math.hypot(b1, b2)
+    lim = reach * reach
+    if b * radius <= 1e-300:
+        if a > lim:
+            return None
+        lo_t, hi_t = 0.0, 2.0 * math.pi
+    else:  # |x − q|² = a + 2 r b cos(θ − θ0) <= F²
+        s = (lim - a) / (2.0 * radius * b)
+        if s <= -1.0:
+            return None
+        th0 = math.atan2(b2, b1)
+        half = 0.0 if s >= 1.0 else math.acos(s)
+        lo_t, hi_t = th0 + half, th0 + 2.0 * math.pi - half
+    th = np.linspace(lo_t, hi_t, n)
+    return centre + radius * (np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2)
+
+
+@dataclass
+class CurvatureStep:
+    """What a planar scene draws of one body at one step (global coordinates [m]).
+
+    Attributes
+    ----------
+    circle : ndarray, shape (N, 3), or None
+        The drawn arc of the inflection circle (None: entirely beyond the reach).
+    pole, inflection_pole : ndarray, shape (3,), or None
+        P and W (None: beyond the reach).
+    rays : ndarray, shape (R, 2, 3)
+        ``[Y, C]``: a characteristic point and the centre of curvature of its path.
+    points : ndarray of int, shape (R,)
+        Index into ``Body.points`` of each ray.
+    """
+
+    circle: np.ndarray | None
+    pole: np.ndarray | None
+    inflection_pole: np.ndarray | None
+    rays: np.ndarray
+    points: np.ndarray
+
+    def vertices(self) -> np.ndarray:
+        """Every drawn point, shape (V, 3) (for the axes limits)."""
+        parts = [self.rays.reshape(-1, 3)]
+        parts += [np.reshape(x, (-1, 3)) for x in (self.circle, self.pole,
+                                                    self.inflection_pole) if x is not None]
+        return np.concatenate(parts)
+
+
+@dataclass
+class PlanarCurvature:
+    """Second-order geometry of a planar scene at the steps drawn.
+
+    Attributes
+    ----------
+    steps : dict of int to dict of str to CurvatureStep
+        Per drawn step k, per body drawn there (empty at a spatial step).
+    straight, far : int
+        Centres of curvature not drawn, over all steps: at infinity (straight paths), and
+        beyond the reach.
+    pivots : list of str
+        Planar bodies turning about a fixed pivot at a drawn planar step (not drawn).
+    diameters : dict of str to list of float
+        Inflection diameters [m] of the drawn bodies (over the drawn steps).
+    failed : str or None
+        Why nothing was computed (the accelerations could not be solved).
+    """
+
+    steps: dict[int, dict[str, CurvatureStep]] = field(default_factory=dict)
+    straight: int = 0
+    far: int = 0
+    pivots: list[str] = field(default_factory=list)
+    diameters: dict[str, list[float]] = field(default_factory=dict)
+    failed: str | None = None
+
+    @property
+    def bodies(self) -> list[str]:
+        """Bodies drawn at some step, in scene order."""
+        return list(dict.fromkeys(n for per in self.steps.values() for n in per))
+
+    def vertices(self) -> np.ndarray:
+        """Every drawn point, shape (V, 3)."""
+        parts = [c.vertices() for per in self.steps.values() for c in per.values()]
+        return np.concatenate(parts) if parts else np.zeros((0, 3))
+
+    @classmethod
+    def of(cls, scene: Scene, steps: Any, enabled: bool = True) -> PlanarCurvature:
+        """The geometry at ``steps`` (K,) of ``scene``; empty when not ``enabled``."""
+        out = cls()
+        if not enabled:
+            return out
+        traj = scene.traj
+        names = [traj.body_names[b] for b in scene.bodies]
+        shown = [int(k) for k in np.atleast_1d(steps)]
+
+        def compute() -> dict[str, Any]:
+            return {n: traj.planar_instants(n) for n in names}
+
+        inst, out.failed = second_order(compute)
+        if inst is None:
+            return out
+        q, reach = curvature_reach(scene)
+        size = max(float(np.max(np.asarray(scene.hi) - np.asarray(scene.lo))), 1e-9)
+        centres: dict[str, np.ndarray] = {}
+        for k in shown:
+            out.steps[k] = {}
+            turning = [n for n in names if inst[n].defined[k]]
+            if not turning or not all(inst[n].planar[k] for n in turning):
+                continue
+            ref = inst[turning[0]].normal[k]
+            if any(np.linalg.norm(np.cross(inst[n].normal[k], ref)) > PLANE_TOL
+                   for n in turning):
+                continue  # planar bodies, but not in parallel planes
+            for n in turning:
+                it = inst[n]
+                diam = float(it.inflection_diameter[k])
+                if not diam > FIXED_POLE_RTOL * size:
+                    if n not in out.pivots:
+                        out.pivots.append(n)
+                    continue
+                if n not in centres:
+                    pts = traj.mechanism.bodies[traj._index(n)].points
+                    centres[n] = traj.curvature_centres(n, pts)
+                out.steps[k][n] = _body_curvature(scene, it, k, traj._index(n), centres[n][k],
+                                                  q, reach, out)
+                out.diameters.setdefault(n, []).append(diam)
+        out.pivots = [n for n in names if n in out.pivots and n not in out.bodies]
+        return out
+
+
+def _body_curvature(scene: Scene, it: Any, k: int, b: int, centres: np.ndarray,
+                    q: np.ndarray, reach: float, out: PlanarCurvature) -> CurvatureStep:
+    """One body's :class:`CurvatureStep` at step k; counts the centres left out in ``out``."""
+    traj = scene.traj
+    pole, w, n = it.pole[k], it.inflection_pole[k], it.normal[k]
+    d = w - pole
+    radius = 0.5 * float(np.linalg.norm(d))
+    e1 = d / (2.0 * radius)
+    e2 = np.cross(n, e1)
+    circle = _circle_arc(it.inflection_centre[k], radius, e1, e2, q, reach)
+    inside = [None if np.linalg.norm(x - q) > reach else x for x in (pole, w)]
+    ys = transform_points(traj, k, b, traj.mechanism.bodies[b].points)
+    rays, idx = [], []
+    for i, (y, c) in enumerate(zip(ys, centres, strict=True)):
+        if not np.all(np.isfinite(c)):
+            out.straight += 1
+        elif np.linalg.norm(c - q) > reach:
+            out.far += 1
+        elif np.linalg.norm(c - y) > 0.0:  # a point at the pole: centre on it, no ray
+            rays.append(np.array([y, c]))
+            idx.append(i)
+    return CurvatureStep(circle, inside[0], inside[1], np.reshape(rays, (-1, 2, 3)),
+                         np.array(idx, dtype=int))
+
+
+class _CurvatureLayer:
+    """The artists of a planar scene for each body drawn at some step (gids
+    ``inflection-circle:NAME``, ``pole:NAME``, ``inflection-pole:NAME``,
+    ``curvature-ray:NAME``, ``curvature-centre:NAME``); invisible where nothing is drawn."""
+
+    def __init__(self, ax: Any, curv: PlanarCurvature, fade: float, animated: bool) -> None:
+        self.curv = curv
+        a = 0.3 + 0.7 * fade**2
+        color = to_rgba(SECOND_ORDER_COLOR, a)
+        common = dict(animated=animated, zorder=_Z_CURVATURE)
+        marks = dict(animated=animated, zorder=_Z_POLES)
+        self.parts: dict[str, tuple[Any, ...]] = {}
+        for name in curv.bodies:
+            circle = Line3DCollection([], colors=[color], linewidths=1.3, **common)
+            rays = Line3DCollection([], colors=[to_rgba(SECOND_ORDER_COLOR, 0.8 * a)],
+                                    linewidths=0.7, **common)
+            (pole,) = ax.plot([], [], [], ls="none", marker="o", ms=5.5, mfc=color,
+                              mec="white", mew=0.6, **marks)
+            (wpole,) = ax.plot([], [], [], ls="none", marker="^", ms=6.5, mfc=color,
+                               mec="white", mew=0.6, **marks)
+            (cross,) = ax.plot([], [], [], ls="none", marker="x", ms=6.0, mew=1.4,
+                               color=color, **marks)
+            for art, gid in ((circle, "inflection-circle"), (rays, "curvature-ray"),
+                             (pole, "pole"), (wpole, "inflection-pole"),
+                             (cross, "curvature-centre")):
+                art.set_gid(f"{gid}:{name}")
+                art.set_visible(False)
+            ax.add_collection3d(circle, autolim=False)
+            ax.add_collection3d(rays, autolim=False)
+            self.parts[name] = (circle, rays, pole, wpole, cross)
+
+    def artists(self) -> list[Any]:
+        return [a for parts in self.parts.values() for a in parts]
+
+    def update(self, k: int) -> None:
+        per = self.curv.steps.get(k, {})
+        for name, (circle, rays, pole, wpole, cross) in self.parts.items():
+            c = per.get(name)
+            circle.set_segments([] if c is None or c.circle is None else [c.circle])
+            circle.set_visible(c is not None and c.circle is not None)
+            rays.set_segments([] if c is None else list(c.rays))
+            rays.set_visible(c is not None and len(c.rays) > 0)
+            cross.set_data_3d(*(np.zeros((0, 3)) if c is None else c.rays[:, 1]).T)
+            cross.set_visible(c is not None and len(c.rays) > 0)
+            for art, x in ((pole, None if c is None else c.pole),
+                           (wpole, None if c is None else c.inflection_pole)):
+                art.set_data_3d(*np.reshape(x if x is not None else [], (-1, 3)).T)
+                art.set_visible(x is not None)
+
+
+def _curvature_handles(curv: PlanarCurvature) -> list[Any]:
+    """Legend entries of a planar scene's second-order items: only of what is drawn."""
+    drawn = [c for per in curv.steps.values() for c in per.values()]
+    color = SECOND_ORDER_COLOR
+    handles = []
+    if any(c.circle is not None for c in drawn):
+        handles.append(Line2D([], [], color=color, lw=1.3,
+                              label="inflection circle\n(planar motion)"))
+    if any(c.pole is not None for c in drawn):
+        handles.append(Line2D([], [], ls="none", marker="o", ms=5.5, mfc=color, mec="white",
+                              label="pole P"))
+    if any(c.inflection_pole is not None for c in drawn):
+        handles.append(Line2D([], [], ls="none", marker="^", ms=6.5, mfc=color, mec="white",
+                              label="inflection pole W"))
+    if any(len(c.rays) for c in drawn):
+        handles.append(Line2D([], [], color=color, lw=0.7, marker="x", ms=6.0, mew=1.4,
+                              label="centre of curvature of\na point's path"))
+    return handles
+
+
+def _curvature_caption(curv: PlanarCurvature, scene: Scene) -> str:
+    """What a planar scene draws of second order and what it leaves out ("" for none)."""
+    if curv.failed is not None:
+        return (f" Centres of curvature not drawn: the accelerations of this run could not "
+                f"be solved ({curv.failed}).")
+    if not curv.bodies:
+        return ""
+    per = ", ".join(f"{n} (d = " + "–".join(dict.fromkeys(f"{d:.3g}" for d in (
+        min(curv.diameters[n]), max(curv.diameters[n])))) + " m)" for n in curv.bodies)
+    text = (f" Purple, planar motion: inflection circle, pole P and inflection pole W of "
+            f"{per}; crosses: centres of curvature of the paths of their characteristic "
+            f"points (Euler–Savary), joined to the points.")
+    left = []
+    if curv.straight:
+        left.append(f"{curv.straight} at infinity (straight paths)")
+    if curv.far:
+        _, reach = curvature_reach(scene)
+        left.append(f"{curv.far} farther than {reach:.3g} m from the scene's centre")
+    if left:
+        text += f" Centres not drawn: {'; '.join(left)}."
+    if curv.pivots:
+        one = len(curv.pivots) == 1
+        verb = "turns about a fixed pivot" if one else "turn about fixed pivots"
+        text += (f" {', '.join(curv.pivots)} {verb} (every centre of curvature on the pivot "
+                 f"axis; not drawn).")
+    return text
+
+
 class _Panel:
     """What moves in one 3D axes: bodies, axes, labels and the rest note at one step.
 
@@ -259,7 +555,8 @@ class _Panel:
 
     def __init__(self, ax: Any, scene: Scene, *, fade: float = 1.0, labels: bool = True,
                  animated: bool = False, fontsize: float = 9.0,
-                 note_at: tuple[float, float, str] = (0.02, 0.97, "left")) -> None:
+                 note_at: tuple[float, float, str] = (0.02, 0.97, "left"),
+                 curvature: PlanarCurvature | None = None) -> None:
         self.ax, self.scene = ax, scene
         traj = scene.traj
         faces, edges, owner, rods = [], [], [], []
@@ -287,6 +584,8 @@ class _Panel:
         self.rods.set_visible(bool(rods))
         ax.add_collection3d(self.rods, autolim=False)
         self.layers = [_Layer(ax, "body", fade, animated), _Layer(ax, "relative", fade, animated)]
+        self.curvature = (_CurvatureLayer(ax, curvature, fade, animated)
+                          if curvature is not None and curvature.bodies else None)
         self.labels: list[Any] = []
         self.marks: list[Any] = []
         if labels:
@@ -316,6 +615,8 @@ class _Panel:
         """The moving artists, in drawing order."""
         arts = [self.bodies, self.rods]
         arts += [a for layer in self.layers for a in layer.artists()]
+        if self.curvature is not None:
+            arts += self.curvature.artists()
         arts += self.marks + self.labels + [self.rest]
         return sorted(arts, key=lambda a: a.get_zorder())  # stable: as the axes draws them
 
@@ -338,6 +639,8 @@ class _Panel:
         for layer in self.layers:
             kind = "body" if layer is self.layers[0] else "relative"
             layer.update([p for key, p in slots.items() if key[0] == kind and p is not None])
+        if self.curvature is not None:
+            self.curvature.update(k)
         if self.labels:
             centres = traj.positions[k, scene.bodies]
             for txt, c in zip(self.labels, centres, strict=True):
@@ -368,8 +671,10 @@ def _draw_paths(ax: Any, scene: Scene, animated: bool = False) -> None:
         line.set_gid(f"path:{traj.body_names[b]}")
 
 
-def _legend_handles(scene: Scene, prims: list[AxisPrimitive], rest: bool) -> list[Any]:
-    """Legend entries for what is drawn: axis kinds, pitch encodings and scale, rest."""
+def _legend_handles(scene: Scene, prims: list[AxisPrimitive], rest: bool,
+                    curv: PlanarCurvature | None = None) -> list[Any]:
+    """Legend entries for what is drawn: axis kinds, pitch encodings and scale, rest, the
+    second-order items of a planar scene."""
     signs = {p.pitch_sign for p in prims if p.triangle is not None}
     handles = [Line2D([], [], color=BODY_AXIS_COLOR, lw=2.2, label="body ISA")]
     if scene.rel_axes:
@@ -393,6 +698,8 @@ def _legend_handles(scene: Scene, prims: list[AxisPrimitive], rest: bool) -> lis
                               label="pure translation"))
     if rest:
         handles.append(Line2D([], [], ls="none", label="at rest: no axis drawn"))
+    if curv is not None:
+        handles += _curvature_handles(curv)
     return handles
 
 
@@ -418,10 +725,14 @@ def _caption(scene: Scene, times: np.ndarray, overlay: bool) -> str:
     return text
 
 
-def _limits(scene: Scene, prims: list[AxisPrimitive]) -> tuple[np.ndarray, np.ndarray]:
-    """Box of the bodies, the drawn axes and the paths of the centres of mass."""
+def _limits(scene: Scene, prims: list[AxisPrimitive], curv: PlanarCurvature | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+    """Box of the bodies, the drawn axes, the paths of the centres of mass and the
+    second-order items of a planar scene."""
     lo, hi = scene_limits(scene, prims)
     path = scene.traj.positions[:, scene.bodies].reshape(-1, 3)
+    if curv is not None and curv.bodies:
+        path = np.concatenate([path, curv.vertices()])
     return np.minimum(lo, path.min(axis=0)), np.maximum(hi, path.max(axis=0))
 
 
@@ -457,6 +768,7 @@ def plot_scene(
     title: str | None = None,
     pitch_scale: float | None = None,
     view: tuple[float, float] | None = None,
+    curvature: bool = True,
 ) -> Figure:
     """Configurations of a motion with body (blue) and relative (red) screw axes.
 
@@ -499,11 +811,21 @@ def plot_scene(
     view : (float, float), optional
         (elevation, azimuth) in degrees; default looks along the thinnest direction of the
         scene (for the door: at the wall from the user side, from above).
+    curvature : bool, default True
+        At planar steps (every drawn body that turns moves in parallel planes), draw the
+        inflection circle, the pole and the inflection pole of each body whose pole moves,
+        and the centres of curvature of its characteristic points' paths (purple; module
+        docstring). Nothing at spatial steps; overlaid in ``ax``: of the last step only.
+        Needs the run's accelerations (:meth:`Trajectory.solve_accelerations`); where
+        they cannot be solved the caption says so.
 
     Returns
     -------
     matplotlib.figure.Figure
-        Each panel's axes has the gid ``"scene-panel:K"`` (K the step drawn).
+        Each panel's axes has the gid ``"scene-panel:K"`` (K the step drawn); the
+        second-order artists have gids ``inflection-circle:BODY``, ``pole:BODY``,
+        ``inflection-pole:BODY``, ``curvature-ray:BODY`` (segments point → centre) and
+        ``curvature-centre:BODY``.
 
     Raises
     ------
@@ -514,24 +836,30 @@ def plot_scene(
     k_steps = choose_steps(traj, steps, instants)
     if ax is None and len(k_steps) > MAX_PANELS:
         raise PlotError(f"steps: at most {MAX_PANELS} panels, got {len(k_steps)} steps")
+    if not isinstance(curvature, (bool, np.bool_)):
+        raise PlotError(f"curvature: expected True or False, got {curvature!r}")
     scene = prepare_scene(traj, k_steps, bodies, relative, axis_length, pitch_scale)
     name = title if title is not None else f"{traj.mechanism.name}: instantaneous screw axes"
     n = len(k_steps)
     if ax is not None:  # overlay in the caller's axes, earlier fainter
         fig = ax.get_figure()
+        curv = PlanarCurvature.of(scene, k_steps[-1:], bool(curvature))
         prims = []
         for i, k in enumerate(k_steps):
             slots = slot_primitives(scene, int(k))  # once per step: off-view axes counted once
             prims += [p for p in slots.values() if p is not None]
-            panel = _Panel(ax, scene, fade=(i + 1) / n, labels=i == n - 1)
+            panel = _Panel(ax, scene, fade=(i + 1) / n, labels=i == n - 1,
+                           curvature=curv if i == n - 1 else None)
             panel.update(int(k), slots)
             panel.rest.set_visible(i == n - 1)  # one note, of the last configuration
         _draw_paths(ax, scene)
-        _setup_axes(ax, scene, *_limits(scene, prims), view)
+        _setup_axes(ax, scene, *_limits(scene, prims, curv), view)
         ax.set_gid(f"scene-panel:{int(k_steps[-1])}")
         ax.set_title(name, fontsize=12)
-        ax.legend(handles=_legend_handles(scene, prims, False), loc="upper left", fontsize=7)
+        ax.legend(handles=_legend_handles(scene, prims, False, curv), loc="upper left",
+                  fontsize=7)
         return fig
+    curv = PlanarCurvature.of(scene, k_steps, bool(curvature))
     cols, rows = _grid(n)
     pw, ph = (6.8, 5.9) if n == 1 else (4.6, 4.2)
     band = 0.0 if n == 1 else 0.6  # panel title above each panel
@@ -553,14 +881,15 @@ def plot_scene(
     panels = []
     for a, k in zip(axes, k_steps, strict=True):
         panel = _Panel(a, scene, fontsize=9.0 if n == 1 else 7.5,
-                       note_at=(0.02, 0.97, "left") if n == 1 else (0.5, 1.0, "center"))
+                       note_at=(0.02, 0.97, "left") if n == 1 else (0.5, 1.0, "center"),
+                       curvature=curv)
         slots = slot_primitives(scene, int(k))  # once per step: off-view axes counted once
         panel.update(int(k), slots)
         panels.append(panel)
         prims += [p for p in slots.values() if p is not None]
         _draw_paths(a, scene)
         a.set_gid(f"scene-panel:{int(k)}")
-    lo, hi = _limits(scene, prims)
+    lo, hi = _limits(scene, prims, curv)
     for a in axes:
         _setup_axes(a, scene, lo, hi, view, zoom=1.0 if n == 1 else 1.15)
     for a in axes[:-1]:  # same limits everywhere: the numbers once, on the last panel
@@ -569,11 +898,11 @@ def plot_scene(
             axis.label.set_text("")
     fig.suptitle(name, fontsize=13, x=cols * pw / width / 2, y=1 - 0.15 / height, va="top")
     rest = any(p.rest.get_text() for p in panels)
-    fig.legend(handles=_legend_handles(scene, prims, rest), loc="upper left",
+    fig.legend(handles=_legend_handles(scene, prims, rest, curv), loc="upper left",
                bbox_to_anchor=(cols * pw / width, 1 - top_h / height), fontsize=9,
                frameon=False, handlelength=2.2, title="blue: bodies, red: relative",
                title_fontsize=9)
-    caption(fig, _caption(scene, traj.time[k_steps], False))
+    caption(fig, _caption(scene, traj.time[k_steps], False) + _curvature_caption(curv, scene))
     return fig
 
 
@@ -597,7 +926,7 @@ class SceneAnimation:
     def __init__(self, traj: Any, *, frames: int = 60, relative: Any = "joined",
                  bodies: Any = None, axis_length: float | None = None,
                  pitch_scale: float | None = None, view: Any = None, dpi: int = 80,
-                 animated: bool = False) -> None:
+                 animated: bool = False, curvature: bool = True) -> None:
         for name, val in (("frames", frames), ("dpi", dpi)):
             if isinstance(val, bool) or not isinstance(val, (int, np.integer)) or val < 1:
                 raise PlotError(f"{name}: expected a positive integer, got {val!r}")
@@ -610,15 +939,16 @@ class SceneAnimation:
                                            pitch_scale)
         self.prims = {int(k): slot_primitives(scene, int(k)) for k in shown}
         prims = [p for slots in self.prims.values() for p in slots.values() if p is not None]
-        lo, hi = _limits(scene, prims)
+        self.curvature = curv = PlanarCurvature.of(scene, shown, bool(curvature))
+        lo, hi = _limits(scene, prims, curv)
         self.fig = fig = Figure(figsize=(8.6, 6.0), dpi=dpi, layout="none")
         self.ax = ax = fig.add_axes((0.0, 0.0, 0.66, 0.9), projection="3d")
         ax.set_gid("animation-axes")
         _setup_axes(ax, scene, lo, hi, view)
         _draw_paths(ax, scene)
-        self.panel = _Panel(ax, scene, animated=animated, fontsize=8.5)
+        self.panel = _Panel(ax, scene, animated=animated, fontsize=8.5, curvature=curv)
         rest = any(_rest_note(scene, int(k)) for k in shown)
-        self.legend = fig.legend(handles=_legend_handles(scene, prims, rest),
+        self.legend = fig.legend(handles=_legend_handles(scene, prims, rest, curv),
                                  loc="upper left", bbox_to_anchor=(0.655, 0.9), fontsize=8,
                                  frameon=False, handlelength=2.0,
                                  title="blue: bodies, red: relative", title_fontsize=8)
@@ -652,6 +982,7 @@ def animate(
     pitch_scale: float | None = None,
     view: tuple[float, float] | None = None,
     dpi: int = 80,
+    curvature: bool = True,
 ) -> Path:
     """Animation of a run with the screw axes moving (GIF via Pillow; MP4 via ffmpeg).
 
@@ -676,6 +1007,9 @@ def animate(
         As in :func:`plot_scene`.
     dpi : int, default 80
         Resolution (the figure is 8.6 x 6 inches: 688 x 480 pixels at 80 dpi).
+    curvature : bool, default True
+        As in :func:`plot_scene`: at planar steps the inflection circle, the poles and the
+        centres of curvature, frame by frame.
 
     Returns
     -------
@@ -699,7 +1033,7 @@ def animate(
         raise PlotError(f"fps: expected a positive integer, got {fps!r}")
     anim = SceneAnimation(traj, frames=frames, relative=relative, bodies=bodies,
                           axis_length=axis_length, pitch_scale=pitch_scale, view=view,
-                          dpi=dpi, animated=suffix == ".gif")
+                          dpi=dpi, animated=suffix == ".gif", curvature=curvature)
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
         if suffix == ".gif":
