@@ -15,11 +15,14 @@ striction point.
   spatial 4R whose coupler axodes are hyperboloid-like skew surfaces.
 
 Outputs (folder ``results/axode_geometry/``, or ``--out DIR``, or ``$WORKBENCH_OUT``):
-``<case>.csv`` per case (time; ISA direction and point; direction rate, foot-point
-velocity, pitch rate; striction point, central tangent and distribution parameter of the
-fixed axode; the moving axode's distribution parameter) and ``axode_geometry.png`` (the
-striction curves drawn with the ISA rulings at a few steps, and the distribution
-parameters over the stroke).
+``<case>.csv`` per case, the run's ``axes.csv`` (:meth:`Trajectory.axes_csv`, long layout:
+every body and pair per step with the first- and second-order columns, docs/result-files.md:
+ISA direction and point, direction rate, foot-point velocity, pitch rate, and the fixed
+axode's striction point, central tangent and distribution parameter), and
+``axode_geometry.png`` (the striction curves drawn with the ISA rulings at a few steps, and
+the distribution parameters over the stroke). Summary and figure read the case's body back
+from that file; only the moving axode, which the file does not hold, comes from
+:meth:`Trajectory.axode_invariants` (to check that the two axodes touch).
 
 Run: ``python studies/axode_geometry.py [--out DIR] [--step H]``.
 """
@@ -41,59 +44,61 @@ CASES = {
 }
 
 
-def analyse(name: str, params: dict, stroke, body: str, step: float) -> dict:
-    """Simulate one stroke and collect the body's second-order geometry per step."""
+def analyse(name: str, params: dict, stroke, body: str, step: float, path: str) -> dict:
+    """Simulate one stroke, write its axes CSV to ``path`` and read the body's rows back."""
     mech = mechanisms.build(name, **params)
     traj = simulate(mech, t_end=1.0, step=step, stroke=stroke)
     res = traj.solve_accelerations()
-    rate = traj.axis_rates()[body]
-    axodes = traj.axode_invariants()[body]
-    return {"traj": traj, "residual": float(res.residual.max()), "rate": rate,
-            "fixed": axodes.fixed, "moving": axodes.moving}
+    traj.axes_csv(path, second_order=True)  # the study needs them: fail if they cannot be
+    return {"traj": traj, "residual": float(res.residual.max()), "table": read_axis(path, body),
+            "moving": traj.axode_invariants()[body].moving}
 
 
-def write_csv(path: str, data: dict) -> None:
-    """Per-step table of one case."""
-    traj, rate, fixed, moving = data["traj"], data["rate"], data["fixed"], data["moving"]
-    head = (["time"] + [f"n{c}" for c in "xyz"] + [f"p{c}" for c in "xyz"]
-            + [f"ndot{c}" for c in "xyz"] + [f"pdot{c}" for c in "xyz"] + ["pitch_rate"]
-            + [f"striction{c}" for c in "xyz"] + [f"tangent{c}" for c in "xyz"]
-            + ["distribution_parameter", "distribution_parameter_moving", "defined"])
-    with open(path, "w", newline="", encoding="utf-8") as fh:
-        out = csv.writer(fh)
-        out.writerow(head)
-        for k in range(traj.n_steps):
-            out.writerow([f"{traj.time[k]:.6g}"]
-                         + [f"{x:.9g}" for x in rate.axis.direction[k]]
-                         + [f"{x:.9g}" for x in rate.axis.point[k]]
-                         + [f"{x:.9g}" for x in rate.direction_rate[k]]
-                         + [f"{x:.9g}" for x in rate.point_velocity[k]]
-                         + [f"{rate.pitch_rate[k]:.9g}"]
-                         + [f"{x:.9g}" for x in fixed.striction_point[k]]
-                         + [f"{x:.9g}" for x in fixed.central_tangent[k]]
-                         + [f"{fixed.distribution_parameter[k]:.9g}",
-                            f"{moving.distribution_parameter[k]:.9g}",
-                            int(rate.defined[k])])
+def read_axis(path: str, body: str) -> dict[str, np.ndarray]:
+    """One body's rows of an axes CSV (long layout): arrays per step, NaN where empty.
+
+    Returns ``time`` (M,), ``axode`` (M,) str, ``direction``, ``direction_rate``,
+    ``point_velocity``, ``striction_point``, ``central_tangent`` (M, 3) and
+    ``pitch_rate``, ``distribution_parameter`` (M,).
+    """
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["kind"] == "body" and r["body_j"] == body]
+
+    def num(*cols: str) -> np.ndarray:
+        out = np.array([[float(r[c]) if r[c] else np.nan for c in cols] for r in rows])
+        return out[:, 0] if len(cols) == 1 else out
+
+    return {"time": num("time"), "axode": np.array([r["axode"] for r in rows]),
+            "direction": num("dx", "dy", "dz"),
+            "direction_rate": num("dx_rate", "dy_rate", "dz_rate"),
+            "point_velocity": num("px_rate", "py_rate", "pz_rate"),
+            "pitch_rate": num("pitch_rate"),
+            "striction_point": num("sx", "sy", "sz"),
+            "central_tangent": num("tx", "ty", "tz"),
+            "distribution_parameter": num("distribution_parameter")}
 
 
 def summary(label: str, data: dict) -> None:
     """Print the case's ranges and the contact check of the two axodes."""
-    fixed, moving, rate = data["fixed"], data["moving"], data["rate"]
-    ok = rate.defined & ~fixed.cylindrical
-    n = len(ok)
+    tab, moving = data["table"], data["moving"]
+    ruled = tab["axode"] == "ruled"
+    n = len(ruled)
     inner = np.zeros(n, dtype=bool)
     inner[n // 10: n - n // 10] = True
-    sel = ok & inner
-    gap = np.linalg.norm(fixed.striction_point - moving.striction_point, axis=-1)[sel]
-    dgap = np.abs(fixed.distribution_parameter - moving.distribution_parameter)[sel]
-    dp = fixed.distribution_parameter[sel]
+    sel = ruled & inner
+    gap = np.linalg.norm(tab["striction_point"] - moving.striction_point, axis=-1)[sel]
+    dp = tab["distribution_parameter"][sel]
+    dgap = np.abs(dp - moving.distribution_parameter[sel])
     print(f"{label}: {n} steps, acceleration rows satisfied to {data['residual']:.2e}")
-    print(f"  ruled steps (interior) {sel.sum()}, cylindrical {int(fixed.cylindrical.sum())}")
+    print(f"  ruled steps (interior) {sel.sum()}, cylindrical "
+          f"{int(np.sum(tab['axode'] == 'cylindrical'))}, undefined "
+          f"{int(np.sum(tab['axode'] == 'undefined'))}")
     print(f"  distribution parameter [m/rad]: {dp.min():+.4f} .. {dp.max():+.4f}")
-    print(f"  fixed vs moving axode: striction points {gap.max():.1e} m apart, "
+    print(f"  fixed (file) vs moving (API) axode: striction points {gap.max():.1e} m apart, "
           f"distribution parameters {dgap.max():.1e}")
-    print(f"  |direction rate| up to {np.linalg.norm(rate.direction_rate, axis=-1).max():.3f} "
-          f"1/s, |pitch rate| up to {np.abs(rate.pitch_rate).max():.3f} m/(rad s)")
+    rate = np.linalg.norm(tab["direction_rate"], axis=-1)
+    print(f"  |direction rate| up to {np.nanmax(rate):.3f} 1/s, |pitch rate| up to "
+          f"{np.nanmax(np.abs(tab['pitch_rate'])):.3f} m/(rad s)")
 
 
 def figure(path: str, results: dict) -> None:
@@ -105,22 +110,22 @@ def figure(path: str, results: dict) -> None:
 
     fig = plt.figure(figsize=(12, 8))
     for i, (label, data) in enumerate(results.items()):
-        fixed, rate = data["fixed"], data["rate"]
-        n = len(rate.defined)
-        keep = rate.defined & ~fixed.cylindrical
+        tab = data["table"]
+        n = len(tab["axode"])
+        keep = tab["axode"] == "ruled"
         keep[: n // 20] = keep[n - n // 20:] = False
         ax = fig.add_subplot(2, 2, 1 + i, projection="3d")
-        s = np.where(keep[:, None], fixed.striction_point, np.nan)
+        s = np.where(keep[:, None], tab["striction_point"], np.nan)
         ax.plot(*s.T, color="C3", label="striction curve (fixed axode)")
         for k in np.nonzero(keep)[0][:: max(1, keep.sum() // 12)]:
-            p, d = fixed.striction_point[k], rate.axis.direction[k]
+            p, d = tab["striction_point"][k], tab["direction"][k]
             seg = np.array([p - 0.3 * d, p + 0.3 * d])
             ax.plot(*seg.T, color="0.5", lw=0.8)
         ax.set_title(f"{label}: ISA rulings at the striction points")
         ax.legend(loc="upper left", fontsize=8)
         ax2 = fig.add_subplot(2, 2, 3 + i)
-        t = data["traj"].time
-        ax2.plot(t, np.where(keep, fixed.distribution_parameter, np.nan), label="fixed")
+        t = tab["time"]
+        ax2.plot(t, np.where(keep, tab["distribution_parameter"], np.nan), label="fixed")
         ax2.plot(t, np.where(keep, data["moving"].distribution_parameter, np.nan), "--",
                  label="moving")
         ax2.set_xlabel("time [s]")
@@ -140,9 +145,9 @@ def main(argv: list[str] | None = None) -> None:
     os.makedirs(args.out, exist_ok=True)
     results = {}
     for label, (name, params, stroke, body) in CASES.items():
-        results[label] = data = analyse(name, params, stroke, body, args.step)
+        results[label] = data = analyse(name, params, stroke, body, args.step,
+                                        os.path.join(args.out, f"{label}.csv"))
         summary(label, data)
-        write_csv(os.path.join(args.out, f"{label}.csv"), data)
     figure(os.path.join(args.out, "axode_geometry.png"), results)
     print(f"written to {args.out}")
 
