@@ -7,9 +7,11 @@ and work with the Agg backend. Every function reads a
 
 ========================  ==============================================================
 :func:`plot_scene`        one configuration, or small multiples of several, with body
-                          (blue) and relative (red) ISAs and the pitch triangles (Fig. 1)
+                          (blue) and relative (red) ISAs and the pitch triangles (Fig. 1);
+                          planar steps: inflection circle, poles, centres of curvature
 :func:`animate`           GIF (Pillow) or MP4 (ffmpeg) of the run with the axes moving
-:func:`plot_axodes`       fixed and moving axode of one body as ruled surfaces
+:func:`plot_axodes`       fixed and moving axode of one body as ruled surfaces, with their
+                          striction curves
 :func:`plot_time_series`  pitch, axis position and validation errors over time
 :func:`plotted_pitch`     a pitch series with rest, translation and round-off steps as NaN
 :func:`save_figure`       write a figure and close it
@@ -20,8 +22,11 @@ length ``k·|h|`` (k in m per m/rad, stated in the legend; one k per run, shared
 scene, the animation and the Exudyn view: :func:`workbench.motion.scene.run_scale`); filled
 for h > 0, hatched for h < 0, a line with a dot for h = 0. Rest steps (pitch 0 by
 convention) are never plotted as a pitch: gaps in the time plots, "at rest" in the scene
-and the animation. Bad arguments raise :class:`PlotError` (a
-:class:`~workbench.errors.WorkbenchError`, hence a ``ValueError``) naming the argument.
+and the animation. Second-order geometry (docs/second-order.md) is purple
+(:data:`workbench.draw.common.SECOND_ORDER_COLOR`); a run whose accelerations cannot be
+solved is drawn without it, and the caption says so. Bad arguments raise
+:class:`PlotError` (a :class:`~workbench.errors.WorkbenchError`, hence a ``ValueError``)
+naming the argument.
 """
 
 from __future__ import annotations

@@ -266,10 +266,10 @@ def plot_axodes(
         fixed_c = curves["fixed"]
         moving_c = r_s + curves["moving"] @ rot_s.T
         for label, pts, style in (("fixed", fixed_c, "-"), ("moving", moving_c, "--")):
-            coll = Line3DCollection([pts[r] for r in runs], colors=[SECOND_ORDER_COLOR],
-                                    linewidths=2.0, linestyles=style, zorder=6.0)
-            coll.set_gid(f"striction-{label}")
-            ax.add_collection3d(coll, autolim=False)
+            for r in runs:  # one line per run of consecutive steps
+                (line,) = ax.plot(*pts[r].T, color=SECOND_ORDER_COLOR, lw=2.0, ls=style,
+                                  zorder=6.0)
+                line.set_gid(f"striction-{label}")
             drawn_curve.append(np.concatenate([pts[r] for r in runs]))
         at = np.flatnonzero(curves["steps"] == k_star)
         if at.size:

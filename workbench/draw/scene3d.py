@@ -358,6 +358,8 @@ class PlanarCurvature:
         Inflection diameters [m] of the drawn bodies (over the drawn steps).
     failed : str or None
         Why nothing was computed (the accelerations could not be solved).
+    point_counts : dict of str to int
+        Number of characteristic points of each body drawn at some step.
     """
 
     steps: dict[int, dict[str, CurvatureStep]] = field(default_factory=dict)
@@ -366,6 +368,8 @@ class PlanarCurvature:
     pivots: list[str] = field(default_factory=list)
     diameters: dict[str, list[float]] = field(default_factory=dict)
     failed: str | None = None
+
+    point_counts: dict[str, int] = field(default_factory=dict)
 
     @property
     def bodies(self) -> list[str]:
@@ -415,6 +419,7 @@ class PlanarCurvature:
                 if n not in centres:
                     pts = traj.mechanism.bodies[traj._index(n)].points
                     centres[n] = traj.curvature_centres(n, pts)
+                    out.point_counts[n] = len(pts)
                 out.steps[k][n] = _body_curvature(scene, it, k, traj._index(n), centres[n][k],
                                                   q, reach, out)
                 out.diameters.setdefault(n, []).append(diam)
@@ -448,53 +453,52 @@ def _body_curvature(scene: Scene, it: Any, k: int, b: int, centres: np.ndarray,
 
 
 class _CurvatureLayer:
-    """The artists of a planar scene for each body drawn at some step (gids
-    ``inflection-circle:NAME``, ``pole:NAME``, ``inflection-pole:NAME``,
-    ``curvature-ray:NAME``, ``curvature-centre:NAME``); invisible where nothing is drawn."""
+    """The artists of a planar scene for each body drawn at some step, all ``Line3D``:
+    gids ``inflection-circle:NAME`` (the arc), ``pole:NAME``, ``inflection-pole:NAME``,
+    ``curvature-centre:NAME`` (the centres, one marker each) and ``curvature-ray:NAME:I``
+    (point I of ``Body.points`` to its centre); invisible where nothing is drawn."""
 
     def __init__(self, ax: Any, curv: PlanarCurvature, fade: float, animated: bool) -> None:
         self.curv = curv
         a = 0.3 + 0.7 * fade**2
         color = to_rgba(SECOND_ORDER_COLOR, a)
-        common = dict(animated=animated, zorder=_Z_CURVATURE)
-        marks = dict(animated=animated, zorder=_Z_POLES)
-        self.parts: dict[str, tuple[Any, ...]] = {}
-        for name in curv.bodies:
-            circle = Line3DCollection([], colors=[color], linewidths=1.3, **common)
-            rays = Line3DCollection([], colors=[to_rgba(SECOND_ORDER_COLOR, 0.8 * a)],
-                                    linewidths=0.7, **common)
-            (pole,) = ax.plot([], [], [], ls="none", marker="o", ms=5.5, mfc=color,
-                              mec="white", mew=0.6, **marks)
-            (wpole,) = ax.plot([], [], [], ls="none", marker="^", ms=6.5, mfc=color,
-                               mec="white", mew=0.6, **marks)
-            (cross,) = ax.plot([], [], [], ls="none", marker="x", ms=6.0, mew=1.4,
-                               color=color, **marks)
-            for art, gid in ((circle, "inflection-circle"), (rays, "curvature-ray"),
-                             (pole, "pole"), (wpole, "inflection-pole"),
-                             (cross, "curvature-centre")):
-                art.set_gid(f"{gid}:{name}")
+        lines = dict(animated=animated, zorder=_Z_CURVATURE)
+        marks = dict(animated=animated, zorder=_Z_POLES, ls="none")
+        self.parts: dict[str, tuple[Any, Any, Any, Any, list[Any]]] = {}
+        for name, count in curv.point_counts.items():
+            (circle,) = ax.plot([], [], [], color=color, lw=1.3, **lines)
+            (pole,) = ax.plot([], [], [], marker="o", ms=5.5, mfc=color, mec="white",
+                              mew=0.6, **marks)
+            (wpole,) = ax.plot([], [], [], marker="^", ms=6.5, mfc=color, mec="white",
+                               mew=0.6, **marks)
+            (cross,) = ax.plot([], [], [], marker="x", ms=6.0, mew=1.4, color=color, **marks)
+            rays = [ax.plot([], [], [], color=to_rgba(SECOND_ORDER_COLOR, 0.8 * a), lw=0.7,
+                            **lines)[0] for _ in range(count)]
+            for art, gid in ((circle, "inflection-circle"), (pole, "pole"),
+                             (wpole, "inflection-pole"), (cross, "curvature-centre"),
+                             *((r, f"curvature-ray:{name}:{i}") for i, r in enumerate(rays))):
+                art.set_gid(gid if gid.startswith("curvature-ray") else f"{gid}:{name}")
                 art.set_visible(False)
-            ax.add_collection3d(circle, autolim=False)
-            ax.add_collection3d(rays, autolim=False)
-            self.parts[name] = (circle, rays, pole, wpole, cross)
+            self.parts[name] = (circle, pole, wpole, cross, rays)
 
     def artists(self) -> list[Any]:
-        return [a for parts in self.parts.values() for a in parts]
+        return [a for (*single, rays) in self.parts.values() for a in (*single, *rays)]
 
     def update(self, k: int) -> None:
         per = self.curv.steps.get(k, {})
-        for name, (circle, rays, pole, wpole, cross) in self.parts.items():
+        for name, (circle, pole, wpole, cross, rays) in self.parts.items():
             c = per.get(name)
-            circle.set_segments([] if c is None or c.circle is None else [c.circle])
-            circle.set_visible(c is not None and c.circle is not None)
-            rays.set_segments([] if c is None else list(c.rays))
-            rays.set_visible(c is not None and len(c.rays) > 0)
-            cross.set_data_3d(*(np.zeros((0, 3)) if c is None else c.rays[:, 1]).T)
-            cross.set_visible(c is not None and len(c.rays) > 0)
-            for art, x in ((pole, None if c is None else c.pole),
-                           (wpole, None if c is None else c.inflection_pole)):
+            for art, x in ((circle, None if c is None else c.circle),
+                           (pole, None if c is None else c.pole),
+                           (wpole, None if c is None else c.inflection_pole),
+                           (cross, None if c is None or not len(c.rays) else c.rays[:, 1])):
                 art.set_data_3d(*np.reshape(x if x is not None else [], (-1, 3)).T)
                 art.set_visible(x is not None)
+            drawn = {} if c is None else dict(zip(c.points.tolist(), c.rays, strict=True))
+            for i, ray in enumerate(rays):
+                seg = drawn.get(i)
+                ray.set_data_3d(*np.reshape(seg if seg is not None else [], (-1, 3)).T)
+                ray.set_visible(seg is not None)
 
 
 def _curvature_handles(curv: PlanarCurvature) -> list[Any]:
@@ -529,6 +533,9 @@ def _curvature_caption(curv: PlanarCurvature, scene: Scene) -> str:
     text = (f" Purple, planar motion: inflection circle, pole P and inflection pole W of "
             f"{per}; crosses: centres of curvature of the paths of their characteristic "
             f"points (Euler–Savary), joined to the points.")
+    drawn = [c for per in curv.steps.values() for c in per.values()]
+    if any(c.pole is None or c.inflection_pole is None for c in drawn):
+        text += " Poles beyond the drawn region are not marked."
     left = []
     if curv.straight:
         left.append(f"{curv.straight} at infinity (straight paths)")
