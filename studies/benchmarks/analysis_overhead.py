@@ -10,10 +10,10 @@ of the solve time (best of 2); goal: <= 10 % together.
 
 Second order (issue 17): the accelerations at every stored state
 (``solve_accelerations``), the axis rates of every body, the relative rates of the joined
-pairs and the fixed and moving axode invariants of both, on a fresh copy; goal: <= 5 %
-of the solve. Wall and CPU times are both printed (the machine is shared). Measured for
-the door only: the per-step solve is dense (pivoted Cholesky of ``J M⁻¹ Jᵀ``, O(R³) in the
-R rows), which the 50-link chain already makes slower than the Exudyn solve.
+pairs and the fixed and moving axode invariants of both: alone on a fresh copy, and added
+after the first-order pass on the same copy (what the goal is about: <= 5 % of the solve).
+Wall and CPU times are both printed (the machine is shared). Measured for all three cases
+(the per-step solve is the block sparse Cholesky of the mode projection).
 
 Run: ``python studies/benchmarks/analysis_overhead.py``.
 """
@@ -82,24 +82,48 @@ def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float
 
 
 def second_order(traj: Trajectory, solve: float, solve_cpu: float) -> None:
-    """Time the second-order pass (accelerations, rates, axodes of bodies and joined pairs)."""
+    """Time the second-order pass (accelerations, rates, axodes of bodies and joined pairs).
+
+    Two figures: the pass alone on a fresh copy, and what it adds after the first-order
+    pass (body, relative and mode axes, validate) on the same copy, which has already built
+    what both share (the constraint Jacobian along the run, the joint residuals); the goal
+    is on the latter.
+    """
     pairs = traj.joined_pairs()
 
-    def everything() -> None:
-        t = fresh(traj)
+    def first_pass(t: Trajectory) -> None:
+        t.body_axes()
+        t.relative_axes(pairs)
+        t.mode_axes()
+        t.validate()
+
+    def second_pass(t: Trajectory) -> None:
         t.solve_accelerations()
         t.axis_rates()
         t.relative_axis_rates(pairs)
         t.axode_invariants()
         t.axode_invariants(pairs)
 
+    def added(clock) -> float:
+        best = float("inf")
+        for _ in range(5):
+            t = fresh(traj)
+            first_pass(t)
+            t0 = clock()
+            second_pass(t)
+            best = min(best, clock() - t0)
+        return best
+
     wall = timed(lambda: fresh(traj).solve_accelerations())
     cpu = timed(lambda: fresh(traj).solve_accelerations(), clock=time.process_time)
     print(f"  {'accelerations':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
           f"(CPU {cpu / solve_cpu:.1%})")
-    wall = timed(everything)
-    cpu = timed(everything, clock=time.process_time)
-    print(f"  {'second order (all)':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
+    wall = timed(lambda: second_pass(fresh(traj)))
+    cpu = timed(lambda: second_pass(fresh(traj)), clock=time.process_time)
+    print(f"  {'second order alone':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
+          f"(CPU {cpu / solve_cpu:.1%})")
+    wall, cpu = added(time.perf_counter), added(time.process_time)
+    print(f"  {'second order added':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
           f"(CPU {cpu / solve_cpu:.1%})  (goal <= 5%)")
 
 
@@ -112,9 +136,11 @@ def main() -> None:
     case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3),
          with_second_order=True)
     chain = mechanisms.build("chain", links=50)
-    case("chain, 50 links", chain, t_end=2.0, step=1e-3, stroke=(0.0, 0.5))
+    case("chain, 50 links", chain, t_end=2.0, step=1e-3, stroke=(0.0, 0.5),
+         with_second_order=True)
     lattice = mechanisms.build("rotating_squares", rows=10, cols=10)
-    case("rotating squares 10 x 10", lattice, t_end=1.0, step=1e-3, stroke=(0.0, 0.5))
+    case("rotating squares 10 x 10", lattice, t_end=1.0, step=1e-3, stroke=(0.0, 0.5),
+         with_second_order=True)
 
 
 if __name__ == "__main__":

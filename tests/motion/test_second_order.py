@@ -317,3 +317,86 @@ def test_coupler_point_curvature_matches_its_integrated_path(four_bar_runs):
         assert np.all(np.isfinite(centres[sl]))
     assert errors[-1] < 1e-3
     assert _orders(errors)[0] > 1.8, errors
+
+
+# ------------------------------------------------------------------ the two solve paths
+def _fresh(tr: Trajectory) -> Trajectory:
+    from workbench.motion.trajectory import ARRAYS
+
+    return Trajectory._trusted(tr.mechanism, {n: getattr(tr, n) for n in ARRAYS},
+                               dict(tr.metadata))
+
+
+@pytest.mark.parametrize("case", ["four_bar", "bennett", "door", "chain_free", "four_bar_free"])
+def test_block_solve_equals_the_dense_pivoted_solve(case, monkeypatch):
+    """The block sparse solve (rows chosen at assembly, the metric of the masses only where
+    the motion is not fully driven) and the dense pivoted Cholesky over all rows at every
+    step (RESOLVE_RATIO = 2 sends every step there; an empty row choice sends the whole run)
+    are different algorithms for the same accelerations."""
+    if case == "four_bar":
+        tr = simulate(mechanisms.build("four_bar"), t_end=0.3, step=1e-3)
+    elif case == "bennett":
+        tr = simulate(mechanisms.build("bennett"), t_end=0.3, step=1e-3)
+    elif case == "door":
+        tr = simulate(mechanisms.build("evolution_door", opening=0.08), t_end=0.3, step=1e-3,
+                      stroke=(0.0, 0.3))
+    elif case == "chain_free":  # dynamic: gravity, the equations of motion
+        tr = simulate(mechanisms.build("chain", links=6), t_end=0.3, step=1e-3,
+                      drive=FreeMotion(input_rate=1.0), gravity=(0.0, 0.0, -9.81))
+    else:  # a closed loop left to gravity after a start at an input rate
+        tr = simulate(mechanisms.build("four_bar"), t_end=0.3, step=1e-3,
+                      drive=FreeMotion(input_rate=2.0), gravity=(0.0, -9.81, 0.0))
+    fast = tr.solve_accelerations()
+    with monkeypatch.context() as mp:
+        mp.setattr(so, "RESOLVE_RATIO", 2.0)
+        again = _fresh(tr).solve_accelerations()
+    with monkeypatch.context() as mp:
+        mp.setattr(so, "_chosen_rows", lambda traj, drive: np.zeros(0, dtype=np.int64))
+        dense = _fresh(tr).solve_accelerations()
+    for other in (again, dense):
+        for a, b in ((fast.angular_accelerations, other.angular_accelerations),
+                     (fast.accelerations, other.accelerations)):
+            scale = max(1.0, np.abs(b).max())
+            if case == "bennett":
+                # redundant rows: the integrated motion keeps Exudyn's rows (those chosen at
+                # assembly) and drifts off the others, so which rows a step uses matters by
+                # the drift (the residual over all rows), which vanishes at the assembly
+                assert np.abs(a[0] - b[0]).max() <= 1e-8 * scale
+                drift = max(fast.residual.max(), other.residual.max())
+                assert np.abs(a - b).max() <= 10 * drift
+            else:
+                assert np.abs(a - b).max() <= 1e-8 * scale
+        assert other.dynamic == fast.dynamic
+    scale = max(1.0, np.abs(fast.accelerations).max(), np.abs(fast.angular_accelerations).max())
+    if case != "bennett":
+        assert fast.residual.max() < 1e-9 * scale
+    assert np.all((fast.conditioning > 0) & (fast.conditioning <= 1))
+
+
+def test_trajectory_relative_rates_equal_the_public_function(bennett_runs):
+    """Trajectory.relative_axis_rates (one compiled pass over the pairs) against
+    screw.relative_axis_rate on the same states (numpy, the public boundary)."""
+    from workbench import screw
+
+    tr = bennett_runs[1e-3]
+    pairs = [("ground", tr.body_names[0]), *tr.joined_pairs()]
+    got = tr.relative_axis_rates(pairs)
+    idx = {n: b for b, n in enumerate(tr.body_names)}
+    for i, j in pairs:
+        def state(n):
+            if n == "ground":
+                z = np.zeros((tr.n_steps, 3))
+                return z, z, z, z, z
+            b = idx[n]
+            return (tr.angular_velocities[:, b], tr.velocities[:, b],
+                    tr.angular_accelerations[:, b], tr.accelerations[:, b],
+                    tr.positions[:, b])
+        ref = screw.relative_axis_rate(*state(i), *state(j))
+        mine = got[i, j]
+        ok = mine.defined & ref.defined
+        assert ok.mean() > 0.9
+        for f in ("direction_rate", "point_velocity"):
+            a, b = getattr(mine, f)[ok], getattr(ref, f)[ok]
+            assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max())
+        np.testing.assert_allclose(mine.pitch_rate[ok], ref.pitch_rate[ok], rtol=1e-9,
+                                   atol=1e-9 * max(1.0, np.abs(ref.pitch_rate).max()))

@@ -5,8 +5,14 @@
   constraints ``J ẋ = −γ`` (:mod:`workbench.kinematics.accelerations`) with the input's
   acceleration as a row of its own and, where the drive leaves freedoms (a free run, an
   idle spin), the Newton–Euler equations with gravity and the applied forces: Gauss'
-  principle, ``ẋ = ẋ_free + M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹ (b − J ẋ_free)``, per step (compiled,
-  pivoted Cholesky over all rows: redundant rows are dropped at every step anew).
+  principle, ``ẋ = ẋ_free + M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹ (b − J ẋ_free)``, per step. The rows
+  are those independent at assembly (the drive row first, as Exudyn gets them); the solve
+  is the block sparse Cholesky of the mode projection
+  (:func:`workbench.motion._sparse_projection.project_sparse` with right-hand sides, 16
+  steps at once) in the coordinates ``W⁻¹ ẋ`` of ``M⁻¹ = W Wᵀ``; a fully driven motion has
+  one solution, which the identity metric gives more cheaply. Steps where those rows
+  become dependent (:data:`RESOLVE_RATIO`) are solved again by a dense pivoted Cholesky
+  over all rows, which drops the redundant rows at that step anew.
   Not Exudyn's acceleration sensors: in the index-2 Newmark set-up they alternate around
   the true value from step to step; not central differences of the stored velocities
   either (too inaccurate for centres of curvature).
@@ -36,14 +42,17 @@ from workbench import screw
 from workbench.errors import MechanismError, WorkbenchError
 from workbench.kinematics.accelerations import constraint_bias_along, row_table
 from workbench.model import GROUND
+from workbench.motion._sparse_projection import SparsePattern, analyse, project_sparse
 from workbench.motion.projection import _shared_pairs
 from workbench.motion.twist_constraints import (
     ConstraintRow,
     JacobianBlocks,
     constraint_rows,
     jacobian_blocks,
+    mode_row_indices,
+    run_residual_parts,
 )
-from workbench.screw.rates import CYLINDER_RTOL
+from workbench.screw.rates import CYLINDER_RTOL, _axis_rate, _rates
 
 if TYPE_CHECKING:  # pragma: no cover
     from workbench.motion.trajectory import Trajectory
@@ -230,6 +239,85 @@ def _gauss_kernel(
     return out, residual, ratio
 
 
+@numba.njit(cache=True, nogil=True)
+def _metric_kernel(
+    bodies: np.ndarray, coeffs: np.ndarray, rotations: np.ndarray, l0: np.ndarray,
+    root_minv: np.ndarray, omega: np.ndarray, inertia0: np.ndarray, lin_free: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
+    """The rows and the free accelerations in the coordinates ``z = W⁻¹ y`` of ``M⁻¹ = W Wᵀ``.
+
+    Per body ``W = diag(R L0, √(1/m) I)`` with ``L0 Lᵀ0 = inv0`` (the inverse inertia at
+    assembly): a row's block ``c`` becomes ``Wᵀ c = [L0ᵀ Rᵀ c_ω, √(1/m) c_v]`` and
+    ``z_free = W⁻¹ y_free = [L0ᵀ Rᵀ g, lin_free / √(1/m)]``, ``Rᵀ g = −ω_b × (I0 ω_b)``
+    with ``ω_b = Rᵀ ω`` (``y_free = M⁻¹ [g, m lin_free]``). Then ``J M⁻¹ Jᵀ = J' J'ᵀ``.
+    """
+    m, nr = coeffs.shape[0], coeffs.shape[1]
+    nb = rotations.shape[1]
+    cf = np.zeros_like(coeffs)
+    z = np.zeros((m, nb, 6))
+    for k in range(m):
+        for b in range(nb):
+            rot = rotations[k, b]
+            o0, o1, o2 = omega[k, b, 0], omega[k, b, 1], omega[k, b, 2]
+            w0 = rot[0, 0] * o0 + rot[1, 0] * o1 + rot[2, 0] * o2  # ω in the assembly axes
+            w1 = rot[0, 1] * o0 + rot[1, 1] * o1 + rot[2, 1] * o2
+            w2 = rot[0, 2] * o0 + rot[1, 2] * o1 + rot[2, 2] * o2
+            i0 = inertia0[b]
+            iw0 = i0[0, 0] * w0 + i0[0, 1] * w1 + i0[0, 2] * w2
+            iw1 = i0[1, 0] * w0 + i0[1, 1] * w1 + i0[1, 2] * w2
+            iw2 = i0[2, 0] * w0 + i0[2, 1] * w1 + i0[2, 2] * w2
+            g0 = -(w1 * iw2 - w2 * iw1)
+            g1 = -(w2 * iw0 - w0 * iw2)
+            g2 = -(w0 * iw1 - w1 * iw0)
+            for i in range(3):
+                z[k, b, i] = l0[b, 0, i] * g0 + l0[b, 1, i] * g1 + l0[b, 2, i] * g2
+                z[k, b, 3 + i] = lin_free[k, b, i] / root_minv[b]
+        for r in range(nr):
+            for side in range(2):
+                b = bodies[r, side]
+                if b < 0:
+                    continue
+                rot = rotations[k, b]
+                c0, c1, c2 = coeffs[k, r, side, 0], coeffs[k, r, side, 1], coeffs[k, r, side, 2]
+                u0 = rot[0, 0] * c0 + rot[1, 0] * c1 + rot[2, 0] * c2  # Rᵀ c_ω
+                u1 = rot[0, 1] * c0 + rot[1, 1] * c1 + rot[2, 1] * c2
+                u2 = rot[0, 2] * c0 + rot[1, 2] * c1 + rot[2, 2] * c2
+                for j in range(3):
+                    cf[k, r, side, j] = l0[b, 0, j] * u0 + l0[b, 1, j] * u1 + l0[b, 2, j] * u2
+                    cf[k, r, side, 3 + j] = root_minv[b] * coeffs[k, r, side, 3 + j]
+    return cf, z
+
+
+@numba.njit(cache=True, nogil=True)
+def _unmetric_kernel(
+    z: np.ndarray, rotations: np.ndarray, l0: np.ndarray, root_minv: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """``y = W z``: ``[R L0 z_ω, √(1/m) z_v]`` per step and body (:func:`_metric_kernel`)."""
+    m, nb = z.shape[0], z.shape[1]
+    y = np.empty((m, nb, 6))
+    for k in range(m):
+        for b in range(nb):
+            u0 = l0[b, 0, 0] * z[k, b, 0] + l0[b, 0, 1] * z[k, b, 1] + l0[b, 0, 2] * z[k, b, 2]
+            u1 = l0[b, 1, 0] * z[k, b, 0] + l0[b, 1, 1] * z[k, b, 1] + l0[b, 1, 2] * z[k, b, 2]
+            u2 = l0[b, 2, 0] * z[k, b, 0] + l0[b, 2, 1] * z[k, b, 1] + l0[b, 2, 2] * z[k, b, 2]
+            for i in range(3):
+                y[k, b, i] = (rotations[k, b, i, 0] * u0 + rotations[k, b, i, 1] * u1
+                              + rotations[k, b, i, 2] * u2)
+                y[k, b, 3 + i] = root_minv[b] * z[k, b, 3 + i]
+    return y
+
+
+#: Coefficients of the rows per chunk of steps solved together (2 MiB: the chunk's
+#: Jacobian, right-hand sides and work arrays stay in the cache, no page faults of
+#: whole-run temporaries).
+SOLVE_CHUNK = 1 << 18
+
+#: Steps whose block solve reports ``(smallest / largest pivot)²`` below this (the rows
+#: chosen at assembly became dependent there) are solved again by the dense pivoted kernel,
+#: which picks the rows anew at that step.
+RESOLVE_RATIO = 1e-8
+
+
 def stroke_acceleration(drive: Mapping[str, Any], time: np.ndarray) -> np.ndarray:
     """``q̈(t)`` of the smooth stroke a run's metadata describes (``metadata["drive"]``).
 
@@ -275,7 +363,8 @@ class StoredAccelerations:
         ``max |J ẋ + γ − rhs|`` over all rows, the drive row included (rounding of the
         solve) [rad/s², m/s²].
     conditioning : ndarray, shape (M,)
-        ``(smallest / largest pivot of J M⁻¹ Jᵀ)²`` of the rows used.
+        ``(smallest / largest pivot of J M⁻¹ Jᵀ)²`` of the rows used (``J Jᵀ`` where the
+        motion is fully driven: the metric does not change the solution then).
     dynamic : bool
         The solve needed the equations of motion (freedoms left by the drive).
     """
@@ -327,6 +416,46 @@ def _applied(traj: Trajectory, gravity: Any, forces: Mapping[str, Any] | None) -
     return out
 
 
+def _chosen_rows(traj: Trajectory, drive: bool) -> np.ndarray:
+    """Independent rows at assembly, the drive row first if ``drive`` (cached per run)."""
+    key = ("acceleration_rows", drive)
+    if key not in traj._cache:
+        traj._cache[key] = np.asarray(mode_row_indices(traj.mechanism, drive_input=drive),
+                                      dtype=np.int64)
+    return traj._cache[key]
+
+
+def _pattern(traj: Trajectory, bodies: np.ndarray) -> SparsePattern:
+    """The symbolic factorisation of the chosen rows (cached per run)."""
+    key = ("acceleration_pattern", bodies.tobytes())
+    if key not in traj._cache:
+        traj._cache[key] = analyse(bodies)
+    return traj._cache[key]
+
+
+def _dense_solve(
+    blocks: JacobianBlocks, rhs: np.ndarray, args: tuple, rank: int,
+    steps: np.ndarray | None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_gauss_kernel` (all rows, pivoted anew at every step) on some steps (None: all)."""
+    rotations, inv0, inertia0, omega, lin_free, minv_lin = args
+    bodies = blocks.bodies.astype(np.int64)
+    take = slice(None) if steps is None else steps
+    return _gauss_kernel(
+        bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs[take]),
+        np.ascontiguousarray(rotations[take]), np.ascontiguousarray(inv0),
+        np.ascontiguousarray(inertia0), np.ascontiguousarray(omega[take]),
+        np.ascontiguousarray(lin_free[take]), np.ascontiguousarray(minv_lin),
+        np.ascontiguousarray(rhs[take]), int(rank))
+
+
+def _row_bodies(mech: Any, rows: list[ConstraintRow]) -> np.ndarray:
+    """The (child, parent) body indices of rows (−1: the ground), as JacobianBlocks has them."""
+    com = np.array([b.center_of_mass for b in mech.bodies], dtype=float)[None]
+    eye = np.broadcast_to(np.eye(3), (1, len(mech.bodies), 3, 3))
+    return jacobian_blocks(mech, com, eye, rows).bodies
+
+
 def solve_accelerations(
     traj: Trajectory, *, input_acceleration: Any = None, gravity: Any = None,
     forces: Mapping[str, Any] | None = None,
@@ -361,23 +490,10 @@ def solve_accelerations(
     mech = traj.mechanism
     nb = len(mech.bodies)
     qdd = _input_acceleration(traj, input_acceleration)
-    rows: list[ConstraintRow] = constraint_rows(mech, drive_input=qdd is not None)
-    every = traj._blocks()
-    if qdd is not None:
-        drive = jacobian_blocks(mech, traj.positions, traj.rotations, rows[:1])
-        blocks = JacobianBlocks(
-            bodies=np.concatenate([drive.bodies, every.bodies]),
-            coeffs=np.concatenate([drive.coeffs, every.coeffs], axis=1), n_bodies=nb)
-    else:
-        blocks = every
-    table = row_table(mech, rows)
-    gamma = constraint_bias_along(table, traj.rotations, traj.angular_velocities,
-                                  traj.velocities)
-    rhs = -gamma
-    if qdd is not None:
-        rhs[:, 0] += qdd
+    driven = qdd is not None
+    rows: list[ConstraintRow] = constraint_rows(mech, drive_input=driven)
     mobility = traj.mobility
-    free = mobility - (1 if qdd is not None else 0)
+    free = mobility - (1 if driven else 0)
     dynamic = free > 0
     massive = all(b.has_mass_properties for b in mech.bodies)
     m = traj.n_steps
@@ -405,15 +521,55 @@ def solve_accelerations(
         inertia0 = np.zeros((nb, 3, 3))
         lin_free = np.zeros((m, nb, 3))
         minv_lin = np.ones(nb)
-    rank = 6 * nb - mobility + (1 if qdd is not None else 0)
-    bodies = blocks.bodies.astype(np.int64)
-    out, residual, ratio = _gauss_kernel(
-        bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
-        np.ascontiguousarray(traj.rotations), np.ascontiguousarray(inv0),
-        np.ascontiguousarray(inertia0), np.ascontiguousarray(traj.angular_velocities),
-        np.ascontiguousarray(lin_free), np.ascontiguousarray(minv_lin),
-        np.ascontiguousarray(rhs), int(rank),
-    )
+    rank = 6 * nb - mobility + (1 if driven else 0)
+    every = traj._blocks()  # all joint rows (shared with the first-order analysis)
+    table = row_table(mech, rows)
+    chosen = _chosen_rows(traj, driven)
+    sparse = chosen.size == rank and m > 0  # else singular at assembly: pivot at every step
+    if sparse:
+        bodies = np.concatenate([_row_bodies(mech, rows[:1]), every.bodies]) if driven \
+            else every.bodies
+        pattern = _pattern(traj, np.ascontiguousarray(bodies[chosen], dtype=np.int64))
+    if dynamic:
+        l0 = np.linalg.cholesky(inv0)  # M⁻¹ = W Wᵀ per body (_metric_kernel)
+        root = np.sqrt(minv_lin)
+    out = np.empty((m, nb, 6))
+    residual = np.empty(m)
+    ratio = np.empty(m)
+    n_rows = len(rows)
+    chunk = max(16, (SOLVE_CHUNK // (12 * max(n_rows, 1))) // 16 * 16)
+    for k0 in range(0, m, chunk):
+        k = slice(k0, min(m, k0 + chunk))
+        rot, omega = traj.rotations[k], traj.angular_velocities[k]
+        blocks = JacobianBlocks(bodies=every.bodies, coeffs=every.coeffs[k], n_bodies=nb)
+        if driven:
+            drive = jacobian_blocks(mech, traj.positions[k], rot, rows[:1])
+            blocks = JacobianBlocks(
+                bodies=np.concatenate([drive.bodies, every.bodies]),
+                coeffs=np.concatenate([drive.coeffs, blocks.coeffs], axis=1), n_bodies=nb)
+        rhs = -constraint_bias_along(table, rot, omega, traj.velocities[k])
+        if driven:
+            rhs[:, 0] += qdd[k]
+        args = (np.ascontiguousarray(rot), inv0, inertia0, np.ascontiguousarray(omega),
+                np.ascontiguousarray(lin_free[k]), minv_lin)
+        if not sparse:
+            out[k], residual[k], ratio[k] = _dense_solve(blocks, rhs, args, rank, None)
+            continue
+        sel = blocks.select(chosen)
+        if dynamic:  # Gauss' principle in the metric of the masses: z = W⁻¹ y
+            cf, z_free = _metric_kernel(pattern.bodies, np.ascontiguousarray(sel.coeffs),
+                                        args[0], l0, root, args[3], inertia0, args[4])
+        else:  # one solution: any metric gives it, the identity is the cheapest
+            cf, z_free = sel.coeffs, np.zeros((rhs.shape[0], nb, 6))
+        z, ratio[k], _ = project_sparse(pattern, cf, z_free,
+                                        rhs=np.ascontiguousarray(rhs[:, chosen]))
+        y = _unmetric_kernel(z, args[0], l0, root) if dynamic else z
+        res = np.abs(blocks.apply(y) - rhs).max(axis=1, initial=0.0)
+        again = np.flatnonzero(ratio[k] < RESOLVE_RATIO)
+        if again.size:  # the assembly's rows became dependent there: choose rows anew
+            y[again], res[again], ratio[k][again] = _dense_solve(blocks, rhs, args, rank,
+                                                                 again)
+        out[k], residual[k] = y, res
     return StoredAccelerations(out[..., :3], out[..., 3:], residual, ratio, dynamic)
 
 
@@ -434,9 +590,9 @@ def axis_rates(traj: Trajectory) -> screw.AxisRate:
     w = np.where(rest[..., None], 0.0, traj.angular_velocities)
     v = np.where(rest[..., None], 0.0, traj.velocities)
     al, acc = traj.angular_accelerations, traj.accelerations
-    wn = np.linalg.norm(w, axis=-1)
+    wn = np.sqrt(np.einsum("mbi,mbi->mb", w, w))
     slow = wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :]
-    rates = screw.axis_rate(w, v, al, acc, traj.positions, atol=np.where(slow, wn, 0.0))
+    rates = _axis_rate(w, v, al, acc, traj.positions, np.where(slow, wn, 0.0))
     traj._cache["second_order_axis_rates"] = rates
     return rates
 
@@ -475,18 +631,79 @@ def relative_axis_rates(traj: Trajectory, pairs: Any = None) -> dict[tuple[str, 
 def _relative_rates(traj: Trajectory, plist: list[tuple[str, str]]
                     ) -> dict[tuple[str, str], screw.AxisRate]:
     """:func:`relative_axis_rates` of ``plist`` in one batch (not cached)."""
-    m, nb = traj.n_steps, len(traj.body_names)
-    zero = np.zeros((m, 1, 3))
-    state = [np.concatenate([a, zero], axis=1) for a in (
-        traj.angular_velocities, traj.velocities, traj.angular_accelerations,
-        traj.accelerations, traj.positions)]
-    idx = np.array([[nb if n == GROUND else traj._index(n) for n in p] for p in plist])
-    side_i = [a[:, idx[:, 0]] for a in state]
-    side_j = [a[:, idx[:, 1]] for a in state]
-    wn = np.linalg.norm(side_j[0] - side_i[0], axis=-1)  # (M, P)
-    slow = np.where(wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :], wn, 0.0)
-    rates = screw.relative_axis_rate(*side_i, *side_j, atol=slow)
+    idx = np.array([[-1 if n == GROUND else traj._index(n) for n in p] for p in plist],
+                   dtype=np.int64).reshape(-1, 2)
+    wr, sr, al_r, sd_r, scale, wn = _pair_state_kernel(
+        *(np.ascontiguousarray(a, dtype=np.float64) for a in (
+            traj.angular_velocities, traj.velocities, traj.angular_accelerations,
+            traj.accelerations, traj.positions)), idx[:, 0], idx[:, 1])
+    # relative rest as in screw.relative_axis_rate (rtol 1e-10), or slower than SLOW_RTOL
+    rest = (wn <= 1e-10 * scale) | (wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :])
+    rates = _rates(wr, sr, al_r, sd_r, rest)
     return {pair: rates[:, k] for k, pair in enumerate(plist)}
+
+
+@numba.njit(cache=True, nogil=True)
+def _pair_state_kernel(
+    w: np.ndarray, v: np.ndarray, al: np.ndarray, a: np.ndarray, p: np.ndarray,
+    first: np.ndarray, second: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The relative spatial twist of body j w.r.t. body i and its rate seen from i.
+
+    Per step and pair (i = ``first``, j = ``second``; −1: the ground, at rest), with the
+    bodies' ``s = v − ω × P``, ``ṡ = a − α × P − ω × v``: ``ω_r = ω_j − ω_i``,
+    ``s_r = s_j − s_i``, ``α_r = α_j − α_i − ω_i × ω_r``,
+    ``ṡ_r = ṡ_j − ṡ_i − ω_i × s_r + ω_r × s_i`` (:func:`workbench.screw.relative_axis_rate`),
+    and ``|ω_i| + |ω_j|``, ``|ω_r|``. Shapes (M, P, 3) and (M, P).
+    """
+    m, npair = w.shape[0], first.shape[0]
+    wr = np.empty((m, npair, 3))
+    sr = np.empty((m, npair, 3))
+    alr = np.empty((m, npair, 3))
+    sdr = np.empty((m, npair, 3))
+    scale = np.empty((m, npair))
+    wn = np.empty((m, npair))
+    st = np.zeros((2, 4, 3))  # side, (ω, s, α, ṡ), component
+    for k in range(m):
+        for q in range(npair):
+            for side in range(2):
+                b = first[q] if side == 0 else second[q]
+                if b < 0:
+                    st[side] = 0.0
+                    continue
+                w0, w1, w2 = w[k, b, 0], w[k, b, 1], w[k, b, 2]
+                p0, p1, p2 = p[k, b, 0], p[k, b, 1], p[k, b, 2]
+                v0, v1, v2 = v[k, b, 0], v[k, b, 1], v[k, b, 2]
+                l0, l1, l2 = al[k, b, 0], al[k, b, 1], al[k, b, 2]
+                st[side, 0, 0], st[side, 0, 1], st[side, 0, 2] = w0, w1, w2
+                st[side, 1, 0] = v0 - (w1 * p2 - w2 * p1)
+                st[side, 1, 1] = v1 - (w2 * p0 - w0 * p2)
+                st[side, 1, 2] = v2 - (w0 * p1 - w1 * p0)
+                st[side, 2, 0], st[side, 2, 1], st[side, 2, 2] = l0, l1, l2
+                st[side, 3, 0] = a[k, b, 0] - (l1 * p2 - l2 * p1) - (w1 * v2 - w2 * v1)
+                st[side, 3, 1] = a[k, b, 1] - (l2 * p0 - l0 * p2) - (w2 * v0 - w0 * v2)
+                st[side, 3, 2] = a[k, b, 2] - (l0 * p1 - l1 * p0) - (w0 * v1 - w1 * v0)
+            i0, i1, i2 = st[0, 0, 0], st[0, 0, 1], st[0, 0, 2]
+            r0, r1, r2 = st[1, 0, 0] - i0, st[1, 0, 1] - i1, st[1, 0, 2] - i2
+            s0, s1, s2 = st[1, 1, 0] - st[0, 1, 0], st[1, 1, 1] - st[0, 1, 1], \
+                st[1, 1, 2] - st[0, 1, 2]
+            t0, t1, t2 = st[0, 1, 0], st[0, 1, 1], st[0, 1, 2]  # s_i
+            wr[k, q, 0], wr[k, q, 1], wr[k, q, 2] = r0, r1, r2
+            sr[k, q, 0], sr[k, q, 1], sr[k, q, 2] = s0, s1, s2
+            alr[k, q, 0] = st[1, 2, 0] - st[0, 2, 0] - (i1 * r2 - i2 * r1)
+            alr[k, q, 1] = st[1, 2, 1] - st[0, 2, 1] - (i2 * r0 - i0 * r2)
+            alr[k, q, 2] = st[1, 2, 2] - st[0, 2, 2] - (i0 * r1 - i1 * r0)
+            sdr[k, q, 0] = (st[1, 3, 0] - st[0, 3, 0] - (i1 * s2 - i2 * s1)
+                            + (r1 * t2 - r2 * t1))
+            sdr[k, q, 1] = (st[1, 3, 1] - st[0, 3, 1] - (i2 * s0 - i0 * s2)
+                            + (r2 * t0 - r0 * t2))
+            sdr[k, q, 2] = (st[1, 3, 2] - st[0, 3, 2] - (i0 * s1 - i1 * s0)
+                            + (r0 * t1 - r1 * t0))
+            j0, j1, j2 = st[1, 0, 0], st[1, 0, 1], st[1, 0, 2]
+            scale[k, q] = np.sqrt(i0 * i0 + i1 * i1 + i2 * i2) + np.sqrt(j0 * j0 + j1 * j1
+                                                                         + j2 * j2)
+            wn[k, q] = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    return wr, sr, alr, sdr, scale, wn
 
 
 @dataclass(frozen=True)
@@ -523,14 +740,33 @@ def axode_invariants(traj: Trajectory, pairs: Any = None) -> dict[Any, Axodes]:
     dict of str (or (str, str)) to Axodes
         Each field of batch shape (M,).
     """
-    if pairs is None:
-        rates = axis_rates(traj)
-        items = [(name, rates[:, b]) for b, name in enumerate(traj.body_names)]
-    else:
-        items = list(relative_axis_rates(traj, pairs).items())
     rtol = max(CYLINDER_RTOL, DRIFT_FACTOR * drift(traj))
-    return {key: Axodes(r.axode(rtol=rtol), r.axode(moving=True, rtol=rtol))
-            for key, r in items}
+    if pairs is None:  # all bodies in one batch (M, B)
+        rates = axis_rates(traj)
+        fixed, moving = rates.axode(rtol=rtol), rates.axode(moving=True, rtol=rtol)
+        return {name: Axodes(fixed[:, b], moving[:, b])
+                for b, name in enumerate(traj.body_names)}
+    items = relative_axis_rates(traj, pairs)
+    done = traj._cache.setdefault("relative_axodes", {})
+    todo = [key for key in items if (key, rtol) not in done]
+    if todo:  # the new pairs in one batch (M, P)
+        rates = _stack_rates([items[key] for key in todo])
+        fixed, moving = rates.axode(rtol=rtol), rates.axode(moving=True, rtol=rtol)
+        for k, key in enumerate(todo):
+            done[key, rtol] = Axodes(fixed[:, k], moving[:, k])
+    return {key: done[key, rtol] for key in items}
+
+
+def _stack_rates(rates: list[screw.AxisRate]) -> screw.AxisRate:
+    """AxisRates of batch shape (M,) stacked into one of batch shape (M, P)."""
+    axis = screw.ScrewAxis.stack([r.axis for r in rates], axis=1)
+
+    def stack(name: str) -> np.ndarray:
+        return np.stack([getattr(r, name) for r in rates], axis=1)
+
+    return screw.AxisRate(axis, stack("direction_rate"), stack("point_velocity"),
+                          stack("pitch_rate"), stack("magnitude_rate"), stack("defined"),
+                          stack("omega_norm"), stack("alpha_norm"))
 
 
 #: The stored motion resolves the direction of an axis no better than its joints stay
@@ -554,12 +790,9 @@ def drift(traj: Trajectory) -> float:
         0 for a motion whose joints are exactly closed.
     """
     if "drift" not in traj._cache:
-        from workbench.motion.twist_constraints import position_residual_parts
-
         size = traj.size()
         worst = 0.0
-        for dx, dphi in position_residual_parts(traj.mechanism, traj.positions,
-                                                traj.rotations).values():
+        for dx, dphi in run_residual_parts(traj).values():
             worst = max(worst, float(np.max(dx, initial=0.0)) / size,
                         float(np.max(dphi, initial=0.0)))
         traj._cache["drift"] = worst

@@ -19,6 +19,7 @@ independent are exactly the constraints Exudyn gets.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numba
 import numpy as np
@@ -360,6 +361,16 @@ def _apply_blocks(
         for r in range(nr):
             out[k, r] = _row_times(bodies, coeffs, x, k, r)
     return out
+
+
+def run_residual_parts(traj: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """:func:`position_residual_parts` of a Trajectory's run (every locked component), kept
+    in its cache: :meth:`Trajectory.validate` and the axodes' drift share them."""
+    key = "position_residual_parts"
+    if key not in traj._cache:
+        traj._cache[key] = position_residual_parts(traj.mechanism, traj.positions,
+                                                   traj.rotations)
+    return traj._cache[key]
 
 
 def position_residual_parts(

@@ -23,7 +23,7 @@ from workbench.motion._kernels import (
     pair_twists_kernel,
     twist_errors_kernel,
 )
-from workbench.motion.twist_constraints import position_residual_parts
+from workbench.motion.twist_constraints import run_residual_parts
 from workbench.screw import ScrewAxis, relative_axis_from_twists
 
 if TYPE_CHECKING:
@@ -230,7 +230,7 @@ def validate(
         pair_rates = {f"{i}/{j}": rate[:, k] for k, (i, j) in enumerate(pairs)}
         pair_records = {f"{i}/{j}": _records(pair_cmp, k, traj.n_steps, n_singular)
                         for k, (i, j) in enumerate(pairs)}
-    parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
+    parts = run_residual_parts(traj)
     pos = max((float(dx.max(initial=0.0)) for dx, _ in parts.values()), default=0.0)
     rot = max((float(dp.max(initial=0.0)) for _, dp in parts.values()), default=0.0)
     energy: dict[str, Any] = {}

@@ -116,7 +116,41 @@ def spatial_acceleration(
     w, v = _vectors(omega, "omega"), _vectors(velocity, "velocity")
     al, a = _vectors(alpha, "alpha"), _vectors(acceleration, "acceleration")
     p = _vectors(point, "point")
-    return v - np.cross(w, p), a - np.cross(al, p) - np.cross(w, v)
+    return _spatial(w, v, al, a, p)
+
+
+def _spatial(w: np.ndarray, v: np.ndarray, al: np.ndarray, a: np.ndarray,
+             p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`spatial_acceleration` of checked float arrays (broadcast, then compiled)."""
+    shape = np.broadcast_shapes(w.shape, v.shape, al.shape, a.shape, p.shape)
+    s, sd = _spatial_kernel(*(_flat(x, shape) for x in (w, v, al, a, p)))
+    return s.reshape(shape), sd.reshape(shape)
+
+
+def _flat(x: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """``x`` broadcast to ``shape`` (..., 3) as a C-contiguous (n, 3) float array."""
+    return np.ascontiguousarray(np.broadcast_to(x, shape), dtype=np.float64).reshape(-1, 3)
+
+
+@numba.njit(cache=True, nogil=True)
+def _spatial_kernel(w: np.ndarray, v: np.ndarray, al: np.ndarray, a: np.ndarray,
+                    p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover
+    """``s = v − ω × P`` and ``ṡ = a − α × P − ω × v`` per sample of flat (n, 3) inputs."""
+    n = w.shape[0]
+    s = np.empty((n, 3))
+    sd = np.empty((n, 3))
+    for i in range(n):
+        w0, w1, w2 = w[i, 0], w[i, 1], w[i, 2]
+        p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+        v0, v1, v2 = v[i, 0], v[i, 1], v[i, 2]
+        l0, l1, l2 = al[i, 0], al[i, 1], al[i, 2]
+        s[i, 0] = v0 - (w1 * p2 - w2 * p1)
+        s[i, 1] = v1 - (w2 * p0 - w0 * p2)
+        s[i, 2] = v2 - (w0 * p1 - w1 * p0)
+        sd[i, 0] = a[i, 0] - (l1 * p2 - l2 * p1) - (w1 * v2 - w2 * v1)
+        sd[i, 1] = a[i, 1] - (l2 * p0 - l0 * p2) - (w2 * v0 - w0 * v2)
+        sd[i, 2] = a[i, 2] - (l0 * p1 - l1 * p0) - (w0 * v1 - w1 * v0)
+    return s, sd
 
 
 @dataclass(frozen=True)
@@ -144,6 +178,17 @@ class RulingInvariants:
     central_tangent: np.ndarray
     distribution_parameter: np.ndarray
     cylindrical: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        """Batch shape ``(...)``."""
+        return self.distribution_parameter.shape
+
+    def __getitem__(self, index: Any) -> RulingInvariants:
+        idx = index if isinstance(index, tuple) else (index,)
+        vec = (*idx, slice(None))
+        return RulingInvariants(self.striction_point[vec], self.central_tangent[vec],
+                                self.distribution_parameter[idx], self.cylindrical[idx])
 
 
 def ruling_invariants(
@@ -179,18 +224,21 @@ def ruling_invariants(
     n, c = _vectors(direction, "direction"), _vectors(point, "point")
     nd, cd = _vectors(direction_rate, "direction_rate"), _vectors(point_velocity,
                                                                   "point_velocity")
-    shape = np.broadcast_shapes(n.shape, c.shape, nd.shape, cd.shape)[:-1]
-    ok = np.broadcast_to(np.asarray(defined, dtype=bool), shape)
-    tol = np.broadcast_to(np.asarray(cylinder_tol, dtype=float), shape)
+    return _ruling(n, c, nd, cd, _tolerances(cylinder_tol, "cylinder_tol"),
+                   np.asarray(defined, dtype=bool))
 
-    def flat(x: np.ndarray, trailing: tuple[int, ...] = (3,)) -> np.ndarray:
-        return np.ascontiguousarray(np.broadcast_to(x, (*shape, *trailing))).reshape(
-            -1, *trailing)
 
-    sp, ct, dp, cyl = _ruling_kernel(flat(n), flat(c), flat(nd), flat(cd),
-                                     flat(tol, ()).astype(float), flat(ok, ()))
-    return RulingInvariants(sp.reshape(*shape, 3), ct.reshape(*shape, 3), dp.reshape(shape),
-                            cyl.reshape(shape))
+def _ruling(n: np.ndarray, c: np.ndarray, nd: np.ndarray, cd: np.ndarray, tol: Any,
+            ok: Any) -> RulingInvariants:
+    """:func:`ruling_invariants` of checked float arrays."""
+    shape = np.broadcast_shapes(n.shape, c.shape, nd.shape, cd.shape)
+    batch = shape[:-1]
+    flat_tol = np.ascontiguousarray(np.broadcast_to(tol, batch), dtype=np.float64).reshape(-1)
+    flat_ok = np.ascontiguousarray(np.broadcast_to(ok, batch), dtype=np.bool_).reshape(-1)
+    sp, ct, dp, cyl = _ruling_kernel(_flat(n, shape), _flat(c, shape), _flat(nd, shape),
+                                     _flat(cd, shape), flat_tol, flat_ok)
+    return RulingInvariants(sp.reshape(shape), ct.reshape(shape), dp.reshape(batch),
+                            cyl.reshape(batch))
 
 
 @numba.njit(cache=True, nogil=True)
@@ -327,10 +375,10 @@ class AxisRate:
         if moving:
             pitch = np.where(self.defined, a.pitch, 0.0)
             cd = cd - (pitch * self.omega_norm)[..., None] * a.direction
+        rtol = float(_tolerances(rtol, "rtol"))
         w = np.where(self.defined, self.omega_norm, 1.0)
         tol = rtol * (self.alpha_norm + self.omega_norm**2) / w
-        return ruling_invariants(a.direction, a.point, self.direction_rate, cd,
-                                 cylinder_tol=tol, defined=self.defined)
+        return _ruling(a.direction, a.point, self.direction_rate, cd, tol, self.defined)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -420,13 +468,18 @@ def axis_rate(
         Batch shape: the broadcast of the inputs'; never NaN.
     """
     tol = _tolerances(atol, "atol")
-    w = _vectors(omega, "omega")
-    s, sd = spatial_acceleration(w, velocity, alpha, acceleration, point)
-    al = _vectors(alpha, "alpha")
-    shape = np.broadcast_shapes(w.shape, s.shape, al.shape, sd.shape)
-    w, s = np.broadcast_to(w, shape), np.broadcast_to(s, shape)
-    al, sd = np.broadcast_to(al, shape), np.broadcast_to(sd, shape)
-    rest = np.linalg.norm(w, axis=-1) <= tol
+    w, v = _vectors(omega, "omega"), _vectors(velocity, "velocity")
+    al, a = _vectors(alpha, "alpha"), _vectors(acceleration, "acceleration")
+    return _axis_rate(w, v, al, a, _vectors(point, "point"), tol)
+
+
+def _axis_rate(w: np.ndarray, v: np.ndarray, al: np.ndarray, a: np.ndarray, p: np.ndarray,
+               atol: Any) -> AxisRate:
+    """:func:`axis_rate` of checked float arrays (``atol``: >= 0, scalar or batch)."""
+    s, sd = _spatial(w, v, al, a, p)
+    shape = s.shape
+    w, al = np.broadcast_to(w, shape), np.broadcast_to(al, shape)
+    rest = np.sqrt(np.einsum("...i,...i->...", w, w)) <= atol
     return _rates(w, s, al, sd, rest)
 
 
