@@ -56,12 +56,20 @@ def test_auto_is_dense_for_small_systems_and_sparse_above():
 
 
 def test_the_drive_user_functions_are_the_strokes_to_the_last_bit():
-    from workbench.simulate.drives import SmoothStroke, _ShiftedStroke, _stroke_functions
+    from workbench.simulate.drives import (
+        SmoothStroke,
+        _ShiftedStroke,
+        _stroke_functions,
+        _stroke_user_functions,
+    )
 
     for stroke in (SmoothStroke(0.0, 1.3, 2.0), SmoothStroke(0.2, -0.7, 0.5),
                    _ShiftedStroke(0.0, 2.1, 3.0, t0=1.234)):
         for sign in (1.0, -1.0):
             value, rate = _stroke_functions(stroke, sign)
+            offset, offset_t = _stroke_user_functions(stroke, sign)
             for t in np.concatenate([np.linspace(-0.5, 4.0, 401), [0.0, stroke.duration]]):
                 assert value(float(t)) == sign * stroke.value(float(t))
                 assert rate(float(t)) == sign * stroke.rate(float(t))
+                assert offset(None, float(t), 0, 0.0) == sign * stroke.value(float(t))
+                assert offset_t(None, float(t), 0, 0.0) == sign * stroke.rate(float(t))

@@ -546,6 +546,9 @@ class Mechanism:
         input_value: float | None = None,
         allow_free: bool = False,
     ) -> None:
+        #: quantities other modules derive from this (immutable) mechanism, kept on first
+        #: use (e.g. the independent constraint rows at assembly)
+        self._derived: dict[Any, Any] = {}
         self._allow_free = bool(allow_free)
         self._input_range = None if input_range is None else _input_range(input_range)
         self._input_value = (None if input_value is None else

@@ -330,10 +330,16 @@ def mode_row_indices(mechanism: Mechanism, *, drive_input: bool = False) -> np.n
     :func:`workbench.kinematics.independent_rows`, on the sparse Jacobian), as
     :mod:`workbench.simulate` hands them to Exudyn; ``drive_input=True``: with the drive
     row first (``constraint_rows(mechanism, drive_input=True)``), the rows Exudyn gets in a
-    driven run.
+    driven run. Computed once per mechanism (read-only array).
     """
-    rows = constraint_rows(mechanism, drive_input=drive_input)
-    return independent_rows(assembled_jacobian(mechanism, rows, sparse=True))
+    key = ("mode_row_indices", bool(drive_input))
+    derived = mechanism._derived
+    if key not in derived:  # the mechanism is immutable: once per mechanism
+        rows = constraint_rows(mechanism, drive_input=drive_input)
+        idx = np.asarray(independent_rows(assembled_jacobian(mechanism, rows, sparse=True)))
+        idx.setflags(write=False)
+        derived[key] = idx
+    return derived[key]
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

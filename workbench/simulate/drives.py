@@ -161,6 +161,36 @@ def _stroke_functions(stroke: SmoothStroke, sign: float = 1.0):
     return value, rate
 
 
+def _stroke_user_functions(stroke: SmoothStroke, sign: float = 1.0):
+    """:func:`_stroke_functions` with Exudyn's user-function signature ``(mbs, t, item, v)``.
+
+    The arithmetic inline (one Python call per evaluation, not two: Exudyn calls the offset
+    and its derivative at every Newton iteration), operation by operation that of
+    :func:`_stroke_functions`, so the same to the last bit.
+    """
+    start, stop, duration = stroke.start, stroke.stop, stroke.duration
+    t0 = float(getattr(stroke, "t0", 0.0))
+    amp = stop - start
+    pi, cos, sin = math.pi, math.cos, math.sin
+    w = math.pi / duration
+    v0 = SmoothStroke.value(stroke, t0) if t0 != 0.0 else 0.0
+    shifted = t0 != 0.0
+
+    def offset(mbs, t, item_number, value):  # noqa: ARG001
+        tau = (t + t0) / duration
+        tau = 0.0 if tau < 0.0 else (1.0 if tau > 1.0 else tau)
+        v = start + amp * 0.5 * (1.0 - cos(pi * tau))
+        return sign * (v - v0) if shifted else sign * v
+
+    def offset_t(mbs, t, item_number, value):  # noqa: ARG001
+        t = t + t0
+        if t < 0.0 or t > duration:
+            return 0.0 * sign
+        return sign * (amp * 0.5 * w * sin(w * t))
+
+    return offset, offset_t
+
+
 def _drive_meta(drive) -> dict[str, Any]:
     if isinstance(drive, SmoothStroke):
         return {"kind": "smooth_stroke", "start": drive.start, "stop": drive.stop,

@@ -40,7 +40,13 @@ from workbench.kinematics import independent_rows
 from workbench.model import GROUND, HELIX, Mechanism
 from workbench.motion import Trajectory
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian, constraint_rows
-from workbench.simulate.drives import Drive, SmoothStroke, _drive_meta, _stroke_functions
+from workbench.simulate.drives import (
+    Drive,
+    SmoothStroke,
+    _drive_meta,
+    _stroke_functions,
+    _stroke_user_functions,
+)
 
 __all__ = ["ExudynModel", "build_model"]
 
@@ -291,14 +297,7 @@ def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> 
     m0 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=ground_node, coordinate=0))
     m1 = mbs.AddMarker(eu.MarkerNodeCoordinate(nodeNumber=node, coordinate=5))
 
-    stroke_value, stroke_rate = _stroke_functions(stroke, sign)
-
-    def offset(mbs_, t, item_number, value):  # noqa: ARG001
-        return stroke_value(t)
-
-    def offset_t(mbs_, t, item_number, value):  # noqa: ARG001
-        return stroke_rate(t)
-
+    offset, offset_t = _stroke_user_functions(stroke, sign)
     mbs.AddObject(
         eu.ObjectConnectorCoordinate(
             markerNumbers=[m0, m1],
