@@ -238,5 +238,30 @@ def test_figures_of_a_run_without_accelerations_say_so(unsolvable, tmp_path):
     fig = plot_axodes(unsolvable, "body")
     assert not _artists(fig, "striction")
     text = _caption(fig)
-    assert "No striction curve" in text and "accelerations could not be solved" in text
+    assert "No striction curve" in text
+    assert "accelerations of this run could not be solved" in text
     save_figure(fig, tmp_path / "axodes.png")
+
+
+def test_a_run_beyond_the_budget_is_drawn_without_solving(monkeypatch):
+    from workbench.draw import common
+
+    tr = simulate(mechanisms.build("four_bar"), t_end=0.05, step=1e-3)
+    monkeypatch.setattr(common, "SECOND_ORDER_BUDGET", 1.0)
+    fig = plot_scene(tr)
+    assert not any(_artists(fig, g) for g in CURVATURE_GIDS)
+    assert "Trajectory.solve_accelerations()" in _caption(fig)
+    assert "accelerations" not in tr._cache  # nothing was solved
+    tr.solve_accelerations()  # solved by the caller: drawn
+    assert _artists(plot_scene(tr), "inflection-circle:coupler")
+
+
+def test_at_most_a_few_planar_bodies_get_curvature():
+    from workbench.draw.scene3d import MAX_CURVATURE_BODIES
+
+    n = MAX_CURVATURE_BODIES + 2
+    tr = simulate(mechanisms.build("chain", links=n + 1), t_end=0.3, step=1e-2)
+    fig = plot_scene(tr)
+    drawn = {a.get_gid().split(":")[1] for a in _artists(fig, "curvature-centre:")}
+    assert len(drawn) == MAX_CURVATURE_BODIES
+    assert "more planar bodies not drawn" in _caption(fig)

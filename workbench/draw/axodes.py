@@ -110,9 +110,9 @@ def _striction(traj: Any, b: int, usable: np.ndarray, half: float, far: float
     def compute() -> tuple[Any, np.ndarray]:
         return traj.axode_invariants()[name], traj.axis_rates()[name].defined
 
-    got, failed = second_order(compute)
+    got, failed = second_order(compute, traj)
     if failed is not None:
-        return {}, f"accelerations could not be solved ({failed})"
+        return {}, failed
     inv, defined = got
     axis = traj.body_axes()[name]
     c = traj.positions[:, b]
@@ -323,7 +323,7 @@ def plot_axodes(
                                   label=f"striction point at t = {t_s:.3g} s\n(shared)"))
         curve_text = _striction_caption(curves, traj.n_steps)
     else:
-        short = ("accelerations not solved" if no_curve.startswith("accelerations")
+        short = ("accelerations not solved" if "accelerations" in no_curve
                  else "cylindrical axodes" if no_curve.startswith("the axodes are cylinders")
                  else "none on the drawn rulings")
         handles.append(Line2D([], [], ls="none", label=f"no striction curve:\n{short}"))

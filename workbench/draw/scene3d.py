@@ -32,7 +32,8 @@ Drawing rules (the legend and caption of every figure repeat them)
   the inflection circle) and centres farther from the centre of the bodies' box than 1.5
   times its half diagonal (:func:`curvature_reach`; the circle is drawn up to there). A
   body turning about a fixed pivot (pole at rest, ``d`` below :data:`FIXED_POLE_RTOL` of
-  the scene size) has every centre on its pivot: named in the caption, not drawn. Spatial
+  the scene size) has every centre on its pivot: named in the caption, not drawn.
+  A body whose screw axis is a translation at the step (first order) does not count. Spatial
   scenes (the Evolution Door) get nothing; a run whose accelerations cannot be solved gets
   a caption note.
 """
@@ -86,20 +87,23 @@ from workbench.motion.scene import (
 
 __all__ = ["plot_scene", "animate", "SceneAnimation", "choose_steps", "MAX_PANELS",
            "MAX_FRAMES", "PlanarCurvature", "CurvatureStep", "curvature_reach",
-           "PLANE_TOL", "FIXED_POLE_RTOL"]
+           "PLANE_TOL", "FIXED_POLE_RTOL", "MAX_CURVATURE_BODIES"]
 
 #: Most panels of one scene figure (small multiples).
 MAX_PANELS = 12
 #: Most frames of one animation.
 MAX_FRAMES = 2000
 
+#: At most this many bodies of a planar scene get their inflection circle and centres of
+#: curvature (the first in the scene's order; the others are counted in the caption).
+MAX_CURVATURE_BODIES = 6
 #: Bodies move in parallel planes at a step when their plane normals differ by less than
 #: this (``|n_b × n_ref|``).
 PLANE_TOL = 1e-6
-#: A planar body's pole is at rest (it turns about a fixed pivot, the inflection circle
-#: degenerates to the pole) when its inflection diameter is below this fraction of the
-#: scene size.
-FIXED_POLE_RTOL = 1e-6
+#: A planar body's pole counts as at rest (it turns about a fixed pivot, the inflection
+#: circle degenerates to the pole) when its inflection diameter is below this fraction of
+#: the scene size (the solved accelerations of an overconstrained loop leave ~1e-6 there).
+FIXED_POLE_RTOL = 1e-4
 
 # drawing order (computed_zorder off: an axis is never hidden behind a translucent body)
 _Z_BODY, _Z_PATH, _Z_TRIANGLE, _Z_CURVATURE, _Z_AXIS, _Z_LABEL = 1.0, 1.5, 3.0, 3.5, 4.0, 5.0
@@ -360,6 +364,8 @@ class PlanarCurvature:
         Why nothing was computed (the accelerations could not be solved).
     point_counts : dict of str to int
         Number of characteristic points of each body drawn at some step.
+    omitted : list of str
+        Planar bodies with a moving pole left out (beyond :data:`MAX_CURVATURE_BODIES`).
     """
 
     steps: dict[int, dict[str, CurvatureStep]] = field(default_factory=dict)
@@ -370,6 +376,7 @@ class PlanarCurvature:
     failed: str | None = None
 
     point_counts: dict[str, int] = field(default_factory=dict)
+    omitted: list[str] = field(default_factory=list)
 
     @property
     def bodies(self) -> list[str]:
@@ -394,7 +401,7 @@ class PlanarCurvature:
         def compute() -> dict[str, Any]:
             return {n: traj.planar_instants(n) for n in names}
 
-        inst, out.failed = second_order(compute)
+        inst, out.failed = second_order(compute, traj)
         if inst is None:
             return out
         q, reach = curvature_reach(scene)
@@ -402,7 +409,8 @@ class PlanarCurvature:
         centres: dict[str, np.ndarray] = {}
         for k in shown:
             out.steps[k] = {}
-            turning = [n for n in names if inst[n].defined[k]]
+            turning = [n for n in names  # a first-order translation is no turn
+                       if inst[n].defined[k] and scene.body_axes[n].is_rotation[k]]
             if not turning or not all(inst[n].planar[k] for n in turning):
                 continue
             ref = inst[turning[0]].normal[k]
@@ -415,6 +423,10 @@ class PlanarCurvature:
                 if not diam > FIXED_POLE_RTOL * size:
                     if n not in out.pivots:
                         out.pivots.append(n)
+                    continue
+                if n not in centres and len(centres) >= MAX_CURVATURE_BODIES:
+                    if n not in out.omitted:
+                        out.omitted.append(n)
                     continue
                 if n not in centres:
                     pts = traj.mechanism.bodies[traj._index(n)].points
@@ -524,10 +536,22 @@ def _curvature_handles(curv: PlanarCurvature) -> list[Any]:
 def _curvature_caption(curv: PlanarCurvature, scene: Scene) -> str:
     """What a planar scene draws of second order and what it leaves out ("" for none)."""
     if curv.failed is not None:
-        return (f" Centres of curvature not drawn: the accelerations of this run could not "
-                f"be solved ({curv.failed}).")
-    if not curv.bodies:
+        return f" Centres of curvature not drawn: {curv.failed}."
+    if not curv.bodies and not curv.pivots:
         return ""
+    text = ""
+    if curv.bodies:
+        text = _drawn_caption(curv, scene)
+    if curv.pivots:
+        one = len(curv.pivots) == 1
+        verb = "turns about a fixed pivot" if one else "turn about fixed pivots"
+        text += (f" Planar motion: {', '.join(curv.pivots)} {verb} (pole at rest: every "
+                 f"centre of curvature on the pivot axis; not drawn).")
+    return text
+
+
+def _drawn_caption(curv: PlanarCurvature, scene: Scene) -> str:
+    """The caption's part on the drawn inflection circles and centres of curvature."""
     per = ", ".join(f"{n} (d = " + "–".join(dict.fromkeys(f"{d:.3g}" for d in (
         min(curv.diameters[n]), max(curv.diameters[n])))) + " m)" for n in curv.bodies)
     text = (f" Purple, planar motion: inflection circle, pole P and inflection pole W of "
@@ -544,11 +568,9 @@ def _curvature_caption(curv: PlanarCurvature, scene: Scene) -> str:
         left.append(f"{curv.far} farther than {reach:.3g} m from the scene's centre")
     if left:
         text += f" Centres not drawn: {'; '.join(left)}."
-    if curv.pivots:
-        one = len(curv.pivots) == 1
-        verb = "turns about a fixed pivot" if one else "turn about fixed pivots"
-        text += (f" {', '.join(curv.pivots)} {verb} (every centre of curvature on the pivot "
-                 f"axis; not drawn).")
+    if curv.omitted:
+        text += (f" {len(curv.omitted)} more planar bodies not drawn (at most "
+                 f"{MAX_CURVATURE_BODIES}; choose them with bodies=).")
     return text
 
 
