@@ -243,19 +243,6 @@ def test_figures_of_a_run_without_accelerations_say_so(unsolvable, tmp_path):
     save_figure(fig, tmp_path / "axodes.png")
 
 
-def test_a_run_beyond_the_budget_is_drawn_without_solving(monkeypatch):
-    from workbench.draw import common
-
-    tr = simulate(mechanisms.build("four_bar"), t_end=0.05, step=1e-3)
-    monkeypatch.setattr(common, "SECOND_ORDER_BUDGET", 1.0)
-    fig = plot_scene(tr)
-    assert not any(_artists(fig, g) for g in CURVATURE_GIDS)
-    assert "Trajectory.solve_accelerations()" in _caption(fig)
-    assert "accelerations" not in tr._cache  # nothing was solved
-    tr.solve_accelerations()  # solved by the caller: drawn
-    assert _artists(plot_scene(tr), "inflection-circle:coupler")
-
-
 def test_at_most_a_few_planar_bodies_get_curvature():
     from workbench.draw.scene3d import MAX_CURVATURE_BODIES
 

@@ -110,7 +110,7 @@ def _striction(traj: Any, b: int, usable: np.ndarray, half: float, far: float
     def compute() -> tuple[Any, np.ndarray]:
         return traj.axode_invariants()[name], traj.axis_rates()[name].defined
 
-    got, failed = second_order(compute, traj)
+    got, failed = second_order(compute)
     if failed is not None:
         return {}, failed
     inv, defined = got

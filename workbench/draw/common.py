@@ -39,7 +39,6 @@ __all__ = [
     "BODY_AXIS_COLOR",
     "RELATIVE_AXIS_COLOR",
     "SECOND_ORDER_COLOR",
-    "SECOND_ORDER_BUDGET",
     "second_order",
     "body_color",
     "body_polygons",
@@ -67,29 +66,15 @@ __all__ = [
 SECOND_ORDER_COLOR = "#7b2cbf"
 
 
-#: The figures solve a run's accelerations themselves (for their second-order parts) only
-#: up to this many ``steps × rows³`` (the dense per-step solve, a few seconds); a larger
-#: run is drawn without them unless :meth:`Trajectory.solve_accelerations` was called.
-SECOND_ORDER_BUDGET = 2e10
-
-
-def second_order(compute: Callable[[], Any], traj: Any = None) -> tuple[Any, str | None]:
-    """``(compute(), None)``, or ``(None, reason)`` when the run's accelerations are not
-    available: any :class:`~workbench.errors.WorkbenchError` of the second-order pass (a
-    free run whose applied forces are not stored, bodies without mass properties), or,
-    given ``traj`` with no accelerations solved yet, a solve beyond
-    :data:`SECOND_ORDER_BUDGET`.
+def second_order(compute: Callable[[], Any]) -> tuple[Any, str | None]:
+    """``(compute(), None)``, or ``(None, reason)`` when the run's accelerations cannot be
+    solved: any :class:`~workbench.errors.WorkbenchError` of the second-order pass (a free
+    run whose applied forces are not stored, bodies without mass properties).
 
     The figures draw their second-order parts only when this succeeds and say why not in
     the caption otherwise (``reason`` completes "... not drawn: "); they never fail
     because of it.
     """
-    if traj is not None and "accelerations" not in traj._cache:
-        rows = 1 + sum(j.n_constraints for j in traj.mechanism.joints)
-        if traj.n_steps * float(rows) ** 3 > SECOND_ORDER_BUDGET:
-            return None, (f"the accelerations of this run are not solved (a run of "
-                          f"{traj.n_steps} steps with {rows} constraint rows is left to "
-                          f"Trajectory.solve_accelerations())")
     try:
         return compute(), None
     except WorkbenchError as exc:

@@ -401,7 +401,7 @@ class PlanarCurvature:
         def compute() -> dict[str, Any]:
             return {n: traj.planar_instants(n) for n in names}
 
-        inst, out.failed = second_order(compute, traj)
+        inst, out.failed = second_order(compute)
         if inst is None:
             return out
         q, reach = curvature_reach(scene)
