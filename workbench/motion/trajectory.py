@@ -356,22 +356,41 @@ class Trajectory:
         done = self._cache.setdefault("relative_axes", {})  # pair -> ScrewAxis (M,)
         todo = list(dict.fromkeys(p for p in plist if p not in done))
         if todo:
-            body = self.body_axes()
-            rest = screw.ScrewAxis._trusted(
-                np.zeros((self.n_steps, 3)), np.zeros((self.n_steps, 3)),
-                np.zeros(self.n_steps), np.zeros(self.n_steps),
-            )
-            ai = screw.ScrewAxis.stack([rest if a == GROUND else body[a] for a, _ in todo],
-                                       axis=1)
-            aj = screw.ScrewAxis.stack([rest if b == GROUND else body[b] for _, b in todo],
-                                       axis=1)
+            self.body_axes()
+            batch = self._cache["body_axes"]  # (M, B)
+
+            def gather(names: list[str]) -> screw.ScrewAxis:
+                # the body axes of the pairs' sides, (M, P); the ground: at rest (zeros)
+                idx = np.array([0 if n == GROUND else self._index(n) for n in names])
+                ground = np.array([n == GROUND for n in names])
+                parts = [a[:, idx] for a in (batch.direction, batch.point, batch.pitch,
+                                             batch.magnitude)]
+                if ground.any():
+                    for a in parts:
+                        a[:, ground] = 0.0
+                return screw.ScrewAxis._trusted(*parts)
+
+            ai = gather([a for a, _ in todo])
+            aj = gather([b for _, b in todo])
             rel = screw.relative_axis(ai, aj)
             # bodies moving together leave round-off relative translations
             scale = float(self._point_kinematics()[2].max(initial=0.0))
             rel = screw.rest_below(rel, self.REST_RTOL * scale)
             _freeze(rel)
             done.update({pair: rel[:, k] for k, pair in enumerate(todo)})
+            self._cache["relative_axes_batch"] = ({pair: k for k, pair in enumerate(todo)},
+                                                  rel)
         return {pair: done[pair] for pair in plist}
+
+    def _relative_batch(self, pairs: list[tuple[str, str]]) -> screw.ScrewAxis:
+        """:meth:`relative_axes` of ``pairs`` as one batch (M, P)."""
+        axes = self.relative_axes(pairs)
+        where, batch = self._cache["relative_axes_batch"]
+        if all(p in where for p in pairs):  # one gather from the last batch computed
+            idx = np.array([where[p] for p in pairs], dtype=np.int64)
+            return screw.ScrewAxis._trusted(batch.direction[:, idx], batch.point[:, idx],
+                                            batch.pitch[:, idx], batch.magnitude[:, idx])
+        return screw.ScrewAxis.stack([axes[p] for p in pairs], axis=1)
 
     def numerical_twists(self, order: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Twists differentiated from the stored poses on SE(3).

@@ -213,8 +213,7 @@ def validate(
     if pairs:
         ii = np.array([names.index(i) for i, _ in pairs], dtype=np.int64)
         jj = np.array([names.index(j) for _, j in pairs], dtype=np.int64)
-        rel = traj.relative_axes(pairs)
-        closed_rel = ScrewAxis.stack([rel[p] for p in pairs], axis=1)
+        closed_rel = traj._relative_batch(pairs)
         rel_refs = {}
         for label, (_, mask, (w, v)) in refs.items():
             centre, w_i, v_i, w_j, v_j = pair_twists_kernel(w, v, traj.positions, ii, jj)
