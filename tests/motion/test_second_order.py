@@ -400,3 +400,22 @@ def test_trajectory_relative_rates_equal_the_public_function(bennett_runs):
             assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max())
         np.testing.assert_allclose(mine.pitch_rate[ok], ref.pitch_rate[ok], rtol=1e-9,
                                    atol=1e-9 * max(1.0, np.abs(ref.pitch_rate).max()))
+
+
+def test_bodies_that_only_translate_have_no_axis_rates():
+    """The rotating squares' translating squares have round-off angular velocities (~1e-11
+    rad/s): their first-order ISA is a translation, and their rates are undefined (not the
+    rates of a noise axis), while the turning squares' are defined."""
+    tr = simulate(mechanisms.build("rotating_squares", rows=3, cols=3), t_end=0.2, step=1e-3,
+                  stroke=(0.0, 0.2))
+    rates, axes = tr.axis_rates(), tr.body_axes()
+    w = np.linalg.norm(tr.angular_velocities, axis=-1).max(axis=0)
+    translating = [n for b, n in enumerate(tr.body_names) if 0 < w[b] < 1e-8]
+    turning = [n for b, n in enumerate(tr.body_names) if w[b] > 0.1]
+    assert translating and turning
+    for n in translating:
+        assert not rates[n].defined[np.asarray(axes[n].is_translation)].any()
+        inst = tr.planar_instants(n)
+        assert np.all(inst.inflection_diameter[np.asarray(axes[n].is_translation)] == 0.0)
+    for n in turning:
+        assert rates[n].defined.mean() > 0.9

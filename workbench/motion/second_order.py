@@ -579,15 +579,19 @@ def axis_rates(traj: Trajectory) -> screw.AxisRate:
 
     :func:`workbench.screw.axis_rate` from the stored twists at the centres of mass and
     :meth:`Trajectory.accelerations`. No rates (``defined`` False, all 0) where a body is at
-    rest relative to the run (as in :meth:`Trajectory.body_axes`), translates, or turns
-    slower than :data:`SLOW_RTOL` of its fastest turn in the run (near a reversal the
-    stored angular velocity's round-off turns the axis more than the motion does).
+    rest relative to the run or translates (where :meth:`Trajectory.body_axes` has no
+    rotation axis: a body that only translates has an angular velocity of round-off, whose
+    "axis" would be noise), or turns slower than :data:`SLOW_RTOL` of its fastest turn in
+    the run (near a reversal the stored angular velocity's round-off turns the axis more
+    than the motion does).
     """
     if "second_order_axis_rates" in traj._cache:
         return traj._cache["second_order_axis_rates"]
     speed = traj._point_kinematics()[2]  # (M, B) largest point speed
     rest = speed <= traj.REST_RTOL * float(speed.max(initial=0.0))
-    w = np.where(rest[..., None], 0.0, traj.angular_velocities)
+    traj.body_axes()
+    turning = traj._cache["body_axes"].is_rotation  # (M, B): the first-order ISA's verdict
+    w = np.where((rest | ~turning)[..., None], 0.0, traj.angular_velocities)
     v = np.where(rest[..., None], 0.0, traj.velocities)
     al, acc = traj.angular_accelerations, traj.accelerations
     wn = np.sqrt(np.einsum("mbi,mbi->mb", w, w))
