@@ -419,3 +419,20 @@ def test_bodies_that_only_translate_have_no_axis_rates():
         assert np.all(inst.inflection_diameter[np.asarray(axes[n].is_translation)] == 0.0)
     for n in turning:
         assert rates[n].defined.mean() > 0.9
+
+
+def test_points_of_a_body_at_rest_are_their_own_centres(four_bar_runs):
+    """At the stroke's ends the coupler is at rest (round-off velocities): its points' centres
+    are the points themselves, curvature inf (an acceleration from rest), never the noise
+    of an osculating circle of round-off."""
+    tr = four_bar_runs[1e-3]
+    b = tr.body_names.index("coupler")
+    pts = np.asarray(tr.mechanism.bodies[b].points)
+    centres, curv = so.curvature_centres(tr, "coupler", pts)
+    speed = np.linalg.norm(tr.velocities[:, b], axis=-1)
+    rest = np.flatnonzero(speed <= 1e-10 * speed.max())
+    assert rest.size >= 1
+    arm = np.einsum("mij,pj->mpi", tr.rotations[rest, b],
+                    pts - np.asarray(tr.mechanism.bodies[b].center_of_mass))
+    np.testing.assert_allclose(centres[rest], tr.positions[rest, b, None] + arm, atol=1e-12)
+    assert np.all(np.isinf(curv[rest]))

@@ -905,9 +905,12 @@ def curvature_centres(
     Returns
     -------
     centres : ndarray, shape (M, P, 3)
-        [m]; ``inf`` where the path is straight (on the inflection circle).
+        [m]; ``inf`` where the path is straight (on the inflection circle); Y itself where
+        the point is at rest (the pole; every point of a body at rest relative to the run,
+        as in :meth:`Trajectory.body_axes`).
     curvature : ndarray, shape (M, P)
-        ``1/|C − Y|`` [1/m]: 0 for a straight path, ``inf`` at the pole (a cusp).
+        ``1/|C − Y|`` [1/m]: 0 for a straight path, ``inf`` at the pole (a cusp) and at
+        rest with an acceleration, 0 at rest without.
     """
     b = traj._index(body)
     arm = _body_points(traj, b, points)
@@ -916,6 +919,11 @@ def curvature_centres(
     al = traj.angular_accelerations[:, b, None]
     v = traj.velocities[:, b, None] + np.cross(w, arm)
     a = traj.accelerations[:, b, None] + np.cross(al, arm) + np.cross(w, np.cross(w, arm))
+    # a body at rest relative to the run (as in body_axes) has round-off velocities, whose
+    # osculating circles would be noise: its points are at rest (v = 0: centre Y)
+    speed = traj._point_kinematics()[2][:, b]
+    rest = speed <= traj.REST_RTOL * float(traj._point_kinematics()[2].max(initial=0.0))
+    v = np.where(rest[:, None, None], 0.0, v)
     centre, curv = screw.path_curvature(y, v, a)
     inst = planar_instants(traj, body)
     if inst.planar.any():
