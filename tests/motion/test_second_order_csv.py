@@ -182,3 +182,13 @@ def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(
 def test_bad_second_order_value_is_refused(runs):
     with pytest.raises(WorkbenchError, match="second_order"):
         runs["four_bar"].axes_csv(second_order="yes")
+
+
+@pytest.mark.parametrize("layout", ["long", "wide"])
+def test_the_file_is_the_same_written_in_chunks_of_steps(runs, monkeypatch, layout):
+    from workbench.motion import tables
+
+    traj = runs["bennett"]
+    whole = traj.axes_csv(layout=layout)
+    monkeypatch.setattr(tables, "_CHUNK_CELLS", 500)  # a few steps per chunk
+    assert traj.axes_csv(layout=layout) == whole

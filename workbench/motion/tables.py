@@ -178,56 +178,35 @@ def axes_csv(
                        rel_rates[pair] if with_rates else None,
                        rel_axodes[pair].fixed if with_rates else None))
 
-    m = traj.n_steps
-    labels, values, empty = [], [], []  # per group: (M, L) str, (M, K) float, (M, K) bool
+    m, g = traj.n_steps, len(groups)
+    codes, values, empty = [], [], []  # per group: (M, L) int, (M, K) float, (M, K) bool
     for _, _, _, ax, rate, fixed in groups:
-        lab, val, emp = _first_order(ax)
+        parts = [_first_order(ax)]
         if rate is not None:
-            lab2, val2, emp2 = _second_order(ax, rate, fixed)
-            lab = np.concatenate([lab, lab2], axis=1)
-            val = np.concatenate([val, val2], axis=1)
-            emp = np.concatenate([emp, emp2], axis=1)
-        labels.append(lab)
-        values.append(val)
-        empty.append(emp)
+            parts.append(_second_order(ax, rate, fixed))
+        codes.append(np.concatenate([q[0] for q in parts], axis=1))
+        values.append(np.concatenate([q[1] for q in parts], axis=1))
+        empty.append(np.concatenate([q[2] for q in parts], axis=1))
     fields = list(FIRST_ORDER_COLUMNS) + (list(SECOND_ORDER_COLUMNS) if with_rates else [])
-    # cells per step and group, in file order: motion, first order, [axode, second order]
-    n_num = len(FIRST_ORDER_COLUMNS)
-    g = len(groups)
-    width = 1 + len(fields)
-    cells = np.empty((m, g, width), dtype=object)
-    if g:
-        numbers = _format(np.stack(values, axis=1), np.stack(empty, axis=1))  # (M, G, K)
-        words = np.stack(labels, axis=1)  # (M, G, L)
-        cells[..., 0] = words[..., 0]
-        cells[..., 1:1 + n_num] = numbers[..., :n_num]
-        if with_rates:
-            cells[..., 1 + n_num] = words[..., 1]
-            cells[..., 2 + n_num:] = numbers[..., n_num:]
-    steps = [str(k) for k in range(m)]
-    times = [f"{t:.9g}" for t in traj.time.tolist()]
     buf = io.StringIO()
     if layout == "long":
-        head = ["step", "time", "kind", "body_i", "body_j", "motion", *fields]
-        buf.write(_row(head))
-        prefix = np.empty((m, g, 3), dtype=object)
-        for c, (kind, bi, bj, *_) in enumerate(groups):
-            prefix[:, c, 0] = kind
-            prefix[:, c, 1] = _quote(bi)
-            prefix[:, c, 2] = _quote(bj)
-        index = np.empty((m, g, 2), dtype=object)
-        index[..., 0] = np.array(steps, dtype=object)[:, None]
-        index[..., 1] = np.array(times, dtype=object)[:, None]
-        table = np.concatenate([index, prefix, cells], axis=2).reshape(m * g, -1)
+        buf.write(_row(["step", "time", "kind", "body_i", "body_j", "motion", *fields]))
     else:
         names = [bj if kind == "body" else f"{bi}/{bj}" for kind, bi, bj, *_ in groups]
-        head = ["step", "time", *(f"{n}.{f}" for n in names for f in ("motion", *fields))]
-        buf.write(_row(head))
-        index = np.empty((m, 2), dtype=object)
-        index[:, 0] = steps
-        index[:, 1] = times
-        table = np.concatenate([index, cells.reshape(m, g * width)], axis=1)
-    buf.writelines(",".join(r) + "\n" for r in table.tolist())
+        buf.write(_row(["step", "time", *(f"{n}.{f}" for n in names
+                                          for f in ("motion", *fields))]))
+    if g:
+        code = np.stack(codes, axis=1)  # (M, G, L)
+        value = np.stack(values, axis=1)  # (M, G, K)
+        blank = np.stack(empty, axis=1)
+        prefix = np.array([[kind, _quote(bi), _quote(bj)] for kind, bi, bj, *_ in groups],
+                          dtype=object)  # (G, 3)
+        # in chunks of steps: the cells of a chunk are Python strings (~60 bytes each)
+        chunk = max(1, _CHUNK_CELLS // (g * (len(fields) + 6)))
+        for k0 in range(0, m, chunk):
+            k1 = min(m, k0 + chunk)
+            buf.writelines(_chunk_lines(traj.time[k0:k1], k0, code[k0:k1], value[k0:k1],
+                                        blank[k0:k1], prefix, layout))
     text = buf.getvalue()
     if path is not None:
         with open(path, "w", encoding="utf-8") as fh:
@@ -235,22 +214,64 @@ def axes_csv(
     return text
 
 
+#: Cells formatted at once (bounds the Python strings held while writing).
+_CHUNK_CELLS = 2_000_000
+
+#: The words of the label columns, by code: ``motion`` (0–2) and ``axode`` (3–5).
+_WORDS = np.array(["rotation", "translation", "rest", *AXODE_KINDS], dtype=object)
+
+
+def _chunk_lines(time: np.ndarray, k0: int, code: np.ndarray, value: np.ndarray,
+                 blank: np.ndarray, prefix: np.ndarray, layout: str) -> list[str]:
+    """The lines of steps ``k0 .. k0 + len(time)``; arrays (S, G, ...) of those steps.
+
+    Per axis the cells are, in file order: ``motion``, the first-order values, and with
+    second-order columns (``code`` of width 2) ``axode`` and the second-order values.
+    """
+    s, g, n_labels = code.shape
+    n_first = len(FIRST_ORDER_COLUMNS)
+    numbers = _format(value, blank)  # (S, G, K)
+    words = _WORDS[code]
+    width = n_labels + value.shape[2]
+    cells = np.empty((s, g, width), dtype=object)
+    cells[..., 0] = words[..., 0]
+    cells[..., 1:1 + n_first] = numbers[..., :n_first]
+    if n_labels > 1:
+        cells[..., 1 + n_first] = words[..., 1]
+        cells[..., 2 + n_first:] = numbers[..., n_first:]
+    steps = np.array([str(k) for k in range(k0, k0 + s)], dtype=object)
+    times = np.array([f"{t:.9g}" for t in time.tolist()], dtype=object)
+    if layout == "long":
+        table = np.empty((s, g, 5 + width), dtype=object)
+        table[..., 0] = steps[:, None]
+        table[..., 1] = times[:, None]
+        table[..., 2:5] = prefix[None]
+        table[..., 5:] = cells
+        table = table.reshape(s * g, -1)
+    else:
+        table = np.empty((s, 2 + g * width), dtype=object)
+        table[:, 0] = steps
+        table[:, 1] = times
+        table[:, 2:] = cells.reshape(s, g * width)
+    return [",".join(r) + "\n" for r in table.tolist()]
+
+
 def _first_order(ax: screw.ScrewAxis) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``motion`` (M, 1) and the 8 first-order values (M, 8) with their empty cells."""
+    """``motion`` code (M, 1) and the 8 first-order values (M, 8) with their empty cells."""
     rot = np.asarray(ax.is_rotation)
     rest = np.asarray(ax.is_rest)
-    motion = np.where(rot, "rotation", np.where(ax.is_translation, "translation", "rest"))
+    motion = np.where(rot, 0, np.where(ax.is_translation, 1, 2))  # codes of _WORDS
     values = np.concatenate([ax.direction, ax.point, ax.pitch[:, None],
                              ax.magnitude[:, None]], axis=1)
     empty = np.zeros(values.shape, dtype=bool)
     empty[:, 3:6] = rest[:, None]
     empty[:, 6] = ~rot
-    return motion.astype(object)[:, None], values, empty
+    return motion[:, None], values, empty
 
 
 def _second_order(ax: screw.ScrewAxis, rate: screw.AxisRate, fixed: screw.RulingInvariants
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``axode`` (M, 1) and the 14 second-order values (M, 14) with their empty cells.
+    """``axode`` code (M, 1) and the 14 second-order values (M, 14) with their empty cells.
 
     Defined where the first-order axis is a rotation and its rate is defined; striction
     point and central tangent only on a ruled (not cylindrical) axode.
@@ -264,8 +285,8 @@ def _second_order(ax: screw.ScrewAxis, rate: screw.AxisRate, fixed: screw.Ruling
     empty = np.empty(values.shape, dtype=bool)
     empty[:] = ~ok[:, None]
     empty[:, 7:13] |= cyl[:, None]
-    kind = np.where(ok, np.where(cyl, "cylindrical", "ruled"), "undefined")
-    return kind.astype(object)[:, None], values, empty
+    kind = np.where(ok, np.where(cyl, 4, 3), 5)  # codes of _WORDS: ruled, cylindrical, undefined
+    return kind[:, None], values, empty
 
 
 def _format(values: np.ndarray, empty: np.ndarray) -> np.ndarray:
