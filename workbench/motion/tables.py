@@ -11,11 +11,11 @@ file's columns: ``docs/result-files.md``.
 Cells are empty where a quantity is not defined (never ``nan`` text): the pitch of a pure
 translation or of rest, the point of rest, every rate where the axis has none (rest,
 translation, a turn slower than :data:`workbench.motion.second_order.SLOW_RTOL` of the
-fastest), and the striction point and central tangent of a cylindrical axode (neighbouring
-rulings parallel: every point of the ruling is central, and the API's stand-ins, the axis
-point and the unit normal velocity of the ruling, are ``px..pz`` again and, for a body
-turning about a fixed axis, the direction of round-off). The distribution parameter of a
-cylindrical axode is 0 (developable).
+fastest), and the striction point and central tangent of a cylindrical axode: its rulings
+are parallel, every point of a ruling is central. (The API's stand-ins there, the axis
+point and the unit normal velocity of the ruling, would repeat ``px..pz`` and, for a body
+turning about a fixed axis, give a unit vector of round-off.) The distribution parameter
+of a cylindrical axode is 0 (developable).
 """
 
 from __future__ import annotations
