@@ -192,3 +192,40 @@ def test_the_file_is_the_same_written_in_chunks_of_steps(runs, monkeypatch, layo
     whole = traj.axes_csv(layout=layout)
     monkeypatch.setattr(tables, "_CHUNK_CELLS", 500)  # a few steps per chunk
     assert traj.axes_csv(layout=layout) == whole
+
+
+def _without_loads(traj: Trajectory, **extra) -> Trajectory:
+    """The motion as a recorder gives it: no gravity, no force names, no drive stored."""
+    meta = {k: v for k, v in traj.metadata.items() if k not in ("gravity", "forces", "drive")}
+    return Trajectory(traj.mechanism, time=traj.time, positions=traj.positions,
+                      rotations=traj.rotations, velocities=traj.velocities,
+                      angular_velocities=traj.angular_velocities, metadata={**meta, **extra})
+
+
+def test_a_motion_without_its_loads_has_no_second_order_columns_by_default():
+    gravity = [0.0, -9.81, 0.0]
+    run = simulate(mechanisms.build("free_body"), t_end=0.02, step=1e-3, gravity=gravity,
+                   drive=FreeMotion(initial_twists_com=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]))
+    traj = _without_loads(run, skipped=["load 0 (LoadMassProportional)"])
+    with pytest.warns(UserWarning, match="gravity and loads are not stored.*LoadMass"):
+        head = traj.axes_csv().splitlines()[0]
+    assert "axode" not in head
+    with pytest.raises(WorkbenchError, match="second-order columns: .*gravity=.*second_order"):
+        traj.axes_csv(second_order=True)
+    # solved with the run's gravity, on request: the run's own rates
+    res = traj.solve_accelerations(gravity=gravity)
+    np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)
+    with pytest.warns(UserWarning):  # still not by default
+        assert "axode" not in traj.axes_csv().splitlines()[0]
+    rows = _long(traj, second_order=True)
+    want = run.axis_rates()["body"]
+    np.testing.assert_allclose([float(r["px_rate"]) for r in rows], want.point_velocity[:, 0],
+                               rtol=1e-9, atol=1e-12)
+
+
+def test_a_driven_motion_without_its_loads_has_them(runs):
+    # the drive determines every freedom: the accelerations need no loads
+    traj = _without_loads(runs["four_bar"], drive=runs["four_bar"].metadata["drive"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert "axode" in traj.axes_csv().splitlines()[0]

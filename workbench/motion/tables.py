@@ -24,6 +24,7 @@ import csv
 import io
 import os
 import warnings
+from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -79,21 +80,56 @@ def second_order_unavailable(traj: Trajectory) -> str | None:
     Returns
     -------
     str or None
-        The one-line reason (the :class:`~workbench.errors.WorkbenchError` of the solve: a
-        free run whose applied forces are not stored, a body without mass properties where
-        the drive leaves freedoms), or None when the accelerations are there.
+        The one-line reason, or None when the accelerations are there. Reasons: the
+        :class:`~workbench.errors.WorkbenchError` of the solve (a free run whose applied
+        forces are not stored, a body without mass properties where the drive leaves
+        freedoms), or, where the drive leaves freedoms, a motion that stores no gravity
+        (not a run of :func:`~workbench.simulate.simulate`: a recorded Exudyn model, whose
+        loads are skipped on import, or arrays), whose accelerations would be those of a
+        load-free run (even if solved already: solve them with ``gravity=``, ``forces=``
+        and ask for the columns with ``second_order=True``).
     """
     exc = _solve_error(traj)
     return None if exc is None else _one_line(exc)
 
 
-def _solve_error(traj: Trajectory) -> WorkbenchError | None:
-    """The error of solving (and keeping) the accelerations, or None when they are kept."""
+def _solve_error(traj: Trajectory, explicit: bool = False) -> WorkbenchError | None:
+    """The error of solving (and keeping) the accelerations, or None when they are kept.
+
+    ``explicit`` (``second_order=True``): accelerations kept already are used even where the
+    run's loads are unknown (solved by the caller with ``gravity=``, ``forces=``).
+    """
+    unknown = _unknown_loads(traj)
+    if unknown is not None and not (explicit and "accelerations" in traj._cache):
+        return WorkbenchError(unknown)
     try:
         traj._second_order_state()
     except WorkbenchError as exc:
         return exc
     return None
+
+
+def _unknown_loads(traj: Trajectory) -> str | None:
+    """Why the equations of motion of ``traj`` are not known, where the solve needs them.
+
+    A run of :func:`workbench.simulate.simulate` stores its gravity and the names of its
+    forces (``metadata["gravity"]``, ``["forces"]``); a motion recorded from a user's
+    Exudyn model does not (its loads are skipped on import), nor does one built from
+    arrays. Where the drive leaves freedoms, the accelerations of such a motion would be
+    those of a load-free run.
+    """
+    if "gravity" in traj.metadata:
+        return None
+    drive = traj.metadata.get("drive")
+    driven = isinstance(drive, Mapping) and drive.get("kind") == "smooth_stroke"
+    free = traj.mobility - (1 if driven else 0)
+    if free <= 0:
+        return None  # kinematically determined: no loads needed
+    skipped = [str(x) for x in traj.metadata.get("skipped", [])]
+    told = f" (skipped on import: {', '.join(skipped)})" if skipped else ""
+    return (f"accelerations: the drive leaves {free} freedom(s) to the equations of motion "
+            f"and the run's gravity and loads are not stored{told}; solve them with "
+            "trajectory.solve_accelerations(gravity=..., forces=...), then second_order=True")
 
 
 def _one_line(exc: BaseException) -> str:
@@ -128,7 +164,8 @@ def axes_csv(
     second_order : bool or None, default None
         The second-order columns. None: when the accelerations can be solved
         (:func:`second_order_unavailable`), else the first-order columns only, with a
-        ``UserWarning`` giving the reason. True: always; False: never.
+        ``UserWarning`` giving the reason. True: always (with the accelerations kept
+        already, e.g. solved with ``gravity=`` for a recorded Exudyn model); False: never.
 
     Returns
     -------
@@ -149,13 +186,12 @@ def axes_csv(
                              f"{second_order!r}")
     with_rates = second_order is not False
     if with_rates:
-        exc = _solve_error(traj)
+        exc = _solve_error(traj, explicit=bool(second_order))
         if exc is not None:
             reason = _one_line(exc)
             if second_order:
                 raise type(exc)(
-                    f"second-order columns: {reason}; solve them first "
-                    "(trajectory.solve_accelerations(forces=...)) or leave them out "
+                    f"second-order columns: {reason}; or leave them out "
                     "(second_order=False, --no-second-order)") from exc
             warnings.warn(f"axes CSV without the second-order columns: {reason}",
                           UserWarning, stacklevel=3)

@@ -760,9 +760,12 @@ class Trajectory:
         second_order : bool or None, default None
             The second-order columns. None: when the accelerations can be solved
             (:meth:`solve_accelerations`; call it first with ``forces=`` for a free run
-            with applied forces), else the first-order columns only, with a
-            ``UserWarning`` giving the reason; True: always (raises the solve's
-            ``WorkbenchError`` when they cannot be solved); False: never.
+            with applied forces) and the run's loads are known, else the first-order
+            columns only, with a ``UserWarning`` giving the reason
+            (:func:`workbench.motion.tables.second_order_unavailable`); True: always
+            (raises the ``WorkbenchError`` when they cannot be solved; uses accelerations
+            solved already, e.g. with ``gravity=`` for a recorded Exudyn model); False:
+            never.
 
         Returns
         -------
