@@ -18,6 +18,7 @@ import pytest
 
 import mechanisms
 from mechanisms.planar import four_bar_points
+from workbench.errors import WorkbenchError
 from workbench.kinematics import analyze
 from workbench.kinematics.accelerations import constraint_bias, row_table, rows_along
 from workbench.motion import Trajectory
@@ -436,3 +437,22 @@ def test_points_of_a_body_at_rest_are_their_own_centres(four_bar_runs):
                     pts - np.asarray(tr.mechanism.bodies[b].center_of_mass))
     np.testing.assert_allclose(centres[rest], tr.positions[rest, b, None] + arm, atol=1e-12)
     assert np.all(np.isinf(curv[rest]))
+
+
+def test_a_free_motion_without_its_loads_is_refused_not_solved_load_free():
+    """A motion built from arrays (or recorded from a user's Exudyn model) stores no gravity:
+    where the drive leaves freedoms the equations of motion are unknown, and the solve says
+    so instead of returning the accelerations of a load-free run; with gravity= it solves,
+    and a body falling freely then has a_com = g."""
+    gravity = [0.0, -9.81, 0.0]
+    run = simulate(mechanisms.build("free_body"), t_end=0.02, step=1e-3, gravity=gravity,
+                   drive=FreeMotion(initial_twists_com=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]))
+    meta = {k: v for k, v in run.metadata.items() if k not in ("gravity", "forces", "drive")}
+    traj = Trajectory(run.mechanism, time=run.time, positions=run.positions,
+                      rotations=run.rotations, velocities=run.velocities,
+                      angular_velocities=run.angular_velocities,
+                      metadata={**meta, "skipped": ["load 0 (LoadMassProportional)"]})
+    with pytest.raises(WorkbenchError, match=r"does not store its loads.*LoadMass.*gravity="):
+        traj.solve_accelerations()
+    res = traj.solve_accelerations(gravity=gravity)
+    np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)

@@ -484,8 +484,10 @@ def solve_accelerations(
     ------
     WorkbenchError
         The drive leaves freedoms (a free run, an idle spin) and the run had applied forces
-        that are not given, or a body has no mass properties (``MechanismError``); a bad
-        ``input_acceleration``, ``gravity`` or ``forces``.
+        that are not given, or its loads are not stored at all (a motion recorded from a
+        user's Exudyn model or built from arrays: ``metadata`` has no ``"gravity"``) and
+        ``gravity`` is not given, or a body has no mass properties (``MechanismError``); a
+        bad ``input_acceleration``, ``gravity`` or ``forces``.
     """
     mech = traj.mechanism
     nb = len(mech.bodies)
@@ -503,6 +505,14 @@ def solve_accelerations(
             raise MechanismError(
                 f"accelerations: the drive leaves {free} freedom(s) of {mech.name!r} to the "
                 f"equations of motion, and body {missing!r} has no mass properties")
+        if gravity is None and "gravity" not in traj.metadata:
+            skipped = [str(x) for x in traj.metadata.get("skipped", [])]
+            told = f" (skipped on import: {', '.join(skipped)})" if skipped else ""
+            raise WorkbenchError(
+                f"accelerations: the drive leaves {free} freedom(s) of {mech.name!r} to the "
+                f"equations of motion, and the run does not store its loads (a recorded or "
+                f"imported run){told}; pass gravity= (and forces=) as the model had them, or "
+                "input_acceleration= for a driven input")
         named = list(traj.metadata.get("forces") or [])
         if named and forces is None:
             raise WorkbenchError(
