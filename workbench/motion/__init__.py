@@ -12,8 +12,8 @@ mode space at every configuration, and the validation report comparing them.
 :mod:`.twist_constraints` the joint-table rows on ``twist_com`` along the motion
                           (:func:`jacobian_blocks`), position residuals per joint
 :mod:`.projection`        :func:`mode_projection`: twists onto the mode space per step
-                          (dense pivoted Cholesky; per-step sparse Cholesky for large
-                          systems in ``_sparse_projection``)
+                          (dense pivoted Cholesky; per-step block sparse Cholesky for
+                          large systems and the accelerations in ``_sparse_projection``)
 :mod:`.markers`           measured motion: :func:`fit_poses` (SVD pose fits of marker
                           clusters), :func:`from_markers`, :func:`from_poses`
 :mod:`.smoothing`         their filters: GCV spline, Butterworth, Savitzky–Golay
@@ -22,6 +22,9 @@ mode space at every configuration, and the validation report comparing them.
                           (:func:`finite_helical_axes`), :func:`mean_helical_axis`
 :mod:`.scene`             the library-free scene of a motion, shared by the figures
                           (:mod:`workbench.draw`) and the Exudyn view
+:mod:`.second_order`      accelerations at the stored states, axis rates, axodes,
+                          the planar instants and centres of curvature
+:mod:`.tables`            the per-step axes as CSV (``axes.csv``, first and second order)
 ``_kernels``              the compiled per-step loops
 ========================  ==============================================================
 """
