@@ -21,6 +21,7 @@ from workbench.kinematics import analyze
 from workbench.kinematics.accelerations import (
     configuration_accelerations,
     constraint_bias,
+    constraint_bias_along,
     row_table,
     rows_along,
 )
@@ -180,3 +181,20 @@ def test_kinematic_analysis_method_delegates():
     res = ana.accelerations(1.5, 0.5)
     ref = configuration_accelerations(ana, 1.5, 0.5)
     np.testing.assert_array_equal(res.accelerations_com, ref.accelerations_com)
+
+
+@pytest.mark.parametrize("kind", sorted(JOINT_KINDS))
+def test_the_fused_bias_along_a_motion_equals_the_rows_then_the_bias(kind):
+    """constraint_bias_along (one compiled pass, the rows of a joint sharing its geometry)
+    against rows_along (numpy) then constraint_bias, at random rotations and twists, with
+    the drive row too; and the door (five joints, a loop) the same way."""
+    rng = np.random.default_rng(sum(map(ord, kind)))
+    for mech in (one_joint(kind), mechanisms.build("evolution_door", opening=0.3)):
+        rows = constraint_rows(mech, drive_input=mech.input is not None)
+        table = row_table(mech, rows)
+        m, nb = 7, len(mech.bodies)
+        rot = np.array([[_exp(rng.normal(size=3)) for _ in range(nb)] for _ in range(m)])
+        w, v = rng.normal(size=(m, nb, 3)), rng.normal(size=(m, nb, 3))
+        want = constraint_bias(table, *rows_along(table, rot), w, v)
+        got = constraint_bias_along(table, rot, w, v)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())

@@ -281,50 +281,116 @@ def constraint_bias(
 @numba.njit(cache=True, nogil=True)
 def _bias_along_kernel(
     bodies: np.ndarray, kind: np.ndarray, pitch: np.ndarray, column: np.ndarray,
-    frames: np.ndarray, arms0: np.ndarray, rotations: np.ndarray, w: np.ndarray,
-    v: np.ndarray,
+    frames: np.ndarray, arms0: np.ndarray, same: np.ndarray, rotations: np.ndarray,
+    w: np.ndarray, v: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover - compiled
-    """:func:`rows_along` and :func:`_bias_kernel` fused, step by step; (M, R)."""
+    """:func:`rows_along` and :func:`_bias_kernel` fused, step by step; (M, R).
+
+    The same arithmetic as the two, row by row; a row with ``same[r]`` (the bodies, lever
+    arms and frame of row r − 1: another component of the same joint) reuses that row's
+    rotated frame, arms and side kinematics instead of recomputing them.
+    """
     m, nr = rotations.shape[0], bodies.shape[0]
     out = np.zeros((m, nr))
-    e = np.zeros((1, nr, 3))
-    xp = np.zeros((1, nr, 3))
-    yc = np.zeros((1, nr, 3))
-    arms = np.zeros((1, nr, 2, 3))
     rot = np.zeros((2, 3, 3))
+    xp = np.zeros(3)
+    yc = np.zeros(3)
+    arm = np.zeros((2, 3))
+    ws = np.zeros((2, 3))
+    vel = np.zeros((2, 3))  # v + ω × r per side
+    cen = np.zeros((2, 3))  # ω × (ω × r) per side
     for k in range(m):
         for r in range(nr):
-            for side in range(2):
-                b = bodies[r, side]
+            if not (r > 0 and same[r]):
+                for side in range(2):
+                    b = bodies[r, side]
+                    for i in range(3):
+                        for j in range(3):
+                            rot[side, i, j] = rotations[k, b, i, j] if b >= 0 else (
+                                1.0 if i == j else 0.0)
                 for i in range(3):
+                    cx = 0.0
+                    cy = 0.0
+                    a_c = 0.0
+                    a_p = 0.0
                     for j in range(3):
-                        rot[side, i, j] = rotations[k, b, i, j] if b >= 0 else (
-                            1.0 if i == j else 0.0)
-            for i in range(3):
-                ce = 0.0
-                cx = 0.0
-                cy = 0.0
-                a_c = 0.0
-                a_p = 0.0
-                for j in range(3):
-                    ce += rot[1, i, j] * frames[r, j, column[r]]
-                    cx += rot[1, i, j] * frames[r, j, 0]
-                    cy += rot[0, i, j] * frames[r, j, 1]
-                    a_c += rot[0, i, j] * arms0[r, 0, j]
-                    a_p += rot[1, i, j] * arms0[r, 1, j]
-                e[0, r, i] = ce
-                xp[0, r, i] = cx
-                yc[0, r, i] = cy
-                arms[0, r, 0, i] = a_c
-                arms[0, r, 1, i] = a_p
-            if kind[r] == 3:
-                n0 = xp[0, r, 1] * yc[0, r, 2] - xp[0, r, 2] * yc[0, r, 1]
-                n1 = xp[0, r, 2] * yc[0, r, 0] - xp[0, r, 0] * yc[0, r, 2]
-                n2 = xp[0, r, 0] * yc[0, r, 1] - xp[0, r, 1] * yc[0, r, 0]
+                        cx += rot[1, i, j] * frames[r, j, 0]
+                        cy += rot[0, i, j] * frames[r, j, 1]
+                        a_c += rot[0, i, j] * arms0[r, 0, j]
+                        a_p += rot[1, i, j] * arms0[r, 1, j]
+                    xp[i] = cx
+                    yc[i] = cy
+                    arm[0, i] = a_c
+                    arm[1, i] = a_p
+                for side in range(2):
+                    b = bodies[r, side]
+                    w0 = w[k, b, 0] if b >= 0 else 0.0
+                    w1 = w[k, b, 1] if b >= 0 else 0.0
+                    w2 = w[k, b, 2] if b >= 0 else 0.0
+                    ws[side, 0], ws[side, 1], ws[side, 2] = w0, w1, w2
+                    a0, a1, a2 = arm[side, 0], arm[side, 1], arm[side, 2]
+                    c0, c1, c2 = _cross(w0, w1, w2, a0, a1, a2)
+                    vel[side, 0] = (v[k, b, 0] if b >= 0 else 0.0) + c0
+                    vel[side, 1] = (v[k, b, 1] if b >= 0 else 0.0) + c1
+                    vel[side, 2] = (v[k, b, 2] if b >= 0 else 0.0) + c2
+                    d0, d1, d2 = _cross(w0, w1, w2, c0, c1, c2)
+                    cen[side, 0], cen[side, 1], cen[side, 2] = d0, d1, d2
+            kd = kind[r]
+            if kd == 3:
+                n0 = xp[1] * yc[2] - xp[2] * yc[1]
+                n1 = xp[2] * yc[0] - xp[0] * yc[2]
+                n2 = xp[0] * yc[1] - xp[1] * yc[0]
                 nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-                e[0, r, 0], e[0, r, 1], e[0, r, 2] = n0 / nn, n1 / nn, n2 / nn
-        out[k] = _bias_kernel(bodies, kind, pitch, e, xp, yc, arms, w[k:k + 1], v[k:k + 1])[0]
+                e0, e1, e2 = n0 / nn, n1 / nn, n2 / nn
+            else:
+                col = column[r]
+                e0 = rot[1, 0, 0] * frames[r, 0, col]
+                e1 = rot[1, 1, 0] * frames[r, 0, col]
+                e2 = rot[1, 2, 0] * frames[r, 0, col]
+                for j in range(1, 3):
+                    e0 += rot[1, 0, j] * frames[r, j, col]
+                    e1 += rot[1, 1, j] * frames[r, j, col]
+                    e2 += rot[1, 2, j] * frames[r, j, col]
+            om0, om1, om2 = ws[0, 0] - ws[1, 0], ws[0, 1] - ws[1, 1], ws[0, 2] - ws[1, 2]
+            if kd == 3:  # universal rz: e = n / |n|, n = x_p × y_c
+                x0, x1, x2 = xp[0], xp[1], xp[2]
+                y0, y1, y2 = yc[0], yc[1], yc[2]
+                nw = nn
+                px0, px1, px2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], x0, x1, x2)
+                t0, t1, t2 = _cross(px0, px1, px2, y0, y1, y2)
+                py0, py1, py2 = _cross(ws[0, 0], ws[0, 1], ws[0, 2], y0, y1, y2)
+                u0, u1, u2 = _cross(x0, x1, x2, py0, py1, py2)
+                wd0, wd1, wd2 = t0 + u0, t1 + u1, t2 + u2
+                ew = e0 * wd0 + e1 * wd1 + e2 * wd2
+                out[k, r] = ((wd0 - e0 * ew) * om0 + (wd1 - e1 * ew) * om1
+                             + (wd2 - e2 * ew) * om2) / nw
+                continue
+            f0, f1, f2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], e0, e1, e2)  # ė = ω_p × e
+            if kd == 1:
+                out[k, r] = f0 * om0 + f1 * om1 + f2 * om2
+                continue
+            vr0 = vel[0, 0] - vel[1, 0]
+            vr1 = vel[0, 1] - vel[1, 1]
+            vr2 = vel[0, 2] - vel[1, 2]
+            if kd == 2:
+                vr0 -= pitch[r] * om0
+                vr1 -= pitch[r] * om1
+                vr2 -= pitch[r] * om2
+            acc = f0 * vr0 + f1 * vr1 + f2 * vr2
+            acc += (e0 * (cen[0, 0] - cen[1, 0]) + e1 * (cen[0, 1] - cen[1, 1])
+                    + e2 * (cen[0, 2] - cen[1, 2]))
+            out[k, r] = acc
     return out
+
+
+def _same_as_previous(table: RowTable) -> np.ndarray:
+    """(R,) bool: row r has the bodies, lever arms and frame of row r − 1."""
+    same = np.zeros(len(table.kind), dtype=np.bool_)
+    if same.size > 1:
+        same[1:] = (np.all(table.bodies[1:] == table.bodies[:-1], axis=1)
+                    & np.all(table.arms0[1:] == table.arms0[:-1], axis=(1, 2))
+                    & np.all(table.frames[1:] == table.frames[:-1], axis=(1, 2)))
+    return same
 
 
 def constraint_bias_along(
@@ -350,7 +416,8 @@ def constraint_bias_along(
     """
     return _bias_along_kernel(
         table.bodies, table.kind, table.pitch, table.column, table.frames, table.arms0,
-        np.ascontiguousarray(rotations, dtype=float), np.ascontiguousarray(omega, dtype=float),
+        _same_as_previous(table), np.ascontiguousarray(rotations, dtype=float),
+        np.ascontiguousarray(omega, dtype=float),
         np.ascontiguousarray(velocity, dtype=float),
     )
 
