@@ -654,6 +654,7 @@ def _relative_rates(traj: Trajectory, plist: list[tuple[str, str]]
     # relative rest as in screw.relative_axis_rate (rtol 1e-10), or slower than SLOW_RTOL
     rest = (wn <= 1e-10 * scale) | (wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :])
     rates = _rates(wr, sr, al_r, sd_r, rest)
+    traj._cache["relative_rates_batch"] = (tuple(plist), rates)  # (M, P), for the axodes
     return {pair: rates[:, k] for k, pair in enumerate(plist)}
 
 
@@ -764,7 +765,11 @@ def axode_invariants(traj: Trajectory, pairs: Any = None) -> dict[Any, Axodes]:
     done = traj._cache.setdefault("relative_axodes", {})
     todo = [key for key in items if (key, rtol) not in done]
     if todo:  # the new pairs in one batch (M, P)
-        rates = _stack_rates([items[key] for key in todo])
+        batch = traj._cache.get("relative_rates_batch")
+        if batch is not None and batch[0] == tuple(todo):  # the batch the rates came in
+            rates = batch[1]
+        else:
+            rates = _stack_rates([items[key] for key in todo])
         fixed, moving = rates.axode(rtol=rtol), rates.axode(moving=True, rtol=rtol)
         for k, key in enumerate(todo):
             done[key, rtol] = Axodes(fixed[:, k], moving[:, k])
