@@ -21,9 +21,12 @@ must then give the same motion: the table reports the largest position differenc
 
 Timed: ``simulate(...)`` as a user calls it (argument checks, the row choice, the model,
 the solve, the sensor read-back, the segment logic and the loop-closure check) against the
-baseline's model building, solve and read-back. The two alternate, best of ``--repeat``
-each (the machine is shared and noisy); the table gives time(simulate) / time(baseline),
-the absolute times for information. Times are CPU times of this process
+baseline's model building, solve and read-back. The two alternate (which one runs first
+alternates too), ``--repeat`` pairs; the table's ``ratio`` is the median over the pairs of
+time(simulate) / time(baseline) within the pair (the machine is shared and its speed
+drifts between minutes: measured, best-of ratios of one case scattered between 1.08 and
+1.29 from one run to the next), ``best`` the ratio of the two best times, the absolute
+times (best of each) for information. Times are CPU times of this process
 (``time.process_time``: Exudyn and the compiled kernels run on one thread), which a loaded
 machine disturbs far less than wall times (measured: wall-time ratios of the same runs
 scattered between 0.6 and 1.5 under load, CPU-time ratios within 0.1); the wall-time ratio
@@ -232,22 +235,30 @@ def measure(label: str, steps: int | None, repeat: int, linear_solver: str) -> d
     t_end = n_steps * step
     cpu_wb = cpu_ex = wall_wb = wall_ex = math.inf
     traj = ref = None
-    for _ in range(repeat):
-        c0, w0 = time.process_time(), time.perf_counter()
-        traj = simulate(mech, t_end=t_end, step=step, stroke=stroke,
-                        linear_solver=linear_solver)
-        c1, w1 = time.process_time(), time.perf_counter()
-        # the tolerance simulate ended up with (index 3: looser where the first step
-        # cannot reach it), so that both solve the same equations to the same accuracy
-        tol = traj.metadata["solver"]["newton_relative_tolerance"]
-        ref = baseline(mech, n_steps, step, stroke, released, tol)
-        c2, w2 = time.process_time(), time.perf_counter()
-        cpu_wb, cpu_ex = min(cpu_wb, c1 - c0), min(cpu_ex, c2 - c1)
-        wall_wb, wall_ex = min(wall_wb, w1 - w0), min(wall_ex, w2 - w1)
+    paired = []  # CPU time ratio of each adjacent pair of runs (same machine conditions)
+    tol = None
+    for i in range(repeat):
+        # alternate which runs first, so that a drift of the machine's speed cancels
+        order = ("wb", "ex") if i % 2 == 0 or tol is None else ("ex", "wb")
+        cpu, wall = {}, {}
+        for who in order:
+            c0, w0 = time.process_time(), time.perf_counter()
+            if who == "wb":
+                traj = simulate(mech, t_end=t_end, step=step, stroke=stroke,
+                                linear_solver=linear_solver)
+                # the tolerance simulate ended up with (index 3: looser where the first
+                # step cannot reach it), so that both solve the same equations alike
+                tol = traj.metadata["solver"]["newton_relative_tolerance"]
+            else:
+                ref = baseline(mech, n_steps, step, stroke, released, tol)
+            cpu[who], wall[who] = time.process_time() - c0, time.perf_counter() - w0
+        paired.append(cpu["wb"] / cpu["ex"])
+        cpu_wb, cpu_ex = min(cpu_wb, cpu["wb"]), min(cpu_ex, cpu["ex"])
+        wall_wb, wall_ex = min(wall_wb, wall["wb"]), min(wall_ex, wall["ex"])
     diff = float(np.abs(traj.positions - ref["position"]).max())
     return {"label": label, "bodies": len(mech.bodies), "steps": n_steps,
-            "simulate": cpu_wb, "baseline": cpu_ex, "ratio": cpu_wb / cpu_ex,
-            "wall_ratio": wall_wb / wall_ex,
+            "simulate": cpu_wb, "baseline": cpu_ex, "ratio": float(np.median(paired)),
+            "best_ratio": cpu_wb / cpu_ex, "wall_ratio": wall_wb / wall_ex,
             "position_difference": diff, "segments": len(traj.metadata.get("segments", [0])),
             "solver": traj.metadata["solver"]["linear_solver"],
             "tolerance": traj.metadata["solver"]["newton_relative_tolerance"]}
@@ -258,7 +269,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--quick", action="store_true", help="small cases, few steps")
     parser.add_argument("--cases", nargs="+", choices=sorted(CASES), help="a subset")
     parser.add_argument("--steps", type=int, help="number of steps of every case")
-    parser.add_argument("--repeat", type=int, default=2, help="best of this many runs")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="pairs of runs (the ratio: their median)")
     parser.add_argument("--generic-joints", action="store_true",
                         help="baseline: every joint a generic joint (as the workbench builds)")
     parser.add_argument("--linear-solver", default="auto",
@@ -270,14 +282,16 @@ def main(argv: list[str] | None = None) -> None:
     # warm up: numba's compiled kernels load once per process
     simulate(mechanisms.build("four_bar"), t_end=0.01, step=1e-3)
     print(f"{'case':<14}{'bodies':>7}{'steps':>7}{'simulate [s]':>14}{'baseline [s]':>14}"
-          f"{'ratio':>8}{'wall':>7}{'max |dx| [m]':>14}  solver, segments, tolerance")
+          f"{'ratio':>8}{'best':>7}{'wall':>7}{'max |dx| [m]':>14}  solver, segments, "
+          "tolerance")
     worst = 0.0
     for label in labels:
         steps = args.steps or (QUICK[label] if args.quick and label in QUICK else None)
         r = measure(label, steps, args.repeat, args.linear_solver)
         worst = max(worst, r["ratio"])
         print(f"{r['label']:<14}{r['bodies']:>7}{r['steps']:>7}{r['simulate']:>14.3f}"
-              f"{r['baseline']:>14.3f}{r['ratio']:>8.2f}{r['wall_ratio']:>7.2f}"
+              f"{r['baseline']:>14.3f}{r['ratio']:>8.2f}{r['best_ratio']:>7.2f}"
+              f"{r['wall_ratio']:>7.2f}"
               f"{r['position_difference']:>14.1e}"
               f"  {r['solver']}, {r['segments']}, Newton {r['tolerance']:.0e}", flush=True)
     print(f"largest ratio {worst:.2f} (goal <= 1.2)")
