@@ -204,32 +204,42 @@ def run(
     if csv_layout not in ("long", "wide"):
         raise WorkbenchError(f"csv_layout: expected 'long' or 'wide', got {csv_layout!r}")
     folder = Path(out) if out is not None else Path("results") / source_label(name)
+    made = [p for p in (folder, *folder.parents) if not p.exists()]  # innermost first
     folder.mkdir(parents=True, exist_ok=True)
+    try:
+        say(f"{mech.name}: kinematic analysis")
+        analysis = analyze(mech)
+        say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
+            f"{n_steps} steps")
+        traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
+                        max_memory=max_memory)
+        say("screw axes and validation")
+        report = traj.validate()
+        files: dict[str, Path] = {}
+        files["npz"] = folder / "trajectory.npz"
+        traj.save(files["npz"])
+        files["csv"] = folder / "axes.csv"
+        columns = write_axes_csv(traj, files["csv"], layout=csv_layout,
+                                 second_order=second_order, say=say)
+        summary = summarize(traj, report, analysis)
+        summary["axes_csv"] = columns
+        summary["singular_points_met"] = singular_points_met(traj)
 
-    say(f"{mech.name}: kinematic analysis")
-    analysis = analyze(mech)
-    say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
-        f"{n_steps} steps")
-    traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
-                    max_memory=max_memory)
-    say("screw axes and validation")
-    report = traj.validate()
-    files: dict[str, Path] = {}
-    files["npz"] = folder / "trajectory.npz"
-    traj.save(files["npz"])
-    files["csv"] = folder / "axes.csv"
-    columns = write_axes_csv(traj, files["csv"], layout=csv_layout,
-                             second_order=second_order, say=say)
-    summary = summarize(traj, report, analysis)
-    summary["axes_csv"] = columns
-    summary["singular_points_met"] = singular_points_met(traj)
-
-    say("figures")
-    files.update(write_figures(traj, report, folder, frames=frames, say=say,
-                               instants=instants, animation=animation, body=body))
-    files["summary"] = folder / "summary.json"
-    summary["files"] = {k: str(v) for k, v in files.items()}
-    files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
+        say("figures")
+        files.update(write_figures(traj, report, folder, frames=frames, say=say,
+                                   instants=instants, animation=animation, body=body))
+        files["summary"] = folder / "summary.json"
+        summary["files"] = {k: str(v) for k, v in files.items()}
+        files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
+    except BaseException:
+        # a run that fails (the solver, an unassemblable parameter) leaves no empty
+        # folders behind: remove those this call made, innermost first, while empty
+        for made_dir in made:
+            try:
+                made_dir.rmdir()
+            except OSError:
+                break
+        raise
     say("done")
     return files
 

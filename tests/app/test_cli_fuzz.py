@@ -83,9 +83,12 @@ def _argv(draw, sources: list[str], tmp: Path) -> list[str]:
 
 
 @pytest.mark.slow
-def test_cli_fuzz_keeps_the_contract(tmp_path_factory, capsys):
+def test_cli_fuzz_keeps_the_contract(tmp_path_factory, capsys, monkeypatch):
     tmp = tmp_path_factory.mktemp("fuzz")
     sources = _sources(tmp)
+    # the working directory, where the main job's default folder results/NAME would go
+    cwd = tmp_path_factory.mktemp("cwd")
+    monkeypatch.chdir(cwd)
     seen = {"invocations": 0, "ok": 0, "refused": 0}
 
     @seed(20261214)
@@ -95,6 +98,7 @@ def test_cli_fuzz_keeps_the_contract(tmp_path_factory, capsys):
     def one(data):
         argv = _argv(data.draw, sources, tmp)
         before = set(os.listdir(tmp))
+        here = set(os.listdir(cwd))
         try:
             status = main(argv)
         except SystemExit as exc:  # argparse: --help, --version, usage errors
@@ -111,6 +115,8 @@ def test_cli_fuzz_keeps_the_contract(tmp_path_factory, capsys):
             assert captured.err.strip().splitlines()[-1] == lines[0]
             new = set(os.listdir(tmp)) - before
             assert not new - {"out"}, (argv, new)  # nothing but an output folder appeared
+            # nor in the working directory (no empty default folder of a refused run)
+            assert set(os.listdir(cwd)) == here, (argv, set(os.listdir(cwd)) - here)
         else:
             seen["ok"] += 1
 
