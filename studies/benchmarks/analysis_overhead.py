@@ -5,15 +5,18 @@ lattice 10 x 10 (1000 steps), measured in the same run: the Exudyn solve (``simu
 then on the trajectory ``body_axes``, ``relative_axes`` of all joined pairs,
 ``mode_axes`` (projection onto the mode space at every step) and ``validate`` (numerical
 twists, residuals, energy, comparisons). Each analysis runs on a fresh copy of the
-trajectory (no cached intermediate results). Prints each time (best of 3) as a fraction
-of the solve time (best of 2); goal: <= 10 % together.
+trajectory (no cached intermediate results). Three rounds, each a solve followed by every
+analysis (best of 2 each): the table gives each time (best of all rounds) and, as a
+fraction of the solve, the median over the rounds of analysis time / that round's solve
+time, with the range (the machine's speed drifts between minutes; paired ratios scatter
+less than ratios of separately taken bests). Goal: <= 10 % together.
 
 Second order (issue 17): the accelerations at every stored state
 (``solve_accelerations``), the axis rates of every body, the relative rates of the joined
 pairs and the fixed and moving axode invariants of both: alone on a fresh copy, and added
-after the first-order pass on the same copy (what the goal is about: <= 5 % of the solve).
-Wall and CPU times are both printed (the machine is shared). Measured for all three cases
-(the per-step solve is the block sparse Cholesky of the mode projection).
+after the first-order pass on the same copy (what the goal is about: <= 5 % of the solve
+for the door). Measured for all three cases (the per-step solve is the block sparse
+Cholesky of the mode projection). Wall times.
 
 Run: ``python studies/benchmarks/analysis_overhead.py``.
 """
@@ -21,6 +24,8 @@ Run: ``python studies/benchmarks/analysis_overhead.py``.
 from __future__ import annotations
 
 import time
+
+import numpy as np
 
 import mechanisms
 from workbench.motion.trajectory import ARRAYS, Trajectory
@@ -48,83 +53,76 @@ def timed(fn, repeat: int = 3, clock=time.perf_counter) -> float:
     return best
 
 
-def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float],
-         *, with_second_order: bool = False) -> None:
-    solve = solve_cpu = float("inf")
-    for _ in range(2):
-        t0, c0 = time.perf_counter(), time.process_time()
-        traj = simulate(mech, t_end=t_end, step=step, stroke=stroke)
-        solve = min(solve, time.perf_counter() - t0)
-        solve_cpu = min(solve_cpu, time.process_time() - c0)
+def one_round(traj: Trajectory, with_second_order: bool) -> dict[str, float]:
+    """Every analysis of one solve on fresh copies (best of 2 each) [s]."""
     pairs = traj.joined_pairs()
+
+    def together(t: Trajectory) -> None:  # one pass of everything
+        t.body_axes()
+        t.relative_axes(pairs)
+        t.mode_axes()
+        t.validate()
+
     parts = {
-        "body_axes": timed(lambda: fresh(traj).body_axes()),
-        "relative_axes (joined)": timed(lambda: fresh(traj).relative_axes(pairs)),
-        "mode_axes": timed(lambda: fresh(traj).mode_axes()),
-        "validate": timed(lambda: fresh(traj).validate()),
+        "body_axes": lambda t: t.body_axes(),
+        "relative_axes (joined)": lambda t: t.relative_axes(pairs),
+        "mode_axes": lambda t: t.mode_axes(),
+        "validate": lambda t: t.validate(),
+        "all (one pass)": together,
     }
-    # validate includes body and mode axes; together = one pass of everything
-    def together() -> None:
-        t = fresh(traj)
-        t.body_axes()
-        t.relative_axes(pairs)
-        t.mode_axes()
-        t.validate()
-
-    total = timed(together)
-    print(f"\n{label}: {traj.n_steps} steps, {len(traj.body_names)} bodies, "
-          f"solve {solve:.3f} s")
-    for name, t in parts.items():
-        print(f"  {name:<24}{t:>9.3f} s {t / solve:>8.1%} of solve")
-    print(f"  {'all (one pass)':<24}{total:>9.3f} s {total / solve:>8.1%} of solve  (goal <= 10%)")
     if with_second_order:
-        second_order(traj, solve, solve_cpu)
-
-
-def second_order(traj: Trajectory, solve: float, solve_cpu: float) -> None:
-    """Time the second-order pass (accelerations, rates, axodes of bodies and joined pairs).
-
-    Two figures: the pass alone on a fresh copy, and what it adds after the first-order
-    pass (body, relative and mode axes, validate) on the same copy, which has already built
-    what both share (the constraint Jacobian along the run, the joint residuals); the goal
-    is on the latter.
-    """
-    pairs = traj.joined_pairs()
-
-    def first_pass(t: Trajectory) -> None:
-        t.body_axes()
-        t.relative_axes(pairs)
-        t.mode_axes()
-        t.validate()
-
-    def second_pass(t: Trajectory) -> None:
-        t.solve_accelerations()
-        t.axis_rates()
-        t.relative_axis_rates(pairs)
-        t.axode_invariants()
-        t.axode_invariants(pairs)
-
-    def added(clock) -> float:
-        best = float("inf")
-        for _ in range(5):
+        parts["accelerations"] = lambda t: t.solve_accelerations()
+        parts["second order alone"] = lambda t: second_pass(t, pairs)
+    out = {name: timed(lambda fn=fn: fn(fresh(traj)), repeat=2) for name, fn in parts.items()}
+    if with_second_order:  # what it adds after the first-order pass, on the same copy
+        took = float("inf")
+        for _ in range(3):
             t = fresh(traj)
-            first_pass(t)
-            t0 = clock()
-            second_pass(t)
-            best = min(best, clock() - t0)
-        return best
+            together(t)
+            t0 = time.perf_counter()
+            second_pass(t, pairs)
+            took = min(took, time.perf_counter() - t0)
+        out["second order added"] = took
+    return out
 
-    wall = timed(lambda: fresh(traj).solve_accelerations())
-    cpu = timed(lambda: fresh(traj).solve_accelerations(), clock=time.process_time)
-    print(f"  {'accelerations':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
-          f"(CPU {cpu / solve_cpu:.1%})")
-    wall = timed(lambda: second_pass(fresh(traj)))
-    cpu = timed(lambda: second_pass(fresh(traj)), clock=time.process_time)
-    print(f"  {'second order alone':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
-          f"(CPU {cpu / solve_cpu:.1%})")
-    wall, cpu = added(time.perf_counter), added(time.process_time)
-    print(f"  {'second order added':<24}{wall:>9.3f} s {wall / solve:>8.1%} of solve "
-          f"(CPU {cpu / solve_cpu:.1%})  (goal <= 5%)")
+
+def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float],
+         *, with_second_order: bool = False, rounds: int = 3) -> None:
+    """Time one case in ``rounds`` rounds: a solve, then every analysis on fresh copies.
+
+    Each round's analysis times are divided by the same round's solve time (the machine's
+    speed drifts between minutes: paired ratios scatter far less than best-of ratios of
+    separate phases); the table gives the median of those ratios and their range, the
+    times best of all rounds.
+    """
+    best: dict[str, float] = {}
+    ratios: dict[str, list[float]] = {}
+    solve = float("inf")
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        traj = simulate(mech, t_end=t_end, step=step, stroke=stroke)
+        solved = time.perf_counter() - t0
+        solve = min(solve, solved)
+        for name, took in one_round(traj, with_second_order).items():
+            best[name] = min(best.get(name, float("inf")), took)
+            ratios.setdefault(name, []).append(took / solved)
+    print(f"\n{label}: {traj.n_steps} steps, {len(traj.body_names)} bodies, "
+          f"solve {solve:.3f} s (best of {rounds})")
+    goals = {"all (one pass)": "  (goal <= 10%)", "second order added": "  (goal <= 5%)"}
+    for name, took in best.items():
+        share = float(np.median(ratios[name]))
+        spread = f"{min(ratios[name]):.1%}..{max(ratios[name]):.1%}"
+        print(f"  {name:<24}{took:>9.3f} s {share:>8.1%} of solve  [{spread}]"
+              f"{goals.get(name, '')}")
+
+
+def second_pass(t: Trajectory, pairs) -> None:
+    """The second-order pass: accelerations, rates, axodes of bodies and joined pairs."""
+    t.solve_accelerations()
+    t.axis_rates()
+    t.relative_axis_rates(pairs)
+    t.axode_invariants()
+    t.axode_invariants(pairs)
 
 
 def main() -> None:

@@ -572,7 +572,7 @@ def solve_accelerations(
         else:  # one solution: any metric gives it, the identity is the cheapest
             cf, z_free = sel.coeffs, np.zeros((rhs.shape[0], nb, 6))
         z, ratio[k], _ = project_sparse(pattern, cf, z_free,
-                                        rhs=np.ascontiguousarray(rhs[:, chosen]))
+                                        rhs=np.take(rhs, chosen, axis=1))
         y = _unmetric_kernel(z, args[0], l0, root) if dynamic else z
         res = np.abs(blocks.apply(y) - rhs).max(axis=1, initial=0.0)
         again = np.flatnonzero(ratio[k] < RESOLVE_RATIO)

@@ -363,8 +363,9 @@ class Trajectory:
                 # the body axes of the pairs' sides, (M, P); the ground: at rest (zeros)
                 idx = np.array([0 if n == GROUND else self._index(n) for n in names])
                 ground = np.array([n == GROUND for n in names])
-                parts = [a[:, idx] for a in (batch.direction, batch.point, batch.pitch,
-                                             batch.magnitude)]
+                # np.take: C-contiguous (a[:, idx] is not, and the kernels would copy it)
+                parts = [np.take(a, idx, axis=1) for a in (batch.direction, batch.point,
+                                                           batch.pitch, batch.magnitude)]
                 if ground.any():
                     for a in parts:
                         a[:, ground] = 0.0
@@ -388,8 +389,8 @@ class Trajectory:
         where, batch = self._cache["relative_axes_batch"]
         if all(p in where for p in pairs):  # one gather from the last batch computed
             idx = np.array([where[p] for p in pairs], dtype=np.int64)
-            return screw.ScrewAxis._trusted(batch.direction[:, idx], batch.point[:, idx],
-                                            batch.pitch[:, idx], batch.magnitude[:, idx])
+            return screw.ScrewAxis._trusted(*(np.take(a, idx, axis=1) for a in (
+                batch.direction, batch.point, batch.pitch, batch.magnitude)))
         return screw.ScrewAxis.stack([axes[p] for p in pairs], axis=1)
 
     def numerical_twists(self, order: int = 2) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

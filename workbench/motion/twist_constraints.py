@@ -132,7 +132,9 @@ class JacobianBlocks:
         if idx.shape == (self.bodies.shape[0],) and np.array_equal(idx, np.arange(idx.size)):
             return self  # all rows, in order: no copy
         return JacobianBlocks(
-            bodies=self.bodies[idx], coeffs=self.coeffs[:, idx], n_bodies=self.n_bodies
+            # np.take: C-contiguous (coeffs[:, idx] is not: the kernels would copy it)
+            bodies=self.bodies[idx], coeffs=np.take(self.coeffs, idx, axis=1),
+            n_bodies=self.n_bodies,
         )
 
     def sparse(self):
