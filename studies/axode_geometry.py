@@ -36,6 +36,7 @@ import os
 import numpy as np
 
 import mechanisms
+from workbench.draw.common import SECOND_ORDER_COLOR
 from workbench.simulate import simulate
 
 CASES = {
@@ -116,7 +117,7 @@ def figure(path: str, results: dict) -> None:
         keep[: n // 20] = keep[n - n // 20:] = False
         ax = fig.add_subplot(2, 2, 1 + i, projection="3d")
         s = np.where(keep[:, None], tab["striction_point"], np.nan)
-        ax.plot(*s.T, color="C3", label="striction curve (fixed axode)")
+        ax.plot(*s.T, color=SECOND_ORDER_COLOR, label="striction curve (fixed axode)")
         for k in np.nonzero(keep)[0][:: max(1, keep.sum() // 12)]:
             p, d = tab["striction_point"][k], tab["direction"][k]
             seg = np.array([p - 0.3 * d, p + 0.3 * d])
