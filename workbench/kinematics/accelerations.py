@@ -184,6 +184,55 @@ def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # pragma: no cover
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _load_side(w: np.ndarray, v: np.ndarray, k: int, b: int, a0: float, a1: float,
+               a2: float, s: int, ws: np.ndarray, vel: np.ndarray,
+               cen: np.ndarray) -> None:  # pragma: no cover - compiled
+    """Side s of a row at step k: ω, ``v + ω × r`` and ``ω × (ω × r)`` (b < 0: ground)."""
+    w0 = w[k, b, 0] if b >= 0 else 0.0
+    w1 = w[k, b, 1] if b >= 0 else 0.0
+    w2 = w[k, b, 2] if b >= 0 else 0.0
+    ws[s, 0], ws[s, 1], ws[s, 2] = w0, w1, w2
+    c0, c1, c2 = _cross(w0, w1, w2, a0, a1, a2)
+    vel[s, 0] = (v[k, b, 0] if b >= 0 else 0.0) + c0
+    vel[s, 1] = (v[k, b, 1] if b >= 0 else 0.0) + c1
+    vel[s, 2] = (v[k, b, 2] if b >= 0 else 0.0) + c2
+    d0, d1, d2 = _cross(w0, w1, w2, c0, c1, c2)
+    cen[s, 0], cen[s, 1], cen[s, 2] = d0, d1, d2
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _row_bias(kd: int, pitch: float, e0: float, e1: float, e2: float, x0: float, x1: float,
+              x2: float, y0: float, y1: float, y2: float, ws: np.ndarray, vel: np.ndarray,
+              cen: np.ndarray) -> float:  # pragma: no cover - compiled
+    """γ of one row from its direction e (universal: the cross vectors x_p, y_c) and the
+    sides' kinematics (:func:`_load_side`), by the module docstring's formulas."""
+    om0, om1, om2 = ws[0, 0] - ws[1, 0], ws[0, 1] - ws[1, 1], ws[0, 2] - ws[1, 2]
+    if kd == 3:  # universal rz: e = n / |n|, n = x_p × y_c
+        n0, n1, n2 = _cross(x0, x1, x2, y0, y1, y2)
+        nw = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+        px0, px1, px2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], x0, x1, x2)
+        t0, t1, t2 = _cross(px0, px1, px2, y0, y1, y2)
+        py0, py1, py2 = _cross(ws[0, 0], ws[0, 1], ws[0, 2], y0, y1, y2)
+        u0, u1, u2 = _cross(x0, x1, x2, py0, py1, py2)
+        wd0, wd1, wd2 = t0 + u0, t1 + u1, t2 + u2
+        ew = e0 * wd0 + e1 * wd1 + e2 * wd2
+        return ((wd0 - e0 * ew) * om0 + (wd1 - e1 * ew) * om1 + (wd2 - e2 * ew) * om2) / nw
+    f0, f1, f2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], e0, e1, e2)  # ė = ω_p × e
+    if kd == 1:
+        return f0 * om0 + f1 * om1 + f2 * om2
+    vr0 = vel[0, 0] - vel[1, 0]
+    vr1 = vel[0, 1] - vel[1, 1]
+    vr2 = vel[0, 2] - vel[1, 2]
+    if kd == 2:
+        vr0 -= pitch * om0
+        vr1 -= pitch * om1
+        vr2 -= pitch * om2
+    acc = f0 * vr0 + f1 * vr1 + f2 * vr2
+    return acc + (e0 * (cen[0, 0] - cen[1, 0]) + e1 * (cen[0, 1] - cen[1, 1])
+                  + e2 * (cen[0, 2] - cen[1, 2]))
+
+
 @numba.njit(cache=True, nogil=True)
 def _bias_kernel(
     bodies: np.ndarray, kind: np.ndarray, pitch: np.ndarray, e: np.ndarray, xp: np.ndarray,
@@ -193,53 +242,16 @@ def _bias_kernel(
     m, nr = e.shape[0], e.shape[1]
     out = np.zeros((m, nr))
     ws = np.zeros((2, 3))
-    vs = np.zeros((2, 3))
     cen = np.zeros((2, 3))  # ω × (ω × r) per side
     vel = np.zeros((2, 3))  # v + ω × r per side
     for k in range(m):
         for r in range(nr):
             for s in range(2):
-                b = bodies[r, s]
-                for i in range(3):
-                    ws[s, i] = w[k, b, i] if b >= 0 else 0.0
-                    vs[s, i] = v[k, b, i] if b >= 0 else 0.0
-                a0, a1, a2 = arms[k, r, s, 0], arms[k, r, s, 1], arms[k, r, s, 2]
-                c0, c1, c2 = _cross(ws[s, 0], ws[s, 1], ws[s, 2], a0, a1, a2)
-                vel[s, 0], vel[s, 1], vel[s, 2] = vs[s, 0] + c0, vs[s, 1] + c1, vs[s, 2] + c2
-                d0, d1, d2 = _cross(ws[s, 0], ws[s, 1], ws[s, 2], c0, c1, c2)
-                cen[s, 0], cen[s, 1], cen[s, 2] = d0, d1, d2
-            e0, e1, e2 = e[k, r, 0], e[k, r, 1], e[k, r, 2]
-            om0, om1, om2 = ws[0, 0] - ws[1, 0], ws[0, 1] - ws[1, 1], ws[0, 2] - ws[1, 2]
-            kd = kind[r]
-            if kd == 3:  # universal rz: e = w / |w|, w = x_p × y_c
-                x0, x1, x2 = xp[k, r, 0], xp[k, r, 1], xp[k, r, 2]
-                y0, y1, y2 = yc[k, r, 0], yc[k, r, 1], yc[k, r, 2]
-                n0, n1, n2 = _cross(x0, x1, x2, y0, y1, y2)
-                nw = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-                px0, px1, px2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], x0, x1, x2)
-                t0, t1, t2 = _cross(px0, px1, px2, y0, y1, y2)
-                py0, py1, py2 = _cross(ws[0, 0], ws[0, 1], ws[0, 2], y0, y1, y2)
-                u0, u1, u2 = _cross(x0, x1, x2, py0, py1, py2)
-                wd0, wd1, wd2 = t0 + u0, t1 + u1, t2 + u2
-                ew = e0 * wd0 + e1 * wd1 + e2 * wd2
-                out[k, r] = ((wd0 - e0 * ew) * om0 + (wd1 - e1 * ew) * om1
-                             + (wd2 - e2 * ew) * om2) / nw
-                continue
-            f0, f1, f2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], e0, e1, e2)  # ė = ω_p × e
-            if kd == 1:
-                out[k, r] = f0 * om0 + f1 * om1 + f2 * om2
-                continue
-            vr0 = vel[0, 0] - vel[1, 0]
-            vr1 = vel[0, 1] - vel[1, 1]
-            vr2 = vel[0, 2] - vel[1, 2]
-            if kd == 2:
-                vr0 -= pitch[r] * om0
-                vr1 -= pitch[r] * om1
-                vr2 -= pitch[r] * om2
-            acc = f0 * vr0 + f1 * vr1 + f2 * vr2
-            acc += (e0 * (cen[0, 0] - cen[1, 0]) + e1 * (cen[0, 1] - cen[1, 1])
-                    + e2 * (cen[0, 2] - cen[1, 2]))
-            out[k, r] = acc
+                _load_side(w, v, k, bodies[r, s], arms[k, r, s, 0], arms[k, r, s, 1],
+                           arms[k, r, s, 2], s, ws, vel, cen)
+            out[k, r] = _row_bias(kind[r], pitch[r], e[k, r, 0], e[k, r, 1], e[k, r, 2],
+                                  xp[k, r, 0], xp[k, r, 1], xp[k, r, 2], yc[k, r, 0],
+                                  yc[k, r, 1], yc[k, r, 2], ws, vel, cen)
     return out
 
 
@@ -323,23 +335,10 @@ def _bias_along_kernel(
                     arm[0, i] = a_c
                     arm[1, i] = a_p
                 for side in range(2):
-                    b = bodies[r, side]
-                    w0 = w[k, b, 0] if b >= 0 else 0.0
-                    w1 = w[k, b, 1] if b >= 0 else 0.0
-                    w2 = w[k, b, 2] if b >= 0 else 0.0
-                    ws[side, 0], ws[side, 1], ws[side, 2] = w0, w1, w2
-                    a0, a1, a2 = arm[side, 0], arm[side, 1], arm[side, 2]
-                    c0, c1, c2 = _cross(w0, w1, w2, a0, a1, a2)
-                    vel[side, 0] = (v[k, b, 0] if b >= 0 else 0.0) + c0
-                    vel[side, 1] = (v[k, b, 1] if b >= 0 else 0.0) + c1
-                    vel[side, 2] = (v[k, b, 2] if b >= 0 else 0.0) + c2
-                    d0, d1, d2 = _cross(w0, w1, w2, c0, c1, c2)
-                    cen[side, 0], cen[side, 1], cen[side, 2] = d0, d1, d2
-            kd = kind[r]
-            if kd == 3:
-                n0 = xp[1] * yc[2] - xp[2] * yc[1]
-                n1 = xp[2] * yc[0] - xp[0] * yc[2]
-                n2 = xp[0] * yc[1] - xp[1] * yc[0]
+                    _load_side(w, v, k, bodies[r, side], arm[side, 0], arm[side, 1],
+                               arm[side, 2], side, ws, vel, cen)
+            if kind[r] == 3:
+                n0, n1, n2 = _cross(xp[0], xp[1], xp[2], yc[0], yc[1], yc[2])
                 nn = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
                 e0, e1, e2 = n0 / nn, n1 / nn, n2 / nn
             else:
@@ -351,35 +350,8 @@ def _bias_along_kernel(
                     e0 += rot[1, 0, j] * frames[r, j, col]
                     e1 += rot[1, 1, j] * frames[r, j, col]
                     e2 += rot[1, 2, j] * frames[r, j, col]
-            om0, om1, om2 = ws[0, 0] - ws[1, 0], ws[0, 1] - ws[1, 1], ws[0, 2] - ws[1, 2]
-            if kd == 3:  # universal rz: e = n / |n|, n = x_p × y_c
-                x0, x1, x2 = xp[0], xp[1], xp[2]
-                y0, y1, y2 = yc[0], yc[1], yc[2]
-                nw = nn
-                px0, px1, px2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], x0, x1, x2)
-                t0, t1, t2 = _cross(px0, px1, px2, y0, y1, y2)
-                py0, py1, py2 = _cross(ws[0, 0], ws[0, 1], ws[0, 2], y0, y1, y2)
-                u0, u1, u2 = _cross(x0, x1, x2, py0, py1, py2)
-                wd0, wd1, wd2 = t0 + u0, t1 + u1, t2 + u2
-                ew = e0 * wd0 + e1 * wd1 + e2 * wd2
-                out[k, r] = ((wd0 - e0 * ew) * om0 + (wd1 - e1 * ew) * om1
-                             + (wd2 - e2 * ew) * om2) / nw
-                continue
-            f0, f1, f2 = _cross(ws[1, 0], ws[1, 1], ws[1, 2], e0, e1, e2)  # ė = ω_p × e
-            if kd == 1:
-                out[k, r] = f0 * om0 + f1 * om1 + f2 * om2
-                continue
-            vr0 = vel[0, 0] - vel[1, 0]
-            vr1 = vel[0, 1] - vel[1, 1]
-            vr2 = vel[0, 2] - vel[1, 2]
-            if kd == 2:
-                vr0 -= pitch[r] * om0
-                vr1 -= pitch[r] * om1
-                vr2 -= pitch[r] * om2
-            acc = f0 * vr0 + f1 * vr1 + f2 * vr2
-            acc += (e0 * (cen[0, 0] - cen[1, 0]) + e1 * (cen[0, 1] - cen[1, 1])
-                    + e2 * (cen[0, 2] - cen[1, 2]))
-            out[k, r] = acc
+            out[k, r] = _row_bias(kind[r], pitch[r], e0, e1, e2, xp[0], xp[1], xp[2], yc[0],
+                                  yc[1], yc[2], ws, vel, cen)
     return out
 
 
