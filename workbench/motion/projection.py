@@ -61,9 +61,14 @@ def _shared_pairs(bodies: np.ndarray) -> np.ndarray:
 
 @numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz"})
 def _project_small(
-    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, x: np.ndarray, rank: int
+    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, x: np.ndarray, rank: int,
+    targets: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
     """x − J_Sᵀ (J_S J_Sᵀ)⁻¹ J_S x per step, S the ``rank`` rows chosen by pivoted Cholesky.
+
+    ``targets`` b (M, R), or shape (0, 0) for none: right-hand sides, ``J_S x`` becomes
+    ``(J x − b)_S`` (the point of ``J_S y = b_S`` closest to x; the accelerations' dense
+    solve, :mod:`workbench.motion.second_order`) and ‖J x − b‖∞ is returned.
 
     J is given by blocks (bodies (R, 2), coeffs (M, R, 2, 6)) and may contain redundant
     rows: the pivoted Cholesky factorisation of J Jᵀ (assembled from the contributions
@@ -83,10 +88,13 @@ def _project_small(
     diag = np.empty(nr)
     lam = np.empty(max(r_use, 1))
     lmat = np.zeros((nr, max(r_use, 1)))
+    with_b = targets.shape[0] > 0
     for k in range(m):
         top = 0.0
         for r in range(nr):
             acc = _row_times(bodies, coeffs, x, k, r)
+            if with_b:
+                acc -= targets[k, r]
             rhs[r] = acc
             top = max(top, abs(acc))
             for q in range(r + 1):
@@ -234,6 +242,7 @@ def mode_projection(
         out, ratio, residual = _project_small(
             bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs),
             np.ascontiguousarray(x, dtype=np.float64), nr if rank is None else int(rank),
+            np.zeros((0, 0)),
         )
         return ModeProjection(out, ratio, residual)
     if rank is not None and rank < nr:

@@ -43,7 +43,7 @@ from workbench.errors import MechanismError, WorkbenchError
 from workbench.kinematics.accelerations import constraint_bias_along, row_table
 from workbench.model import GROUND
 from workbench.motion._sparse_projection import SparsePattern, analyse, project_sparse
-from workbench.motion.projection import _shared_pairs
+from workbench.motion.projection import _project_small, _shared_pairs
 from workbench.motion.twist_constraints import (
     ConstraintRow,
     JacobianBlocks,
@@ -81,164 +81,6 @@ PLANAR_RTOL = 1e-6
 
 
 # --------------------------------------------------------------------------- the solve
-@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "contract", "nsz"})
-def _gauss_kernel(
-    bodies: np.ndarray, pairs: np.ndarray, coeffs: np.ndarray, rotations: np.ndarray,
-    inv0: np.ndarray, inertia0: np.ndarray, omega: np.ndarray, lin_free: np.ndarray,
-    minv_lin: np.ndarray, rhs: np.ndarray, rank: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """``y = y_free + M⁻¹ J_Sᵀ λ``, ``(J_S M⁻¹ J_Sᵀ) λ = (rhs − J y_free)_S`` per step.
-
-    S: the ``rank`` rows of largest pivots of a pivoted Cholesky of ``J M⁻¹ Jᵀ`` (chosen
-    anew at every step). ``M⁻¹`` per body: ``R inv0 Rᵀ`` on ω, ``minv_lin`` (B,) on v;
-    ``y_free = [M⁻¹(−ω × I ω), lin_free]`` with ``I = R inertia0 Rᵀ``. Returns y (M, B, 6),
-    ``max |J y − rhs|`` over all rows (M,) and ``(smallest / largest pivot)²`` (M,).
-    """
-    m, nr = coeffs.shape[0], coeffs.shape[1]
-    nb = rotations.shape[1]
-    r_use = min(rank, nr)
-    y_free = np.zeros((m, nb, 6))
-    minv_rot = np.zeros((m, nb, 3, 3))
-    tmp = np.zeros((3, 3))
-    iw = np.zeros(3)
-    for k in range(m):
-        for b in range(nb):
-            for mat in range(2):
-                src = inv0 if mat == 0 else inertia0
-                for i in range(3):
-                    for j in range(3):
-                        t = 0.0
-                        for q in range(3):
-                            t += rotations[k, b, i, q] * src[b, q, j]
-                        tmp[i, j] = t
-                for i in range(3):
-                    for j in range(3):
-                        t = 0.0
-                        for q in range(3):
-                            t += tmp[i, q] * rotations[k, b, j, q]
-                        if mat == 0:
-                            minv_rot[k, b, i, j] = t
-                        else:
-                            iw[i] = iw[i] + t * omega[k, b, j] if j else t * omega[k, b, j]
-            w0, w1, w2 = omega[k, b, 0], omega[k, b, 1], omega[k, b, 2]
-            g0 = -(w1 * iw[2] - w2 * iw[1])
-            g1 = -(w2 * iw[0] - w0 * iw[2])
-            g2 = -(w0 * iw[1] - w1 * iw[0])
-            for i in range(3):
-                y_free[k, b, i] = (minv_rot[k, b, i, 0] * g0 + minv_rot[k, b, i, 1] * g1
-                                   + minv_rot[k, b, i, 2] * g2)
-                y_free[k, b, 3 + i] = lin_free[k, b, i]
-    out = y_free.copy()
-    residual = np.zeros(m)
-    ratio = np.ones(m)
-    a = np.zeros((nr, nr))
-    g = np.zeros(nr)
-    perm = np.zeros(nr, dtype=np.int64)
-    diag = np.zeros(nr)
-    lam = np.zeros(max(r_use, 1))
-    lmat = np.zeros((nr, max(r_use, 1)))
-    mj = np.zeros((nr, 2, 6))
-    for k in range(m):
-        for r in range(nr):
-            acc = rhs[k, r]
-            for s in range(2):
-                b = bodies[r, s]
-                if b < 0:
-                    for c in range(6):
-                        mj[r, s, c] = 0.0
-                    continue
-                for i in range(3):
-                    t = 0.0
-                    for j in range(3):
-                        t += minv_rot[k, b, i, j] * coeffs[k, r, s, j]
-                    mj[r, s, i] = t
-                    mj[r, s, 3 + i] = minv_lin[b] * coeffs[k, r, s, 3 + i]
-                for c in range(6):
-                    acc -= coeffs[k, r, s, c] * y_free[k, b, c]
-            g[r] = acc
-            for q in range(r + 1):
-                a[r, q] = 0.0
-        for e in range(pairs.shape[0]):
-            r, q, s1, s2 = pairs[e, 0], pairs[e, 1], pairs[e, 2], pairs[e, 3]
-            acc = 0.0
-            for c in range(6):
-                acc += coeffs[k, r, s1, c] * mj[q, s2, c]
-            a[r, q] += acc
-        top = 0.0
-        for r in range(nr):
-            perm[r] = r
-            diag[r] = a[r, r]
-            top = max(top, a[r, r])
-        tiny = max(1e-300, 1e-28 * top)
-        lo = np.inf
-        hi = 0.0
-        if r_use == nr:  # independent rows: plain left-looking Cholesky, no pivot search
-            for j in range(nr):
-                perm[j] = j
-                acc = a[j, j]
-                for q in range(j):
-                    acc -= lmat[j, q] * lmat[j, q]
-                d = np.sqrt(max(acc, tiny))
-                lo = min(lo, d)
-                hi = max(hi, d)
-                lmat[j, j] = d
-                inv_d = 1.0 / d
-                for t in range(j + 1, nr):
-                    acc = a[t, j]
-                    for q in range(j):
-                        acc -= lmat[t, q] * lmat[j, q]
-                    lmat[t, j] = acc * inv_d
-        for j in range(r_use if r_use < nr else 0):
-            best = j
-            for t in range(j + 1, nr):
-                if diag[perm[t]] > diag[perm[best]]:
-                    best = t
-            perm[j], perm[best] = perm[best], perm[j]
-            p = perm[j]
-            d = np.sqrt(max(diag[p], tiny))
-            lo = min(lo, d)
-            hi = max(hi, d)
-            inv_d = 1.0 / d
-            for t in range(j, nr):
-                r = perm[t]
-                acc = a[r, p] if r >= p else a[p, r]
-                for q in range(j):
-                    acc -= lmat[r, q] * lmat[p, q]
-                lmat[r, j] = acc * inv_d
-            lmat[p, j] = d
-            for t in range(j + 1, nr):
-                diag[perm[t]] -= lmat[perm[t], j] ** 2
-        ratio[k] = (lo / hi) ** 2 if hi > 0.0 else 1.0
-        for j in range(r_use):
-            acc = g[perm[j]]
-            for q in range(j):
-                acc -= lmat[perm[j], q] * lam[q]
-            lam[j] = acc / lmat[perm[j], j]
-        for j in range(r_use - 1, -1, -1):
-            acc = lam[j] / lmat[perm[j], j]
-            lam[j] = acc
-            for q in range(j):
-                lam[q] -= lmat[perm[j], q] * acc
-        for j in range(r_use):
-            r = perm[j]
-            for s in range(2):
-                b = bodies[r, s]
-                if b >= 0:
-                    for c in range(6):
-                        out[k, b, c] += mj[r, s, c] * lam[j]
-        worst = 0.0
-        for r in range(nr):
-            acc = -rhs[k, r]
-            for s in range(2):
-                b = bodies[r, s]
-                if b >= 0:
-                    for c in range(6):
-                        acc += coeffs[k, r, s, c] * out[k, b, c]
-            worst = max(worst, abs(acc))
-        residual[k] = worst
-    return out, residual, ratio
-
-
 @numba.njit(cache=True, nogil=True)
 def _metric_kernel(
     bodies: np.ndarray, coeffs: np.ndarray, rotations: np.ndarray, l0: np.ndarray,
@@ -433,20 +275,51 @@ def _pattern(traj: Trajectory, bodies: np.ndarray) -> SparsePattern:
     return traj._cache[key]
 
 
+def _identity_metric(nb: int) -> Any:
+    """A fully driven motion has one solution, which the identity metric gives (z = y).
+
+    A metric is ``metric(bodies, coeffs, take) -> (coeffs', z_free, back)``: the rows and
+    the free accelerations of the steps ``take`` in its coordinates z, and ``back(z) -> y``.
+    """
+    def metric(bodies: np.ndarray, coeffs: np.ndarray, take: Any):
+        return coeffs, np.zeros((coeffs.shape[0], nb, 6)), lambda z: z
+
+    return metric
+
+
+def _mass_metric(rotations: np.ndarray, l0: np.ndarray, root: np.ndarray,
+                 omega: np.ndarray, inertia0: np.ndarray, lin_free: np.ndarray) -> Any:
+    """Gauss' principle in the metric of the masses, ``z = W⁻¹ y`` (:func:`_metric_kernel`),
+    of a chunk of steps; see :func:`_identity_metric`."""
+    def metric(bodies: np.ndarray, coeffs: np.ndarray, take: Any):
+        rot = np.ascontiguousarray(rotations[take])
+        cf, z_free = _metric_kernel(bodies, coeffs, rot, l0, root,
+                                    np.ascontiguousarray(omega[take]), inertia0,
+                                    np.ascontiguousarray(lin_free[take]))
+        return cf, z_free, lambda z: _unmetric_kernel(z, rot, l0, root)
+
+    return metric
+
+
 def _dense_solve(
-    blocks: JacobianBlocks, rhs: np.ndarray, args: tuple, rank: int,
+    blocks: JacobianBlocks, rhs: np.ndarray, metric: Any, rank: int,
     steps: np.ndarray | None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_gauss_kernel` (all rows, pivoted anew at every step) on some steps (None: all)."""
-    rotations, inv0, inertia0, omega, lin_free, minv_lin = args
-    bodies = blocks.bodies.astype(np.int64)
+    """All rows, the best ``rank`` of them pivoted anew at every step, on some steps (None:
+    all): the dense pivoted Cholesky of the mode projection with right-hand sides, in the
+    coordinates of ``metric`` (:func:`_in_metric`). Returns y (S, B, 6), the residual over
+    all rows and the conditioning, per step."""
     take = slice(None) if steps is None else steps
-    return _gauss_kernel(
-        bodies, _shared_pairs(bodies), np.ascontiguousarray(blocks.coeffs[take]),
-        np.ascontiguousarray(rotations[take]), np.ascontiguousarray(inv0),
-        np.ascontiguousarray(inertia0), np.ascontiguousarray(omega[take]),
-        np.ascontiguousarray(lin_free[take]), np.ascontiguousarray(minv_lin),
-        np.ascontiguousarray(rhs[take]), int(rank))
+    bodies = blocks.bodies.astype(np.int64)
+    coeffs = np.ascontiguousarray(blocks.coeffs[take])
+    b = np.ascontiguousarray(rhs[take])
+    cf, z_free, back = metric(bodies, coeffs, take)
+    z, ratio, _ = _project_small(bodies, _shared_pairs(bodies), cf, z_free, int(rank), b)
+    y = back(z)
+    residual = np.abs(JacobianBlocks(bodies=blocks.bodies, coeffs=coeffs,
+                                     n_bodies=blocks.n_bodies).apply(y) - b).max(
+        axis=1, initial=0.0)
+    return y, residual, ratio
 
 
 def _row_bodies(mech: Any, rows: list[ConstraintRow]) -> np.ndarray:
@@ -518,19 +391,12 @@ def solve_accelerations(
             raise WorkbenchError(
                 f"accelerations: the run had applied forces on {', '.join(map(str, named))} "
                 "whose values are not stored; pass forces= (as given to simulate)")
-    if massive:
-        mass = np.array([b.mass for b in mech.bodies], dtype=float)
-        inertia0 = np.array([np.asarray(b.inertia, dtype=float) for b in mech.bodies])
-        inv0 = np.linalg.inv(inertia0)  # (B, 3, 3), global axes at assembly
+    if massive:  # checks gravity= and forces= also where the drive makes them irrelevant
         lin_free = _applied(traj, gravity, forces)
-        minv_lin = 1.0 / mass
-    else:  # fully driven: any metric gives the one solution; rotations per body size
-        size = np.array([np.ptp(np.asarray(b.points), axis=0).max() for b in mech.bodies])
-        size = np.where(size > 0, size, 1.0)
-        inv0 = np.eye(3)[None] / size[:, None, None] ** 2
-        inertia0 = np.zeros((nb, 3, 3))
-        lin_free = np.zeros((m, nb, 3))
-        minv_lin = np.ones(nb)
+    if dynamic:  # M⁻¹ = W Wᵀ per body (_metric_kernel), inertias in global axes at assembly
+        inertia0 = np.array([np.asarray(b.inertia, dtype=float) for b in mech.bodies])
+        l0 = np.linalg.cholesky(np.linalg.inv(inertia0))
+        root = np.sqrt(1.0 / np.array([b.mass for b in mech.bodies], dtype=float))
     rank = 6 * nb - mobility + (1 if driven else 0)
     every = traj._blocks()  # all joint rows (shared with the first-order analysis)
     table = row_table(mech, rows)
@@ -540,9 +406,6 @@ def solve_accelerations(
         bodies = np.concatenate([_row_bodies(mech, rows[:1]), every.bodies]) if driven \
             else every.bodies
         pattern = _pattern(traj, np.ascontiguousarray(bodies[chosen], dtype=np.int64))
-    if dynamic:
-        l0 = np.linalg.cholesky(inv0)  # M⁻¹ = W Wᵀ per body (_metric_kernel)
-        root = np.sqrt(minv_lin)
     out = np.empty((m, nb, 6))
     residual = np.empty(m)
     ratio = np.empty(m)
@@ -560,24 +423,23 @@ def solve_accelerations(
         rhs = -constraint_bias_along(table, rot, omega, traj.velocities[k])
         if driven:
             rhs[:, 0] += qdd[k]
-        args = (np.ascontiguousarray(rot), inv0, inertia0, np.ascontiguousarray(omega),
-                np.ascontiguousarray(lin_free[k]), minv_lin)
+        metric = (_mass_metric(np.ascontiguousarray(rot), l0, root,
+                               np.ascontiguousarray(omega), inertia0,
+                               np.ascontiguousarray(lin_free[k]))
+                  if dynamic else _identity_metric(nb))
         if not sparse:
-            out[k], residual[k], ratio[k] = _dense_solve(blocks, rhs, args, rank, None)
+            out[k], residual[k], ratio[k] = _dense_solve(blocks, rhs, metric, rank, None)
             continue
         sel = blocks.select(chosen)
-        if dynamic:  # Gauss' principle in the metric of the masses: z = W⁻¹ y
-            cf, z_free = _metric_kernel(pattern.bodies, np.ascontiguousarray(sel.coeffs),
-                                        args[0], l0, root, args[3], inertia0, args[4])
-        else:  # one solution: any metric gives it, the identity is the cheapest
-            cf, z_free = sel.coeffs, np.zeros((rhs.shape[0], nb, 6))
+        cf, z_free, back = metric(pattern.bodies, np.ascontiguousarray(sel.coeffs),
+                                  slice(None))
         z, ratio[k], _ = project_sparse(pattern, cf, z_free,
                                         rhs=np.take(rhs, chosen, axis=1))
-        y = _unmetric_kernel(z, args[0], l0, root) if dynamic else z
+        y = back(z)
         res = np.abs(blocks.apply(y) - rhs).max(axis=1, initial=0.0)
         again = np.flatnonzero(ratio[k] < RESOLVE_RATIO)
         if again.size:  # the assembly's rows became dependent there: choose rows anew
-            y[again], res[again], ratio[k][again] = _dense_solve(blocks, rhs, args, rank,
+            y[again], res[again], ratio[k][again] = _dense_solve(blocks, rhs, metric, rank,
                                                                  again)
         out[k], residual[k] = y, res
     return StoredAccelerations(out[..., :3], out[..., 3:], residual, ratio, dynamic)
