@@ -259,12 +259,9 @@ def _applied(traj: Trajectory, gravity: Any, forces: Mapping[str, Any] | None) -
 
 
 def _chosen_rows(traj: Trajectory, drive: bool) -> np.ndarray:
-    """Independent rows at assembly, the drive row first if ``drive`` (cached per run)."""
-    key = ("acceleration_rows", drive)
-    if key not in traj._cache:
-        traj._cache[key] = np.asarray(mode_row_indices(traj.mechanism, drive_input=drive),
-                                      dtype=np.int64)
-    return traj._cache[key]
+    """Independent rows at assembly, the drive row first if ``drive`` (the rows Exudyn gets;
+    :func:`mode_row_indices`, kept per mechanism)."""
+    return mode_row_indices(traj.mechanism, drive_input=drive)
 
 
 def _pattern(traj: Trajectory, bodies: np.ndarray) -> SparsePattern:
