@@ -452,7 +452,8 @@ def test_a_free_motion_without_its_loads_is_refused_not_solved_load_free():
                       rotations=run.rotations, velocities=run.velocities,
                       angular_velocities=run.angular_velocities,
                       metadata={**meta, "skipped": ["load 0 (LoadMassProportional)"]})
-    with pytest.raises(WorkbenchError, match=r"does not store its loads.*LoadMass.*gravity="):
+    with pytest.raises(WorkbenchError,
+                       match=r"gravity and loads are not stored.*LoadMass.*gravity="):
         traj.solve_accelerations()
     res = traj.solve_accelerations(gravity=gravity)
     np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)

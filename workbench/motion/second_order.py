@@ -72,6 +72,7 @@ __all__ = [
     "DRIFT_FACTOR",
     "SLOW_RTOL",
     "drift",
+    "unknown_loads",
 ]
 
 #: A body's motion is planar at a step when its axis keeps its direction to first order
@@ -272,6 +273,33 @@ def _pattern(traj: Trajectory, bodies: np.ndarray) -> SparsePattern:
     return traj._cache[key]
 
 
+def _loads_not_stored(traj: Trajectory, free: int) -> str:
+    """Why a motion whose drive leaves ``free`` freedoms cannot be solved without loads."""
+    skipped = [str(x) for x in traj.metadata.get("skipped", [])]
+    told = f" (skipped on import: {', '.join(skipped)})" if skipped else ""
+    return (f"accelerations: the drive leaves {free} freedom(s) of {traj.mechanism.name!r} "
+            f"to the equations of motion, and the run's gravity and loads are not stored (a "
+            f"recorded or imported run){told}; pass gravity= (and forces=) as the model had "
+            "them, or input_acceleration= for a driven input")
+
+
+def unknown_loads(traj: Trajectory) -> str | None:
+    """Why the equations of motion of ``traj`` are unknown where its solve needs them.
+
+    A run of :func:`workbench.simulate.simulate` stores its gravity and the names of its
+    forces (``metadata["gravity"]``, ``["forces"]``); a motion recorded from a user's
+    Exudyn model (its loads skipped on import) or built from arrays does not. Where the
+    run's drive (``metadata["drive"]``) leaves freedoms, :func:`solve_accelerations` then
+    needs ``gravity=``; None where it does not.
+    """
+    if "gravity" in traj.metadata:
+        return None
+    drive = traj.metadata.get("drive")
+    driven = isinstance(drive, Mapping) and drive.get("kind") == "smooth_stroke"
+    free = traj.mobility - (1 if driven else 0)
+    return _loads_not_stored(traj, free) if free > 0 else None
+
+
 def _identity_metric(nb: int) -> Any:
     """A fully driven motion has one solution, which the identity metric gives (z = y).
 
@@ -376,13 +404,7 @@ def solve_accelerations(
                 f"accelerations: the drive leaves {free} freedom(s) of {mech.name!r} to the "
                 f"equations of motion, and body {missing!r} has no mass properties")
         if gravity is None and "gravity" not in traj.metadata:
-            skipped = [str(x) for x in traj.metadata.get("skipped", [])]
-            told = f" (skipped on import: {', '.join(skipped)})" if skipped else ""
-            raise WorkbenchError(
-                f"accelerations: the drive leaves {free} freedom(s) of {mech.name!r} to the "
-                f"equations of motion, and the run does not store its loads (a recorded or "
-                f"imported run){told}; pass gravity= (and forces=) as the model had them, or "
-                "input_acceleration= for a driven input")
+            raise WorkbenchError(_loads_not_stored(traj, free))
         named = list(traj.metadata.get("forces") or [])
         if named and forces is None:
             raise WorkbenchError(

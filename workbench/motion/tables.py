@@ -24,13 +24,13 @@ import csv
 import io
 import os
 import warnings
-from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.model import GROUND
+from workbench.motion.second_order import unknown_loads
 
 if TYPE_CHECKING:  # pragma: no cover
     from workbench import screw
@@ -99,7 +99,7 @@ def _solve_error(traj: Trajectory, explicit: bool = False) -> WorkbenchError | N
     ``explicit`` (``second_order=True``): accelerations kept already are used even where the
     run's loads are unknown (solved by the caller with ``gravity=``, ``forces=``).
     """
-    unknown = _unknown_loads(traj)
+    unknown = unknown_loads(traj)
     if unknown is not None and not (explicit and "accelerations" in traj._cache):
         return WorkbenchError(unknown)
     try:
@@ -107,29 +107,6 @@ def _solve_error(traj: Trajectory, explicit: bool = False) -> WorkbenchError | N
     except WorkbenchError as exc:
         return exc
     return None
-
-
-def _unknown_loads(traj: Trajectory) -> str | None:
-    """Why the equations of motion of ``traj`` are not known, where the solve needs them.
-
-    A run of :func:`workbench.simulate.simulate` stores its gravity and the names of its
-    forces (``metadata["gravity"]``, ``["forces"]``); a motion recorded from a user's
-    Exudyn model does not (its loads are skipped on import), nor does one built from
-    arrays. Where the drive leaves freedoms, the accelerations of such a motion would be
-    those of a load-free run.
-    """
-    if "gravity" in traj.metadata:
-        return None
-    drive = traj.metadata.get("drive")
-    driven = isinstance(drive, Mapping) and drive.get("kind") == "smooth_stroke"
-    free = traj.mobility - (1 if driven else 0)
-    if free <= 0:
-        return None  # kinematically determined: no loads needed
-    skipped = [str(x) for x in traj.metadata.get("skipped", [])]
-    told = f" (skipped on import: {', '.join(skipped)})" if skipped else ""
-    return (f"accelerations: the drive leaves {free} freedom(s) to the equations of motion "
-            f"and the run's gravity and loads are not stored{told}; solve them with "
-            "trajectory.solve_accelerations(gravity=..., forces=...), then second_order=True")
 
 
 def _one_line(exc: BaseException) -> str:
