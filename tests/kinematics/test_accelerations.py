@@ -20,11 +20,8 @@ from mechanisms.planar import four_bar_points
 from workbench.kinematics import analyze
 from workbench.kinematics.accelerations import (
     configuration_accelerations,
-    constraint_bias,
-    constraint_bias_along,
-    row_table,
-    rows_along,
 )
+from workbench.kinematics.rows import row_bias, row_residuals, row_table
 from workbench.model import JOINT_KINDS, Body, Joint, Mechanism, Shape
 from workbench.motion.twist_constraints import ConstraintRow, constraint_rows, jacobian_blocks
 
@@ -112,8 +109,7 @@ def test_bias_is_the_time_derivative_of_the_rows_along_any_motion(kind):
     rot, pos, w, v, al, acc = motion.state(t0, com0)
     blocks = jacobian_blocks(mech, pos[None], rot[None], rows)
     table = row_table(mech, rows)
-    e, xp, yc, arms = rows_along(table, rot[None])
-    gamma = constraint_bias(table, e, xp, yc, arms, w[None], v[None])[0]
+    gamma = row_bias(table, pos[None], rot[None], w[None], v[None])[0]
     closed = blocks.apply(np.concatenate([al, acc], axis=-1)[None])[0] + gamma
     np.testing.assert_allclose(closed, numerical, atol=1e-7 * (1 + np.abs(numerical).max()))
 
@@ -183,18 +179,41 @@ def test_kinematic_analysis_method_delegates():
     np.testing.assert_array_equal(res.accelerations_com, ref.accelerations_com)
 
 
-@pytest.mark.parametrize("kind", sorted(JOINT_KINDS))
-def test_the_fused_bias_along_a_motion_equals_the_rows_then_the_bias(kind):
-    """constraint_bias_along (one compiled pass, the rows of a joint sharing its geometry)
-    against rows_along (numpy) then constraint_bias, at random rotations and twists, with
-    the drive row too; and the door (five joints, a loop) the same way."""
-    rng = np.random.default_rng(sum(map(ord, kind)))
-    for mech in (one_joint(kind), mechanisms.build("evolution_door", opening=0.3)):
-        rows = constraint_rows(mech, drive_input=mech.input is not None)
-        table = row_table(mech, rows)
-        m, nb = 7, len(mech.bodies)
-        rot = np.array([[_exp(rng.normal(size=3)) for _ in range(nb)] for _ in range(m)])
-        w, v = rng.normal(size=(m, nb, 3)), rng.normal(size=(m, nb, 3))
-        want = constraint_bias(table, *rows_along(table, rot), w, v)
-        got = constraint_bias_along(table, rot, w, v)
-        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+@pytest.mark.parametrize("kind", [*JOINT_KINDS, "generic"])
+def test_rows_are_the_time_derivatives_of_the_position_functions_along_any_motion(kind):
+    """d g / dt = J x + (ω_p × p_i) · (d − d_f) for every locked row, off the joint's
+    manifold too (a random motion of both bodies; the last term is the locked separation
+    the translation rows leave out, computed here from the poses). The helix's turn part
+    holds only on the joint's motion, so helix rows are left out here."""
+    mech = one_joint(kind)
+    rows = [r for r in constraint_rows(mech) if r.component != 6]
+    table = row_table(mech, rows)
+    com0 = np.array([b.center_of_mass for b in mech.bodies])
+    motion = Analytic(2, seed=3 + len(kind))
+    t0 = 0.4
+    joint = mech.joint("K")
+    frame = np.asarray(joint.frame)
+    arm_c = np.asarray(joint.point) - com0[1]
+    arm_p = np.asarray(joint.point) - com0[0]
+
+    def g(t: float) -> np.ndarray:
+        rot, pos, *_ = motion.state(t, com0)
+        return row_residuals(table, pos[None], rot[None])[0]
+
+    rot, pos, w, v, _, _ = motion.state(t0, com0)
+    want = jacobian_blocks(mech, pos[None], rot[None], rows).apply(
+        np.concatenate([w, v], axis=-1)[None])[0]
+    d = (pos[1] + rot[1] @ arm_c) - (pos[0] + rot[0] @ arm_p)
+    cols = rot[0] @ frame  # parent-carried frame (joint K: parent a = body 0)
+    free = [c for c in range(3) if c not in joint.locked_components]
+    d_locked = d - sum((cols[:, c] @ d) * cols[:, c] for c in free)
+    for i, row in enumerate(rows):
+        if row.joint == "K" and row.component < 3:
+            want[i] += np.cross(w[0], cols[:, row.component]) @ d_locked
+    errors = []
+    for h in (1e-2, 5e-3):
+        numerical = (g(t0 + h) - g(t0 - h)) / (2 * h)
+        errors.append(np.abs(numerical - want).max())
+    assert errors[1] < 1e-3 * (1 + np.abs(want).max())
+    order = np.log2(errors[0] / errors[1])
+    assert order > 1.8, (errors, order)

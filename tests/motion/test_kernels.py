@@ -16,19 +16,15 @@ from scipy.spatial.transform import Rotation
 
 from workbench import screw
 from workbench.motion._kernels import (
-    GENERIC,
-    HELICAL,
-    UNIVERSAL,
     axis_differences_kernel,
     body_points_kernel,
     energies_kernel,
-    joint_residuals_kernel,
     orthonormality_kernel,
     pair_twists_kernel,
     se3_difference_kernel,
     twist_errors_kernel,
 )
-from workbench.screw.lie import se3_log, so3_log
+from workbench.screw.lie import se3_log
 
 seeds = st.integers(min_value=0, max_value=2**31 - 1)
 
@@ -141,67 +137,6 @@ def test_twist_errors(seed):
                                + np.linalg.norm(v, axis=-1), rtol=1e-13)
 
 
-def reference_joint_residuals(pos, rot, sides, arms, frames, locked, codes, pitch):
-    """The numpy form: joint points of both sides, offsets in the parent's joint frame."""
-    m = pos.shape[0]
-    offs, rots = [], []
-    for j in range(sides.shape[0]):
-        def pose(s, j=j):
-            b = sides[j, s]
-            if b < 0:
-                return np.broadcast_to(np.eye(3), (m, 3, 3)), np.zeros((m, 3))
-            return rot[:, b], pos[:, b]
-
-        (rp, xp), (rc, xc) = pose(0), pose(1)
-        pp = xp + rp @ arms[j, 0]
-        pc = xc + rc @ arms[j, 1]
-        fp, fc = rp @ frames[j], rc @ frames[j]
-        d = np.einsum("mji,mj->mi", fp, pc - pp)
-        rel = np.swapaxes(fp, -1, -2) @ fc
-        lk = locked[j].copy()
-        if codes[j] == HELICAL:
-            turn = np.unwrap(np.arctan2(rel[:, 1, 0] - rel[:, 0, 1], rel[:, 0, 0] + rel[:, 1, 1]))
-            d[:, 2] -= pitch[j] * turn
-            lk[2] = True
-        offs.append(np.abs(d[:, lk[:3]]).max(axis=1, initial=0.0))
-        if codes[j] == UNIVERSAL:
-            rots.append(np.abs(np.einsum("mi,mi->m", fp[:, :, 0], fc[:, :, 1])))
-        elif not lk[5] and (lk[3] or lk[4]):  # free turn: the tilt of the z axes
-            rots.append(np.linalg.norm(np.cross(fp[:, :, 2], fc[:, :, 2]), axis=-1))
-        else:
-            rots.append(np.abs(so3_log(rel)[:, lk[3:]]).max(axis=1, initial=0.0))
-    return np.stack(offs, axis=1), np.stack(rots, axis=1)
-
-
-@given(seeds)
-def test_joint_residuals_match_the_numpy_form(seed):
-    rng, rot, pos, _, _ = random_motion(seed, m=9, nb=3)
-    nj = 5
-    sides = np.column_stack([rng.integers(-1, 3, size=nj), rng.integers(0, 3, size=nj)])
-    sides[:, 1] = np.where(sides[:, 1] == sides[:, 0], (sides[:, 1] + 1) % 3, sides[:, 1])
-    arms = rng.normal(size=(nj, 2, 3))
-    frames = Rotation.random(nj, random_state=seed + 1).as_matrix()
-    locked = rng.random((nj, 6)) < 0.6
-    codes = np.array([GENERIC, HELICAL, UNIVERSAL, GENERIC, HELICAL], dtype=np.int64)
-    pitch = rng.normal(size=nj)
-    got = joint_residuals_kernel(pos, rot, sides, arms, frames, locked, codes, pitch)
-    ref = reference_joint_residuals(pos, rot, sides, arms, frames, locked, codes, pitch)
-    for g, r in zip(got, ref, strict=True):
-        np.testing.assert_allclose(g, r, rtol=1e-10, atol=1e-12)
-
-
-def test_helical_residual_follows_more_than_one_turn():
-    """A helix of pitch p, turned 3 full turns in small steps: exact, zero residual."""
-    p = 0.05
-    ang = np.linspace(0.0, 6 * np.pi, 200)
-    rot = Rotation.from_rotvec(ang[:, None] * [0.0, 0.0, 1.0]).as_matrix()[:, None]
-    pos = (p * ang)[:, None, None] * np.array([0.0, 0.0, 1.0])
-    out = joint_residuals_kernel(
-        pos, rot, np.array([[-1, 0]]), np.zeros((1, 2, 3)), np.eye(3)[None],
-        np.array([[1, 1, 0, 1, 1, 0]], dtype=bool), np.array([HELICAL]), np.array([p]))
-    assert np.max(out[0]) < 1e-12 and np.max(out[1]) < 1e-12
-
-
 @given(seeds)
 def test_energies(seed):
     rng, rot, pos, w, v = random_motion(seed)
@@ -230,26 +165,6 @@ def test_pair_twists_at_the_midpoint(seed):
         np.testing.assert_array_equal(wo, w[:, idx])
         ref_v = v[:, idx] + np.cross(w[:, idx], ref_c - pos[:, idx])
         np.testing.assert_allclose(vo, ref_v, rtol=1e-12, atol=1e-12 * np.abs(ref_v).max())
-
-
-@pytest.mark.parametrize("gap", [1e-3, 1e-6, 0.0])
-def test_revolute_residual_is_exact_near_a_half_turn(gap):
-    """A revolute joint turned to π − gap, its stored rotation off orthonormal by 1e-6 (as
-    integrators store them): the residual is the tilt (≤ 1e-6), not 1e-6 / sin(turn)."""
-    turn = np.pi - gap
-    rot = Rotation.from_rotvec([0.0, 0.0, turn]).as_matrix() + 1e-6 * np.array(
-        [[0.3, -0.2, 0.0], [0.1, 0.4, 0.0], [0.0, 0.0, -0.5]])
-    off, res = joint_residuals_kernel(
-        np.zeros((1, 1, 3)), rot[None, None], np.array([[-1, 0]]), np.zeros((1, 2, 3)),
-        np.eye(3)[None], np.array([[1, 1, 1, 1, 1, 0]], dtype=bool), np.array([GENERIC]),
-        np.zeros(1))
-    assert res[0, 0] < 1e-9 and off[0, 0] == 0.0
-    tilted = Rotation.from_rotvec([2e-7, 0.0, 0.0]).as_matrix() @ rot
-    _, res = joint_residuals_kernel(
-        np.zeros((1, 1, 3)), tilted[None, None], np.array([[-1, 0]]), np.zeros((1, 2, 3)),
-        np.eye(3)[None], np.array([[1, 1, 1, 1, 1, 0]], dtype=bool), np.array([GENERIC]),
-        np.zeros(1))
-    assert res[0, 0] == pytest.approx(2e-7, rel=1e-2)
 
 
 @given(seeds)

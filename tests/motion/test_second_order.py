@@ -20,7 +20,7 @@ import mechanisms
 from mechanisms.planar import four_bar_points
 from workbench.errors import WorkbenchError
 from workbench.kinematics import analyze
-from workbench.kinematics.accelerations import constraint_bias, row_table, rows_along
+from workbench.kinematics.rows import row_bias, row_table
 from workbench.motion import Trajectory
 from workbench.motion import second_order as so
 from workbench.motion.twist_constraints import constraint_rows, jacobian_blocks
@@ -78,8 +78,8 @@ def test_accelerations_satisfy_the_acceleration_rows_to_rounding(four_bar_runs):
     rows = constraint_rows(mech, drive_input=True)
     blocks = jacobian_blocks(mech, tr.positions, tr.rotations, rows)
     table = row_table(mech, rows)
-    gamma = constraint_bias(table, *rows_along(table, tr.rotations), tr.angular_velocities,
-                            tr.velocities)
+    gamma = row_bias(table, tr.positions, tr.rotations, tr.angular_velocities,
+                     tr.velocities)
     lhs = blocks.apply(np.concatenate([tr.angular_accelerations, tr.accelerations], -1))
     lhs += gamma
     lhs[:, 0] -= so.stroke_acceleration(tr.metadata["drive"], tr.time)

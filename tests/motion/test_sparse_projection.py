@@ -393,17 +393,31 @@ def test_mechanisms_at_and_near_assembly(name: str, params: dict) -> None:
 
 
 def test_chain_random_rotations_against_superlu() -> None:
-    """A 50-link chain at random rotations (its rows stay independent everywhere)."""
+    """A 50-link chain at random joint angles (its rows stay independent there)."""
     mech = mechanisms.build("chain", links=50)
     nb, m = len(mech.bodies), 40
-    rot = Rotation.random(m * nb, random_state=0).as_matrix().reshape(m, nb, 3, 3)
+    rng = np.random.default_rng(0)
+    rot = np.empty((m, nb, 3, 3))
+    pos = np.empty((m, nb, 3))
     com = np.array([b.center_of_mass for b in mech.bodies])
-    blocks = jacobian_blocks(mech, np.broadcast_to(com, (m, nb, 3)), rot)
+    for joint in mech.joints:  # each body turned about its joint axis from its parent
+        c = mech.body_index(joint.child)
+        point = np.asarray(joint.point)
+        if joint.parent == "ground":
+            parent, marker = np.broadcast_to(np.eye(3), (m, 3, 3)), np.broadcast_to(point, (m, 3))
+        else:
+            p = mech.body_index(joint.parent)
+            parent, marker = rot[:, p], pos[:, p] + rot[:, p] @ (point - com[p])
+        turn = Rotation.from_rotvec(rng.uniform(-np.pi, np.pi, (m, 1))
+                                    * np.asarray(joint.axis)).as_matrix()
+        rot[:, c] = parent @ turn
+        pos[:, c] = marker + rot[:, c] @ (com[c] - point)
+    blocks = jacobian_blocks(mech, pos, rot)
     x = np.random.default_rng(0).normal(size=(m, nb, 6))
     out, ratio, _ = project_sparse(analyse(blocks.bodies), blocks.coeffs, x)
     assert rel_err(out, superlu_projection(blocks, x), x) < 1e-10
     assert np.abs(blocks.apply(out)).max() < 1e-12
-    assert np.all(ratio > 1e-3)
+    assert np.all(ratio > 1e-5)  # the folded chain's rows: condition number up to ~520
 
 
 @pytest.mark.parametrize(

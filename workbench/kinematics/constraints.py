@@ -12,13 +12,9 @@ Two coordinate sets are used (batch dimensions first, as everywhere):
   rigidity rows are eliminated exactly this way, body by body:
   ``rank C = sum(3 K_b - 6) + rank J`` and ``null C = G · null J``.
 
-Joint rows come from the joint table (:mod:`workbench.model.joints`): for each joint the
-components it locks (:data:`~workbench.model.joints.LOCKED`, in index order), along the
-columns of its joint frame (:func:`~workbench.model.joints.joint_frames`, moved with the
-parent; a universal joint's ``rz`` along the normal of its cross). These are the rows of
-the per-step twist Jacobian of :mod:`workbench.motion.twist_constraints` too, written at
-node 1 instead of the centre of mass, and the ``constrainedAxes`` of the generic joints of
-the Exudyn model.
+Joint rows come from their one home, :mod:`workbench.kinematics.rows`, written on the
+twists at node 1 (``reference="node1"``): the same rows as along a recorded motion (on the
+twists at the centre of mass) and as the components the Exudyn model enforces.
 """
 
 from __future__ import annotations
@@ -29,15 +25,16 @@ import numpy as np
 import scipy.sparse as sp
 
 from workbench.errors import MechanismError
-from workbench.model import GROUND, HELIX, Mechanism
-from workbench.model.joints import frame_column
+from workbench.kinematics.rows import row_blocks, row_table
+from workbench.model import GROUND, Mechanism
 from workbench.screw.lie import skew
 
 __all__ = [
     "Layout",
     "layout",
     "body_poses",
-    "joint_geometry",
+    "body_state",
+    "marker_positions",
     "joint_matrix",
     "twist_to_nodes",
     "rigidity_matrix",
@@ -160,34 +157,10 @@ def body_poses(
     return rot, trans
 
 
-@dataclass(frozen=True)
-class JointGeometry:
-    """Joint data in the current configuration, as arrays (J joints).
-
-    Attributes
-    ----------
-    point : ndarray, shape (J, 3)
-        Joint points (moved with the parent body).
-    frame : ndarray, shape (J, 3, 3)
-        Joint frames (:func:`~workbench.model.joints.joint_frames` at assembly) moved with
-        the parent body.
-    child_frame : ndarray, shape (J, 3, 3)
-        The same frames moved with the child body (a universal joint's ``y = axis2`` is
-        the child's).
-    pitch : ndarray, shape (J,)
-        Helical pitch per radian (0 for other kinds).
-    """
-
-    point: np.ndarray
-    frame: np.ndarray
-    child_frame: np.ndarray
-    pitch: np.ndarray
-
-
-def joint_geometry(
+def body_state(
     mechanism: Mechanism, node_positions: np.ndarray | None = None
-) -> JointGeometry:
-    """Joint points and frames, moved with the bodies' best-fit poses (:func:`body_poses`).
+) -> tuple[np.ndarray, np.ndarray]:
+    """Node 1 of every body and its rotation since assembly, for the joint rows.
 
     Parameters
     ----------
@@ -198,59 +171,46 @@ def joint_geometry(
 
     Returns
     -------
-    JointGeometry
-        Points, frames and pitches.
-    """
-    joints = mechanism.joints
-    lay = layout(mechanism)
-    points = np.array([j.point for j in joints]).reshape(-1, 3)
-    frames = np.array([j.frame for j in joints]).reshape(-1, 3, 3)
-    pitch = np.array([j.pitch for j in joints], dtype=float)
-    child_frames = frames
-    if node_positions is not None:
-        rotation, translation = body_poses(mechanism, node_positions)
-        points = points.copy()
-        p, c = lay.parent, lay.child
-        moving = p >= 0
-        points[moving] = (
-            np.einsum("jab,jb->ja", rotation[p[moving]], points[moving]) + translation[p[moving]]
-        )
-        child_frames = frames.copy()
-        frames = frames.copy()
-        frames[moving] = rotation[p[moving]] @ frames[moving]
-        child_frames[c >= 0] = rotation[c[c >= 0]] @ child_frames[c >= 0]
-    return JointGeometry(points, frames, child_frames, pitch)
-
-
-def _row_table(mechanism: Mechanism, geometry: JointGeometry) -> tuple[np.ndarray, ...]:
-    """Per row: joint index, translation direction (3,), rotation direction (3,).
-
-    A row ``n · v_r + m · omega_r``: ``tx..tz`` put the frame column in ``n``, ``rx..rz``
-    in ``m``, the helix ``n = z``, ``m = -p z``; a universal joint's ``rz`` is about
-    ``normalize(x_parent × y_child)``.
+    node1 : ndarray, shape (B, 3)
+        Position of each body's first characteristic point [m].
+    rotation : ndarray, shape (B, 3, 3)
+        current_from_reference rotation (:func:`body_poses`).
     """
     lay = layout(mechanism)
-    n_rows = lay.n_rows
-    joint_of = np.repeat(np.arange(len(mechanism.joints)), np.diff(lay.joint_rows))
-    trans_dir = np.zeros((n_rows, 3))
-    rot_dir = np.zeros((n_rows, 3))
-    row = 0
-    for j, joint in enumerate(mechanism.joints):
-        frame = geometry.frame[j]
-        for comp in joint.locked_components:
-            axis = frame[:, frame_column(comp)]
-            if comp < 3:
-                trans_dir[row] = axis
-            elif comp == HELIX:  # z · v_r - p z · omega_r
-                trans_dir[row] = axis
-                rot_dir[row] = -geometry.pitch[j] * axis
-            elif joint.kind == "universal":  # rz: the normal of the cross
-                normal = np.cross(frame[:, 0], geometry.child_frame[j][:, 1])
-                rot_dir[row] = normal / np.linalg.norm(normal)
-            else:
-                rot_dir[row] = axis
-            row += 1
-    return joint_of, trans_dir, rot_dir
+    rotation, _ = body_poses(mechanism, node_positions)
+    return _node1_positions(mechanism, lay, node_positions), rotation
+
+
+def marker_positions(
+    mechanism: Mechanism, node_positions: np.ndarray | None = None
+) -> np.ndarray:
+    """Where each joint's two markers are: the joint point carried by child and parent.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    node_positions : ndarray, shape (n_nodes, 3), or None
+        Current node positions; None: the assembled configuration.
+
+    Returns
+    -------
+    ndarray, shape (J, 2, 3)
+        (child, parent) marker positions [m]; equal at assembly.
+    """
+    lay = layout(mechanism)
+    points = np.array([j.point for j in mechanism.joints], dtype=float).reshape(-1, 3)
+    out = np.repeat(points[:, None, :], 2, axis=1)
+    if node_positions is None:
+        return out
+    node1, rotation = body_state(mechanism, node_positions)
+    ref1 = _node1_positions(mechanism, lay, None)
+    for side, bodies in enumerate((lay.child, lay.parent)):
+        moving = bodies >= 0
+        b = bodies[moving]
+        out[moving, side] = node1[b] + np.einsum(
+            "jab,jb->ja", rotation[b], points[moving] - ref1[b])
+    return out
 
 
 def row_labels(mechanism: Mechanism) -> list[tuple[str, str]]:
@@ -275,8 +235,8 @@ def joint_matrix(
     """Joint constraint rows on the body twists at node 1, ``J · twist_node1 = 0``.
 
     Column ``6 b + (0, 1, 2)`` is body b's rotation psi, ``6 b + (3, 4, 5)`` the
-    displacement of its node 1 (``[omega, v]`` order). A row ``n · v_r + m · omega_r`` of a
-    joint at P puts ``+-[(P - X_1) x n + m, n]`` on the child (+) and parent (-) columns.
+    displacement of its node 1 (``[omega, v]`` order); the rows are those of
+    :mod:`workbench.kinematics.rows` at the configuration (bodies posed by :func:`body_poses`).
 
     Parameters
     ----------
@@ -293,23 +253,18 @@ def joint_matrix(
         Index bookkeeping.
     """
     lay = layout(mechanism)
-    geometry = joint_geometry(mechanism, node_positions)
-    joint_of, n, m = _row_table(mechanism, geometry)
-    node1 = _node1_positions(mechanism, lay, node_positions)
-    p_row = geometry.point[joint_of]
-    blocks = []
-    rows_idx = []
-    cols_idx = []
-    for side, sign in ((lay.child, 1.0), (lay.parent, -1.0)):
-        body = side[joint_of]
+    table = row_table(mechanism, reference="node1")
+    node1, rotation = body_state(mechanism, node_positions)
+    coeffs = row_blocks(table, node1[None], rotation[None]).coeffs[0]  # (R, 2, 6)
+    rows_idx, cols_idx, data = [], [], []
+    for side in range(2):
+        body = table.bodies[:, side]
         moving = body >= 0
-        r = p_row[moving] - node1[body[moving]]
-        coef = np.concatenate([np.cross(r, n[moving]) + m[moving], n[moving]], axis=1) * sign
-        blocks.append(coef.ravel())
         rows_idx.append(np.repeat(np.nonzero(moving)[0], 6))
         cols_idx.append((6 * body[moving][:, None] + np.arange(6)).ravel())
+        data.append(coeffs[moving, side].ravel())
     matrix = sp.csr_matrix(
-        (np.concatenate(blocks), (np.concatenate(rows_idx), np.concatenate(cols_idx))),
+        (np.concatenate(data), (np.concatenate(rows_idx), np.concatenate(cols_idx))),
         shape=(lay.n_rows, 6 * lay.n_bodies),
     )
     matrix.sum_duplicates()

@@ -8,11 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.kinematics.constraints import (
-    _node1_positions,
-    joint_geometry,
-    layout,
-)
+from workbench.kinematics.constraints import _node1_positions, body_state, layout, marker_positions
+from workbench.kinematics.rows import free_rate_rows, row_blocks, row_table
 from workbench.model import Mechanism
 
 __all__ = ["joint_rate_rows", "spin_candidates"]
@@ -23,10 +20,10 @@ def joint_rate_rows(
 ) -> tuple[np.ndarray, int]:
     """Linear functionals (rows on the body twists) of a joint's free relative rates.
 
-    Revolute, helical: ``a · omega_r``; prismatic: ``a · v_r``; cylindrical: both;
-    spherical: ``omega_r`` (3); universal: ``axis · omega_r, axis2 · omega_r``; planar:
-    ``a · omega_r, x · v_r, y · v_r`` (joint frame); generic: its free components along
-    its frame, rotations first; fixed: none (``v_r`` at the joint point).
+    One row per free component of the joint's record
+    (:func:`~workbench.model.joints.free_components`: rotations first), written as in
+    :mod:`workbench.kinematics.rows` (a free translation ``f · W`` at the child's marker, a
+    free rotation ``f · omega_r``; a universal joint's ``axis2`` rate about the child's axis).
 
     Parameters
     ----------
@@ -45,39 +42,10 @@ def joint_rate_rows(
     n_rotation : int
         How many of the rows are rotation rates (the rest are translation rates).
     """
-    lay = layout(mechanism)
-    j = mechanism.joint_index(joint)
-    kind = mechanism.joints[j].kind
-    geo = joint_geometry(mechanism, node_positions)
-    x, y, a = geo.frame[j, :, 0], geo.frame[j, :, 1], geo.frame[j, :, 2]
-    rot_dirs: list[np.ndarray] = []
-    trans_dirs: list[np.ndarray] = []
-    if kind in ("revolute", "helical", "cylindrical", "planar"):
-        rot_dirs.append(a)
-    if kind in ("prismatic", "cylindrical"):
-        trans_dirs.append(a)
-    if kind == "spherical":
-        rot_dirs += list(np.eye(3))
-    if kind == "universal":  # x = axis (parent), y = axis2 (child)
-        rot_dirs += [x, geo.child_frame[j, :, 1]]
-    if kind == "planar":
-        trans_dirs += [x, y]
-    if kind == "generic":  # its free components, along its frame
-        free = [c for c in range(6) if c not in mechanism.joints[j].locked_components]
-        rot_dirs += [geo.frame[j, :, c - 3] for c in free if c >= 3]
-        trans_dirs += [geo.frame[j, :, c] for c in free if c < 3]
-    node1 = _node1_positions(mechanism, lay, node_positions)
-    rows = np.zeros((len(rot_dirs) + len(trans_dirs), 6 * lay.n_bodies))
-    for body, sign in ((lay.child[j], 1.0), (lay.parent[j], -1.0)):
-        if body < 0:
-            continue
-        cols = slice(6 * body, 6 * body + 6)
-        for k, d in enumerate(rot_dirs):
-            rows[k, cols] += sign * np.r_[d, 0.0, 0.0, 0.0]
-        r = geo.point[j] - node1[body]
-        for k, d in enumerate(trans_dirs, start=len(rot_dirs)):
-            rows[k, cols] += sign * np.r_[np.cross(r, d), d]
-    return rows, len(rot_dirs)
+    rows, n_rot = free_rate_rows(mechanism, joint)
+    table = row_table(mechanism, rows, reference="node1")
+    node1, rotation = body_state(mechanism, node_positions)
+    return row_blocks(table, node1[None], rotation[None]).dense()[0], n_rot
 
 
 def spin_candidates(
@@ -99,18 +67,18 @@ def spin_candidates(
         the line through its (at least two, distinct, collinear) joint points.
     """
     lay = layout(mechanism)
-    geo = joint_geometry(mechanism, node_positions)
+    markers = marker_positions(mechanism, node_positions)  # (J, 2, 3): child, parent
     node1 = _node1_positions(mechanism, lay, node_positions)
-    joints_of: dict[int, list[int]] = {}
+    joints_of: dict[int, list[tuple[int, int]]] = {}
     for j in range(len(mechanism.joints)):
-        for b in (lay.parent[j], lay.child[j]):
+        for side, b in enumerate((lay.child[j], lay.parent[j])):
             if b >= 0:
-                joints_of.setdefault(int(b), []).append(j)
+                joints_of.setdefault(int(b), []).append((j, side))
     out = []
     for b, js in joints_of.items():
         if len(js) < 2:
             continue
-        pts = geo.point[js]
+        pts = np.array([markers[j, side] for j, side in js])
         p = pts[0]
         q = pts[int(np.argmax(np.linalg.norm(pts - p, axis=1)))]
         length = float(np.linalg.norm(q - p))

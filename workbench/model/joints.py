@@ -65,6 +65,8 @@ one component is free (that one is driven).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from workbench.checks import check_vectors
@@ -73,6 +75,8 @@ from workbench.errors import MechanismError
 __all__ = [
     "COMPONENTS",
     "HELIX",
+    "JointKind",
+    "KINDS",
     "LOCKED",
     "LOCKED_COMPONENTS",
     "CONSTRAINT_COUNT",
@@ -82,7 +86,10 @@ __all__ = [
     "DRIVEN_COMPONENT",
     "component_label",
     "frame_column",
+    "free_components",
+    "rotation_row_axes",
     "joint_frames",
+    "kind_of_locked",
 ]
 
 COMPONENTS: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz", "helix")
@@ -91,38 +98,180 @@ COMPONENTS: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz", "helix")
 HELIX = 6
 """Index of the helical coupling ``z · v_r - p z · omega_r`` in :data:`COMPONENTS`."""
 
-LOCKED: dict[str, tuple[str, ...]] = {
-    "revolute": ("tx", "ty", "tz", "rx", "ry"),
-    "prismatic": ("tx", "ty", "rx", "ry", "rz"),
-    "cylindrical": ("tx", "ty", "rx", "ry"),
-    "spherical": ("tx", "ty", "tz"),
-    "universal": ("tx", "ty", "tz", "rz"),
-    "helical": ("tx", "ty", "rx", "ry", "helix"),
-    "planar": ("tz", "rx", "ry"),
-    "fixed": ("tx", "ty", "tz", "rx", "ry", "rz"),
-}
-"""Locked components of each joint kind, in index order: the rows of a joint, in order."""
-
-LOCKED_COMPONENTS: dict[str, tuple[int, ...]] = {
-    kind: tuple(COMPONENTS.index(label) for label in labels) for kind, labels in LOCKED.items()
-}
-""":data:`LOCKED` as component indices."""
-
-CONSTRAINT_COUNT: dict[str, int] = {kind: len(labels) for kind, labels in LOCKED.items()}
-"""Number of scalar constraints each joint kind imposes on the relative twist."""
-
-JOINT_KINDS: tuple[str, ...] = tuple(LOCKED)
-"""The joint kinds of the table (besides them, :data:`GENERIC`)."""
-
 GENERIC = "generic"
 """The kind of a joint that names its own locked components (module docstring)."""
 
 GENERIC_COMPONENTS: tuple[str, ...] = COMPONENTS[:6]
 """The components a generic joint may lock (Exudyn's ``constrainedAxes`` order)."""
 
-DRIVEN_COMPONENT: dict[str, int] = {"revolute": 5, "prismatic": 2, "helical": 5,
-                                    "cylindrical": 5}
+
+@dataclass(frozen=True)
+class JointKind:
+    """One joint kind: everything the rest of the workbench may know about it.
+
+    Attributes
+    ----------
+    name : str
+        The kind's name (``Joint.kind``).
+    locked : tuple of str
+        The locked components, labels of :data:`COMPONENTS` in index order: the joint's
+        rows, in order.
+    driven : str or None
+        The free component an input drive prescribes (its coordinate), or None.
+    frame_rule : str
+        ``"axis"``: ``z = axis`` (:func:`joint_frames`); ``"cross"``: ``x = axis`` carried
+        by the parent, ``y = axis2`` carried by the child.
+    special_row : str or None
+        ``"helix"``: the helical coupling ``z · v_r − p z · omega_r`` is one of its rows
+        (its ``tz`` and ``rz`` are then one freedom).
+    """
+
+    name: str
+    locked: tuple[str, ...]
+    driven: str | None = None
+    frame_rule: str = "axis"
+    special_row: str | None = None
+
+    @property
+    def locked_components(self) -> tuple[int, ...]:
+        """:attr:`locked` as component indices."""
+        return tuple(COMPONENTS.index(label) for label in self.locked)
+
+    @property
+    def driven_component(self) -> int | None:
+        """:attr:`driven` as a component index, or None."""
+        return None if self.driven is None else COMPONENTS.index(self.driven)
+
+    @property
+    def has_coordinate(self) -> bool:
+        """Whether the kind has one coordinate a drive can prescribe."""
+        return self.driven is not None
+
+    @property
+    def free_components(self) -> tuple[int, ...]:
+        """The free relative rates (:func:`free_components` of :attr:`locked`)."""
+        return free_components(self.locked_components)
+
+
+def free_components(locked: tuple[int, ...] | list[int]) -> tuple[int, ...]:
+    """The free relative rates of a locked set, rotations first (component indices).
+
+    The components ``tx..rz`` not in ``locked``; with the helical coupling locked its
+    ``tz`` follows ``rz`` and is no freedom of its own.
+
+    Parameters
+    ----------
+    locked : sequence of int, shape (n,)
+        Locked component indices.
+
+    Returns
+    -------
+    tuple of int
+        Free rotations (3-5), then free translations (0-2), each in index order.
+    """
+    gone = set(int(c) for c in locked)
+    if HELIX in gone:
+        gone.add(2)
+    free = [c for c in range(6) if c not in gone]
+    return tuple([c for c in free if c >= 3] + [c for c in free if c < 3])
+
+
+def rotation_row_axes(locked: tuple[int, ...] | list[int], component: int) -> tuple[int, int,
+                                                                                  float]:
+    """The position constraint of a locked rotation: ``g = sign · (R_p f_k) · (R_c f_j)``.
+
+    ``f`` are the joint frame's columns at assembly, carried by the parent (``k``) and the
+    child (``j``); the row (``dg/dt``) is ``sign · ((R_c f_j) × (R_p f_k)) · omega_r``, which
+    is ``f_i · omega_r`` at assembly. The pairs follow Exudyn's ``ObjectJointGeneric`` for the
+    number of locked rotations (``docs/conventions.md``, The joint rows).
+
+    Parameters
+    ----------
+    locked : sequence of int
+        The joint's locked components (its rotations decide the rule).
+    component : int
+        The locked rotation ``i`` (3, 4 or 5).
+
+    Returns
+    -------
+    j : int
+        Frame column carried by the child.
+    k : int
+        Frame column carried by the parent.
+    sign : float
+        ``±1``, the Levi-Civita sign ``ε_ijk``.
+    """
+    i = int(component) - 3
+    rot = sorted(int(c) - 3 for c in locked if 3 <= int(c) <= 5)
+    if i not in rot:
+        raise ValueError(f"component {component} is not a locked rotation of {locked}")
+    if len(rot) == 3:  # Exudyn: z_p·y_c, z_p·x_c, x_p·y_c
+        j, k = ((1, 2), (0, 2), (1, 0))[i]
+    elif len(rot) == 2:  # the free axis on the parent, the other locked one on the child
+        k = 3 - sum(rot)
+        j = 3 - i - k
+    else:  # one locked: the free axes, the smaller on the parent, the larger on the child
+        k, j = sorted({0, 1, 2} - {i})
+    sign = float(np.sign(np.linalg.det(np.eye(3)[[i, j, k]])))
+    return j, k, sign
+
+
+KINDS: dict[str, JointKind] = {
+    kind.name: kind
+    for kind in (
+        JointKind("revolute", ("tx", "ty", "tz", "rx", "ry"), driven="rz"),
+        JointKind("prismatic", ("tx", "ty", "rx", "ry", "rz"), driven="tz"),
+        JointKind("cylindrical", ("tx", "ty", "rx", "ry"), driven="rz"),
+        JointKind("spherical", ("tx", "ty", "tz")),
+        JointKind("universal", ("tx", "ty", "tz", "rz"), frame_rule="cross"),
+        JointKind("helical", ("tx", "ty", "rx", "ry", "helix"), driven="rz",
+                  special_row="helix"),
+        JointKind("planar", ("tz", "rx", "ry")),
+        JointKind("fixed", ("tx", "ty", "tz", "rx", "ry", "rz")),
+    )
+}
+"""The joint kinds as records (besides them, :data:`GENERIC`)."""
+
+LOCKED: dict[str, tuple[str, ...]] = {name: kind.locked for name, kind in KINDS.items()}
+"""Locked components of each joint kind, in index order: the rows of a joint, in order."""
+
+LOCKED_COMPONENTS: dict[str, tuple[int, ...]] = {
+    name: kind.locked_components for name, kind in KINDS.items()
+}
+""":data:`LOCKED` as component indices."""
+
+CONSTRAINT_COUNT: dict[str, int] = {name: len(kind.locked) for name, kind in KINDS.items()}
+"""Number of scalar constraints each joint kind imposes on the relative twist."""
+
+JOINT_KINDS: tuple[str, ...] = tuple(KINDS)
+"""The joint kinds of the table (besides them, :data:`GENERIC`)."""
+
+DRIVEN_COMPONENT: dict[str, int] = {
+    name: kind.driven_component for name, kind in KINDS.items() if kind.has_coordinate
+}
 """Component index an input drive prescribes, for the kinds that can be driven."""
+
+
+def kind_of_locked(locked: tuple[int, ...] | list[int], *, cross: bool = False) -> str | None:
+    """The joint kind whose record locks exactly these components, or None.
+
+    Parameters
+    ----------
+    locked : sequence of int
+        Locked component indices (0-6).
+    cross : bool, default False
+        Whether the frame is the universal joint's (parent and child axes across).
+
+    Returns
+    -------
+    str or None
+        The kind's name (a generic joint otherwise).
+    """
+    want = tuple(sorted(int(c) for c in locked))
+    for kind in KINDS.values():
+        if kind.locked_components == want and (kind.frame_rule == "cross") == bool(cross):
+            return kind.name
+    return None
 
 
 def component_label(component: int) -> str:

@@ -17,9 +17,6 @@ import numpy as np
 
 _NJIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
 
-#: Joint codes for :func:`joint_residuals_kernel`.
-GENERIC, HELICAL, UNIVERSAL = 0, 1, 2
-
 
 @numba.njit(inline="always", **_NJIT)
 def _so3_log(
@@ -47,18 +44,6 @@ def _so3_log(
         return nx * scale, ny * scale, nz * scale
     scale = 1.0 + ang * ang / 6.0 if s < 1e-8 else ang / s
     return wx * scale, wy * scale, wz * scale
-
-
-@numba.njit(inline="always", **_NJIT)
-def load_side(
-    rotations: np.ndarray, k: int, b: int, arm0: np.ndarray, rot: np.ndarray, arm: np.ndarray,
-) -> None:  # pragma: no cover - compiled
-    """rot ← R_b at step k (identity for the ground, b < 0), arm ← rot · arm0."""
-    for r in range(3):
-        for c in range(3):
-            rot[r, c] = rotations[k, b, r, c] if b >= 0 else (1.0 if r == c else 0.0)
-    for r in range(3):
-        arm[r] = rot[r, 0] * arm0[0] + rot[r, 1] * arm0[1] + rot[r, 2] * arm0[2]
 
 
 @numba.njit(**_NJIT)
@@ -252,119 +237,6 @@ def twist_errors_kernel(
             err[k, b] = math.sqrt(dw) * size + math.sqrt(dv)
             scale[k, b] = math.sqrt(wa) * size + math.sqrt(va)
     return err, scale
-
-
-@numba.njit(**_NJIT)
-def joint_residuals_kernel(
-    positions: np.ndarray, rotations: np.ndarray, sides: np.ndarray, arms: np.ndarray,
-    frames: np.ndarray, locked: np.ndarray, codes: np.ndarray, pitch: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - compiled
-    """Largest locked offset and rotation of every joint per step.
-
-    Parameters
-    ----------
-    positions : ndarray, shape (M, B, 3)
-    rotations : ndarray, shape (M, B, 3, 3)
-    sides : ndarray of int, shape (J, 2)
-        (parent, child) body indices, −1 for the ground.
-    arms : ndarray, shape (J, 2, 3)
-        Joint point minus the (parent, child) centre of mass at assembly.
-    frames : ndarray, shape (J, 3, 3)
-        Joint frames at assembly (columns x, y, z).
-    locked : ndarray of bool, shape (J, 6)
-        Locked components (tx, ty, tz, rx, ry, rz).
-    codes : ndarray of int, shape (J,)
-        :data:`GENERIC`, :data:`HELICAL` (tz follows ``pitch · turn``, the turn unwrapped
-        along the motion) or :data:`UNIVERSAL` (the residual is ``|x_p · y_c|``).
-    pitch : ndarray, shape (J,)
-
-    Returns
-    -------
-    offset : ndarray, shape (M, J)
-        Largest locked translation component in the parent's joint frame [m].
-    rotation : ndarray, shape (M, J)
-        Rotation residual [rad]: with the turn about z free (revolute, cylindrical, helical,
-        planar) the tilt ``|(x_p·z_c, y_p·z_c)|`` of the child's joint axis from the
-        parent's; otherwise the largest locked rotation-vector component of the child's
-        joint frame relative to the parent's (a small rotation).
-    """
-    m = positions.shape[0]
-    nj = sides.shape[0]
-    offset = np.zeros((m, nj))
-    rotation = np.zeros((m, nj))
-    rs = np.empty((2, 3, 3))
-    ps = np.empty((2, 3))
-    fp = np.empty((3, 3))
-    fc = np.empty((3, 3))
-    rel = np.empty((3, 3))
-    for j in range(nj):
-        turns = 0.0
-        last = 0.0
-        for k in range(m):
-            for s in range(2):
-                b = sides[j, s]
-                load_side(rotations, k, b, arms[j, s], rs[s], ps[s])
-                if b >= 0:
-                    for r in range(3):
-                        ps[s, r] += positions[k, b, r]
-            for r in range(3):
-                for c in range(3):
-                    fp[r, c] = (rs[0, r, 0] * frames[j, 0, c] + rs[0, r, 1] * frames[j, 1, c]
-                                + rs[0, r, 2] * frames[j, 2, c])
-                    fc[r, c] = (rs[1, r, 0] * frames[j, 0, c] + rs[1, r, 1] * frames[j, 1, c]
-                                + rs[1, r, 2] * frames[j, 2, c])
-            for r in range(3):
-                for c in range(3):
-                    rel[r, c] = fp[0, r] * fc[0, c] + fp[1, r] * fc[1, c] + fp[2, r] * fc[2, c]
-            dx = ps[1, 0] - ps[0, 0]
-            dy = ps[1, 1] - ps[0, 1]
-            dz = ps[1, 2] - ps[0, 2]
-            d0 = fp[0, 0] * dx + fp[1, 0] * dy + fp[2, 0] * dz
-            d1 = fp[0, 1] * dx + fp[1, 1] * dy + fp[2, 1] * dz
-            d2 = fp[0, 2] * dx + fp[1, 2] * dy + fp[2, 2] * dz
-            lock2 = locked[j, 2]
-            if codes[j] == HELICAL:
-                ang = math.atan2(rel[1, 0] - rel[0, 1], rel[0, 0] + rel[1, 1])
-                if k > 0:
-                    step = ang - last
-                    # unwrap as numpy does: jumps larger than π are 2π wraps
-                    while step > math.pi:
-                        step -= 2.0 * math.pi
-                        turns -= 2.0 * math.pi
-                    while step < -math.pi:
-                        step += 2.0 * math.pi
-                        turns += 2.0 * math.pi
-                last = ang
-                d2 -= pitch[j] * (ang + turns)
-                lock2 = True
-            off = 0.0
-            if locked[j, 0]:
-                off = max(off, abs(d0))
-            if locked[j, 1]:
-                off = max(off, abs(d1))
-            if lock2:
-                off = max(off, abs(d2))
-            offset[k, j] = off
-            if codes[j] == UNIVERSAL:
-                rotation[k, j] = abs(fp[0, 0] * fc[0, 1] + fp[1, 0] * fc[1, 1]
-                                     + fp[2, 0] * fc[2, 1])
-            elif not locked[j, 5] and (locked[j, 3] or locked[j, 4]):
-                # free turn about z: the tilt of the child's z axis in the parent's joint
-                # frame (sine of the misalignment), exact at any turn; the rotation vector
-                # of rel divides by sin(turn) and would blow up rounding near a half turn
-                rotation[k, j] = math.sqrt(rel[0, 2] * rel[0, 2] + rel[1, 2] * rel[1, 2])
-            else:
-                rx, ry, rz = _so3_log(rel[0, 0], rel[0, 1], rel[0, 2], rel[1, 0], rel[1, 1],
-                                      rel[1, 2], rel[2, 0], rel[2, 1], rel[2, 2])
-                rot = 0.0
-                if locked[j, 3]:
-                    rot = max(rot, abs(rx))
-                if locked[j, 4]:
-                    rot = max(rot, abs(ry))
-                if locked[j, 5]:
-                    rot = max(rot, abs(rz))
-                rotation[k, j] = rot
-    return offset, rotation
 
 
 @numba.njit(**_NJIT)

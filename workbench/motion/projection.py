@@ -25,13 +25,13 @@ import numba
 import numpy as np
 
 from workbench.errors import WorkbenchError
+from workbench.kinematics.rows import JacobianBlocks, jacobian_blocks, row_dot
 from workbench.motion._sparse_projection import (
     PIVOT_FLOOR,
     analyse,
     conditioning_sparse,
     project_sparse,
 )
-from workbench.motion.twist_constraints import JacobianBlocks, _row_times, jacobian_blocks
 
 __all__ = ["DENSE_PROJECTION_ROWS", "ModeProjection", "mode_projection", "row_conditioning"]
 
@@ -92,7 +92,7 @@ def _project_small(
     for k in range(m):
         top = 0.0
         for r in range(nr):
-            acc = _row_times(bodies, coeffs, x, k, r)
+            acc = row_dot(bodies, coeffs, x, k, r)
             if with_b:
                 acc -= targets[k, r]
             rhs[r] = acc

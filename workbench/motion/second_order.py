@@ -40,7 +40,7 @@ import numpy as np
 
 from workbench import screw
 from workbench.errors import MechanismError, WorkbenchError
-from workbench.kinematics.accelerations import constraint_bias_along, row_table
+from workbench.kinematics.rows import row_bias, row_table
 from workbench.model import GROUND
 from workbench.motion._sparse_projection import SparsePattern, analyse, project_sparse
 from workbench.motion.projection import _project_small, _shared_pairs
@@ -439,7 +439,7 @@ def solve_accelerations(
             blocks = JacobianBlocks(
                 bodies=np.concatenate([drive.bodies, every.bodies]),
                 coeffs=np.concatenate([drive.coeffs, blocks.coeffs], axis=1), n_bodies=nb)
-        rhs = -constraint_bias_along(table, rot, omega, traj.velocities[k])
+        rhs = -row_bias(table, traj.positions[k], rot, omega, traj.velocities[k])
         if driven:
             rhs[:, 0] += qdd[k]
         metric = (_mass_metric(np.ascontiguousarray(rot), l0, root,

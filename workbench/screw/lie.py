@@ -1,14 +1,14 @@
-"""Cross-product matrices and logarithms on SO(3) and SE(3), batched (pure numpy).
+"""Cross-product matrices, the SO(3) exponential and logarithms on SO(3) and SE(3), batched.
 
-Used for twists differentiated from stored poses (:mod:`workbench.motion.trajectory`) and for joint
-orientation residuals (:mod:`workbench.motion.twist_constraints`).
+Pure numpy. Used for twists differentiated from stored poses (:mod:`workbench.motion.trajectory`)
+and for bodies moved along a twist (:mod:`workbench.kinematics.second_order`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["skew", "so3_log", "se3_log"]
+__all__ = ["skew", "so3_exp", "so3_log", "se3_log"]
 
 
 def skew(v: np.ndarray) -> np.ndarray:
@@ -31,6 +31,30 @@ def skew(v: np.ndarray) -> np.ndarray:
     out[..., 2, 0] = -v[..., 1]
     out[..., 2, 1] = v[..., 0]
     return out
+
+
+def so3_exp(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices of rotation vectors (Rodrigues), accurate at every angle.
+
+    ``R = I + sin θ [n]× + 2 sin²(θ/2) [n]×²`` (``1 − cos θ`` without cancellation).
+
+    Parameters
+    ----------
+    rotvec : ndarray, shape (..., 3)
+        Rotation vectors ``θ n`` [rad].
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+        The rotations (the identity for a zero vector).
+    """
+    v = np.asarray(rotvec, dtype=float)
+    angle = np.linalg.norm(v, axis=-1)
+    safe = np.where(angle > 0, angle, 1.0)
+    hat = skew(v / safe[..., None])
+    s = np.sin(angle)[..., None, None]
+    c = (2.0 * np.sin(0.5 * angle) ** 2)[..., None, None]
+    return np.eye(3) + s * hat + c * (hat @ hat)
 
 
 def so3_log(rot: np.ndarray) -> np.ndarray:

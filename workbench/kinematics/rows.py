@@ -1,0 +1,798 @@
+"""The joint rows: the one home of every joint's constraint rows, their bias and residuals.
+
+Every consumer reads a joint's rows here: the nodal assembler (:func:`joint_matrix` of
+:mod:`workbench.kinematics.constraints`, on the twists at node 1), the rows along a recorded
+motion and the mode projection (on the twists at the centre of mass), the accelerations
+(the bias ``γ = J̇ x``), the second-order singularity test and the validation of a run (the
+position residuals). Which components a joint locks, and its frame, come from the joint
+records of :mod:`workbench.model.joints`; what the rows are is decided here, once.
+
+Position constraints
+--------------------
+A joint connects a marker on its parent and one on its child: both start at the joint point
+``P`` with the joint frame ``F = [f_x f_y f_z]`` (``Joint.frame``) and are carried by their
+bodies, ``P_s = X_s + R_s a_s`` (``X_s`` the side's reference point, ``R_s`` its rotation
+since assembly, ``a_s = P − X_s`` at assembly; the ground has ``X = 0``, ``R = I``). With
+``d = P_c − P_p`` and ``p_i = R_p f_i``, ``c_i = R_c f_i`` each row ``r`` is the time
+derivative of one position function ``g_r`` (``docs/conventions.md``, The joint rows):
+
+==================  ==============================================  ======================
+form                ``g``                                           row ``dg/dt``
+==================  ==============================================  ======================
+translation ``t_i`` ``p_i · d`` (Exudyn: in marker 0's frame)       ``p_i · W``
+locked rotation     ``ε_ijk p_k · c_j`` (Exudyn's pairs, see         ``ε_ijk (c_j × p_k)·Ω``
+                    :func:`~workbench.model.joints.rotation_row_axes`)
+helix               ``p_z · d − p θ``                                ``p_z · W − p p_z · Ω``
+free rotation       the turn ``θ`` about ``p_i`` (unwrapped)        ``p_i · Ω``
+==================  ==============================================  ======================
+
+with ``Ω = ω_c − ω_p`` and ``W = ḋ − ω_p × d_f``: the relative velocity of the child's
+marker against the parent's body point at the slid marker ``P_p + d_f``, where
+``d_f = Σ_free (p_i · d) p_i`` is the slide, the part of ``d`` along the joint's free
+translations. On the joint's motion ``d = d_f`` and the rows are exactly ``dg/dt``; the
+locked part of ``d`` is the constraint's own position residual, which the row leaves out
+(``dg/dt = row + (ω_p × p_i) · (d − d_f)``), so that a run drifted off its positions is
+measured by its velocity error alone (Exudyn's index-2 rows ``p_i · ḋ`` of joints that do
+not slide are these rows). On the joint's own motion the helix's ``θ̇`` is ``p_z · Ω``.
+A free rotation row is a drive row (the input's coordinate) or a rate of
+:func:`free_rate_rows`.
+
+On a body's twist ``[ω, v_X]`` at its reference point ``X`` a row puts on the child (+) and
+the parent (−) the coefficients ``[(Q − X) × e + m, e]`` (translation and helix rows,
+``e = p_i``, ``m = −p p_z`` for the helix, else 0; ``Q = P_c`` on the child, ``P_p + d_f``
+on the parent) or ``[n, 0]`` (rotation rows, ``n`` the row's direction).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numba
+import numpy as np
+
+from workbench.errors import MechanismError
+from workbench.model import GROUND, HELIX, Mechanism
+from workbench.model.joints import (
+    component_label,
+    frame_column,
+    free_components,
+    rotation_row_axes,
+)
+
+__all__ = [
+    "TRANSLATION",
+    "ROTATION",
+    "CROSS",
+    "HELICAL",
+    "REFERENCES",
+    "ConstraintRow",
+    "constraint_rows",
+    "free_rate_rows",
+    "RowTable",
+    "row_table",
+    "JacobianBlocks",
+    "row_blocks",
+    "row_bias",
+    "row_residuals",
+    "jacobian_blocks",
+    "row_dot",
+]
+
+#: Row forms (:attr:`RowTable.form`).
+TRANSLATION, ROTATION, CROSS, HELICAL = 0, 1, 2, 3
+
+#: Reference points a table's twists can be taken at.
+REFERENCES = ("com", "node1")
+
+_NJIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
+
+
+@dataclass(frozen=True)
+class ConstraintRow:
+    """One scalar row: a joint and a component of the joint table (0–6)."""
+
+    joint: str
+    component: int
+
+    @property
+    def label(self) -> str:
+        """E.g. ``"J1.tx"``."""
+        return f"{self.joint}.{component_label(self.component)}"
+
+
+def constraint_rows(mechanism: Mechanism, *, drive_input: bool = False) -> list[ConstraintRow]:
+    """All locked components of all joints, in joint order (the drive row first if asked).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    drive_input : bool, default False
+        Prepend the input joint's driven component (its coordinate).
+
+    Returns
+    -------
+    list of ConstraintRow
+        The rows.
+
+    Raises
+    ------
+    MechanismError
+        ``drive_input`` without an input joint, or with one that has no coordinate.
+    """
+    rows: list[ConstraintRow] = []
+    if drive_input:
+        if mechanism.input is None:
+            raise MechanismError(f"mechanism {mechanism.name!r} has no designated input joint")
+        joint = mechanism.joint(mechanism.input)
+        if joint.driven_component is None:
+            raise MechanismError(
+                f"input joint {joint.name!r} ({joint.kind}) cannot be driven: it has no single "
+                "coordinate (revolute, prismatic, cylindrical, helical, or generic with one free "
+                "component)"
+            )
+        rows.append(ConstraintRow(joint.name, joint.driven_component))
+    for joint in mechanism.joints:
+        rows.extend(ConstraintRow(joint.name, comp) for comp in joint.locked_components)
+    return rows
+
+
+def free_rate_rows(mechanism: Mechanism, joint: str) -> tuple[list[ConstraintRow], int]:
+    """The free relative rates of a joint as rows (rotations first).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    joint : str
+        Joint name.
+
+    Returns
+    -------
+    rows : list of ConstraintRow
+        One per free component (:func:`~workbench.model.joints.free_components`).
+    n_rotation : int
+        How many of them are rotation rates.
+    """
+    comps = free_components(mechanism.joint(joint).locked_components)
+    return [ConstraintRow(joint, c) for c in comps], sum(1 for c in comps if c >= 3)
+
+
+@dataclass(frozen=True)
+class RowTable:
+    """Per-row constants of a list of rows (:func:`row_table`), for the compiled kernels.
+
+    Attributes
+    ----------
+    rows : tuple of ConstraintRow
+        The rows, in order.
+    bodies : ndarray of int, shape (R, 2)
+        (child, parent) body index of each row; −1 for the ground.
+    form : ndarray of int, shape (R,)
+        :data:`TRANSLATION`, :data:`ROTATION`, :data:`CROSS` or :data:`HELICAL`.
+    column : ndarray of int, shape (R,)
+        Frame column carried by the parent (the row's axis; ``k`` of a cross row).
+    child_column : ndarray of int, shape (R,)
+        Frame column carried by the child (``j`` of a cross row; a free rotation about a
+        child-carried axis), −1 where none.
+    sign : ndarray, shape (R,)
+        ``ε_ijk`` of a cross row, 1 otherwise.
+    pitch : ndarray, shape (R,)
+        Helical pitch per radian of a helix row, 0 otherwise [m/rad].
+    frames : ndarray, shape (R, 3, 3)
+        The row's joint frame at assembly (``Joint.frame``).
+    arms0 : ndarray, shape (R, 2, 3)
+        Joint point minus each side's reference point at assembly (the ground: the joint
+        point) [m].
+    free : ndarray of bool, shape (R, 3)
+        The joint's free translation columns (along which its markers may slide apart).
+    same : ndarray of bool, shape (R,)
+        Row r has the joint of row r − 1 (its sides' kinematics are reused).
+    reference : str
+        ``"com"`` or ``"node1"``: where the twists' ``v`` is taken.
+    n_bodies : int
+        B.
+    """
+
+    rows: tuple[ConstraintRow, ...]
+    bodies: np.ndarray
+    form: np.ndarray
+    column: np.ndarray
+    child_column: np.ndarray
+    sign: np.ndarray
+    pitch: np.ndarray
+    frames: np.ndarray
+    arms0: np.ndarray
+    free: np.ndarray
+    same: np.ndarray
+    reference: str
+    n_bodies: int
+
+    @property
+    def n_rows(self) -> int:
+        """R."""
+        return len(self.rows)
+
+    def kernel_args(self) -> tuple[np.ndarray, ...]:
+        """The constants in the kernels' argument order."""
+        return (self.bodies, self.form, self.column, self.child_column, self.sign,
+                self.pitch, self.frames, self.arms0, self.free, self.same)
+
+
+def _reference_points(mechanism: Mechanism, reference: str) -> np.ndarray:
+    if reference == "com":
+        return np.array([b.center_of_mass for b in mechanism.bodies], dtype=float).reshape(-1, 3)
+    if reference == "node1":
+        return np.array([b.points[0] for b in mechanism.bodies], dtype=float).reshape(-1, 3)
+    raise MechanismError(f"reference: expected one of {REFERENCES}, got {reference!r}")
+
+
+def row_table(
+    mechanism: Mechanism, rows: Any = None, *, reference: str = "com"
+) -> RowTable:
+    """Per-row constants of ``rows`` of ``mechanism`` (module docstring).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism (its assembled configuration is where ``R = I``).
+    rows : sequence of ConstraintRow-like, shape (R,), optional
+        Objects with ``.joint`` and ``.component``: locked components (constraint rows),
+        or free ones (a drive row, free rates). Default: :func:`constraint_rows`.
+    reference : {"com", "node1"}, default "com"
+        The bodies' reference point: the centre of mass (``twist_com``) or the first
+        characteristic point (``twist_node1``).
+
+    Returns
+    -------
+    RowTable
+        The constants.
+
+    Raises
+    ------
+    MechanismError
+        An unknown joint, a component a joint cannot have (the helix of a joint without
+        it), or an unknown reference.
+    """
+    rows = constraint_rows(mechanism) if rows is None else list(rows)
+    xref = _reference_points(mechanism, reference)
+    nr = len(rows)
+    bodies = np.full((nr, 2), -1, dtype=np.int64)
+    form = np.zeros(nr, dtype=np.int64)
+    column = np.zeros(nr, dtype=np.int64)
+    child_column = np.full(nr, -1, dtype=np.int64)
+    sign = np.ones(nr)
+    pitch = np.zeros(nr)
+    frames = np.zeros((nr, 3, 3))
+    arms0 = np.zeros((nr, 2, 3))
+    free = np.zeros((nr, 3), dtype=np.bool_)
+    same = np.zeros(nr, dtype=np.bool_)
+    kept = []
+    previous = None
+    for i, row in enumerate(rows):
+        joint = mechanism.joint(row.joint)
+        comp = int(row.component)
+        locked = joint.locked_components
+        if comp == HELIX and HELIX not in locked:
+            raise MechanismError(f"joint {joint.name!r} ({joint.kind}) has no helical row")
+        if not 0 <= comp <= HELIX:
+            raise MechanismError(f"joint {joint.name!r}: no component {comp}")
+        kept.append(ConstraintRow(joint.name, comp))
+        frames[i] = joint.frame
+        free[i] = [c not in locked for c in range(3)]
+        column[i] = frame_column(comp)
+        if comp == HELIX:
+            form[i], pitch[i] = HELICAL, joint.pitch
+        elif comp < 3:
+            form[i] = TRANSLATION
+        elif comp in locked:
+            form[i] = CROSS
+            child_column[i], column[i], sign[i] = rotation_row_axes(locked, comp)
+        else:  # a free rotation: about the parent's axis, or the child's (the larger free
+            # axis of a joint locking one rotation, e.g. a universal joint's axis2)
+            form[i] = ROTATION
+            n_locked_rot = sum(1 for c in locked if 3 <= c <= 5)
+            free_rot = sorted(c for c in range(3, 6) if c not in locked)
+            if n_locked_rot == 1 and comp == free_rot[-1]:
+                child_column[i] = comp - 3
+        for side, name in enumerate((joint.child, joint.parent)):
+            point = np.asarray(joint.point, dtype=float)
+            if name == GROUND:
+                arms0[i, side] = point
+            else:
+                b = mechanism.body_index(name)
+                bodies[i, side] = b
+                arms0[i, side] = point - xref[b]
+        same[i] = previous == joint.name
+        previous = joint.name
+    return RowTable(tuple(kept), bodies, form, column, child_column, sign, pitch, frames,
+                    arms0, free, same, reference, len(mechanism.bodies))
+
+
+# ----------------------------------------------------------------------------- kernels
+@numba.njit(inline="always", **_NJIT)
+def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0  # pragma: no cover
+
+
+@numba.njit(inline="always", **_NJIT)
+def _load_sides(
+    positions: np.ndarray, rotations: np.ndarray, k: int, bodies: np.ndarray,
+    arms0: np.ndarray, frames: np.ndarray, free: np.ndarray, r: int, rot: np.ndarray,
+    arm: np.ndarray, d: np.ndarray, df: np.ndarray, lever: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """Side kinematics of row r at step k: rotations, arms ``R a``, ``d = P_c − P_p``, the
+    slide ``d_f`` (``d`` along the joint's free translations, parent-carried) and the
+    levers ``P_c − X`` (child) and ``P_p + d_f − X`` (parent); index 0 child, 1 parent."""
+    for s in range(2):
+        b = bodies[r, s]
+        for i in range(3):
+            for j in range(3):
+                rot[s, i, j] = rotations[k, b, i, j] if b >= 0 else (1.0 if i == j else 0.0)
+        for i in range(3):
+            arm[s, i] = (rot[s, i, 0] * arms0[r, s, 0] + rot[s, i, 1] * arms0[r, s, 1]
+                         + rot[s, i, 2] * arms0[r, s, 2])
+    bc, bp = bodies[r, 0], bodies[r, 1]
+    for i in range(3):
+        xc = positions[k, bc, i] if bc >= 0 else 0.0
+        xp = positions[k, bp, i] if bp >= 0 else 0.0
+        d[i] = (xc + arm[0, i]) - (xp + arm[1, i])
+        df[i] = 0.0
+    for c in range(3):
+        if free[r, c]:
+            p0 = rot[1, 0, 0] * frames[r, 0, c] + rot[1, 0, 1] * frames[r, 1, c] \
+                + rot[1, 0, 2] * frames[r, 2, c]
+            p1 = rot[1, 1, 0] * frames[r, 0, c] + rot[1, 1, 1] * frames[r, 1, c] \
+                + rot[1, 1, 2] * frames[r, 2, c]
+            p2 = rot[1, 2, 0] * frames[r, 0, c] + rot[1, 2, 1] * frames[r, 1, c] \
+                + rot[1, 2, 2] * frames[r, 2, c]
+            t = p0 * d[0] + p1 * d[1] + p2 * d[2]
+            df[0] += t * p0
+            df[1] += t * p1
+            df[2] += t * p2
+    for i in range(3):
+        lever[0, i] = arm[0, i]
+        lever[1, i] = arm[1, i] + df[i]
+
+
+@numba.njit(inline="always", **_NJIT)
+def _column(rot: np.ndarray, s: int, frames: np.ndarray, r: int, col: int, out: np.ndarray,
+            o: int) -> None:  # pragma: no cover - compiled
+    """out[o] ← R_s F_r[:, col]."""
+    for i in range(3):
+        out[o, i] = (rot[s, i, 0] * frames[r, 0, col] + rot[s, i, 1] * frames[r, 1, col]
+                     + rot[s, i, 2] * frames[r, 2, col])
+
+
+@numba.njit(inline="always", **_NJIT)
+def _directions(
+    form: int, col: int, ccol: int, sgn: float, rot: np.ndarray, frames: np.ndarray, r: int,
+    vec: np.ndarray,
+) -> None:  # pragma: no cover - compiled
+    """vec[0] ← the row direction ``e`` (translation, helix, rotation) or ``n`` (cross);
+    vec[1], vec[2] ← ``c_j`` and ``p_k`` of a cross row."""
+    if form == 2:
+        _column(rot, 0, frames, r, ccol, vec, 1)
+        _column(rot, 1, frames, r, col, vec, 2)
+        n0, n1, n2 = _cross(vec[1, 0], vec[1, 1], vec[1, 2], vec[2, 0], vec[2, 1], vec[2, 2])
+        vec[0, 0], vec[0, 1], vec[0, 2] = sgn * n0, sgn * n1, sgn * n2
+    elif form == 1 and ccol >= 0:
+        _column(rot, 0, frames, r, ccol, vec, 0)
+    else:
+        _column(rot, 1, frames, r, col, vec, 0)
+
+
+@numba.njit(**_NJIT)
+def _blocks_kernel(
+    bodies: np.ndarray, form: np.ndarray, column: np.ndarray, child_column: np.ndarray,
+    sign: np.ndarray, pitch: np.ndarray, frames: np.ndarray, arms0: np.ndarray,
+    free: np.ndarray, same: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Coefficients (M, R, 2, 6) of the rows on ``[ω, v_X]`` (module docstring)."""
+    m, nr = rotations.shape[0], bodies.shape[0]
+    out = np.empty((m, nr, 2, 6))
+    rot = np.empty((2, 3, 3))
+    arm = np.empty((2, 3))
+    lever = np.empty((2, 3))
+    d = np.empty(3)
+    df = np.empty(3)
+    vec = np.empty((3, 3))
+    for k in range(m):
+        for r in range(nr):
+            if not (r > 0 and same[r]):
+                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, rot, arm, d,
+                            df, lever)
+            f = form[r]
+            _directions(f, column[r], child_column[r], sign[r], rot, frames, r, vec)
+            e0, e1, e2 = vec[0, 0], vec[0, 1], vec[0, 2]
+            for s in range(2):
+                sg = 1.0 if s == 0 else -1.0
+                if bodies[r, s] < 0:
+                    for c in range(6):
+                        out[k, r, s, c] = 0.0
+                elif f == 0 or f == 3:
+                    w0, w1, w2 = _cross(lever[s, 0], lever[s, 1], lever[s, 2], e0, e1, e2)
+                    if f == 3:
+                        w0 -= pitch[r] * e0
+                        w1 -= pitch[r] * e1
+                        w2 -= pitch[r] * e2
+                    out[k, r, s, 0] = sg * w0
+                    out[k, r, s, 1] = sg * w1
+                    out[k, r, s, 2] = sg * w2
+                    out[k, r, s, 3] = sg * e0
+                    out[k, r, s, 4] = sg * e1
+                    out[k, r, s, 5] = sg * e2
+                else:
+                    out[k, r, s, 0] = sg * e0
+                    out[k, r, s, 1] = sg * e1
+                    out[k, r, s, 2] = sg * e2
+                    out[k, r, s, 3] = 0.0
+                    out[k, r, s, 4] = 0.0
+                    out[k, r, s, 5] = 0.0
+    return out
+
+
+@numba.njit(**_NJIT)
+def _bias_kernel(
+    bodies: np.ndarray, form: np.ndarray, column: np.ndarray, child_column: np.ndarray,
+    sign: np.ndarray, pitch: np.ndarray, frames: np.ndarray, arms0: np.ndarray,
+    free: np.ndarray, same: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+    omega: np.ndarray, velocity: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """γ = J̇ x per step and row, (M, R): ``d/dt (J x) = J ẋ + γ`` (module docstring)."""
+    m, nr = rotations.shape[0], bodies.shape[0]
+    out = np.empty((m, nr))
+    rot = np.empty((2, 3, 3))
+    arm = np.empty((2, 3))
+    lever = np.empty((2, 3))
+    d = np.empty(3)
+    df = np.empty(3)
+    vec = np.empty((3, 3))
+    w = np.empty((2, 3))
+    cen = np.empty(3)  # e · (ω_c × (ω_c × r_c) − ω_p × (ω_p × r_p)) needs this difference
+    dd = np.empty(3)  # ḋ
+    ddf = np.empty(3)  # ḋ_f
+    for k in range(m):
+        for r in range(nr):
+            if not (r > 0 and same[r]):
+                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, rot, arm, d,
+                            df, lever)
+                for s in range(2):
+                    b = bodies[r, s]
+                    for i in range(3):
+                        w[s, i] = omega[k, b, i] if b >= 0 else 0.0
+                for i in range(3):
+                    dd[i] = 0.0
+                    cen[i] = 0.0
+                for s in range(2):
+                    b = bodies[r, s]
+                    sg = 1.0 if s == 0 else -1.0
+                    c0, c1, c2 = _cross(w[s, 0], w[s, 1], w[s, 2], arm[s, 0], arm[s, 1],
+                                        arm[s, 2])
+                    q0, q1, q2 = _cross(w[s, 0], w[s, 1], w[s, 2], c0, c1, c2)
+                    dd[0] += sg * ((velocity[k, b, 0] if b >= 0 else 0.0) + c0)
+                    dd[1] += sg * ((velocity[k, b, 1] if b >= 0 else 0.0) + c1)
+                    dd[2] += sg * ((velocity[k, b, 2] if b >= 0 else 0.0) + c2)
+                    cen[0] += sg * q0
+                    cen[1] += sg * q1
+                    cen[2] += sg * q2
+                # ḋ_f = Σ_free ((ω_p × p_i)·d + p_i·ḋ) p_i + (p_i·d) ω_p × p_i
+                for i in range(3):
+                    ddf[i] = 0.0
+                for c in range(3):
+                    if free[r, c]:
+                        _column(rot, 1, frames, r, c, vec, 0)
+                        q0, q1, q2 = _cross(w[1, 0], w[1, 1], w[1, 2], vec[0, 0], vec[0, 1],
+                                            vec[0, 2])
+                        a = (q0 * d[0] + q1 * d[1] + q2 * d[2] + vec[0, 0] * dd[0]
+                             + vec[0, 1] * dd[1] + vec[0, 2] * dd[2])
+                        t = vec[0, 0] * d[0] + vec[0, 1] * d[1] + vec[0, 2] * d[2]
+                        ddf[0] += a * vec[0, 0] + t * q0
+                        ddf[1] += a * vec[0, 1] + t * q1
+                        ddf[2] += a * vec[0, 2] + t * q2
+            f = form[r]
+            _directions(f, column[r], child_column[r], sign[r], rot, frames, r, vec)
+            om0, om1, om2 = w[0, 0] - w[1, 0], w[0, 1] - w[1, 1], w[0, 2] - w[1, 2]
+            if f == 2:  # ε Ω · (ċ × p + c × ṗ)
+                cd0, cd1, cd2 = _cross(w[0, 0], w[0, 1], w[0, 2], vec[1, 0], vec[1, 1],
+                                       vec[1, 2])
+                pd0, pd1, pd2 = _cross(w[1, 0], w[1, 1], w[1, 2], vec[2, 0], vec[2, 1],
+                                       vec[2, 2])
+                a0, a1, a2 = _cross(cd0, cd1, cd2, vec[2, 0], vec[2, 1], vec[2, 2])
+                b0, b1, b2 = _cross(vec[1, 0], vec[1, 1], vec[1, 2], pd0, pd1, pd2)
+                out[k, r] = sign[r] * (om0 * (a0 + b0) + om1 * (a1 + b1) + om2 * (a2 + b2))
+                continue
+            e0, e1, e2 = vec[0, 0], vec[0, 1], vec[0, 2]
+            s_e = 0 if (f == 1 and child_column[r] >= 0) else 1  # the body carrying e
+            f0, f1, f2 = _cross(w[s_e, 0], w[s_e, 1], w[s_e, 2], e0, e1, e2)  # ė
+            if f == 1:  # ė · Ω
+                out[k, r] = f0 * om0 + f1 * om1 + f2 * om2
+                continue
+            # translation: ė·ḋ + e·(centripetal difference) + (ω_p × ė)·d_f + ė·ḋ_f
+            g0, g1, g2 = _cross(w[1, 0], w[1, 1], w[1, 2], f0, f1, f2)
+            acc = (f0 * dd[0] + f1 * dd[1] + f2 * dd[2]
+                   + e0 * cen[0] + e1 * cen[1] + e2 * cen[2]
+                   + g0 * df[0] + g1 * df[1] + g2 * df[2]
+                   + f0 * ddf[0] + f1 * ddf[1] + f2 * ddf[2])
+            if f == 3:  # − p ė · Ω
+                acc -= pitch[r] * (f0 * om0 + f1 * om1 + f2 * om2)
+            out[k, r] = acc
+    return out
+
+
+@numba.njit(**_NJIT)
+def _residual_kernel(
+    bodies: np.ndarray, form: np.ndarray, column: np.ndarray, child_column: np.ndarray,
+    sign: np.ndarray, pitch: np.ndarray, frames: np.ndarray, arms0: np.ndarray,
+    free: np.ndarray, same: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+) -> np.ndarray:  # pragma: no cover - compiled
+    """Position functions g (M, R); turns unwrapped along the steps (module docstring)."""
+    m, nr = rotations.shape[0], bodies.shape[0]
+    out = np.empty((m, nr))
+    rot = np.empty((2, 3, 3))
+    arm = np.empty((2, 3))
+    lever = np.empty((2, 3))
+    d = np.empty(3)
+    df = np.empty(3)
+    vec = np.empty((3, 3))
+    aux = np.empty((2, 3))
+    last = np.zeros(nr)
+    turns = np.zeros(nr)
+    for k in range(m):
+        for r in range(nr):
+            if not (r > 0 and same[r]):
+                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, rot, arm, d,
+                            df, lever)
+            f = form[r]
+            col = column[r]
+            _directions(f, col, child_column[r], sign[r], rot, frames, r, vec)
+            if f == 2:
+                out[k, r] = sign[r] * (vec[1, 0] * vec[2, 0] + vec[1, 1] * vec[2, 1]
+                                       + vec[1, 2] * vec[2, 2])
+                continue
+            e0, e1, e2 = vec[0, 0], vec[0, 1], vec[0, 2]
+            g = 0.0
+            if f == 0 or f == 3:
+                g = e0 * d[0] + e1 * d[1] + e2 * d[2]
+            if f == 1 or f == 3:
+                # the turn about e: of the next frame column, child against parent
+                nxt = (col + 1) % 3
+                _column(rot, 1, frames, r, nxt, aux, 0)
+                _column(rot, 0, frames, r, nxt, aux, 1)
+                x0, x1, x2 = _cross(aux[0, 0], aux[0, 1], aux[0, 2], aux[1, 0], aux[1, 1],
+                                    aux[1, 2])
+                ang = np.arctan2(x0 * e0 + x1 * e1 + x2 * e2,
+                                 aux[0, 0] * aux[1, 0] + aux[0, 1] * aux[1, 1]
+                                 + aux[0, 2] * aux[1, 2])
+                if k > 0:
+                    step = ang - last[r]
+                    while step > np.pi:  # jumps larger than π are 2π wraps
+                        step -= 2.0 * np.pi
+                        turns[r] -= 2.0 * np.pi
+                    while step < -np.pi:
+                        step += 2.0 * np.pi
+                        turns[r] += 2.0 * np.pi
+                last[r] = ang
+                theta = ang + turns[r]
+                g = theta if f == 1 else g - pitch[r] * theta
+            out[k, r] = g
+    return out
+
+
+@numba.njit(inline="always", **_NJIT)
+def row_dot(
+    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray, k: int, r: int
+) -> float:  # pragma: no cover - compiled
+    """``(J x)_r`` at step k from blocks (:class:`JacobianBlocks`), for compiled callers."""
+    acc = 0.0
+    for side in range(2):
+        b = bodies[r, side]
+        if b >= 0:
+            for c in range(6):
+                acc += coeffs[k, r, side, c] * x[k, b, c]
+    return acc
+
+
+@numba.njit(**_NJIT)
+def _apply_blocks(
+    bodies: np.ndarray, coeffs: np.ndarray, x: np.ndarray
+) -> np.ndarray:  # pragma: no cover - compiled
+    """J·x per step from the blocks; (M, R)."""
+    m, nr = coeffs.shape[0], coeffs.shape[1]
+    out = np.zeros((m, nr))
+    for k in range(m):
+        for r in range(nr):
+            out[k, r] = row_dot(bodies, coeffs, x, k, r)
+    return out
+
+
+# ----------------------------------------------------------------------------- public
+def _state(table: RowTable, positions: Any, rotations: Any) -> tuple[np.ndarray, np.ndarray]:
+    pos = np.ascontiguousarray(positions, dtype=np.float64)
+    rot = np.ascontiguousarray(rotations, dtype=np.float64)
+    nb = table.n_bodies
+    if pos.ndim != 3 or pos.shape[1:] != (nb, 3):
+        raise MechanismError(f"positions: expected shape (M, {nb}, 3), got {pos.shape}")
+    if rot.shape != pos.shape[:2] + (3, 3):
+        raise MechanismError(
+            f"rotations: expected shape {pos.shape[:2] + (3, 3)}, got {rot.shape}")
+    return pos, rot
+
+
+@dataclass(frozen=True)
+class JacobianBlocks:
+    """Sparse rows on body twists along a motion.
+
+    Row ``r`` is ``Σ_s coeffs[:, r, s] · [ω_b, v_b]`` over its two sides s (child, parent)
+    with ``b = bodies[r, s]`` (−1: the ground, no columns).
+
+    Attributes
+    ----------
+    bodies : ndarray of int, shape (R, 2)
+    coeffs : ndarray, shape (M, R, 2, 6)
+    n_bodies : int
+    """
+
+    bodies: np.ndarray
+    coeffs: np.ndarray
+    n_bodies: int
+
+    def dense(self) -> np.ndarray:
+        """The rows as a dense array, shape (M, R, 6 B)."""
+        m, nr = self.coeffs.shape[:2]
+        jac = np.zeros((m, nr, 6 * self.n_bodies))
+        for side in range(2):
+            for r in range(nr):
+                b = self.bodies[r, side]
+                if b >= 0:
+                    jac[:, r, 6 * b : 6 * b + 6] += self.coeffs[:, r, side]
+        return jac
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """J·x for twists ``x`` at the table's reference points, (M, B, 6); returns (M, R)."""
+        return _apply_blocks(
+            self.bodies.astype(np.int64), np.ascontiguousarray(self.coeffs),
+            np.ascontiguousarray(x, dtype=np.float64),
+        )
+
+    def select(self, rows: np.ndarray) -> JacobianBlocks:
+        """The blocks of a subset of rows (indices into the rows)."""
+        idx = np.asarray(rows, dtype=int)
+        if idx.shape == (self.bodies.shape[0],) and np.array_equal(idx, np.arange(idx.size)):
+            return self  # all rows, in order: no copy
+        return JacobianBlocks(
+            # np.take: C-contiguous (coeffs[:, idx] is not: the kernels would copy it)
+            bodies=self.bodies[idx], coeffs=np.take(self.coeffs, idx, axis=1),
+            n_bodies=self.n_bodies,
+        )
+
+    def sparse(self):
+        """Block-diagonal scipy CSR matrix of all steps, shape (M R, M 6 B).
+
+        Every row has 12 stored entries (its two sides; a ground side is stored as
+        explicit zeros on the other side's columns).
+        """
+        import scipy.sparse as sp
+
+        m, nr = self.coeffs.shape[:2]
+        ncol = 6 * self.n_bodies
+        b = self.bodies.copy()
+        b[:, 0] = np.where(b[:, 0] < 0, b[:, 1], b[:, 0])
+        b[:, 1] = np.where(b[:, 1] < 0, b[:, 0], b[:, 1])
+        local = (6 * b[:, :, None] + np.arange(6)).reshape(nr, 12)  # (R, 12)
+        cols = (np.arange(m)[:, None, None] * ncol + local[None]).reshape(-1)
+        data = self.coeffs.reshape(-1)
+        indptr = np.arange(0, 12 * m * nr + 1, 12)
+        return sp.csr_matrix((data, cols, indptr), shape=(m * nr, m * ncol))
+
+
+def row_blocks(table: RowTable, positions: Any, rotations: Any) -> JacobianBlocks:
+    """The rows on the twists at the table's reference points, along a motion.
+
+    Parameters
+    ----------
+    table : RowTable
+        The rows (:func:`row_table`).
+    positions : array-like, shape (M, B, 3)
+        Reference points of the B moving bodies (centres of mass or node 1, as the
+        table's ``reference``) [m].
+    rotations : array-like, shape (M, B, 3, 3)
+        Body rotations since the assembled configuration.
+
+    Returns
+    -------
+    JacobianBlocks
+        ``J(q) · x`` with ``x = [ω_b, v_b]`` per body.
+    """
+    pos, rot = _state(table, positions, rotations)
+    coeffs = _blocks_kernel(*table.kernel_args(), pos, rot)
+    return JacobianBlocks(bodies=table.bodies, coeffs=coeffs, n_bodies=table.n_bodies)
+
+
+def row_bias(
+    table: RowTable, positions: Any, rotations: Any, omega: Any, velocity: Any
+) -> np.ndarray:
+    """The bias ``γ = J̇(q, x) · x`` of every row at every step.
+
+    Along a motion ``d/dt (J x) = J ẋ + γ``: on the joint's own motion ``J x = 0`` and the
+    accelerations ``ẋ = [α, a_X]`` solve ``J ẋ = rhs − γ`` (``rhs = q̈`` for a drive row).
+
+    Parameters
+    ----------
+    table : RowTable
+        The rows.
+    positions : array-like, shape (M, B, 3)
+        Reference points [m].
+    rotations : array-like, shape (M, B, 3, 3)
+        Rotations since assembly.
+    omega : array-like, shape (M, B, 3)
+        Angular velocities [rad/s].
+    velocity : array-like, shape (M, B, 3)
+        Velocities of the reference points [m/s].
+
+    Returns
+    -------
+    ndarray, shape (M, R)
+        γ [m/s² for translation and helix rows, rad/s² for rotation rows].
+    """
+    pos, rot = _state(table, positions, rotations)
+    w = np.ascontiguousarray(omega, dtype=np.float64)
+    v = np.ascontiguousarray(velocity, dtype=np.float64)
+    if w.shape != pos.shape or v.shape != pos.shape:
+        raise MechanismError(
+            f"omega, velocity: expected shape {pos.shape}, got {w.shape} and {v.shape}")
+    return _bias_kernel(*table.kernel_args(), pos, rot, w, v)
+
+
+def row_residuals(table: RowTable, positions: Any, rotations: Any) -> np.ndarray:
+    """The position functions ``g`` of the rows (module docstring) at every step.
+
+    Locked rows vanish on the joint's motion; a free rotation row (a drive) gives the
+    joint's turn and a free translation row its slide, both relative to assembly. Turns
+    are unwrapped along the steps (as numpy's ``unwrap``), so give steps in time order.
+
+    Parameters
+    ----------
+    table : RowTable
+        The rows.
+    positions : array-like, shape (M, B, 3)
+        Reference points [m].
+    rotations : array-like, shape (M, B, 3, 3)
+        Rotations since assembly.
+
+    Returns
+    -------
+    ndarray, shape (M, R)
+        Lengths [m] for translation and helix rows; the sine-like products of unit vectors
+        of locked rotations (≈ the misalignment angle [rad]); turns [rad].
+    """
+    pos, rot = _state(table, positions, rotations)
+    return _residual_kernel(*table.kernel_args(), pos, rot)
+
+
+def jacobian_blocks(
+    mechanism: Mechanism, positions: Any, rotations: Any,
+    rows: list[ConstraintRow] | None = None,
+) -> JacobianBlocks:
+    """The rows on the twists at the centres of mass (``twist_com``) along a motion.
+
+    :func:`row_blocks` of ``row_table(mechanism, rows)``.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The mechanism.
+    positions : array-like, shape (M, B, 3)
+        Centre-of-mass positions [m].
+    rotations : array-like, shape (M, B, 3, 3)
+        Rotations since assembly.
+    rows : list of ConstraintRow, optional
+        Which rows (default: :func:`constraint_rows`).
+
+    Returns
+    -------
+    JacobianBlocks
+        The rows.
+    """
+    return row_blocks(row_table(mechanism, rows), positions, rotations)
