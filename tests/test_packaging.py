@@ -178,6 +178,36 @@ def test_every_exception_type_lives_in_errors():
     assert set(names) == set(errors.__all__)
 
 
+def test_joint_kinds_are_compared_only_in_the_model():
+    # the joint records of workbench/model/joints.py are the one place that knows a kind by
+    # its name: elsewhere a kind name in a string literal is a second joint table
+    from workbench.model.joints import KINDS
+
+    names = "|".join(sorted(KINDS))
+    literal = re.compile(rf"""["']({names})["']""")
+    allowed = {("draw", "axodes.py"), ("motion", "tables.py")}  # axode kinds, not joints
+    for path in (ROOT / "workbench").rglob("*.py"):
+        rel = path.relative_to(ROOT / "workbench")
+        if rel.parts[0] == "model" or tuple(rel.parts[-2:]) in allowed:
+            continue
+        for number, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("#", 1)[0]
+            if literal.search(code) and not code.lstrip().startswith(("f\"", "\"")):
+                pytest.fail(f"{path.relative_to(ROOT)}:{number} names a joint kind: {line.strip()}")
+
+
+def test_every_joint_row_comes_from_the_rows_home():
+    # the rows of the joint records are written once (workbench/kinematics/rows.py): no
+    # other module reads a joint's frame columns or pitch to build rows of its own
+    for path in (ROOT / "workbench").rglob("*.py"):
+        rel = path.relative_to(ROOT)
+        if rel.parts[1] == "model" or rel.name == "rows.py":
+            continue
+        source = path.read_text()
+        for needle in ("frame_column(", "rotation_row_axes(", "_row_table", "_blocks_kernel"):
+            assert needle not in source, f"{rel} builds joint rows ({needle})"
+
+
 def test_scene_geometry_is_library_free_and_simulate_never_imports_draw():
     # arrows point down the list: the Exudyn view and the figures share workbench.motion.scene,
     # neither imports the other

@@ -1,10 +1,12 @@
-"""The joint table: what each joint kind locks, in which frame (one convention for all).
+"""The joint table: the joint kinds as records (:class:`JointKind`, :data:`KINDS`).
 
-Both constraint formulations read this module and nothing else about joint kinds: the
-paper's nodal ``C · u = 0`` (:mod:`workbench.kinematics.constraints`) and the per-step twist
-Jacobian along a motion (:mod:`workbench.motion.twist_constraints`), and so does the Exudyn
-model (:mod:`workbench.simulate.model`), whose generic joints get :func:`joint_frames` as
-``rotationMatrixAxes`` and the locked components below as ``constrainedAxes``.
+A record says what its kind locks, its driven component, its frame rule and its special row;
+its free components and the rule of each locked rotation follow from the locked set
+(:func:`free_components`, :func:`rotation_row_axes`). This is the only module that knows
+joint kinds by name: the rows (:mod:`workbench.kinematics.rows`) read the locked sets and
+frames, the Exudyn model (:mod:`workbench.simulate.model`) hands :func:`joint_frames` to its
+generic joints as ``rotationMatrixAxes`` and the locked components as ``constrainedAxes``,
+and the Exudyn importer matches locked sets against the records (:func:`match_locked`).
 
 Components
 ----------
@@ -33,9 +35,8 @@ Frames
 slide direction, plane normal); ``x = normalize(e_k × z)`` with ``e_k`` the global axis of
 the smallest ``|z_k|`` (first on ties), ``y = z × x``. A universal joint is the exception:
 ``x = axis`` (fixed in the parent), ``y = axis2`` (fixed in the child), ``z = x × y``: the
-locked rotation ``rz`` is about the normal of the cross. Along a motion the frame moves with
-the parent, except that a universal joint's locked direction is ``(R_p x) × (R_c y)``
-normalised (the cross's normal, with ``y`` carried by the child).
+locked rotation ``rz`` is about the normal of the cross. Along a motion each of the joint's
+two markers carries the frame with its body (``docs/conventions.md``, The joint rows).
 
 ==============  ==========================  ========================  =============
 kind            locked                      joint frame               driven
@@ -89,7 +90,8 @@ __all__ = [
     "free_components",
     "rotation_row_axes",
     "joint_frames",
-    "kind_of_locked",
+    "match_locked",
+    "helical_kind",
 ]
 
 COMPONENTS: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz", "helix")
@@ -146,6 +148,11 @@ class JointKind:
     def has_coordinate(self) -> bool:
         """Whether the kind has one coordinate a drive can prescribe."""
         return self.driven is not None
+
+    @property
+    def drives_rotation(self) -> bool:
+        """Whether its coordinate is a rotation (a turn about the axis)."""
+        return self.driven is not None and self.driven.startswith("r")
 
     @property
     def free_components(self) -> tuple[int, ...]:
@@ -252,25 +259,58 @@ DRIVEN_COMPONENT: dict[str, int] = {
 """Component index an input drive prescribes, for the kinds that can be driven."""
 
 
-def kind_of_locked(locked: tuple[int, ...] | list[int], *, cross: bool = False) -> str | None:
-    """The joint kind whose record locks exactly these components, or None.
+def match_locked(locked: set[int] | tuple[int, ...] | list[int]) -> tuple[str, int] | None:
+    """The joint record whose locked set is ``locked`` in some frame axis, and that axis.
+
+    A record's locked set is written for its axis along the frame's z column; here the
+    frame's columns may be relabelled cyclically (right-handed), so that a generic joint
+    locking ``tx tz rx rz`` of its frame is a cylindrical joint about its y column. The
+    helical coupling is not matched (see :func:`helical_kind`).
 
     Parameters
     ----------
-    locked : sequence of int
-        Locked component indices (0-6).
-    cross : bool, default False
-        Whether the frame is the universal joint's (parent and child axes across).
+    locked : collection of int
+        Locked components 0-5.
+
+    Returns
+    -------
+    (str, int) or None
+        The kind and the frame column its axis is (for ``frame_rule == "cross"``: the
+        column of its locked rotation); None when no record matches (a generic joint).
+    """
+    want = {int(c) for c in locked}
+    for kind in KINDS.values():
+        if kind.special_row is not None:
+            continue
+        for k in (2, 0, 1):  # z first: the frame as given, where it matches
+            perm = [(c + k + 1) % 3 for c in range(3)]  # record column c -> column perm[c]
+            mapped = {perm[c] if c < 3 else 3 + perm[c - 3] for c in kind.locked_components}
+            if mapped == want:
+                return kind.name, k
+    return None
+
+
+def helical_kind(kind: str) -> str | None:
+    """The kind that is ``kind`` plus the helical coupling (its screw), or None.
+
+    Parameters
+    ----------
+    kind : str
+        A kind whose locked set a helix may be added to.
 
     Returns
     -------
     str or None
-        The kind's name (a generic joint otherwise).
+        The record with the helical special row whose other locked components are
+        ``kind``'s.
     """
-    want = tuple(sorted(int(c) for c in locked))
-    for kind in KINDS.values():
-        if kind.locked_components == want and (kind.frame_rule == "cross") == bool(cross):
-            return kind.name
+    base = KINDS.get(kind)
+    if base is None:
+        return None
+    for other in KINDS.values():
+        if other.special_row == "helix" and tuple(
+                c for c in other.locked_components if c != HELIX) == base.locked_components:
+            return other.name
     return None
 
 

@@ -40,7 +40,9 @@ import numpy as np
 from workbench import screw
 from workbench.errors import ResultFileError, TrajectoryError, WorkbenchError
 from workbench.kinematics import analyze
+from workbench.kinematics.rows import ConstraintRow, row_residuals, row_table
 from workbench.model import GROUND, Mechanism, mechanism_from_dict, mechanism_to_dict
+from workbench.model.joints import free_components
 from workbench.motion._kernels import (
     body_points_kernel,
     energies_kernel,
@@ -261,35 +263,18 @@ class Trajectory:
         Returns
         -------
         coordinates : dict of str to ndarray, shape (M,)
-            Revolute/helical: rotation angle of the child relative to the parent about the
-            joint axis [rad]; prismatic: slide [m]. Other kinds are omitted.
+            The joint's one free component (its record's coordinate; a generic joint with
+            one free component): a turn of the child relative to the parent about the
+            joint axis [rad] (unwrapped), or a slide [m]
+            (:func:`workbench.kinematics.rows.row_residuals`). Other joints are omitted.
         """
-        out = {}
-        eye = np.broadcast_to(np.eye(3), (self.n_steps, 3, 3))
-        for joint in self.mechanism.joints:
-            if joint.kind not in ("revolute", "helical", "prismatic"):
-                continue
-            frame = joint.frame
-
-            def pose(name: str):
-                if name == GROUND:
-                    return eye, np.zeros((self.n_steps, 3)), np.zeros(3)
-                b = self._index(name)
-                return (self.rotations[:, b], self.positions[:, b],
-                        np.asarray(self.mechanism.bodies[b].center_of_mass))
-
-            rp, xp, cp = pose(joint.parent)
-            rc, xc, cc = pose(joint.child)
-            if joint.kind == "prismatic":
-                p0 = np.asarray(joint.point)
-                pp = xp + np.einsum("mij,j->mi", rp, p0 - cp)
-                pc = xc + np.einsum("mij,j->mi", rc, p0 - cc)
-                out[joint.name] = np.einsum("mi,mi->m", rp @ frame[:, 2], pc - pp)
-            else:
-                rel = np.einsum("mji,mjk->mik", rp @ frame, rc @ frame)
-                ang = np.arctan2(rel[:, 1, 0] - rel[:, 0, 1], rel[:, 0, 0] + rel[:, 1, 1])
-                out[joint.name] = np.unwrap(ang)
-        return out
+        rows = [ConstraintRow(j.name, j.driven_component) for j in self.mechanism.joints
+                if j.driven_component is not None and len(free_components(
+                    j.locked_components)) == 1]
+        if not rows:
+            return {}
+        g = row_residuals(row_table(self.mechanism, rows), self.positions, self.rotations)
+        return {row.joint: g[:, i] for i, row in enumerate(rows)}
 
     # ----------------------------------------------------------------- screw axes
     def body_axes(self) -> dict[str, screw.ScrewAxis]:

@@ -90,6 +90,7 @@ import numpy as np
 
 from workbench.errors import ExudynImportError, ExudynImportWarning, MechanismError
 from workbench.model import COMPONENTS, GENERIC, GROUND, Body, Joint, Mechanism
+from workbench.model.joints import KINDS, helical_kind, match_locked
 
 __all__ = ["mechanism_from_exudyn", "import_model", "ImportedModel", "ImportedNode"]
 
@@ -653,7 +654,7 @@ class _Importer:
             info = r.bodies[body]
             a = info.rotation[:, 2]
             host = [raw for raw in ground_joints.get(info.body, [])
-                    if _classify(raw)[0] == "cylindrical"
+                    if helical_kind(_classify(raw)[0]) is not None
                     and abs(abs(float(_classify(raw)[1] @ a)) - 1) <= 1e-9]
             if not host:
                 raise _fail(number, "ConnectorCoordinateVector",
@@ -671,7 +672,8 @@ class _Importer:
             host = []
             for raw in ground_joints.get(info.body, []):
                 kind, axis = _classify(raw)[:2]
-                if kind in ("revolute", "cylindrical") and abs(abs(float(axis @ a)) - 1) <= 1e-9:
+                if (kind in KINDS and KINDS[kind].drives_rotation
+                        and abs(abs(float(axis @ a)) - 1) <= 1e-9):
                     host.append(raw)
             if not host:
                 raise _fail(number, "ConnectorCoordinate",
@@ -741,30 +743,18 @@ def _classify(raw: _RawJoint) -> tuple[str, np.ndarray, np.ndarray | None]:
     """(kind, axis, axis2) of a raw joint from its locked set and frames (module table)."""
     f0, f1 = raw.frame0, raw.frame1
     locked = raw.locked - ({raw.driven} if raw.driven is not None else set())
-    t = {c for c in locked if c < 3}
     rot = {c - 3 for c in locked if c >= 3}
     if raw.otype == "JointSpherical":
-        return ("spherical" if t == {0, 1, 2} else GENERIC), f0[:, 2], None
-    if len(t) == 3 and len(rot) == 3:
-        return "fixed", f0[:, 2], None
-    if len(t) == 3 and not rot:
-        return "spherical", f0[:, 2], None
-    if len(t) == 3 and len(rot) == 2:
-        (free,) = {0, 1, 2} - rot
-        return "revolute", f0[:, free], None
-    if len(t) == 3 and len(rot) == 1:
+        match = match_locked(locked)
+        return (match[0] if match and not rot else GENERIC), f0[:, 2], None
+    match = match_locked(locked)
+    if match is None:
+        return GENERIC, f0[:, 2], None
+    kind, k = match
+    if KINDS[kind].frame_rule == "cross":  # the free axes: the smaller on marker 0
         a, b = sorted({0, 1, 2} - rot)
-        return "universal", f0[:, a], f1[:, b]
-    if len(t) == 2:
-        (k,) = {0, 1, 2} - t
-        if len(rot) == 3:
-            return "prismatic", f0[:, k], None
-        if rot == {0, 1, 2} - {k}:
-            return "cylindrical", f0[:, k], None
-    if len(t) == 1 and rot == {0, 1, 2} - t:
-        (k,) = t
-        return "planar", f0[:, k], None
-    return GENERIC, f0[:, 2], None
+        return kind, f0[:, a], f1[:, b]
+    return kind, f0[:, k], None
 
 
 def _make_joint(raw: _RawJoint) -> Joint:
@@ -773,13 +763,14 @@ def _make_joint(raw: _RawJoint) -> Joint:
     point = raw.ends[1].point
     try:
         if raw.pitch is not None:
-            if kind != "cylindrical":
+            helical = helical_kind(kind)
+            if helical is None:
                 raise ExudynImportError(
                     f"{_label(raw.number, raw.otype)}: a helix coupling on a {kind} joint; only "
                     "a cylindrical joint with a helix is a helical joint")
-            return Joint(raw.name, "helical", parent, child, point, axis=axis,
+            return Joint(raw.name, helical, parent, child, point, axis=axis,
                          lead=2 * math.pi * raw.pitch)
-        if kind == "universal":
+        if kind in KINDS and KINDS[kind].frame_rule == "cross":
             axis2 = axis2 - axis * float(axis2 @ axis)
             return Joint(raw.name, kind, parent, child, point, axis=axis,
                          axis2=axis2 / np.linalg.norm(axis2))
