@@ -9,6 +9,9 @@ it, and choose independent rows by its one rule, :func:`independent_rows`.
 
 ========================  ==============================================================
 :mod:`.analysis`          :func:`analyze`, :class:`KinematicAnalysis` (the method, rules)
+:mod:`.rows`              THE joint rows: every kind, at a configuration and along a
+                          motion, on node 1 or the centre of mass; their bias ``J̇ x`` and
+                          position functions
 :mod:`.constraints`       the assembler: ``C``, the joint rows ``J`` on ``twist_node1``,
                           ``G`` (:func:`joint_matrix`, :func:`constraint_matrix`)
 :mod:`.rank`              rank-revealing partition ``C = [C̄1 C̄2]`` (dense and sparse),

@@ -319,20 +319,32 @@ def _cross(a0: float, a1: float, a2: float, b0: float, b1: float, b2: float):
 @numba.njit(inline="always", **_NJIT)
 def _load_sides(
     positions: np.ndarray, rotations: np.ndarray, k: int, bodies: np.ndarray,
-    arms0: np.ndarray, frames: np.ndarray, free: np.ndarray, r: int, rot: np.ndarray,
+    arms0: np.ndarray, frames: np.ndarray, free: np.ndarray, r: int, fr: np.ndarray,
     arm: np.ndarray, d: np.ndarray, df: np.ndarray, lever: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
-    """Side kinematics of row r at step k: rotations, arms ``R a``, ``d = P_c − P_p``, the
-    slide ``d_f`` (``d`` along the joint's free translations, parent-carried) and the
-    levers ``P_c − X`` (child) and ``P_p + d_f − X`` (parent); index 0 child, 1 parent."""
+    """Side kinematics of row r at step k (index 0 child, 1 parent): the carried frames
+    ``fr[s] = R_s F``, arms ``R_s a_s``, ``d = P_c − P_p``, the slide ``d_f`` (``d`` along
+    the joint's free translations, parent-carried) and the levers ``P_c − X_c`` and
+    ``P_p + d_f − X_p``."""
     for s in range(2):
         b = bodies[r, s]
-        for i in range(3):
-            for j in range(3):
-                rot[s, i, j] = rotations[k, b, i, j] if b >= 0 else (1.0 if i == j else 0.0)
-        for i in range(3):
-            arm[s, i] = (rot[s, i, 0] * arms0[r, s, 0] + rot[s, i, 1] * arms0[r, s, 1]
-                         + rot[s, i, 2] * arms0[r, s, 2])
+        if b >= 0:
+            r00, r01, r02 = rotations[k, b, 0, 0], rotations[k, b, 0, 1], rotations[k, b, 0, 2]
+            r10, r11, r12 = rotations[k, b, 1, 0], rotations[k, b, 1, 1], rotations[k, b, 1, 2]
+            r20, r21, r22 = rotations[k, b, 2, 0], rotations[k, b, 2, 1], rotations[k, b, 2, 2]
+        else:
+            r00, r01, r02 = 1.0, 0.0, 0.0
+            r10, r11, r12 = 0.0, 1.0, 0.0
+            r20, r21, r22 = 0.0, 0.0, 1.0
+        a0, a1, a2 = arms0[r, s, 0], arms0[r, s, 1], arms0[r, s, 2]
+        arm[s, 0] = r00 * a0 + r01 * a1 + r02 * a2
+        arm[s, 1] = r10 * a0 + r11 * a1 + r12 * a2
+        arm[s, 2] = r20 * a0 + r21 * a1 + r22 * a2
+        for c in range(3):
+            f0, f1, f2 = frames[r, 0, c], frames[r, 1, c], frames[r, 2, c]
+            fr[s, c, 0] = r00 * f0 + r01 * f1 + r02 * f2
+            fr[s, c, 1] = r10 * f0 + r11 * f1 + r12 * f2
+            fr[s, c, 2] = r20 * f0 + r21 * f1 + r22 * f2
     bc, bp = bodies[r, 0], bodies[r, 1]
     for i in range(3):
         xc = positions[k, bc, i] if bc >= 0 else 0.0
@@ -341,46 +353,33 @@ def _load_sides(
         df[i] = 0.0
     for c in range(3):
         if free[r, c]:
-            p0 = rot[1, 0, 0] * frames[r, 0, c] + rot[1, 0, 1] * frames[r, 1, c] \
-                + rot[1, 0, 2] * frames[r, 2, c]
-            p1 = rot[1, 1, 0] * frames[r, 0, c] + rot[1, 1, 1] * frames[r, 1, c] \
-                + rot[1, 1, 2] * frames[r, 2, c]
-            p2 = rot[1, 2, 0] * frames[r, 0, c] + rot[1, 2, 1] * frames[r, 1, c] \
-                + rot[1, 2, 2] * frames[r, 2, c]
-            t = p0 * d[0] + p1 * d[1] + p2 * d[2]
-            df[0] += t * p0
-            df[1] += t * p1
-            df[2] += t * p2
+            t = fr[1, c, 0] * d[0] + fr[1, c, 1] * d[1] + fr[1, c, 2] * d[2]
+            df[0] += t * fr[1, c, 0]
+            df[1] += t * fr[1, c, 1]
+            df[2] += t * fr[1, c, 2]
     for i in range(3):
         lever[0, i] = arm[0, i]
         lever[1, i] = arm[1, i] + df[i]
 
 
 @numba.njit(inline="always", **_NJIT)
-def _column(rot: np.ndarray, s: int, frames: np.ndarray, r: int, col: int, out: np.ndarray,
-            o: int) -> None:  # pragma: no cover - compiled
-    """out[o] ← R_s F_r[:, col]."""
-    for i in range(3):
-        out[o, i] = (rot[s, i, 0] * frames[r, 0, col] + rot[s, i, 1] * frames[r, 1, col]
-                     + rot[s, i, 2] * frames[r, 2, col])
-
-
-@numba.njit(inline="always", **_NJIT)
 def _directions(
-    form: int, col: int, ccol: int, sgn: float, rot: np.ndarray, frames: np.ndarray, r: int,
-    vec: np.ndarray,
+    form: int, col: int, ccol: int, sgn: float, fr: np.ndarray, vec: np.ndarray,
 ) -> None:  # pragma: no cover - compiled
     """vec[0] ← the row direction ``e`` (translation, helix, rotation) or ``n`` (cross);
     vec[1], vec[2] ← ``c_j`` and ``p_k`` of a cross row."""
     if form == 2:
-        _column(rot, 0, frames, r, ccol, vec, 1)
-        _column(rot, 1, frames, r, col, vec, 2)
+        for i in range(3):
+            vec[1, i] = fr[0, ccol, i]
+            vec[2, i] = fr[1, col, i]
         n0, n1, n2 = _cross(vec[1, 0], vec[1, 1], vec[1, 2], vec[2, 0], vec[2, 1], vec[2, 2])
         vec[0, 0], vec[0, 1], vec[0, 2] = sgn * n0, sgn * n1, sgn * n2
     elif form == 1 and ccol >= 0:
-        _column(rot, 0, frames, r, ccol, vec, 0)
+        for i in range(3):
+            vec[0, i] = fr[0, ccol, i]
     else:
-        _column(rot, 1, frames, r, col, vec, 0)
+        for i in range(3):
+            vec[0, i] = fr[1, col, i]
 
 
 @numba.njit(**_NJIT)
@@ -392,7 +391,7 @@ def _blocks_kernel(
     """Coefficients (M, R, 2, 6) of the rows on ``[ω, v_X]`` (module docstring)."""
     m, nr = rotations.shape[0], bodies.shape[0]
     out = np.empty((m, nr, 2, 6))
-    rot = np.empty((2, 3, 3))
+    fr = np.empty((2, 3, 3))  # carried frames: fr[s, column] (child 0, parent 1)
     arm = np.empty((2, 3))
     lever = np.empty((2, 3))
     d = np.empty(3)
@@ -401,10 +400,10 @@ def _blocks_kernel(
     for k in range(m):
         for r in range(nr):
             if not (r > 0 and same[r]):
-                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, rot, arm, d,
+                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, fr, arm, d,
                             df, lever)
             f = form[r]
-            _directions(f, column[r], child_column[r], sign[r], rot, frames, r, vec)
+            _directions(f, column[r], child_column[r], sign[r], fr, vec)
             e0, e1, e2 = vec[0, 0], vec[0, 1], vec[0, 2]
             for s in range(2):
                 sg = 1.0 if s == 0 else -1.0
@@ -443,7 +442,7 @@ def _bias_kernel(
     """γ = J̇ x per step and row, (M, R): ``d/dt (J x) = J ẋ + γ`` (module docstring)."""
     m, nr = rotations.shape[0], bodies.shape[0]
     out = np.empty((m, nr))
-    rot = np.empty((2, 3, 3))
+    fr = np.empty((2, 3, 3))  # carried frames: fr[s, column] (child 0, parent 1)
     arm = np.empty((2, 3))
     lever = np.empty((2, 3))
     d = np.empty(3)
@@ -456,7 +455,7 @@ def _bias_kernel(
     for k in range(m):
         for r in range(nr):
             if not (r > 0 and same[r]):
-                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, rot, arm, d,
+                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, fr, arm, d,
                             df, lever)
                 for s in range(2):
                     b = bodies[r, s]
@@ -482,17 +481,16 @@ def _bias_kernel(
                     ddf[i] = 0.0
                 for c in range(3):
                     if free[r, c]:
-                        _column(rot, 1, frames, r, c, vec, 0)
-                        q0, q1, q2 = _cross(w[1, 0], w[1, 1], w[1, 2], vec[0, 0], vec[0, 1],
-                                            vec[0, 2])
-                        a = (q0 * d[0] + q1 * d[1] + q2 * d[2] + vec[0, 0] * dd[0]
-                             + vec[0, 1] * dd[1] + vec[0, 2] * dd[2])
-                        t = vec[0, 0] * d[0] + vec[0, 1] * d[1] + vec[0, 2] * d[2]
-                        ddf[0] += a * vec[0, 0] + t * q0
-                        ddf[1] += a * vec[0, 1] + t * q1
-                        ddf[2] += a * vec[0, 2] + t * q2
+                        u0, u1, u2 = fr[1, c, 0], fr[1, c, 1], fr[1, c, 2]
+                        q0, q1, q2 = _cross(w[1, 0], w[1, 1], w[1, 2], u0, u1, u2)
+                        a = (q0 * d[0] + q1 * d[1] + q2 * d[2] + u0 * dd[0] + u1 * dd[1]
+                             + u2 * dd[2])
+                        t = u0 * d[0] + u1 * d[1] + u2 * d[2]
+                        ddf[0] += a * u0 + t * q0
+                        ddf[1] += a * u1 + t * q1
+                        ddf[2] += a * u2 + t * q2
             f = form[r]
-            _directions(f, column[r], child_column[r], sign[r], rot, frames, r, vec)
+            _directions(f, column[r], child_column[r], sign[r], fr, vec)
             om0, om1, om2 = w[0, 0] - w[1, 0], w[0, 1] - w[1, 1], w[0, 2] - w[1, 2]
             if f == 2:  # ε Ω · (ċ × p + c × ṗ)
                 cd0, cd1, cd2 = _cross(w[0, 0], w[0, 1], w[0, 2], vec[1, 0], vec[1, 1],
@@ -530,7 +528,7 @@ def _residual_kernel(
     """Position functions g (M, R); turns unwrapped along the steps (module docstring)."""
     m, nr = rotations.shape[0], bodies.shape[0]
     out = np.empty((m, nr))
-    rot = np.empty((2, 3, 3))
+    fr = np.empty((2, 3, 3))  # carried frames: fr[s, column] (child 0, parent 1)
     arm = np.empty((2, 3))
     lever = np.empty((2, 3))
     d = np.empty(3)
@@ -542,11 +540,11 @@ def _residual_kernel(
     for k in range(m):
         for r in range(nr):
             if not (r > 0 and same[r]):
-                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, rot, arm, d,
+                _load_sides(positions, rotations, k, bodies, arms0, frames, free, r, fr, arm, d,
                             df, lever)
             f = form[r]
             col = column[r]
-            _directions(f, col, child_column[r], sign[r], rot, frames, r, vec)
+            _directions(f, col, child_column[r], sign[r], fr, vec)
             if f == 2:
                 out[k, r] = sign[r] * (vec[1, 0] * vec[2, 0] + vec[1, 1] * vec[2, 1]
                                        + vec[1, 2] * vec[2, 2])
@@ -558,8 +556,9 @@ def _residual_kernel(
             if f == 1 or f == 3:
                 # the turn about e: of the next frame column, child against parent
                 nxt = (col + 1) % 3
-                _column(rot, 1, frames, r, nxt, aux, 0)
-                _column(rot, 0, frames, r, nxt, aux, 1)
+                for i in range(3):
+                    aux[0, i] = fr[1, nxt, i]
+                    aux[1, i] = fr[0, nxt, i]
                 x0, x1, x2 = _cross(aux[0, 0], aux[0, 1], aux[0, 2], aux[1, 0], aux[1, 1],
                                     aux[1, 2])
                 ang = np.arctan2(x0 * e0 + x1 * e1 + x2 * e2,

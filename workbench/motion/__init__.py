@@ -9,8 +9,8 @@ mode space at every configuration, and the validation report comparing them.
 ========================  ==============================================================
 :mod:`.trajectory`        :class:`Trajectory`: per-step axes, numerical twists, NPZ / CSV
 :mod:`.validation`        :func:`validate`, :class:`ValidationReport`
-:mod:`.twist_constraints` the joint-table rows on ``twist_com`` along the motion
-                          (:func:`jacobian_blocks`), position residuals per joint
+:mod:`.twist_constraints` the joint rows (:mod:`workbench.kinematics.rows`) a motion
+                          needs: the independent ones at assembly, residuals per joint
 :mod:`.projection`        :func:`mode_projection`: twists onto the mode space per step
                           (dense pivoted Cholesky; per-step block sparse Cholesky for
                           large systems and the accelerations in ``_sparse_projection``)
