@@ -19,6 +19,7 @@ from hypothesis import strategies as st
 import mechanisms
 from workbench.kinematics import analyze, joint_matrix
 from workbench.kinematics.constraints import row_labels
+from workbench.kinematics.rows import jacobian_blocks
 from workbench.model import (
     COMPONENTS,
     CONSTRAINT_COUNT,
@@ -100,6 +101,67 @@ def test_twist_rows_equal_nodal_rows_after_the_change_of_reference_point(label, 
     for r, lab in enumerate(nodal_labels):
         err = np.abs(mapped[r] - j_node1[r]).max() / scale[r]
         assert err < 1e-12, (label, lab, err)
+
+
+def _rot(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = _skew(np.asarray(axis, dtype=float))
+    return np.eye(3) + np.sin(angle) * k + (1 - np.cos(angle)) * k @ k
+
+
+def slid_state(mech: Mechanism, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Body ``a`` turned about its ball joint, ``b`` moved from ``a`` by joint K's own
+    coordinates (every free rotation and translation of its kind, a slide of several cm):
+    (rotations (B, 3, 3), node positions (n_nodes, 3)), both bodies posed exactly."""
+    rng = np.random.default_rng(seed)
+    ball, joint = mech.joint("S"), mech.joint("K")
+    f = np.asarray(joint.frame)
+    ra = _rot(_unit(rng.normal(size=3)), rng.uniform(0.3, 1.2))
+    # K's relative motion in its frame at its point: free turns, then free slides
+    rel, shift = np.eye(3), np.zeros(3)
+    if joint.kind == "universal":  # about x (the parent's), then about y (the child's)
+        rel = _rot(f[:, 0], rng.uniform(-1, 1)) @ _rot(f[:, 1], rng.uniform(-1, 1))
+    elif joint.kind == "spherical":
+        rel = _rot(_unit(rng.normal(size=3)), rng.uniform(-1, 1))
+    elif joint.kind != "fixed":
+        turn = rng.uniform(-2, 2) if 5 not in joint.locked_components else 0.0
+        rel = _rot(f[:, 2], turn)
+        for c in range(3):
+            if c not in joint.locked_components and not (c == 2 and HELIX in
+                                                          joint.locked_components):
+                shift += rng.uniform(0.02, 0.1) * f[:, c]
+        if HELIX in joint.locked_components:
+            shift += joint.pitch * turn * f[:, 2]
+    p0 = np.asarray(ball.point)
+    pk = np.asarray(joint.point)
+    pose_a = (ra, p0 - ra @ p0)  # x -> R x + t
+    pk_now = ra @ pk + pose_a[1]
+    rb = ra @ rel
+    tb = pk_now + ra @ shift - rb @ pk
+    rotations = np.array([ra, rb])
+    nodes = np.concatenate([mech.bodies[0].points @ ra.T + pose_a[1],
+                            mech.bodies[1].points @ rb.T + tb])
+    return rotations, nodes
+
+
+@pytest.mark.parametrize("kind", JOINT_KINDS)
+def test_the_tie_holds_at_slid_states_along_the_joint_motion(kind):
+    """The nodal rows (node 1) and the rows along a motion (centre of mass) stay the same
+    rows after the change of reference point at states where joint K has turned and slid
+    (that they vanish on the joint's motion: tests/kinematics/test_rows_along_motion.py)."""
+    mech = one_joint_of_each_kind(kind)
+    for seed in range(4):
+        rotations, nodes = slid_state(mech, seed)
+        j_node1 = joint_matrix(mech, nodes)[0].toarray()
+        com = np.array([r @ (np.asarray(b.center_of_mass) - b.points[0]) + nodes[3 * i]
+                        for i, (b, r) in enumerate(zip(mech.bodies, rotations, strict=True))])
+        j_com = jacobian_blocks(mech, com[None], rotations[None]).dense()[0]
+        t = np.eye(6 * len(mech.bodies))  # twist_com = T twist_node1 at this state
+        for b, (body, r) in enumerate(zip(mech.bodies, rotations, strict=True)):
+            arm = r @ (np.asarray(body.center_of_mass) - body.points[0])
+            t[6 * b + 3 : 6 * b + 6, 6 * b : 6 * b + 3] = -_skew(arm)
+        scale = np.maximum(np.linalg.norm(j_node1, axis=1), 1e-300)
+        err = np.abs(j_com @ t - j_node1).max(axis=1) / scale
+        assert err.max() < 1e-12, (kind, seed, err)
 
 
 @pytest.mark.parametrize(("label", "mech"), CASES, ids=[c[0] for c in CASES])
