@@ -200,8 +200,6 @@ def test_nodal_redundant_rows_are_the_rows_the_exudyn_model_releases(label, mech
     pytest.importorskip("exudyn")
     from workbench.simulate import build_model
 
-    if label == "one helical":
-        pytest.skip("the Exudyn layer takes helical joints to the ground only")
     ana = analyze(mech)
     nodal = [f"{j}.{k}" for j, k in (ana.row_labels[int(r)] for r in ana.redundant_rows)]
     model = build_model(mech)
@@ -214,8 +212,6 @@ def test_the_exudyn_generic_joint_gets_the_table_frame_and_components():
     from workbench.simulate import build_model
 
     for kind in JOINT_KINDS:
-        if kind == "helical":
-            continue  # the Exudyn layer takes helical joints to the ground only
         mech = one_joint_of_each_kind(kind)
         model = build_model(mech)
         mbs = model.mbs

@@ -140,11 +140,16 @@ def test_integrator_drift_up_to_the_tolerance_is_accepted(parts):
 
 
 def test_coarse_simulate_runs_stay_within_the_orthonormality_tolerance():
-    """The coarsest step that converges for the four-bar (0.2 s, 1.8 rad a step): 2.5e-2."""
+    """The coarsest step that converges for the four-bar (0.2 s, 1.8 rad a step) opens its
+    joints by 4.7 % of its size and is refused naming one; a quarter of that step (0.45 rad
+    a step) is returned, its rotations orthonormal well within the tolerance (1.5e-3)."""
+    from workbench.errors import SimulationError
     from workbench.simulate import simulate
 
-    traj = simulate(mechanisms.build("four_bar"), t_end=1.0, step=0.2)
-    assert 1e-3 < traj.validate().orthonormality < ORTHONORMAL_TOL / 2
+    with pytest.raises(SimulationError, match=r"violates joint '\w+'"):
+        simulate(mechanisms.build("four_bar"), t_end=1.0, step=0.2)
+    traj = simulate(mechanisms.build("four_bar"), t_end=1.0, step=0.05)
+    assert 1e-4 < traj.validate().orthonormality < ORTHONORMAL_TOL / 2
 
 
 def test_a_declared_assembled_start_is_checked(parts):

@@ -63,22 +63,6 @@ def test_helical_joint_advances_one_lead_per_turn(lead):
     np.testing.assert_allclose(axes.point[moving, :2], 0.0, atol=1e-9)
 
 
-def test_helical_joint_between_moving_bodies_is_a_clear_error():
-    from workbench.model import Body, Joint, Mechanism, Shape
-
-    shape = Shape.box([0, 0, 0], [0.1, 0.1, 0.1])
-    a = Body("a", np.eye(3) * 0.05, shape=shape)
-    b = Body("b", np.eye(3) * 0.05 + 0.2, shape=shape)
-    mech = Mechanism(
-        [a, b],
-        [Joint("r", "revolute", "ground", "a", [0, 0, 0], [0, 0, 1]),
-         Joint("h", "helical", "a", "b", [0, 0, 0], [0, 0, 1], lead=0.01)],
-        input="r",
-    )
-    with pytest.raises(WorkbenchError, match="'h'.*two moving bodies"):
-        build_model(mech)
-
-
 # --------------------------------------------------------------------------- accuracy
 def _twist_error(traj: Trajectory) -> float:
     w, v, valid = traj.numerical_twists(2)

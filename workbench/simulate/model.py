@@ -11,12 +11,37 @@ what the sensors stored as a
 :mod:`workbench.simulate.run`).
 
 Bodies: the node sits at the centre of mass with the global axes of the assembled
-configuration (the body's *reference frame*); a body on a revolute or helical input joint to
-the ground, and a body on any helical joint to the ground, uses a Tait–Bryan (Rxyz) node
-whose local frame is the joint frame (local z = the joint axis), so that the drive is a
-coordinate constraint on its last rotation coordinate (valid with index-2 constraints) and
-the helix a linear constraint on its coordinates. All other bodies use Euler parameters (no
-singular orientation).
+configuration (the body's *reference frame*). A body whose rotation about one fixed axis is
+a joint coordinate gets a Tait–Bryan (Rxyz) node whose local z is that axis (its reference
+rotation is the joint frame, columns turned cyclically when the axis is its x or y column):
+the body on a rotation-driven input joint to the ground (revolute, cylindrical, helical,
+generic with one free rotation), whose drive is then a coordinate constraint on the node's
+last rotation coordinate (with its time derivative: valid with index-2 constraints), and
+the body on a helical joint to the ground, whose helix is then a linear constraint on its
+coordinates. Such an alignment is made only where the node stays well away from the
+Tait–Bryan singularity (:data:`ALIGN_LIMIT`) and no other joint needs the same body aligned
+with another axis. All other bodies use Euler parameters (no singular orientation).
+
+Drives and helices that no node is aligned with are **joint-coordinate constraints**
+(``_JointCoordinates``): the joint's own coordinate as a function of the node coordinates of
+its two bodies, with its exact Jacobian, in an ``ObjectConnectorCoordinateVector`` with
+``constraintUserFunction`` / ``jacobianUserFunction`` (position level for index 3; at
+velocity level, for index 2, the Jacobian times the coordinate rates minus the stroke's
+rate). The coordinates are measured in the joint frame carried by the parent: a slide
+``e_p · (P_c − P_p)`` along a frame column (the joint point carried by child and parent),
+the turn ``θ`` of the child's carried frame relative to the parent's about a column
+(unwrapped along the run), the helix ``z_p · (P_c − P_p) − p θ``. So a translation drive
+(prismatic, or a generic joint with one free translation) moves along its own axis in any
+orientation, to the ground or between two moving bodies (a generic joint's offset would
+not: Exudyn applies its translation offsets in global axes when all three translations are
+locked); a rotation drive to the ground whose body cannot be aligned (e.g. an axis along
+global x) is a turn; and a helical joint between two moving bodies is built (its other
+components, ``tx ty rx ry``, stay its generic joint). A rotation drive between two moving
+bodies is a rotation offset of the joint's own generic joint (``offsetUserFunction``,
+applied in the parent's joint frame; index 3 only, Exudyn has no velocity-level offset
+there), as before: the joint-coordinate turn would run it at index 2, but on the
+rotating-squares lattice (10 x 10, 1 s) it was not better (velocity residual 3e-5 against
+5e-7 at index 3).
 
 Redundancy: the locked components of all joints are written as rows of the (sparse) twist
 Jacobian at the assembled configuration; rows are kept greedily in joint order (the drive
@@ -29,10 +54,12 @@ Exudyn is imported lazily (in ``_exudyn``), so importing this module stays cheap
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 
 from workbench.errors import MechanismError, SimulationError
@@ -62,7 +89,10 @@ class ExudynModel:
     reference_rotations: np.ndarray  # (B, 3, 3) global_from_node at assembly
     kept_rows: list[ConstraintRow]
     released_rows: list[ConstraintRow]
-    drive_kind: str  # "coordinate", "joint-offset" or "none"
+    #: "coordinate" (Rxyz coordinate constraint), "joint-coordinate" (joint-coordinate
+    #: constraint, ``_JointCoordinates``), "joint-offset" (rotation offset of the input's
+    #: generic joint; index 3 only) or "none"
+    drive_kind: str
     sensors: dict[str, list[int]] = field(default_factory=dict)
 
 
@@ -118,9 +148,9 @@ def build_model(
     Raises
     ------
     MechanismError
-        A joint the Exudyn layer cannot represent (a helical joint between two moving bodies;
-        a body that two joints would both need its node aligned with, about different
-        axes); an unknown body in ``forces``.
+        An unknown body in ``forces``.
+    SimulationError
+        The input cannot drive the mechanism at the assembled configuration.
     """
     for body in mechanism.bodies:
         body.require_mass_properties("the Exudyn model integrates motion")
@@ -146,44 +176,58 @@ def build_model(
     kept = [r for i, r in enumerate(rows) if i in keep]
     released = [r for i, r in enumerate(rows) if i not in keep]
 
-    # reference rotation per node: a body on a ground revolute input or on a ground helical
-    # joint gets an Rxyz node whose local z is the joint axis (its last rotation coordinate
-    # is then the joint angle)
+    # reference rotation per node: a body whose turn about a fixed axis is a joint
+    # coordinate (rotation-driven input or helix to the ground) gets an Rxyz node whose
+    # local z is that axis, where well conditioned (see _aligned_frame)
     ref_rot = np.broadcast_to(np.eye(3), (nb, 3, 3)).copy()
-    aligned: dict[str, str] = {}  # body name -> joint name it is aligned with
+    aligned: dict[str, np.ndarray] = {}  # body name -> the frame its node is aligned with
 
-    def align(joint) -> str:
+    def align(joint, column: int) -> str | None:
+        """Align the moving body of a ground joint with frame column ``column``, or None."""
         if GROUND not in (joint.parent, joint.child):
-            raise MechanismError(
-                f"joint {joint.name!r}: a {joint.kind} joint between two moving bodies is not "
-                "supported by the Exudyn layer (only to the ground)"
-            )
+            return None
         body = joint.child if joint.parent == GROUND else joint.parent
-        if aligned.get(body, joint.name) != joint.name and not np.allclose(
-            joint.frame[:, 2], mechanism.joint(aligned[body]).frame[:, 2]
-        ):
-            raise MechanismError(
-                f"body {body!r}: joints {aligned[body]!r} and {joint.name!r} would both need "
-                "its node aligned with their axes"
-            )
-        aligned.setdefault(body, joint.name)
-        ref_rot[mechanism.body_index(body)] = mechanism.joint(aligned[body]).frame
+        frame = _aligned_frame(joint.frame, column)
+        if frame is None:
+            return None
+        if body in aligned:
+            if not np.allclose(aligned[body][:, 2], frame[:, 2], rtol=0.0, atol=1e-12):
+                return None  # the node is already aligned with another axis
+        else:
+            aligned[body] = frame
+            ref_rot[mechanism.body_index(body)] = frame
         return body
 
+    kept_by_joint: dict[str, set[int]] = {}
+    for r in kept:
+        kept_by_joint.setdefault(r.joint, set()).add(r.component)
+    # helices: linear on an aligned node (to the ground), else joint-coordinate constraints
+    linear_helix: set[str] = set()
+    user_rows: dict[str, list[_CoordinateRow]] = {}
     for joint in mechanism.joints:
-        if joint.kind == "helical":
-            align(joint)
+        if HELIX in kept_by_joint.get(joint.name, ()):
+            if align(joint, 2) is not None:
+                linear_helix.add(joint.name)
+            else:
+                user_rows.setdefault(joint.name, []).append(_CoordinateRow(HELIX))
     drive_kind = "none"
     driven_body = None
     driven_sign = 1.0
     if prescribed:
         joint = mechanism.joint(mechanism.input)
-        if joint.kind in ("revolute", "helical") and GROUND in (joint.parent, joint.child):
-            driven_body = align(joint)
+        comp = joint.driven_component
+        column = comp % 3
+        if comp >= 3 and (body := align(joint, column)) is not None:
+            driven_body = body
             driven_sign = 1.0 if joint.parent == GROUND else -1.0
             drive_kind = "coordinate"
-        else:
-            drive_kind = "joint-offset"
+        elif comp >= 3 and GROUND not in (joint.parent, joint.child):
+            drive_kind = "joint-offset"  # a rotation offset of its generic joint
+        else:  # a slide, or a turn to the ground no node can be aligned with
+            value, rate = _stroke_functions(drive)
+            user_rows.setdefault(joint.name, []).insert(
+                0, _CoordinateRow(comp, value=value, rate=rate))
+            drive_kind = "joint-coordinate"
 
     grav = [0.0, 0.0, 0.0] if gravity is None else [float(g) for g in np.asarray(gravity)]
     twists = np.zeros((nb, 6)) if initial_twists_com is None else np.asarray(initial_twists_com)
@@ -214,37 +258,37 @@ def build_model(
     def item_of(name: str):
         return ground if name == GROUND else body_numbers[mechanism.body_index(name)]
 
-    kept_by_joint: dict[str, set[int]] = {}
-    for r in kept:
-        kept_by_joint.setdefault(r.joint, set()).add(r.component)
     for joint in mechanism.joints:
         comps = kept_by_joint.get(joint.name, set())
         axes = [1 if c in comps else 0 for c in range(6)]
         offset_fn = 0
-        if prescribed and drive_kind == "joint-offset" and joint.name == mechanism.input:
+        if prescribed and joint.name == mechanism.input:
             comp = joint.driven_component
-            stroke_value = _stroke_functions(drive)[0]
+            if drive_kind == "joint-offset":
+                stroke_value = _stroke_functions(drive)[0]
 
-            def offset_fn(mbs_, t, item_number, offset, _c=comp, _v=stroke_value):  # noqa: ARG001
-                out = [0.0] * 6
-                out[_c] = _v(t)
-                return out
-        elif prescribed and drive_kind == "coordinate" and joint.name == mechanism.input:
-            axes[5] = 0  # the coordinate constraint below drives it
-        if joint.kind == "helical" and HELIX in comps:
+                def offset_fn(mbs_, t, item_number, offset, _c=comp, _v=stroke_value):  # noqa: ARG001
+                    out = [0.0] * 6
+                    out[_c] = _v(t)
+                    return out
+            else:  # the coordinate or joint-coordinate constraint drives it
+                axes[comp] = 0
+        if any(axes):
+            mbs.CreateGenericJoint(
+                name=joint.name,
+                itemNumbers=[item_of(joint.parent), item_of(joint.child)],
+                position=list(map(float, joint.point)),
+                rotationMatrixAxes=joint.frame.tolist(),
+                constrainedAxes=axes,
+                useGlobalFrame=True,
+                offsetUserFunction=offset_fn,
+                show=False,
+            )
+        if joint.name in linear_helix:
             _helical_constraint(mbs, mechanism, joint, nodes, ref_rot, eu)
-        if not any(axes):
-            continue
-        mbs.CreateGenericJoint(
-            name=joint.name,
-            itemNumbers=[item_of(joint.parent), item_of(joint.child)],
-            position=list(map(float, joint.point)),
-            rotationMatrixAxes=joint.frame.tolist(),
-            constrainedAxes=axes,
-            useGlobalFrame=True,
-            offsetUserFunction=offset_fn,
-            show=False,
-        )
+        if joint.name in user_rows:
+            _joint_coordinate_constraint(mbs, mechanism, joint, user_rows[joint.name], nodes,
+                                         ref_rot, aligned, eu)
 
     if drive_kind == "coordinate":
         _coordinate_drive(mbs, nodes[mechanism.body_index(driven_body)], drive, driven_sign, eu)
@@ -339,6 +383,206 @@ def _helical_constraint(
             offset=[offset],
         )
     )
+
+
+#: Largest ``|a_x|``, the global x component of a joint axis ``a``, for which a body's node
+#: is aligned with that axis (an Rxyz node with local z = ``a``). Exudyn's Tait–Bryan
+#: rotation is ``A = Rx Ry Rz``, so such a node's middle angle is ``asin(a_x)``, constant
+#: while the body turns about ``a``; at ``|a_x| = 1`` (an axis along global x) the node is
+#: singular and the solver's Jacobian with it (measured: the first step fails). Beyond the
+#: limit (middle angle above 81.9°, its cosine below 0.14) the drive or the helix is a
+#: joint-coordinate constraint on Euler parameters instead.
+ALIGN_LIMIT = 0.99
+
+
+def _aligned_frame(frame: np.ndarray, column: int) -> np.ndarray | None:
+    """The joint frame turned cyclically so that its ``column`` is z, or None when an Rxyz
+    node with that reference rotation would be near its singularity (:data:`ALIGN_LIMIT`)."""
+    turned = np.asarray(frame, dtype=float)[:, [(column + 1) % 3, (column + 2) % 3, column]]
+    if abs(float(turned[0, 2])) > ALIGN_LIMIT:
+        return None
+    return turned
+
+
+@dataclass(frozen=True)
+class _CoordinateRow:
+    """One equation of a joint-coordinate constraint (``_JointCoordinates``).
+
+    ``component``: the joint's component whose position function
+    (:func:`workbench.kinematics.rows.row_residuals`) is held: a free translation (a slide),
+    a free rotation (a turn) or the helix. ``value`` and ``rate``: the prescribed coordinate
+    ``q(t)`` and ``dq/dt`` of a drive; None: held at 0 (a constraint).
+    """
+
+    component: int
+    value: Any = None
+    rate: Any = None
+
+
+@numba.njit(cache=True, nogil=True)
+def _node_state(q, start, size, ref_rot, x, rot, g):  # pragma: no cover - compiled
+    """Centre of mass ``x``, rotation since assembly ``rot`` (node rotation · ref_rotᵀ) and
+    ``G`` (``ω = G q̇_rot``, global) of one node from its total coordinates.
+
+    ``size``: 6 (Rxyz angles) or 7 (Euler parameters, normalised; ``G`` the exact
+    differential, Exudyn's ``G(p) / |p|²``).
+    """
+    node = np.empty((3, 3))
+    for i in range(3):
+        x[i] = q[start + i]
+    if size == 7:
+        a0, a1, a2, a3 = q[start + 3], q[start + 4], q[start + 5], q[start + 6]
+        n2 = a0 * a0 + a1 * a1 + a2 * a2 + a3 * a3
+        s = 1.0 / math.sqrt(n2)
+        e0, e1, e2, e3 = a0 * s, a1 * s, a2 * s, a3 * s
+        node[0, 0] = 1.0 - 2.0 * (e3 * e3 + e2 * e2)
+        node[0, 1] = 2.0 * (e2 * e1 - e3 * e0)
+        node[0, 2] = 2.0 * (e3 * e1 + e2 * e0)
+        node[1, 0] = 2.0 * (e3 * e0 + e2 * e1)
+        node[1, 1] = 1.0 - 2.0 * (e3 * e3 + e1 * e1)
+        node[1, 2] = 2.0 * (e3 * e2 - e1 * e0)
+        node[2, 0] = 2.0 * (e3 * e1 - e2 * e0)
+        node[2, 1] = 2.0 * (e3 * e2 + e1 * e0)
+        node[2, 2] = 1.0 - 2.0 * (e2 * e2 + e1 * e1)
+        f = 2.0 / n2
+        g[0, 0], g[0, 1], g[0, 2], g[0, 3] = -f * a1, f * a0, -f * a3, f * a2
+        g[1, 0], g[1, 1], g[1, 2], g[1, 3] = -f * a2, f * a3, f * a0, -f * a1
+        g[2, 0], g[2, 1], g[2, 2], g[2, 3] = -f * a3, -f * a2, f * a1, f * a0
+    else:
+        c0, s0 = math.cos(q[start + 3]), math.sin(q[start + 3])
+        c1, s1 = math.cos(q[start + 4]), math.sin(q[start + 4])
+        c2, s2 = math.cos(q[start + 5]), math.sin(q[start + 5])
+        node[0, 0], node[0, 1], node[0, 2] = c1 * c2, -c1 * s2, s1
+        node[1, 0] = s0 * s1 * c2 + c0 * s2
+        node[1, 1] = -s0 * s1 * s2 + c0 * c2
+        node[1, 2] = -s0 * c1
+        node[2, 0] = -c0 * s1 * c2 + s0 * s2
+        node[2, 1] = c0 * s1 * s2 + s0 * c2
+        node[2, 2] = c0 * c1
+        g[0, 0], g[0, 1], g[0, 2] = 1.0, 0.0, s1
+        g[1, 0], g[1, 1], g[1, 2] = 0.0, c0, -c1 * s0
+        g[2, 0], g[2, 1], g[2, 2] = 0.0, s0, c0 * c1
+    for i in range(3):
+        for j in range(3):
+            rot[i, j] = node[i, 0] * ref_rot[j, 0] + node[i, 1] * ref_rot[j, 1] \
+                + node[i, 2] * ref_rot[j, 2]
+
+
+class _JointCoordinates:
+    """A joint's coordinates (slide, turn, helix) on the node coordinates of its two bodies.
+
+    The user functions of one ``ObjectConnectorCoordinateVector``: marker 0 is the parent's
+    node, marker 1 the child's (the ground: a ground node without coordinates); Exudyn hands
+    over their total coordinates ``q`` (position of the centre of mass, then the rotation
+    parameters: Euler parameters or Rxyz angles) and rates ``q_t``. The coordinates are the
+    position functions of the joint rows (:mod:`workbench.kinematics.rows`), turns unwrapped
+    against their last value; the Jacobian is the rows on the twists at the centres of mass
+    composed with ``v = ẋ``, ``ω = G q̇_rot``. Position level: the coordinates minus their
+    prescribed values; velocity level (index 2): the Jacobian times ``q_t`` minus the
+    prescribed rates. Exudyn calls both functions at every Newton iteration.
+    """
+
+    def __init__(self, mechanism: Mechanism, joint, rows: list[_CoordinateRow],
+                 sizes: tuple[int, int], ref_rot: np.ndarray) -> None:
+        from workbench.kinematics.rows import ConstraintRow, row_table
+
+        self.rows = list(rows)
+        # the helix's turn is read from an extra free-rotation row about its axis
+        comps = [r.component for r in rows]
+        self.helix = [i for i, c in enumerate(comps) if c == HELIX]
+        wanted = comps + ([5] if self.helix else [])
+        self.table = row_table(mechanism, [ConstraintRow(joint.name, c) for c in wanted])
+        self.turning = np.flatnonzero([3 <= c <= 5 for c in wanted])  # rows that are turns
+        self.sides = [None if name == GROUND else mechanism.body_index(name)
+                      for name in (joint.parent, joint.child)]
+        self.sizes = sizes
+        self.ref_rot = [None if b is None else np.ascontiguousarray(ref_rot[b])
+                        for b in self.sides]
+        nb = len(mechanism.bodies)
+        self.positions = np.array([b.center_of_mass for b in mechanism.bodies],
+                                  dtype=float).reshape(1, nb, 3)
+        self.rotations = np.broadcast_to(np.eye(3), (1, nb, 3, 3)).copy()
+        self.turns = np.zeros(len(wanted))  # last turn per row (unwrapping)
+        self._drives = [(i, r.value, r.rate) for i, r in enumerate(rows) if r.value is not None]
+
+    def evaluate(self, t: float, q) -> tuple[np.ndarray, np.ndarray]:
+        """(residuals (R,), Jacobian (R, len(q))) at time t."""
+        from workbench.kinematics.rows import row_blocks, row_residuals
+
+        q = np.asarray(q, dtype=float)
+        gs = []
+        start = 0
+        for b, size, ref in zip(self.sides, self.sizes, self.ref_rot, strict=True):
+            if b is None:
+                gs.append(None)
+                continue
+            g = np.zeros((3, 4))
+            _node_state(q, start, size, ref, self.positions[0, b], self.rotations[0, b], g)
+            gs.append(g[:, : size - 3])
+            start += size
+        wrapped = row_residuals(self.table, self.positions, self.rotations)[0]
+        value = wrapped.copy()
+        two_pi = 2.0 * math.pi
+        for i in self.turning:  # unwrap against the last call's turn
+            value[i] += two_pi * np.round((self.turns[i] - value[i]) / two_pi)
+            self.turns[i] = value[i]
+        for i in self.helix:  # g = slide − p θ: with the unwrapped turn of the extra row
+            value[i] -= self.table.pitch[i] * (value[-1] - wrapped[-1])
+        coeffs = row_blocks(self.table, self.positions, self.rotations).coeffs[0]  # (R, 2, 6)
+        nr = len(self.rows)
+        res = value[:nr].copy()
+        for i, target, _ in self._drives:
+            res[i] -= target(t)
+        jac = np.zeros((nr, q.shape[0]))
+        start = 0
+        for s, (b, size) in enumerate(zip(self.sides, self.sizes, strict=True)):
+            if b is None:
+                continue
+            side = 1 - s  # the rows' sides: 0 child, 1 parent
+            jac[:, start : start + 3] = coeffs[:nr, side, 3:]
+            jac[:, start + 3 : start + size] = coeffs[:nr, side, :3] @ gs[s]
+            start += size
+        return res, jac
+
+    def constraint(self, mbs, t, item_number, q, q_t, velocity_level):  # noqa: ARG002
+        """Exudyn's ``constraintUserFunction``."""
+        res, jac = self.evaluate(t, q)
+        if not velocity_level:
+            return res
+        out = jac @ np.asarray(q_t, dtype=float)
+        for i, _, rate in self._drives:
+            out[i] -= rate(t)
+        return out
+
+    def jacobian(self, mbs, t, item_number, q, q_t, velocity_level):  # noqa: ARG002
+        """Exudyn's ``jacobianUserFunction`` (position level, also for index 2)."""
+        return self.evaluate(t, q)[1]
+
+
+def _joint_coordinate_constraint(mbs, mechanism: Mechanism, joint, rows, nodes: list[int],
+                                 ref_rot: np.ndarray, aligned, eu) -> _JointCoordinates:
+    """The joint-coordinate constraint of ``rows`` for one joint (``_JointCoordinates``)."""
+    sizes, markers = [], []
+    for name in (joint.parent, joint.child):
+        if name == GROUND:
+            sizes.append(0)
+            node = mbs.AddNode(eu.NodePointGround())
+        else:
+            sizes.append(6 if name in aligned else 7)
+            node = nodes[mechanism.body_index(name)]
+        markers.append(mbs.AddMarker(eu.MarkerNodeCoordinates(nodeNumber=node)))
+    functions = _JointCoordinates(mechanism, joint, rows, (sizes[0], sizes[1]), ref_rot)
+    mbs.AddObject(
+        eu.ObjectConnectorCoordinateVector(
+            name=f"{joint.name}.coordinates",
+            markerNumbers=markers,
+            scalingMarker0=np.zeros((len(rows), sizes[0])),
+            scalingMarker1=np.zeros((len(rows), sizes[1])),
+            constraintUserFunction=functions.constraint,
+            jacobianUserFunction=functions.jacobian,
+        )
+    )
+    return functions
 
 
 #: Index-3 runs: relative Newton tolerances tried in turn (from the run's own, at least the

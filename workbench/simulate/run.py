@@ -4,10 +4,13 @@ The constraints released as redundant are chosen at the assembled configuration;
 run makes that choice ill-conditioned, ``_integrate`` re-poses the mechanism there
 (:func:`reposed`), rebuilds the model (:mod:`workbench.simulate.model`) and continues; the
 segments are joined into one trajectory and the reduced model is checked to have kept the
-loops closed. Free motion starts from initial twists in the mode space.
+loops closed; the returned trajectory is checked to hold every joint
+(:data:`JOINT_TRANSLATION_TOLERANCE`, :data:`JOINT_ROTATION_TOLERANCE`). Free motion starts
+from initial twists in the mode space.
 
-``MAX_SEGMENTS`` and ``SWITCH_RATIO`` are read here at run time: patch them on this module
-(``workbench.simulate.run``), not on the package that re-exports them.
+``MAX_SEGMENTS``, ``SWITCH_RATIO`` and the joint tolerances are read here at run time:
+patch them on this module (``workbench.simulate.run``), not on the package that re-exports
+them.
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
-from workbench.model import GROUND, Mechanism
+from workbench.model import GENERIC, GROUND, Mechanism
 from workbench.motion import Trajectory
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian
 from workbench.simulate.budget import check_run_size
@@ -34,7 +37,8 @@ from workbench.simulate.drives import (
 )
 from workbench.simulate.model import ExudynModel, _exudyn, _run_segment
 
-__all__ = ["simulate", "reposed", "MAX_SEGMENTS", "SWITCH_RATIO"]
+__all__ = ["simulate", "reposed", "MAX_SEGMENTS", "SWITCH_RATIO",
+           "JOINT_TRANSLATION_TOLERANCE", "JOINT_ROTATION_TOLERANCE"]
 
 
 def simulate(
@@ -111,7 +115,10 @@ def simulate(
     WorkbenchError
         Bad arguments (the message names them; a ``ValueError``).
     SimulationError
-        The solver failed (the message says when and why).
+        The solver failed (the message says when and why), a loop reduced to its
+        independent constraints opened, or the run violates one of its joints beyond
+        :data:`JOINT_TRANSLATION_TOLERANCE` / :data:`JOINT_ROTATION_TOLERANCE` (the message
+        names the joint, the residual, the time and the tolerance).
     """
     exu, _ = _exudyn()
     if not isinstance(mechanism, Mechanism):
@@ -188,6 +195,27 @@ def _exudyn_linear_solver(choice: Any, mechanism: Mechanism) -> str:
     return LINEAR_SOLVERS[choice]
 
 
+#: A returned run holds every joint to this translation residual, relative to the mechanism
+#: size (``Trajectory.size()``): the largest locked translation of any joint
+#: (:func:`workbench.motion.twist_constraints.position_residual_parts`, all locked
+#: components, enforced and released) at any step. It is a check for violated joints, not
+#: for accuracy (``Trajectory.validate()`` reports that): a joint driven along the wrong
+#: direction or a constraint the model lost shows as residuals of the order of the motion
+#: itself (a slider driven along z instead of its own axis: 0.2 m on a 0.2 m stroke). The
+#: enforced components drift by O(h²) times the motion in index-2 integration, measured on
+#: the library mechanisms (index 2, default strokes): 1.6e-6 relative at most over 1 s at
+#: h = 1e-3 (Bennett; 6.4e-6 at 2e-3), 1.6e-4 over 0.1 s, 1.2e-3 for the four-bar over
+#: 0.03 s; index-3 runs hold positions to the Newton tolerance. A run that drifts by 1 % of
+#: its size is refused (the four-bar in 10 steps drifts 1.1e-2, in 5 steps of 0.2 s 4.7e-2:
+#: its joints are visibly open; a finer step runs).
+JOINT_TRANSLATION_TOLERANCE = 1e-2
+#: A returned run holds every joint to this rotation residual [rad] (the largest locked
+#: rotation of any joint at any step; see :data:`JOINT_TRANSLATION_TOLERANCE`). Measured as
+#: there: 1.5e-6 at most over 1 s at h = 1e-3, 1.5e-4 over 0.1 s (both Bennett), 4.8e-3 for
+#: the door in 10 steps of 0.1 s.
+JOINT_ROTATION_TOLERANCE = 1e-2
+
+
 #: Largest number of model rebuilds (re-chosen redundant constraints) in one run.
 MAX_SEGMENTS = 20
 #: Rebuild when (smallest / largest pivot of J Jᵀ)² of Exudyn's rows falls below this.
@@ -238,7 +266,9 @@ def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options
     # each segment against its own model, in its own (re-posed) mechanism's joint frames
     for seg_t0, seg_traj, _, seg_model in segments:
         _check_reduced_model(seg_traj, seg_model, step, t0=seg_t0)
-    return _join(mechanism, segments)
+    traj = _join(mechanism, segments)
+    _check_joints(traj)
+    return traj
 
 
 def _shift_forces(forces, t0: float):
@@ -274,15 +304,19 @@ def reposed(mechanism: Mechanism, traj: Trajectory, k: int) -> Mechanism:
     -------
     mechanism : Mechanism
         Same names and kinds; points, shapes, mass properties and joint frames moved with
-        their bodies (a joint's point and axis with its parent, ``axis2`` with its child).
+        their bodies (a joint's point and axis with its parent, ``axis2`` with its child; a
+        generic joint keeps its ``locked`` components and its whole frame, ``orientation``,
+        moves with its parent).
     """
     from workbench.model import Body, Joint
 
     def pose(name: str):
+        # the stored rotation made orthonormal (it is only to the integration's accuracy;
+        # shapes and a generic joint's orientation are checked to 1e-9)
         if name == GROUND:
             return np.eye(3), np.zeros(3), np.zeros(3)
         b = mechanism.body_index(name)
-        return (traj.rotations[k, b], traj.positions[k, b],
+        return (_orthonormal(traj.rotations[k, b]), traj.positions[k, b],
                 np.asarray(mechanism.bodies[b].center_of_mass))
 
     bodies = []
@@ -298,13 +332,28 @@ def reposed(mechanism: Mechanism, traj: Trajectory, k: int) -> Mechanism:
     for joint in mechanism.joints:
         rp, xp, cp = pose(joint.parent)
         rc, _, _ = pose(joint.child)
+        point = xp + rp @ (np.asarray(joint.point) - cp)
+        if joint.kind == GENERIC:
+            # its own locked components, and its whole frame moved with the parent
+            joints.append(Joint(
+                joint.name, joint.kind, joint.parent, joint.child, point,
+                locked=joint.locked, orientation=rp @ joint.frame,
+            ))
+            continue
         joints.append(Joint(
-            joint.name, joint.kind, joint.parent, joint.child,
-            xp + rp @ (np.asarray(joint.point) - cp), rp @ np.asarray(joint.axis),
+            joint.name, joint.kind, joint.parent, joint.child, point,
+            rp @ np.asarray(joint.axis),
             None if joint.axis2 is None else rc @ np.asarray(joint.axis2), joint.lead,
         ))
     return Mechanism(bodies, joints, input=mechanism.input, name=mechanism.name,
                      parameters=mechanism.parameters, allow_free=mechanism.allow_free)
+
+
+def _orthonormal(rot: np.ndarray) -> np.ndarray:
+    """The rotation matrix nearest to ``rot`` (polar factor; stored rotations are orthonormal
+    only to the integration's accuracy)."""
+    u, _, vt = np.linalg.svd(np.asarray(rot, dtype=float))
+    return u @ vt
 
 
 def _join(mechanism: Mechanism, segments) -> Trajectory:
@@ -376,6 +425,42 @@ def _check_reduced_model(
             "the enforced ones): they do not close the loop there (near a singular "
             "configuration); use a smaller step or keep the motion within the input range"
         )
+
+
+def _check_joints(traj: Trajectory) -> None:
+    """Raise when the returned run violates one of its own joints beyond the tolerances.
+
+    Every locked component of every joint, the ones Exudyn enforced and the ones released
+    as redundant, along the whole (joined) run in the mechanism's own joint frames:
+    translations relative to ``traj.size()`` against :data:`JOINT_TRANSLATION_TOLERANCE`,
+    rotations against :data:`JOINT_ROTATION_TOLERANCE` [rad]. The first joint and step
+    beyond either is named in the error.
+    """
+    from workbench.motion.twist_constraints import position_residual_parts
+
+    parts = position_residual_parts(traj.mechanism, traj.positions, traj.rotations)
+    size = traj.size()
+    worst = None  # (step, joint, what, value, limit)
+    for name, (dx, dphi) in parts.items():
+        for what, values, limit in (("translation", dx, JOINT_TRANSLATION_TOLERANCE * size),
+                                    ("rotation", dphi, JOINT_ROTATION_TOLERANCE)):
+            bad = np.nonzero(~(np.asarray(values) <= limit))[0]  # NaN counts as bad
+            if bad.size and (worst is None or bad[0] < worst[0]):
+                worst = (int(bad[0]), name, what, float(values[bad[0]]), limit)
+    if worst is None:
+        return
+    k, name, what, value, limit = worst
+    if what == "translation":
+        detail = (f"locked translation residual {value:.3g} m ({value / size:.2e} of the "
+                  f"mechanism size {size:.3g} m), above the tolerance "
+                  f"{JOINT_TRANSLATION_TOLERANCE:g} relative (JOINT_TRANSLATION_TOLERANCE)")
+    else:
+        detail = (f"locked rotation residual {value:.3g} rad, above the tolerance "
+                  f"{JOINT_ROTATION_TOLERANCE:g} rad (JOINT_ROTATION_TOLERANCE)")
+    raise SimulationError(
+        f"{traj.mechanism.name!r}: the run violates joint {name!r} at t = {traj.time[k]:.4g} s: "
+        f"{detail}; the trajectory is not returned (use a smaller step or a slower stroke)"
+    )
 
 
 def _project_twists(mechanism: Mechanism, twists: Any) -> np.ndarray:
