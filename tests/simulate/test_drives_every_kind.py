@@ -137,6 +137,10 @@ def test_a_slider_with_a_turning_parent_keeps_its_velocity_constraints():
     report = traj.validate()
     assert report.velocity_residual < 1e-8
     assert report.position_residual < 1e-6
+    # the mode projection keeps the recorded twists (before the rows' rewrite the slider's
+    # projected axis moved by up to 1.9 m): its axes agree with the closed form ones
+    worst = report.worst("modes")
+    assert worst["twist"] < 1e-6 and worst["distance"] < 1e-6, worst
 
 
 def test_a_helical_input_to_the_ground_along_x_does_not_use_a_singular_node():
@@ -190,6 +194,9 @@ def test_a_nut_on_a_turning_screw_advances_by_the_pitch_times_the_turn(lead, ind
         omega = traj.angular_velocities[:, mech.body_index("screw")] @ axis
         np.testing.assert_allclose(omega[5:-5], rate[5:-5], atol=1e-3)
         np.testing.assert_allclose(traj.velocities[:, b] @ axis, -pitch * omega, atol=1e-9)
+    report = traj.validate()
+    assert report.position_residual < 1e-6
+    assert report.velocity_residual < 1e-6
 
 
 # --------------------------------------------------------------------------- slider-crank
@@ -229,6 +236,8 @@ def test_a_slider_crank_driven_by_its_slider_on_an_oblique_axis():
     phi = np.arccos((x**2 + r**2 - l**2) / (2 * r * x))  # φ stays in (0, π)
     crank, _ = _turn(mech, traj, mech.joint("crank_pivot"))
     np.testing.assert_allclose(phi0 + crank, phi, atol=1e-6)
+    report = traj.validate()
+    assert report.position_residual < 1e-6 and report.velocity_residual < 1e-6
 
 
 # --------------------------------------------------------------------------- joint check
