@@ -332,7 +332,8 @@ def _fresh(tr: Trajectory) -> Trajectory:
 def test_block_solve_equals_the_dense_pivoted_solve(case, monkeypatch):
     """The block sparse solve (rows chosen at assembly, the metric of the masses only where
     the motion is not fully driven) and the dense pivoted Cholesky over all rows at every
-    step (RESOLVE_RATIO = 2 sends every step there; an empty row choice sends the whole run)
+    step (RESOLVE_COLLAPSE = 2 sends every step there; an empty row choice sends the whole
+    run)
     are different algorithms for the same accelerations."""
     if case == "four_bar":
         tr = simulate(mechanisms.build("four_bar"), t_end=0.3, step=1e-3)
@@ -349,7 +350,7 @@ def test_block_solve_equals_the_dense_pivoted_solve(case, monkeypatch):
                       drive=FreeMotion(input_rate=2.0), gravity=(0.0, -9.81, 0.0))
     fast = tr.solve_accelerations()
     with monkeypatch.context() as mp:
-        mp.setattr(so, "RESOLVE_RATIO", 2.0)
+        mp.setattr(so, "RESOLVE_COLLAPSE", 2.0)
         again = _fresh(tr).solve_accelerations()
     with monkeypatch.context() as mp:
         mp.setattr(so, "_chosen_rows", lambda traj, drive: np.zeros(0, dtype=np.int64))

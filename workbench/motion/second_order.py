@@ -11,8 +11,8 @@
   (:func:`workbench.motion._sparse_projection.project_sparse` with right-hand sides, 16
   steps at once) in the coordinates ``W⁻¹ ẋ`` of ``M⁻¹ = W Wᵀ``; a fully driven motion has
   one solution, which the identity metric gives more cheaply. Steps where those rows
-  become dependent (:data:`RESOLVE_RATIO`) are solved again by a dense pivoted Cholesky
-  over all rows, which drops the redundant rows at that step anew.
+  become dependent (:data:`RESOLVE_RATIO`, :data:`RESOLVE_COLLAPSE`) are solved again by a
+  dense pivoted Cholesky over all rows, which drops the redundant rows at that step anew.
   Not Exudyn's acceleration sensors: in the index-2 Newmark set-up they alternate around
   the true value from step to step; not central differences of the stored velocities
   either (too inaccurate for centres of curvature).
@@ -156,9 +156,17 @@ def _unmetric_kernel(
 SOLVE_CHUNK = 1 << 18
 
 #: Steps whose block solve reports ``(smallest / largest pivot)²`` below this (the rows
-#: chosen at assembly became dependent there) are solved again by the dense pivoted kernel,
-#: which picks the rows anew at that step.
+#: chosen at assembly may have become dependent there) are solved again by the dense
+#: pivoted kernel, which picks the rows anew at that step, unless the block solve's
+#: residual over all rows is within :data:`RESOLVE_RESIDUAL` (the rows are still
+#: independent, only poorly conditioned in the order chosen at assembly).
 RESOLVE_RATIO = 1e-8
+#: Below this ``(smallest / largest pivot)²`` the block solve's pivots have collapsed: the
+#: step is solved again whatever its residual.
+RESOLVE_COLLAPSE = 1e-12
+#: A block solve with ``|J ẋ + γ − rhs|∞`` within this fraction of ``|rhs|∞ + |J|∞ |ẋ|∞``
+#: at that step is kept (:data:`RESOLVE_RATIO`).
+RESOLVE_RESIDUAL = 1e-9
 
 
 def stroke_acceleration(drive: Mapping[str, Any], time: np.ndarray) -> np.ndarray:
@@ -456,7 +464,10 @@ def solve_accelerations(
                                         rhs=np.take(rhs, chosen, axis=1))
         y = back(z)
         res = np.abs(blocks.apply(y) - rhs).max(axis=1, initial=0.0)
-        again = np.flatnonzero(ratio[k] < RESOLVE_RATIO)
+        size = (np.abs(rhs).max(axis=1, initial=0.0) + np.abs(blocks.coeffs).max(
+            axis=(1, 2, 3), initial=0.0) * np.abs(y).max(axis=(1, 2), initial=0.0))
+        again = np.flatnonzero((ratio[k] < RESOLVE_COLLAPSE) | (
+            (ratio[k] < RESOLVE_RATIO) & (res > RESOLVE_RESIDUAL * size)))
         if again.size:  # the assembly's rows became dependent there: choose rows anew
             y[again], res[again], ratio[k][again] = _dense_solve(blocks, rhs, metric, rank,
                                                                  again)
