@@ -543,7 +543,7 @@ def all_kinds_mechanism() -> Mechanism:
 def test_joint_rows_are_derivatives_of_the_position_residuals() -> None:
     """The second-order test needs residuals whose derivative is exactly J (every kind)."""
     from workbench.kinematics.constraints import joint_matrix
-    from workbench.kinematics.second_order import joint_residuals
+    from workbench.kinematics.obstruction import joint_residuals
 
     mech = all_kinds_mechanism()
     jm, _ = joint_matrix(mech)

@@ -17,8 +17,8 @@ it, and choose independent rows by its one rule, :func:`independent_rows`.
 :mod:`.rank`              rank-revealing partition ``C = [C̄1 C̄2]`` (dense and sparse),
                           :func:`independent_rows`
 :mod:`.modes`             :class:`ModeBasis`: the modes ``u^(k)`` of eq. 2, on demand
-:mod:`.rates`             free relative rates of a joint (input singularity), idle spins
-:mod:`.second_order`      position-level residuals for the second-order singularity test
+:mod:`.joint_rates`       free relative rates of a joint (input singularity), idle spins
+:mod:`.obstruction`       position-level residuals for the second-order singularity test
 ========================  ==============================================================
 """
 

@@ -69,8 +69,8 @@ from workbench.kinematics.rank import (
     joint_blocks,
     sparse_null_space,
 )
-from workbench.kinematics.rates import joint_rate_rows, spin_candidates
-from workbench.kinematics.second_order import joint_residuals
+from workbench.kinematics.joint_rates import joint_rate_rows, spin_candidates
+from workbench.kinematics.obstruction import joint_residuals
 from workbench.model import GROUND, Mechanism
 
 __all__ = [

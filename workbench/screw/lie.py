@@ -1,7 +1,7 @@
 """Cross-product matrices, the SO(3) exponential and logarithms on SO(3) and SE(3), batched.
 
 Pure numpy. Used for twists differentiated from stored poses (:mod:`workbench.motion.trajectory`)
-and for bodies moved along a twist (:mod:`workbench.kinematics.second_order`).
+and for bodies moved along a twist (:mod:`workbench.kinematics.obstruction`).
 """
 
 from __future__ import annotations
