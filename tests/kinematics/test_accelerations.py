@@ -172,13 +172,6 @@ def test_door_vertex_accelerations_match_the_exact_closure_with_order_two():
     assert np.all(orders > 1.8), (errors, orders)
 
 
-def test_kinematic_analysis_method_delegates():
-    ana = analyze(mechanisms.build("four_bar"))
-    res = ana.accelerations(1.5, 0.5)
-    ref = configuration_accelerations(ana, 1.5, 0.5)
-    np.testing.assert_array_equal(res.accelerations_com, ref.accelerations_com)
-
-
 @pytest.mark.parametrize("kind", [*JOINT_KINDS, "generic"])
 def test_rows_are_the_time_derivatives_of_the_position_functions_along_any_motion(kind):
     """d g / dt = J x + (ω_p × p_i) · (d − d_f) for every locked row, off the joint's

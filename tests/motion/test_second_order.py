@@ -19,7 +19,7 @@ import pytest
 import mechanisms
 from mechanisms.planar import four_bar_points
 from workbench.errors import WorkbenchError
-from workbench.kinematics import analyze
+from workbench.kinematics import analyze, configuration_accelerations
 from workbench.kinematics.rows import row_bias, row_table
 from workbench.motion import Trajectory
 from workbench.motion import second_order as so
@@ -103,8 +103,8 @@ def test_stored_accelerations_equal_the_kinematic_analysis_at_the_same_state():
         nodes = np.concatenate([
             tr.positions[k, b] + (np.asarray(body.points) - body.center_of_mass)
             @ tr.rotations[k, b].T for b, body in enumerate(tr.mechanism.bodies)])
-        ref = analyze(tr.mechanism, node_positions=nodes).accelerations(
-            stroke.rate(t), stroke.acceleration(t))
+        ref = configuration_accelerations(analyze(tr.mechanism, node_positions=nodes),
+                                          stroke.rate(t), stroke.acceleration(t))
         np.testing.assert_allclose(ref.twists_com[:, :3], tr.angular_velocities[k],
                                    atol=1e-5 * np.abs(tr.angular_velocities[k]).max())
         scale = np.abs(ref.accelerations_com).max()

@@ -24,6 +24,10 @@ it, and choose independent rows by its one rule, :func:`independent_rows`.
 
 from __future__ import annotations
 
+from workbench.kinematics.accelerations import (
+    ConfigurationAccelerations,
+    configuration_accelerations,
+)
 from workbench.kinematics.analysis import (  # noqa: I001 - rank first: analysis imports it
     DEFAULT_TOL,
     KinematicAnalysis,
@@ -36,6 +40,7 @@ from workbench.kinematics.modes import TWIST_LABELS, ModeBasis
 from workbench.kinematics.rank import independent_rows
 
 __all__ = [
+    "ConfigurationAccelerations",
     "DEFAULT_TOL",
     "KinematicAnalysis",
     "ModeBasis",
@@ -43,6 +48,7 @@ __all__ = [
     "analyze",
     "analyze_configuration",
     "analyze_trajectory",
+    "configuration_accelerations",
     "constraint_matrix",
     "independent_rows",
     "joint_matrix",

@@ -12,7 +12,8 @@ their bias ``γ`` come from their one home, :mod:`workbench.kinematics.rows`
 row with the right-hand side ``q̈`` (the input acceleration).
 :func:`configuration_accelerations` solves them at one configuration of the kinematic
 analysis (:class:`~workbench.kinematics.KinematicAnalysis`) for a given input rate and input
-acceleration; a recorded motion solves them at every stored state with the applied forces
+acceleration (the analysis does not call back: this module reads it, one way); a recorded
+motion solves them at every stored state with the applied forces
 (:mod:`workbench.motion.second_order`).
 """
 
@@ -108,7 +109,7 @@ def configuration_accelerations(
     rows = constraint_rows(mech, drive_input=True)  # the drive row first
     table = row_table(mech, rows)
     nb = len(mech.bodies)
-    nodes = None if analysis._reference else analysis.node_positions
+    nodes = None if analysis.at_assembly else analysis.node_positions
     rotation, _ = body_poses(mech, nodes)
     com = analysis.center_of_mass_positions
     jac = row_blocks(table, com[None], rotation[None]).dense()[0]

@@ -61,7 +61,9 @@ from workbench.kinematics.constraints import (
     row_labels,
     twist_to_nodes,
 )
+from workbench.kinematics.joint_rates import joint_rate_rows, spin_candidates
 from workbench.kinematics.modes import TWIST_LABELS, ModeBasis
+from workbench.kinematics.obstruction import joint_residuals
 from workbench.kinematics.rank import (
     NullSpace,
     dense_null_space,
@@ -69,8 +71,6 @@ from workbench.kinematics.rank import (
     joint_blocks,
     sparse_null_space,
 )
-from workbench.kinematics.joint_rates import joint_rate_rows, spin_candidates
-from workbench.kinematics.obstruction import joint_residuals
 from workbench.model import GROUND, Mechanism
 
 __all__ = [
@@ -182,6 +182,11 @@ class KinematicAnalysis:
         )
 
     # ------------------------------------------------------------------ bookkeeping
+    @property
+    def at_assembly(self) -> bool:
+        """Whether this is the assembled configuration (no ``node_positions`` were given)."""
+        return self._reference
+
     @property
     def n_dof(self) -> int:
         """Number of nodal displacement unknowns (3 per node)."""
@@ -538,23 +543,6 @@ class KinematicAnalysis:
         scale = float(np.abs(np.asarray(self.modes[:, k])).max(initial=0.0))
         rel = screw.rest_below(rel, REST_RTOL * scale)
         return {pair: rel[k] for k, pair in enumerate(pairs)}
-
-    # ------------------------------------------------------------------ accelerations
-    def accelerations(self, input_rate: float = 1.0, input_acceleration: float = 0.0):
-        """Twists and accelerations at this configuration for an input rate and acceleration.
-
-        The same as :func:`workbench.kinematics.accelerations.configuration_accelerations`
-        ``(self, ...)``: the acceleration-level constraints ``J ẋ = −J̇ x`` with the input
-        joint's driven component at ``input_acceleration``.
-
-        Returns
-        -------
-        ConfigurationAccelerations
-            ``twists_com`` (B, 6), ``accelerations_com`` (B, 6) (``[α, a_com]``), residual.
-        """
-        from workbench.kinematics.accelerations import configuration_accelerations
-
-        return configuration_accelerations(self, input_rate, input_acceleration)
 
     def __repr__(self) -> str:
         return (
