@@ -94,11 +94,33 @@ class ResultFileError(WorkbenchError):
 
 class MarkerError(WorkbenchError):
     """Measured motion that cannot become a :class:`workbench.motion.Trajectory`
-    (:mod:`workbench.motion.markers`): marker or pose arrays of the wrong shape, a segment
+    (:mod:`workbench.measure.fitting`): marker or pose arrays of the wrong shape, a segment
     with fewer than three markers or a marker never seen, too few usable frames, an unknown
     filter; the message names the segment and the marker."""
 
 
 class MarkerFileError(MarkerError):
     """A marker file (C3D, CSV, NPZ) that cannot be read, or that lacks a marker label asked
-    for (:func:`workbench.motion.read_markers`); one line naming the file."""
+    for (:func:`workbench.measure.read_markers`); one line naming the file."""
+
+
+def one_line(exc: BaseException, limit: int = 200) -> str:
+    """``exc`` as one short line for a message: its type and text, whitespace collapsed.
+
+    Parameters
+    ----------
+    exc : BaseException
+        The exception.
+    limit : int, default 200
+        Longest text kept (the rest shown as ``...``).
+
+    Returns
+    -------
+    str
+        ``"TypeName: text"`` (or the type name alone).
+    """
+    text = " ".join(str(exc).split())
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
+    name = type(exc).__name__
+    return f"{name}: {text}" if text else name

@@ -120,7 +120,7 @@ def summarize(traj: Trajectory, report, analysis) -> dict[str, Any]:
             "translation_steps": int(np.count_nonzero(ax.is_translation)),
             "rest_steps": int(np.count_nonzero(ax.is_rest)),
         }
-    from workbench.motion.trajectory import _versions
+    from workbench.motion.npz import software_versions
 
     return {
         "mechanism": traj.mechanism.name,
@@ -137,7 +137,7 @@ def summarize(traj: Trajectory, report, analysis) -> dict[str, Any]:
         "validation": report.to_dict(),
         "solver": traj.metadata.get("solver", {}),
         "released_constraints": traj.metadata.get("released_constraints", []),
-        "versions": _versions(),
+        "versions": software_versions(),
     }
 
 

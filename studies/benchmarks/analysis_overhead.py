@@ -28,7 +28,8 @@ import time
 import numpy as np
 
 import mechanisms
-from workbench.motion.trajectory import ARRAYS, Trajectory
+from workbench.motion.npz import ARRAYS
+from workbench.motion.trajectory import Trajectory
 from workbench.simulate import simulate
 
 

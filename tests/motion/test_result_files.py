@@ -29,7 +29,7 @@ from workbench.cli import main
 from workbench.errors import ResultFileError, WorkbenchError
 from workbench.model import mechanism_to_dict
 from workbench.motion import Trajectory
-from workbench.motion.trajectory import ARRAYS, FORMAT_VERSION
+from workbench.motion.npz import ARRAYS, FORMAT_VERSION
 
 MEMBERS = [f"{name}.npy" for name in (*ARRAYS, "metadata")]
 

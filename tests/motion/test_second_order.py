@@ -322,7 +322,7 @@ def test_coupler_point_curvature_matches_its_integrated_path(four_bar_runs):
 
 # ------------------------------------------------------------------ the two solve paths
 def _fresh(tr: Trajectory) -> Trajectory:
-    from workbench.motion.trajectory import ARRAYS
+    from workbench.motion.npz import ARRAYS
 
     return Trajectory._trusted(tr.mechanism, {n: getattr(tr, n) for n in ARRAYS},
                                dict(tr.metadata))

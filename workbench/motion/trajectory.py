@@ -16,48 +16,36 @@ What a trajectory holds is checked where it comes in. ``Trajectory(...)`` refuse
 are not a motion (:class:`~workbench.errors.TrajectoryError`: shapes, NaN/inf, time not
 strictly increasing, rotations not orthonormal to :data:`ORTHONORMAL_TOL` or with det −1, a
 step 0 away from the assembled configuration the metadata declares, to
-:data:`ASSEMBLY_TOL`). :meth:`Trajectory.save` writes NPZ format version
-:data:`FORMAT_VERSION` with SHA-256 checksums of the arrays and of the metadata;
-:meth:`Trajectory.load` checks the container, the metadata's structure, the dtypes, the
-checksums, the mechanism description and the same invariants, and refuses anything else with
-one line naming the file (:class:`~workbench.errors.ResultFileError`), whatever the bytes.
-Version-1 files (no checksum) are read with the other checks; their metadata then says
-``integrity: unchecked ...``.
+:data:`ASSEMBLY_TOL`). :meth:`Trajectory.save` and :meth:`Trajectory.load` write and read
+its NPZ file through :mod:`workbench.motion.npz` (checksums, strict reading); the loaded
+arrays are checked as a motion here.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import math
 import os
-import zipfile
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
 from workbench import screw
-from workbench.errors import ResultFileError, TrajectoryError, WorkbenchError
+from workbench.errors import ResultFileError, TrajectoryError, WorkbenchError, one_line
 from workbench.kinematics import analyze
 from workbench.kinematics.rows import ConstraintRow, row_residuals, row_table
-from workbench.model import GROUND, Mechanism, mechanism_from_dict, mechanism_to_dict
+from workbench.model import GROUND, Mechanism
 from workbench.model.joints import free_components
 from workbench.motion._kernels import (
     body_points_kernel,
     energies_kernel,
     se3_difference_kernel,
 )
+from workbench.motion.npz import ARRAYS, read_npz, write_npz
 from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.motion.twist_constraints import jacobian_blocks, mode_row_indices
 from workbench.motion.validation import ValidationReport, validate
 
-__all__ = ["Trajectory", "FORMAT_VERSION", "ORTHONORMAL_TOL", "ASSEMBLY_TOL"]
-
-#: Version of the NPZ files :meth:`Trajectory.save` writes. 2: the metadata holds a SHA-256
-#: checksum of the arrays and of the metadata itself, and ``starts_at_assembly``. Version-1
-#: files (no checksum) are still read; their loaded metadata says they were unchecked.
-FORMAT_VERSION = 2
+__all__ = ["Trajectory", "ORTHONORMAL_TOL", "ASSEMBLY_TOL"]
 
 #: Largest ``|Rᵀ R − I|`` (any entry) accepted for a stored rotation. Exudyn's Euler-parameter
 #: nodes keep rotations orthonormal only to the accuracy of a step, not to round-off
@@ -74,9 +62,6 @@ ORTHONORMAL_TOL = 0.1
 #: (to this, entrywise). ``simulate`` and the Exudyn recorder store step 0 exactly (measured:
 #: 0 and ≤ 1.1e-15).
 ASSEMBLY_TOL = 1e-9
-
-#: The arrays of a trajectory (and of its NPZ file), in this order (the checksum's order).
-ARRAYS = ("time", "positions", "rotations", "velocities", "angular_velocities")
 
 
 class _ReadOnlyCache(dict):
@@ -585,17 +570,8 @@ class Trajectory:
 
     # ----------------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike) -> None:
-        """Save as NPZ (format version :data:`FORMAT_VERSION`) with a JSON metadata block.
-
-        The NPZ holds the five arrays (float64) and ``metadata``, a JSON object:
-        ``format_version``, ``mechanism`` (its description, :func:`mechanism_to_dict`),
-        ``metadata`` (this trajectory's), ``versions`` (of the software that wrote it),
-        ``starts_at_assembly`` (step 0 is the assembled configuration: declared by the
-        metadata or found so when saving) and ``checksum``: ``{"algorithm": "sha256",
-        "arrays": …, "content": …}``, the SHA-256 over each array's name, dtype, shape and
-        bytes (little-endian float64, C order) in the order time, positions, rotations,
-        velocities, angular_velocities, and of the canonical JSON (sorted keys, no spaces)
-        of the rest of the metadata object. :meth:`load` checks both.
+        """Save as NPZ (:func:`workbench.motion.npz.write_npz`, format version
+        :data:`~workbench.motion.npz.FORMAT_VERSION`, with checksums).
 
         Parameters
         ----------
@@ -607,40 +583,17 @@ class Trajectory:
         ResultFileError
             The metadata cannot be written as JSON (the message names the file).
         """
-        shown = _shown(os.fspath(path))
-        arrays = {name: np.ascontiguousarray(getattr(self, name), dtype="<f8")
-                  for name in ARRAYS}
-        doc = {
-            "format_version": FORMAT_VERSION,
-            "mechanism": mechanism_to_dict(self.mechanism),
-            "metadata": self.metadata,
-            "versions": _versions(),
-            "starts_at_assembly": bool(self.metadata.get("starts_at_assembly") is True
-                                       or _at_assembly(self)),
-        }
-        try:  # what load will see: JSON types (tuples as lists, keys as strings)
-            doc = json.loads(json.dumps(doc))
-        except (TypeError, ValueError, RecursionError) as exc:
-            raise ResultFileError(
-                f"{shown}: the metadata cannot be saved as JSON ({_one_line(exc)})") from None
-        doc["checksum"] = {"algorithm": "sha256", "arrays": _arrays_digest(arrays),
-                           "content": _content_digest(doc)}
-        np.savez_compressed(os.fspath(path), **arrays, metadata=np.array(json.dumps(doc)))
+        write_npz(path, self.mechanism, {name: getattr(self, name) for name in ARRAYS},
+                  self.metadata, starts_at_assembly=(
+                      self.metadata.get("starts_at_assembly") is True or _at_assembly(self)))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Trajectory:
         """Load a trajectory written by :meth:`save`, checking everything a file can get wrong.
 
-        Checked, in this order: the container (a readable file, a zip with exactly the six
-        NPY members, their headers against their sizes, the zip CRCs); the metadata (JSON, an
-        object with the keys and value types of its format version); the arrays' dtypes
-        (float64); the checksums (version 2); the mechanism description
-        (:func:`workbench.model.mechanism_from_dict`); the arrays as :class:`Trajectory`
-        checks them (shapes, finite values, strictly increasing time, rotations, step 0 at
-        the assembled configuration when ``starts_at_assembly``).
-
-        Version-1 files (written before the checksum) are read with all checks but the
-        checksums and step 0; their loaded ``metadata["integrity"]`` says so.
+        The file as :func:`workbench.motion.npz.read_npz` checks it, then the arrays as
+        :class:`Trajectory` checks them (shapes, finite values, strictly increasing time,
+        rotations, step 0 at the assembled configuration when ``starts_at_assembly``).
 
         Parameters
         ----------
@@ -656,57 +609,13 @@ class Trajectory:
             One line naming the file and what is wrong; never another exception, whatever
             the bytes (a ``WorkbenchError``).
         """
+        found = read_npz(path)
         try:
-            name = os.fspath(path)
-        except TypeError:
-            raise ResultFileError(
-                f"path: expected a file name, got {type(path).__name__}") from None
-        if not isinstance(name, str):
-            name = os.fsdecode(name)
-        shown = _shown(name)
-        doc, arrays = _read_npz(name, shown)
-        try:
-            return cls._from_file(doc, arrays, shown)
-        except RecursionError:
-            raise ResultFileError(f"{shown}: metadata: nested too deeply") from None
-
-    @classmethod
-    def _from_file(cls, doc: Any, arrays: dict[str, np.ndarray], shown: str) -> Trajectory:
-        version, doc = _checked_document(doc, shown)
-        if version >= 2:
-            if _arrays_digest(arrays) != doc["checksum"]["arrays"]:
-                raise ResultFileError(
-                    f"{shown}: the arrays do not match their checksum (changed or damaged "
-                    "after saving)")
-            if _content_digest(doc) != doc["checksum"]["content"]:
-                raise ResultFileError(
-                    f"{shown}: the metadata does not match its checksum (changed or damaged "
-                    "after saving)")
-        try:
-            mech = mechanism_from_dict(doc["mechanism"])
-        except WorkbenchError as exc:
-            text = " ".join(str(exc).split())[:300] or type(exc).__name__
-            raise ResultFileError(f"{shown}: mechanism description: {text}") from None
-        except RecursionError:
-            raise
-        except Exception as exc:  # the description reader must name its errors; be safe
-            raise ResultFileError(
-                f"{shown}: mechanism description: {_one_line(exc, 300)}") from None
-        metadata = dict(doc.get("metadata", {}))
-        if not isinstance(metadata.get("starts_at_assembly", False), bool):
-            raise ResultFileError(f"{shown}: metadata.starts_at_assembly: expected true or "
-                                  f"false, got {_short(metadata['starts_at_assembly'])}")
-        if version == 1:
-            metadata["integrity"] = (
-                "unchecked: a format-version-1 file (no checksum); shapes, finite values, "
-                "time and rotations were checked, not that the content is what was saved")
-        start = (doc.get("starts_at_assembly") is True
-                 or metadata.get("starts_at_assembly") is True)
-        try:
-            checked = _checked_arrays(mech, arrays, starts_at_assembly=start)
+            checked = _checked_arrays(found.mechanism, found.arrays,
+                                      starts_at_assembly=found.starts_at_assembly)
         except TrajectoryError as exc:
-            raise ResultFileError(f"{shown}: {exc}") from None
-        return cls._trusted(mech, checked, metadata)
+            raise ResultFileError(f"{found.shown}: {exc}") from None
+        return cls._trusted(found.mechanism, checked, found.metadata)
 
     def axes_csv(
         self,
@@ -881,7 +790,6 @@ class Trajectory:
         return so.curvature_centres(self, body, points)[0]
 
 
-
 # --------------------------------------------------------------------------- array checks
 def _where(mechanism: Mechanism, index: tuple[int, ...], time: np.ndarray | None) -> str:
     """``step k (t = …), body 'name'`` for an index (step, body, ...) into a trajectory array."""
@@ -903,7 +811,7 @@ def _as_float(name: str, value: Any) -> np.ndarray:
             return arr.astype(float)
     except (TypeError, ValueError, OverflowError) as exc:
         raise TrajectoryError(
-            f"{name}: expected an array of numbers ({_one_line(exc)})") from None
+            f"{name}: expected an array of numbers ({one_line(exc)})") from None
     kind = "complex values" if arr.dtype.kind == "c" else f"dtype {arr.dtype}"
     raise TrajectoryError(f"{name}: expected real numbers, got {kind}")
 
@@ -1013,237 +921,3 @@ def _at_assembly(traj: Trajectory) -> bool:
     except TrajectoryError:
         return False
     return True
-
-
-def _one_line(exc: BaseException, limit: int = 200) -> str:
-    """``exc`` as one short line: its type and message, control characters removed."""
-    text = " ".join(str(exc).split())
-    if len(text) > limit:
-        text = text[: limit - 3] + "..."
-    name = type(exc).__name__
-    return f"{name}: {text}" if text else name
-
-
-# --------------------------------------------------------------------------- NPZ files
-#: Largest NPY header read (numpy's own default limit).
-_MAX_HEADER = 10000
-
-
-def _shown(path: str) -> str:
-    """A file name for a one-line message: repr when empty or holding control characters,
-    the middle of a name over 240 characters left out."""
-    shown = path if path and path.isprintable() else repr(path)
-    return shown if len(shown) <= 240 else f"{shown[:120]}...{shown[-100:]}"
-
-
-def _canonical(doc: Any) -> bytes:
-    """The canonical JSON text of ``doc`` (sorted keys, no spaces) as UTF-8."""
-    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
-                      allow_nan=True).encode("utf-8")
-
-
-def _arrays_digest(arrays: dict[str, np.ndarray]) -> str:
-    """SHA-256 over each array's name, dtype, shape and bytes (little-endian float64, C order),
-    in the order of :data:`ARRAYS`."""
-    h = hashlib.sha256()
-    for name in ARRAYS:
-        a = np.ascontiguousarray(arrays[name], dtype="<f8")
-        h.update(f"{name}|{a.dtype.str}|{a.shape}|".encode("ascii"))
-        h.update(a.tobytes())
-    return h.hexdigest()
-
-
-def _content_digest(doc: dict[str, Any]) -> str:
-    """SHA-256 of the canonical JSON of the metadata document without its ``checksum``."""
-    return hashlib.sha256(_canonical({k: v for k, v in doc.items() if k != "checksum"})
-                          ).hexdigest()
-
-
-def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, name: str, shown: str
-                 ) -> np.ndarray:
-    """One NPY member of the NPZ, its header checked against its size before reading."""
-    fmt = np.lib.format
-    with zf.open(info) as fh:
-        version = fmt.read_magic(fh)
-        if version == (1, 0):
-            shape, fortran, dtype = fmt.read_array_header_1_0(fh, max_header_size=_MAX_HEADER)
-        elif version == (2, 0):
-            shape, fortran, dtype = fmt.read_array_header_2_0(fh, max_header_size=_MAX_HEADER)
-        else:
-            raise ResultFileError(f"{shown}: {name}: NPY format version {version} not read")
-        if name == "metadata":
-            if dtype.kind != "U" or shape != ():
-                raise ResultFileError(
-                    f"{shown}: metadata: expected a text (a 0-d unicode array), got "
-                    f"dtype {dtype}, shape {shape}")
-        elif dtype.kind != "f" or dtype.itemsize != 8:
-            raise ResultFileError(f"{shown}: {name}: expected float64 values, got dtype {dtype}")
-        nbytes = math.prod(shape) * dtype.itemsize
-        if fh.tell() + nbytes != info.file_size:
-            raise ResultFileError(
-                f"{shown}: {name}: the array header (shape {shape}, {dtype}) does not match "
-                f"the stored size ({info.file_size} bytes): the file is damaged")
-        data = fh.read(nbytes)  # reading to the end checks the member's CRC
-        if len(data) != nbytes:
-            raise ResultFileError(f"{shown}: {name}: truncated array data")
-    arr = np.frombuffer(data, dtype=dtype).reshape(shape, order="F" if fortran else "C")
-    if name == "metadata":
-        return arr
-    return np.ascontiguousarray(arr, dtype=float)  # native float64, writable copy
-
-
-def _read_npz(path: str, shown: str) -> tuple[Any, dict[str, np.ndarray]]:
-    """The parsed JSON metadata and the arrays of an NPZ trajectory file."""
-    if os.path.isdir(path):
-        raise ResultFileError(f"{shown}: not a workbench trajectory (a directory)")
-    try:
-        fh = open(path, "rb")
-    except (OSError, ValueError) as exc:  # ValueError: an embedded NUL
-        reason = getattr(exc, "strerror", None) or _one_line(exc)
-        raise ResultFileError(
-            f"{shown}: not a workbench trajectory (cannot be read: {reason})") from None
-    with fh:
-        try:
-            head = fh.read(6)
-        except OSError as exc:
-            raise ResultFileError(
-                f"{shown}: not a workbench trajectory (cannot be read: {_one_line(exc)})"
-            ) from None
-        if not head:
-            raise ResultFileError(f"{shown}: not a workbench trajectory (an empty file)")
-        if head == b"\x93NUMPY":
-            raise ResultFileError(f"{shown}: not a workbench trajectory (a single .npy "
-                                  "array, not an NPZ with its metadata)")
-        if head[:2] != b"PK":
-            raise ResultFileError(f"{shown}: not a workbench trajectory (not an NPZ/zip file)")
-        fh.seek(0)
-        try:
-            with zipfile.ZipFile(fh) as zf:
-                infos = zf.infolist()
-                names = [info.filename for info in infos]
-                wanted = [f"{n}.npy" for n in (*ARRAYS, "metadata")]
-                for member in wanted:
-                    if names.count(member) != 1:
-                        raise ResultFileError(
-                            f"{shown}: not a workbench trajectory, or damaged ("
-                            f"{'no' if member not in names else 'a duplicate'} member "
-                            f"{member!r})")
-                extra = sorted(set(names) - set(wanted))
-                if extra:
-                    raise ResultFileError(
-                        f"{shown}: not a workbench trajectory, or damaged (unexpected member "
-                        f"{extra[0][:60]!r})")
-                by_name = {info.filename: info for info in infos}
-                text = _read_member(zf, by_name["metadata.npy"], "metadata", shown)
-                arrays = {n: _read_member(zf, by_name[f"{n}.npy"], n, shown) for n in ARRAYS}
-        except ResultFileError:
-            raise
-        except RecursionError:
-            raise ResultFileError(
-                f"{shown}: not a workbench trajectory, or damaged (nested too deeply)") from None
-        except Exception as exc:
-            # zipfile, zlib and numpy's NPY header reader answer damaged bytes with many
-            # types (BadZipFile, zlib.error, EOFError, struct.error, ValueError,
-            # SyntaxError, tokenize.TokenError, NotImplementedError, UnicodeError, ...):
-            # this block only reads the container, so each of them means a damaged file
-            raise ResultFileError(f"{shown}: not a workbench trajectory, or damaged or "
-                                  f"truncated ({_one_line(exc)})") from None
-    try:
-        doc = json.loads(str(text[()]))
-    except RecursionError:
-        raise ResultFileError(f"{shown}: metadata: JSON nested too deeply") from None
-    except ValueError as exc:
-        raise ResultFileError(f"{shown}: metadata: not valid JSON ({_one_line(exc)})") from None
-    return doc, arrays
-
-
-def _type_name(value: Any) -> str:
-    """The JSON name of a parsed value's type."""
-    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
-            int: "a number", float: "a number", type(None): "null"}.get(type(value),
-                                                                    type(value).__name__)
-
-
-#: Keys of the metadata document of each format version (all required in version 2).
-_V2_KEYS = ("format_version", "mechanism", "metadata", "versions", "starts_at_assembly",
-            "checksum")
-_V1_KEYS = ("format_version", "mechanism", "metadata", "versions")
-
-
-def _checked_document(doc: Any, shown: str) -> tuple[int, dict[str, Any]]:
-    """The format version and the metadata document, its structure checked."""
-    if not isinstance(doc, dict):
-        raise ResultFileError(f"{shown}: metadata: expected a JSON object, got {_type_name(doc)}")
-    if "format_version" not in doc:
-        raise ResultFileError(
-            f"{shown}: not a workbench trajectory (no 'format_version' in its metadata)")
-    version = doc["format_version"]
-    if isinstance(version, bool) or not isinstance(version, int):
-        raise ResultFileError(
-            f"{shown}: format_version: expected an integer, got {_type_name(version)}")
-    if version > FORMAT_VERSION:
-        raise ResultFileError(
-            f"{shown}: format version {version} is newer than this workbench reads "
-            f"({FORMAT_VERSION}); update the workbench")
-    if version < 1:
-        raise ResultFileError(f"{shown}: format version {version} does not exist")
-    keys = _V2_KEYS if version == 2 else _V1_KEYS
-    required = keys if version == 2 else ("format_version", "mechanism")
-    for key in required:
-        if key not in doc:
-            raise ResultFileError(f"{shown}: metadata: no {key!r}")
-    if version == 2:
-        extra = sorted(set(doc) - set(keys))
-        if extra:
-            raise ResultFileError(f"{shown}: metadata: unknown key {extra[0][:60]!r}")
-    for key, kind in (("mechanism", dict), ("metadata", dict), ("versions", dict),
-                      ("starts_at_assembly", bool), ("checksum", dict)):
-        if key in doc and not isinstance(doc[key], kind):
-            raise ResultFileError(
-                f"{shown}: {key}: expected {_type_name(kind())}, got {_type_name(doc[key])}")
-    for key, value in doc.get("versions", {}).items():
-        if not isinstance(value, str):
-            raise ResultFileError(
-                f"{shown}: versions[{key[:40]!r}]: expected a string, got {_type_name(value)}")
-    if version == 2:
-        check = doc["checksum"]
-        if set(check) != {"algorithm", "arrays", "content"}:
-            raise ResultFileError(
-                f"{shown}: checksum: expected the keys algorithm, arrays, content, got "
-                f"{', '.join(sorted(k[:40] for k in check)) or 'none'}")
-        if check["algorithm"] != "sha256":
-            raise ResultFileError(
-                f"{shown}: checksum: algorithm {_short(check['algorithm'])} not known "
-                "(expected 'sha256')")
-        for key in ("arrays", "content"):
-            digest = check[key]
-            if not (isinstance(digest, str) and len(digest) == 64
-                    and all(c in "0123456789abcdef" for c in digest)):
-                raise ResultFileError(
-                    f"{shown}: checksum.{key}: expected 64 hexadecimal digits, got "
-                    f"{_short(digest)}")
-    return version, doc
-
-
-def _short(value: Any) -> str:
-    """A parsed JSON value for a message, at most 40 characters."""
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
-
-
-def _versions() -> dict[str, str]:
-    import platform
-
-    import scipy
-
-    from workbench import __version__
-
-    out = {"workbench": __version__, "numpy": np.__version__, "scipy": scipy.__version__,
-           "python": platform.python_version()}
-    try:  # from the package metadata: only workbench.simulate imports Exudyn
-        from importlib.metadata import version
-
-        out["exudyn"] = version("exudyn")
-    except Exception:  # pragma: no cover - exudyn is a dependency
-        pass
-    return out
