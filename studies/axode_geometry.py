@@ -15,8 +15,8 @@ striction point.
   spatial 4R whose coupler axodes are hyperboloid-like skew surfaces.
 
 Outputs (folder ``results/axode_geometry/``, or ``--out DIR``, or ``$WORKBENCH_OUT``):
-``<case>.csv`` per case, the run's ``axes.csv`` (:meth:`Trajectory.axes_csv`, long layout:
-every body and pair per step with the first- and second-order columns, docs/result-files.md:
+``<case>.csv`` per case, the run's ``axes.csv`` (:func:`workbench.motion.tables.axes_csv`, long
+layout: every body and pair per step with the first- and second-order columns, docs/result-files.md:
 ISA direction and point, direction rate, foot-point velocity, pitch rate, and the fixed
 axode's striction point, central tangent and distribution parameter), and
 ``axode_geometry.png`` (the striction curves drawn with the ISA rulings at a few steps, and
@@ -37,6 +37,8 @@ import numpy as np
 
 import mechanisms
 from workbench.draw.common import SECOND_ORDER_COLOR
+from workbench.motion.second_order import SecondOrder
+from workbench.motion.tables import axes_csv
 from workbench.simulate import simulate
 
 CASES = {
@@ -49,10 +51,10 @@ def analyse(name: str, params: dict, stroke, body: str, step: float, path: str) 
     """Simulate one stroke, write its axes CSV to ``path`` and read the body's rows back."""
     mech = mechanisms.build(name, **params)
     traj = simulate(mech, t_end=1.0, step=step, stroke=stroke)
-    res = traj.solve_accelerations()
-    traj.axes_csv(path, second_order=True)  # the study needs them: fail if they cannot be
-    return {"traj": traj, "residual": float(res.residual.max()), "table": read_axis(path, body),
-            "moving": traj.axode_invariants()[body].moving}
+    geo = SecondOrder(traj)  # the study needs them: fails if they cannot be solved
+    axes_csv(traj, path, second_order=geo)
+    return {"traj": traj, "residual": float(geo.residual.max()), "table": read_axis(path, body),
+            "moving": geo.axode_invariants()[body].moving}
 
 
 def read_axis(path: str, body: str) -> dict[str, np.ndarray]:

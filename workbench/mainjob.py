@@ -32,6 +32,8 @@ import numpy as np
 from workbench.checks import check_real
 from workbench.errors import WorkbenchError
 from workbench.kinematics import analyze
+from workbench.motion.second_order import SecondOrder
+from workbench.motion.tables import axes_csv, second_order_geometry
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
 from workbench.simulate.budget import check_run_size
@@ -219,15 +221,19 @@ def run(
         files["npz"] = folder / "trajectory.npz"
         traj.save(files["npz"])
         files["csv"] = folder / "axes.csv"
+        geometry = None
+        if second_order is not False:  # one second-order geometry for the file and figures
+            geometry = second_order_geometry(traj)[0]
         columns = write_axes_csv(traj, files["csv"], layout=csv_layout,
-                                 second_order=second_order, say=say)
+                                 second_order=second_order, say=say, geometry=geometry)
         summary = summarize(traj, report, analysis)
         summary["axes_csv"] = columns
         summary["singular_points_met"] = singular_points_met(traj)
 
         say("figures")
         files.update(write_figures(traj, report, folder, frames=frames, say=say,
-                                   instants=instants, animation=animation, body=body))
+                                   instants=instants, animation=animation, body=body,
+                                   geometry=geometry))
         files["summary"] = folder / "summary.json"
         summary["files"] = {k: str(v) for k, v in files.items()}
         files["summary"].write_text(json.dumps(summary, indent=2, default=_json_default))
@@ -246,7 +252,8 @@ def run(
 
 def write_axes_csv(traj: Trajectory, path: str | os.PathLike, *, layout: str = "long",
                    second_order: bool | None = None,
-                   say: Callable[[str], None] | None = None) -> dict[str, Any]:
+                   say: Callable[[str], None] | None = None,
+                   geometry: SecondOrder | None = None) -> dict[str, Any]:
     """Write a run's ``axes.csv`` and say which columns it has.
 
     Parameters
@@ -256,14 +263,16 @@ def write_axes_csv(traj: Trajectory, path: str | os.PathLike, *, layout: str = "
     path : path-like
         File to write.
     layout : {"long", "wide"}, default "long"
-        :meth:`~workbench.motion.Trajectory.axes_csv`.
+        :func:`workbench.motion.tables.axes_csv`.
     second_order : bool or None, default None
         The second-order columns: None where the accelerations can be solved
-        (:func:`workbench.motion.tables.second_order_unavailable`), else left out with a
+        (:func:`workbench.motion.tables.second_order_geometry`), else left out with a
         note to ``say``; True always (raises the solve's ``WorkbenchError`` where they
         cannot be solved); False never.
     say : callable, optional
         Progress messages.
+    geometry : SecondOrder, optional
+        The run's second-order geometry, built already (else built here).
 
     Returns
     -------
@@ -272,21 +281,21 @@ def write_axes_csv(traj: Trajectory, path: str | os.PathLike, *, layout: str = "
         (the reason only where ``second_order`` was None and the solve failed).
     """
     reason = None
-    if second_order is None:
-        from workbench.motion.tables import second_order_unavailable
-
-        reason = second_order_unavailable(traj)
-        second_order = reason is None
-        if reason is not None and say is not None:
-            say(f"axes.csv without the second-order columns: {reason}")
-    traj.axes_csv(path, layout=layout, second_order=second_order)
-    return {"layout": layout, "second_order": bool(second_order),
-            "second_order_missing": reason}
+    if second_order is not False and geometry is None:
+        geometry, reason = second_order_geometry(traj)
+    if second_order is None and reason is not None and say is not None:
+        say(f"axes.csv without the second-order columns: {reason}")
+    given = False if second_order is False else (geometry if geometry is not None
+                                                  else bool(second_order))
+    axes_csv(traj, path, layout=layout, second_order=given)
+    return {"layout": layout, "second_order": given is not False,
+            "second_order_missing": reason if second_order is None else None}
 
 
 def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
                   say: Callable[[str], None] | None = None, instants: Any = None,
-                  animation: bool = True, body: str | None = None) -> dict[str, Path]:
+                  animation: bool = True, body: str | None = None,
+                  geometry: SecondOrder | None = None) -> dict[str, Path]:
     """Write the scene, animation, axodes and validation figures of a run.
 
     Parameters
@@ -308,6 +317,8 @@ def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
         Write ``animation.gif`` (the slowest figure).
     body : str, optional
         Body of the axode figure (default :func:`most_spatial_body`).
+    geometry : SecondOrder, optional
+        The run's second-order geometry for the figures (default: built by each figure).
 
     Returns
     -------
@@ -322,15 +333,18 @@ def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
         raise PlotError(f"--body {body!r}: no such body; bodies: {', '.join(traj.body_names)}")
     files = {}
     files["scene"] = folder / "scene.png"
-    plot.save_figure(plot.plot_scene(traj, instants=instants), files["scene"])
+    curvature = True if geometry is None else geometry
+    plot.save_figure(plot.plot_scene(traj, instants=instants, curvature=curvature),
+                     files["scene"])
     files["axodes"] = folder / "axodes.png"
-    plot.save_figure(plot.plot_axodes(traj, body or most_spatial_body(traj)), files["axodes"])
+    plot.save_figure(plot.plot_axodes(traj, body or most_spatial_body(traj),
+                                      second_order=geometry), files["axodes"])
     files["validation"] = folder / "validation.png"
     plot.save_figure(plot.plot_time_series(traj, report), files["validation"])
     if animation:
         say("animation")
         files["animation"] = folder / "animation.gif"
-        plot.animate(traj, files["animation"], frames=frames)
+        plot.animate(traj, files["animation"], frames=frames, curvature=curvature)
     return files
 
 

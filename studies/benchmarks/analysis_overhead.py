@@ -29,6 +29,7 @@ import numpy as np
 
 import mechanisms
 from workbench.motion.npz import ARRAYS
+from workbench.motion.second_order import SecondOrder
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import simulate
 
@@ -72,7 +73,7 @@ def one_round(traj: Trajectory, with_second_order: bool) -> dict[str, float]:
         "all (one pass)": together,
     }
     if with_second_order:
-        parts["accelerations"] = lambda t: t.solve_accelerations()
+        parts["accelerations"] = lambda t: SecondOrder(t)
         parts["second order alone"] = lambda t: second_pass(t, pairs)
     out = {name: timed(lambda fn=fn: fn(fresh(traj)), repeat=2) for name, fn in parts.items()}
     if with_second_order:  # what it adds after the first-order pass, on the same copy
@@ -119,11 +120,11 @@ def case(label: str, mech, t_end: float, step: float, stroke: tuple[float, float
 
 def second_pass(t: Trajectory, pairs) -> None:
     """The second-order pass: accelerations, rates, axodes of bodies and joined pairs."""
-    t.solve_accelerations()
-    t.axis_rates()
-    t.relative_axis_rates(pairs)
-    t.axode_invariants()
-    t.axode_invariants(pairs)
+    geo = SecondOrder(t)
+    geo.axis_rates()
+    geo.relative_axis_rates(pairs)
+    geo.axode_invariants()
+    geo.axode_invariants(pairs)
 
 
 def main() -> None:
@@ -131,7 +132,7 @@ def main() -> None:
     # warm up: load the compiled kernels once (numba caches them on disk)
     warm = fresh(simulate(door, t_end=0.01, step=1e-3, stroke=(0.0, 0.01)))
     warm.validate()
-    warm.axode_invariants(warm.joined_pairs())
+    SecondOrder(warm).axode_invariants(warm.joined_pairs())
     case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3),
          with_second_order=True)
     chain = mechanisms.build("chain", links=50)

@@ -14,6 +14,7 @@ import pytest
 import mechanisms
 from workbench.cli import main
 from workbench.mainjob import write_axes_csv
+from workbench.motion.second_order import SecondOrder
 from workbench.motion.tables import FIRST_ORDER_COLUMNS, SECOND_ORDER_COLUMNS
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
@@ -37,7 +38,7 @@ def test_simulate_writes_the_columns_unless_told_not_to(tmp_path, capsys):
     traj = Trajectory.load(tmp_path / "with" / "trajectory.npz")
     with open(tmp_path / "with" / "axes.csv", newline="", encoding="utf-8") as fh:
         rows = [r for r in csv.DictReader(fh) if r["body_j"] == "crank" and r["kind"] == "body"]
-    rate = traj.axis_rates()["crank"]
+    rate = SecondOrder(traj).axis_rates()["crank"]
     ok = [r["pitch_rate"] != "" for r in rows]
     assert ok == (rate.defined & traj.body_axes()["crank"].is_rotation).tolist()
     np.testing.assert_allclose([float(r["pitch_rate"]) for r in rows if r["pitch_rate"]],

@@ -17,6 +17,7 @@ from mechanisms.planar import four_bar_points
 from workbench.draw import animate, plot_axodes, plot_scene, save_figure
 from workbench.draw.scene3d import SceneAnimation
 from workbench.motion import Trajectory
+from workbench.motion.second_order import SecondOrder
 from workbench.simulate import FreeMotion, simulate
 
 CURVATURE_GIDS = ("inflection-circle:", "pole:", "inflection-pole:", "curvature-centre:",
@@ -69,7 +70,7 @@ def _caption(fig) -> str:
 
 def _step_with_small_circle(traj, body: str) -> int:
     """An interior step where the body's motion is planar and its inflection circle small."""
-    inst = traj.planar_instants(body)
+    inst = SecondOrder(traj).planar_instants(body)
     m = traj.n_steps
     diam = np.where(inst.planar, inst.inflection_diameter, np.inf)
     diam[: m // 10] = diam[m - m // 10:] = np.inf
@@ -79,8 +80,8 @@ def _step_with_small_circle(traj, body: str) -> int:
 # --------------------------------------------------------------------------- axodes
 def test_striction_curve_is_the_fixed_axodes_striction_points(bennett):
     body = "link2"
-    inv = bennett.axode_invariants()[body]
-    ok = bennett.axis_rates()[body].defined & ~inv.fixed.cylindrical
+    inv = SecondOrder(bennett).axode_invariants()[body]
+    ok = SecondOrder(bennett).axis_rates()[body].defined & ~inv.fixed.cylindrical
     k_star = int(np.flatnonzero(ok)[len(np.flatnonzero(ok)) // 2])
     fig = plot_axodes(bennett, body, step=k_star)
     fixed = _visible(fig, "striction-fixed")
@@ -112,7 +113,7 @@ def test_striction_curve_is_the_fixed_axodes_striction_points(bennett):
 
 def test_striction_curve_breaks_at_left_out_steps(bennett):
     fig = plot_axodes(bennett, "link2")
-    inv = bennett.axode_invariants()["link2"]
+    inv = SecondOrder(bennett).axode_invariants()["link2"]
     s = inv.fixed.striction_point
     for line in _visible(fig, "striction-fixed"):
         pts = _points(line)
@@ -131,7 +132,7 @@ def test_cylindrical_axodes_have_no_striction_curve_and_say_so(four_bar):
 # --------------------------------------------------------------------------- planar scene
 def test_four_bar_scene_draws_the_inflection_circle_of_the_coupler(four_bar):
     k = _step_with_small_circle(four_bar, "coupler")
-    inst = four_bar.planar_instants("coupler")
+    inst = SecondOrder(four_bar).planar_instants("coupler")
     fig = plot_scene(four_bar, [k])
     (circle,) = _visible(fig, "inflection-circle:coupler")
     pts = _points(circle)
@@ -216,7 +217,7 @@ def test_the_animation_moves_the_inflection_circle(four_bar, tmp_path):
     for i in range(3):
         anim.update(i)
         k = int(anim.steps[i])
-        inst = four_bar.planar_instants("coupler")
+        inst = SecondOrder(four_bar).planar_instants("coupler")
         (line,) = [a for a in anim.artists() if a.get_gid() == "inflection-circle:coupler"]
         if line.get_visible():
             pts = _points(line)
@@ -230,7 +231,7 @@ def test_the_animation_moves_the_inflection_circle(four_bar, tmp_path):
 # --------------------------------------------------------------------------- no accelerations
 def test_figures_of_a_run_without_accelerations_say_so(unsolvable, tmp_path):
     with pytest.raises(ValueError, match="forces"):
-        unsolvable.solve_accelerations()
+        SecondOrder(unsolvable)
     fig = plot_scene(unsolvable)
     assert not any(_artists(fig, g) for g in CURVATURE_GIDS)
     assert "accelerations of this run could not be solved" in _caption(fig)

@@ -55,24 +55,25 @@ def test_accelerations_are_second_differences_of_the_poses_with_order_two(four_b
     for h, tr in four_bar_runs.items():
         x, rot = tr.positions, tr.rotations
         fd = (x[2:] - 2 * x[1:-1] + x[:-2]) / h**2
-        lin.append(np.abs(fd - tr.accelerations[1:-1]).max())
+        geo = so.SecondOrder(tr)
+        lin.append(np.abs(fd - geo.accelerations[1:-1]).max())
         # angular: R (log(RᵀR₊) + log(RᵀR₋)) / h² (body-frame second difference on SO(3))
-        num = np.empty_like(tr.angular_accelerations[1:-1])
+        num = np.empty_like(geo.angular_accelerations[1:-1])
         for k in range(1, tr.n_steps - 1):
             for b in range(len(tr.body_names)):
                 r = rot[k, b]
                 num[k - 1, b] = r @ (so3_log(r.T @ rot[k + 1, b])
                                      + so3_log(r.T @ rot[k - 1, b])) / h**2
-        ang.append(np.abs(num - tr.angular_accelerations[1:-1]).max())
-    scale = np.abs(tr.accelerations).max()
-    assert lin[-1] < 1e-4 * scale and ang[-1] < 1e-4 * np.abs(tr.angular_accelerations).max()
+        ang.append(np.abs(num - geo.angular_accelerations[1:-1]).max())
+    scale = np.abs(geo.accelerations).max()
+    assert lin[-1] < 1e-4 * scale and ang[-1] < 1e-4 * np.abs(geo.angular_accelerations).max()
     assert np.all(_orders(lin) > 1.9), lin
     assert np.all(_orders(ang) > 1.9), ang
 
 
 def test_accelerations_satisfy_the_acceleration_rows_to_rounding(four_bar_runs):
     tr = four_bar_runs[1e-3]
-    res = tr.solve_accelerations()
+    res = so.SecondOrder(tr)
     assert not res.dynamic
     mech = tr.mechanism
     rows = constraint_rows(mech, drive_input=True)
@@ -80,10 +81,10 @@ def test_accelerations_satisfy_the_acceleration_rows_to_rounding(four_bar_runs):
     table = row_table(mech, rows)
     gamma = row_bias(table, tr.positions, tr.rotations, tr.angular_velocities,
                      tr.velocities)
-    lhs = blocks.apply(np.concatenate([tr.angular_accelerations, tr.accelerations], -1))
+    lhs = blocks.apply(np.concatenate([res.angular_accelerations, res.accelerations], -1))
     lhs += gamma
     lhs[:, 0] -= so.stroke_acceleration(tr.metadata["drive"], tr.time)
-    scale = np.abs(gamma).max() + np.abs(tr.accelerations).max()
+    scale = np.abs(gamma).max() + np.abs(res.accelerations).max()
     assert np.abs(lhs).max() < 1e-12 * scale
     assert res.residual.max() < 1e-12 * scale
 
@@ -94,6 +95,7 @@ def test_stored_accelerations_equal_the_kinematic_analysis_at_the_same_state():
 
     d = tr.metadata["drive"]
     stroke = SmoothStroke(d["start"], d["stop"], d["duration"])
+    geo = so.SecondOrder(tr)
     for k in (37, 120):
         t = float(tr.time[k])
         assert so.stroke_acceleration(d, tr.time[k:k + 1])[0] == pytest.approx(
@@ -108,16 +110,16 @@ def test_stored_accelerations_equal_the_kinematic_analysis_at_the_same_state():
         np.testing.assert_allclose(ref.twists_com[:, :3], tr.angular_velocities[k],
                                    atol=1e-5 * np.abs(tr.angular_velocities[k]).max())
         scale = np.abs(ref.accelerations_com).max()
-        np.testing.assert_allclose(tr.angular_accelerations[k], ref.accelerations_com[:, :3],
+        np.testing.assert_allclose(geo.angular_accelerations[k], ref.accelerations_com[:, :3],
                                    atol=1e-4 * scale)
-        np.testing.assert_allclose(tr.accelerations[k], ref.accelerations_com[:, 3:],
+        np.testing.assert_allclose(geo.accelerations[k], ref.accelerations_com[:, 3:],
                                    atol=1e-4 * scale)
 
 
 def test_a_torque_free_body_follows_euler_equations():
     tr = simulate(mechanisms.build("free_body"), t_end=0.3, step=1e-3,
                   drive=FreeMotion(initial_twists_com=[[1.0, 2.0, 0.5, 0.1, 0.2, 0.3]]))
-    res = tr.solve_accelerations()
+    res = so.SecondOrder(tr)
     assert res.dynamic
     body = tr.mechanism.bodies[0]
     w = tr.angular_velocities[:, 0]
@@ -125,8 +127,8 @@ def test_a_torque_free_body_follows_euler_equations():
     # I α = −ω × I ω (independent: solved here with numpy)
     ref = np.linalg.solve(inertia, -np.cross(w, np.einsum("mij,mj->mi", inertia, w))[..., None])
     ref = ref[..., 0]
-    np.testing.assert_allclose(tr.angular_accelerations[:, 0], ref, atol=1e-12)
-    assert np.abs(tr.accelerations).max() == 0.0
+    np.testing.assert_allclose(so.SecondOrder(tr).angular_accelerations[:, 0], ref, atol=1e-12)
+    assert np.abs(so.SecondOrder(tr).accelerations).max() == 0.0
 
 
 def test_free_run_with_forces_refuses_without_their_values():
@@ -138,8 +140,8 @@ def test_free_run_with_forces_refuses_without_their_values():
                     velocities=run.velocities, angular_velocities=run.angular_velocities,
                     metadata={**run.metadata, "forces": ["body"]})
     with pytest.raises(ValueError, match="forces"):
-        tr.solve_accelerations()
-    res = tr.solve_accelerations(forces={"body": [0.0, 1.0, 0.0]})
+        so.SecondOrder(tr)
+    res = so.SecondOrder(tr, forces={"body": [0.0, 1.0, 0.0]})
     np.testing.assert_allclose(res.accelerations[:, 0], [[0.0, 1.0 / mech.bodies[0].mass,
                                                           0.0]] * tr.n_steps, atol=1e-14)
 
@@ -167,7 +169,8 @@ def test_body_axis_rates_match_the_differentiated_axis_series_with_order_two(ben
     errors = []
     for tr in bennett_runs.values():
         body = tr.body_axes()
-        errors.append(_axis_series_errors(tr, tr.axis_rates(), lambda n, b=body: b[n]))
+        rates = so.SecondOrder(tr).axis_rates()
+        errors.append(_axis_series_errors(tr, rates, lambda n, b=body: b[n]))
     print("body axis rates vs differentiated axes:", errors)
     assert errors[-1] < 1e-2
     assert np.all(_orders(errors) > 1.8), errors
@@ -177,7 +180,7 @@ def test_relative_axis_rates_are_the_rates_seen_from_body_i(bennett_runs):
     errors = []
     for tr in bennett_runs.values():
         pairs = [("link1", "link2"), ("link3", "link2")]
-        rates = tr.relative_axis_rates(pairs)
+        rates = so.SecondOrder(tr).relative_axis_rates(pairs)
         rel = tr.relative_axes(pairs)
         h = float(tr.time[1] - tr.time[0])
         worst = 0.0
@@ -218,7 +221,7 @@ def _three_rulings(n: np.ndarray, x: np.ndarray, k: int):
 
 def test_axode_invariants_match_three_neighbouring_rulings_fixed_and_moving(bennett_runs):
     tr = bennett_runs[1e-3]
-    inv = tr.axode_invariants()
+    inv = so.SecondOrder(tr).axode_invariants()
     axes = tr.body_axes()
     for b, name in enumerate(tr.body_names):
         n, x = axes[name].direction, axes[name].point
@@ -254,8 +257,8 @@ def test_spherical_four_bar_axodes_are_cones_through_the_centre():
     tr = simulate(mechanisms.build("spherical_four_bar"), t_end=0.5, step=1e-3)
     pairs = [("ground", "coupler"), ("crank", "rocker"), ("crank", "coupler")]
     sl = _interior(tr.n_steps)
-    for inv in list(tr.axode_invariants().values()) + list(
-            tr.axode_invariants(pairs).values()):
+    for inv in list(so.SecondOrder(tr).axode_invariants().values()) + list(
+            so.SecondOrder(tr).axode_invariants(pairs).values()):
         for side in (inv.fixed, inv.moving):
             assert np.all(np.isfinite(side.striction_point))
             np.testing.assert_allclose(side.striction_point[sl], 0.0, atol=1e-4)
@@ -265,11 +268,11 @@ def test_spherical_four_bar_axodes_are_cones_through_the_centre():
 def test_a_free_helical_nut_has_a_constant_axis():
     tr = simulate(mechanisms.build("helical"), t_end=0.2, step=1e-3,
                   drive=FreeMotion(input_rate=2.0))
-    rate = tr.axis_rates()["nut"]
+    rate = so.SecondOrder(tr).axis_rates()["nut"]
     assert rate.defined.all()
     for field in (rate.direction_rate, rate.point_velocity, rate.pitch_rate):
         assert np.abs(field).max() < 1e-12
-    inv = tr.axode_invariants()["nut"]
+    inv = so.SecondOrder(tr).axode_invariants()["nut"]
     assert inv.fixed.cylindrical.all() and np.all(inv.fixed.distribution_parameter == 0)
 
 
@@ -277,9 +280,9 @@ def test_four_bar_crank_and_rocker_pins_curve_about_the_fixed_pivots(four_bar_ru
     a, b, c, d = four_bar_points(0.6, 1.0, 0.4, 1.0, 0.8)
     errors = []
     for tr in four_bar_runs.values():
-        centres = tr.curvature_centres("coupler", np.array([b, c]))
+        centres = so.SecondOrder(tr).curvature_centres("coupler", np.array([b, c]))[0]
         sl = _interior(tr.n_steps)
-        inst = tr.planar_instants("coupler")
+        inst = so.SecondOrder(tr).planar_instants("coupler")
         assert inst.planar[sl][inst.defined[sl]].all()  # undefined: the coupler translates
         assert (~inst.defined[sl]).sum() <= 1
         errors.append(max(np.abs(centres[sl, 0] - a).max(), np.abs(centres[sl, 1] - d).max()))
@@ -291,12 +294,12 @@ def test_four_bar_crank_and_rocker_pins_curve_about_the_fixed_pivots(four_bar_ru
 def test_slider_crank_wrist_pin_path_is_straight():
     tr = simulate(mechanisms.build("slider_crank"), t_end=0.5, step=1e-3)
     pin = tr.mechanism.joint("wrist_pin").point
-    _, curv = so.curvature_centres(tr, "rod", pin[None])
+    _, curv = so.SecondOrder(tr).curvature_centres("rod", pin[None])
     sl = _interior(tr.n_steps)
     length = tr.size()
     assert np.abs(curv[sl]).max() * length < 1e-6
     # the slider itself translates: its points' paths are straight too
-    _, k_slider = so.curvature_centres(tr, "slider", pin[None])
+    _, k_slider = so.SecondOrder(tr).curvature_centres("slider", pin[None])
     assert np.abs(k_slider[sl]).max() * length < 1e-6
 
 
@@ -304,7 +307,7 @@ def test_coupler_point_curvature_matches_its_integrated_path(four_bar_runs):
     point = np.array([[0.6, 0.5, 0.0]])  # off the coupler line
     errors = []
     for h, tr in list(four_bar_runs.items())[:2]:
-        centres, curv = so.curvature_centres(tr, "coupler", point)
+        centres, curv = so.SecondOrder(tr).curvature_centres("coupler", point)
         b = tr.body_names.index("coupler")
         body = tr.mechanism.bodies[b]
         y = tr.positions[:, b] + np.einsum("mij,j->mi", tr.rotations[:, b],
@@ -348,13 +351,13 @@ def test_block_solve_equals_the_dense_pivoted_solve(case, monkeypatch):
     else:  # a closed loop left to gravity after a start at an input rate
         tr = simulate(mechanisms.build("four_bar"), t_end=0.3, step=1e-3,
                       drive=FreeMotion(input_rate=2.0), gravity=(0.0, -9.81, 0.0))
-    fast = tr.solve_accelerations()
+    fast = so.SecondOrder(tr)
     with monkeypatch.context() as mp:
         mp.setattr(so, "RESOLVE_COLLAPSE", 2.0)
-        again = _fresh(tr).solve_accelerations()
+        again = so.SecondOrder(_fresh(tr))
     with monkeypatch.context() as mp:
         mp.setattr(so, "_chosen_rows", lambda traj, drive: np.zeros(0, dtype=np.int64))
-        dense = _fresh(tr).solve_accelerations()
+        dense = so.SecondOrder(_fresh(tr))
     for other in (again, dense):
         for a, b in ((fast.angular_accelerations, other.angular_accelerations),
                      (fast.accelerations, other.accelerations)):
@@ -382,7 +385,8 @@ def test_trajectory_relative_rates_equal_the_public_function(bennett_runs):
 
     tr = bennett_runs[1e-3]
     pairs = [("ground", tr.body_names[0]), *tr.joined_pairs()]
-    got = tr.relative_axis_rates(pairs)
+    geo = so.SecondOrder(tr)
+    got = geo.relative_axis_rates(pairs)
     idx = {n: b for b, n in enumerate(tr.body_names)}
     for i, j in pairs:
         def state(n):
@@ -391,7 +395,7 @@ def test_trajectory_relative_rates_equal_the_public_function(bennett_runs):
                 return z, z, z, z, z
             b = idx[n]
             return (tr.angular_velocities[:, b], tr.velocities[:, b],
-                    tr.angular_accelerations[:, b], tr.accelerations[:, b],
+                    geo.angular_accelerations[:, b], geo.accelerations[:, b],
                     tr.positions[:, b])
         ref = screw.relative_axis_rate(*state(i), *state(j))
         mine = got[i, j]
@@ -410,14 +414,14 @@ def test_bodies_that_only_translate_have_no_axis_rates():
     rates of a noise axis), while the turning squares' are defined."""
     tr = simulate(mechanisms.build("rotating_squares", rows=3, cols=3), t_end=0.2, step=1e-3,
                   stroke=(0.0, 0.2))
-    rates, axes = tr.axis_rates(), tr.body_axes()
+    rates, axes = so.SecondOrder(tr).axis_rates(), tr.body_axes()
     w = np.linalg.norm(tr.angular_velocities, axis=-1).max(axis=0)
     translating = [n for b, n in enumerate(tr.body_names) if 0 < w[b] < 1e-8]
     turning = [n for b, n in enumerate(tr.body_names) if w[b] > 0.1]
     assert translating and turning
     for n in translating:
         assert not rates[n].defined[np.asarray(axes[n].is_translation)].any()
-        inst = tr.planar_instants(n)
+        inst = so.SecondOrder(tr).planar_instants(n)
         assert np.all(inst.inflection_diameter[np.asarray(axes[n].is_translation)] == 0.0)
     for n in turning:
         assert rates[n].defined.mean() > 0.9
@@ -430,7 +434,7 @@ def test_points_of_a_body_at_rest_are_their_own_centres(four_bar_runs):
     tr = four_bar_runs[1e-3]
     b = tr.body_names.index("coupler")
     pts = np.asarray(tr.mechanism.bodies[b].points)
-    centres, curv = so.curvature_centres(tr, "coupler", pts)
+    centres, curv = so.SecondOrder(tr).curvature_centres("coupler", pts)
     speed = np.linalg.norm(tr.velocities[:, b], axis=-1)
     rest = np.flatnonzero(speed <= 1e-10 * speed.max())
     assert rest.size >= 1
@@ -455,6 +459,6 @@ def test_a_free_motion_without_its_loads_is_refused_not_solved_load_free():
                       metadata={**meta, "skipped": ["load 0 (LoadMassProportional)"]})
     with pytest.raises(WorkbenchError,
                        match=r"gravity and loads are not stored.*LoadMass.*gravity="):
-        traj.solve_accelerations()
-    res = traj.solve_accelerations(gravity=gravity)
+        so.SecondOrder(traj)
+    res = so.SecondOrder(traj, gravity=gravity)
     np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)

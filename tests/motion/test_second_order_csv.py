@@ -13,6 +13,7 @@ import pytest
 
 import mechanisms
 from workbench.errors import WorkbenchError
+from workbench.motion.second_order import SecondOrder
 from workbench.motion.tables import FIRST_ORDER_COLUMNS, SECOND_ORDER_COLUMNS
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
@@ -41,8 +42,9 @@ def _long(traj: Trajectory, **kw) -> list[dict[str, str]]:
 def _expected(ref: Trajectory) -> dict[tuple[str, str], tuple]:
     """(body_i, body_j) -> (first-order axis, AxisRate, fixed axode) from the API."""
     pairs = list(ref.relative_axes())
-    rates, rel_rates = ref.axis_rates(), ref.relative_axis_rates(pairs)
-    axodes, rel_axodes = ref.axode_invariants(), ref.axode_invariants(pairs)
+    geo = SecondOrder(ref)
+    rates, rel_rates = geo.axis_rates(), geo.relative_axis_rates(pairs)
+    axodes, rel_axodes = geo.axode_invariants(), geo.axode_invariants(pairs)
     out = {("ground", n): (ax, rates[n], axodes[n].fixed) for n, ax in ref.body_axes().items()}
     for pair, ax in ref.relative_axes(pairs).items():
         out[pair] = (ax, rel_rates[pair], rel_axodes[pair].fixed)
@@ -159,7 +161,7 @@ def _forced_run() -> Trajectory:
 def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(tmp_path):
     traj = _forced_run()
     with pytest.raises(WorkbenchError, match="forces"):  # the reason, independently
-        _fresh(traj).solve_accelerations()
+        SecondOrder(_fresh(traj))
     with pytest.warns(UserWarning, match="second-order columns.*forces"):
         text = traj.axes_csv(tmp_path / "axes.csv")
     head = text.splitlines()[0].split(",")
@@ -168,13 +170,13 @@ def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(
     assert text == traj.axes_csv(second_order=False)
     with pytest.raises(WorkbenchError, match="second-order columns: .*forces=.*second_order"):
         traj.axes_csv(second_order=True)
-    # with the forces given again, the columns are there (also by default)
-    traj.solve_accelerations(forces={"body": [0.0, 1.0, 0.0]})
+    # with the forces given again, the columns are there: the geometry built with them
+    geo = SecondOrder(traj, forces={"body": [0.0, 1.0, 0.0]})
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        rows = _long(traj)
+        rows = _long(traj, second_order=geo)
     assert {r["axode"] for r in rows} <= {"ruled", "cylindrical"}
-    rate = traj.axis_rates()["body"]
+    rate = geo.axis_rates()["body"]
     np.testing.assert_allclose([float(r["dx_rate"]) for r in rows],
                                rate.direction_rate[:, 0], rtol=1e-11, atol=1e-300)
 
@@ -182,6 +184,21 @@ def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(
 def test_bad_second_order_value_is_refused(runs):
     with pytest.raises(WorkbenchError, match="second_order"):
         runs["four_bar"].axes_csv(second_order="yes")
+    with pytest.raises(WorkbenchError, match="another trajectory"):
+        runs["four_bar"].axes_csv(second_order=SecondOrder(runs["bennett"]))
+
+
+def test_a_second_order_value_is_immutable_and_new_loads_make_a_new_one():
+    # the stale-cache trap of a re-solve: a new gravity is a new value, the old one keeps
+    # its own accelerations and rates
+    traj = _forced_run()
+    a = SecondOrder(traj, forces={"body": [0.0, 1.0, 0.0]})
+    rates_a = a.axis_rates()["body"].direction_rate.copy()
+    b = SecondOrder(traj, forces={"body": [0.0, 1.0, 0.0]}, gravity=[0.0, 0.0, -9.81])
+    assert not np.allclose(a.accelerations, b.accelerations)
+    np.testing.assert_array_equal(a.axis_rates()["body"].direction_rate, rates_a)
+    with pytest.raises(ValueError):
+        a.accelerations[0, 0, 0] = 1.0  # read-only
 
 
 @pytest.mark.parametrize("layout", ["long", "wide"])
@@ -213,12 +230,12 @@ def test_a_motion_without_its_loads_has_no_second_order_columns_by_default():
     with pytest.raises(WorkbenchError, match="second-order columns: .*gravity=.*second_order"):
         traj.axes_csv(second_order=True)
     # solved with the run's gravity, on request: the run's own rates
-    res = traj.solve_accelerations(gravity=gravity)
+    res = SecondOrder(traj, gravity=gravity)
     np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)
     with pytest.warns(UserWarning):  # still not by default
         assert "axode" not in traj.axes_csv().splitlines()[0]
-    rows = _long(traj, second_order=True)
-    want = run.axis_rates()["body"]
+    rows = _long(traj, second_order=res)
+    want = SecondOrder(run).axis_rates()["body"]
     np.testing.assert_allclose([float(r["px_rate"]) for r in rows], want.point_velocity[:, 0],
                                rtol=1e-9, atol=1e-12)
 

@@ -8,7 +8,7 @@ the centre of mass), drawn attached to the body at one configuration k*:
 ``x = r(k*) + R(k*) y``. The two surfaces touch along the ISA at k* (they roll and slide
 on each other there).
 
-Striction curves (second order, :meth:`Trajectory.axode_invariants`): the path of the
+Striction curves (second order, :meth:`SecondOrder.axode_invariants`): the path of the
 central point S of the ruling (the foot of the common perpendicular with the neighbouring
 ruling) over the fixed axode, in the ground frame, and over the moving axode in the body
 frame, ``y = Rᵀ(S − r)``, drawn at k* like the moving rulings. Only at steps whose ruling
@@ -44,6 +44,7 @@ from workbench.draw.common import (
     set_equal_3d,
     transform_points,
 )
+from workbench.motion.second_order import SecondOrder
 
 __all__ = ["plot_axodes"]
 
@@ -83,7 +84,7 @@ def _runs(steps: np.ndarray) -> list[np.ndarray]:
     return [r for r in np.split(np.arange(steps.size), cuts) if r.size >= 2]
 
 
-def _striction(traj: Any, b: int, usable: np.ndarray, half: float, far: float
+def _striction(traj: Any, geometry: Any, b: int, usable: np.ndarray, half: float, far: float
                ) -> tuple[dict[str, Any], str | None]:
     """Striction points of the fixed and the moving axode to draw, or why there are none.
 
@@ -108,7 +109,8 @@ def _striction(traj: Any, b: int, usable: np.ndarray, half: float, far: float
     name = traj.body_names[b]
 
     def compute() -> tuple[Any, np.ndarray]:
-        return traj.axode_invariants()[name], traj.axis_rates()[name].defined
+        geo = SecondOrder(traj) if geometry is None else geometry
+        return geo.axode_invariants()[name], geo.axis_rates()[name].defined
 
     got, failed = second_order(compute)
     if failed is not None:
@@ -160,6 +162,7 @@ def plot_axodes(
     min_rate: float = 1e-3,
     ruling_length: float | None = None,
     max_rulings: int = 150,
+    second_order: Any = None,
 ) -> Figure:
     """Fixed and moving axode of one body as ruled surfaces.
 
@@ -185,6 +188,9 @@ def plot_axodes(
     ruling_length : float, optional
         Length of each ruling [m]; default the scene size (body extent plus its path).
     max_rulings : int, default 150
+    second_order : SecondOrder, optional
+        The geometry of the striction curves (default: the run's,
+        :class:`~workbench.motion.second_order.SecondOrder` of ``traj``).
 
     Returns
     -------
@@ -259,7 +265,7 @@ def plot_axodes(
         ax.add_collection3d(rulings, autolim=False)
     rate = np.where(axis_all.is_rotation, axis_all.magnitude, 0.0)
     usable = rate > min_rate * max(float(rate.max(initial=0.0)), 1e-300)
-    curves, no_curve = _striction(traj, b, usable, half, 2.0 * size)
+    curves, no_curve = _striction(traj, second_order, b, usable, half, 2.0 * size)
     drawn_curve = []
     if no_curve is None:
         runs = _runs(curves["steps"])

@@ -23,11 +23,11 @@ Drawing rules (the legend and caption of every figure repeat them)
   below ``workbench.motion.scene.MIN_RATE`` = 1e-3 of its largest over the run: its axis is
   round-off, see ``significant_motion``) has no axis; the panel or frame says "at rest".
 * Planar scenes (second order, purple, ``curvature=True``): at a step where every drawn
-  body that turns moves in parallel planes (:meth:`Trajectory.planar_instants`), each such
+  body that turns moves in parallel planes (:meth:`SecondOrder.planar_instants`), each such
   body whose pole moves gets its inflection circle (through the pole P, diameter d), P
   (dot) and the inflection pole W = P + d (triangle), and the centre of curvature of the
   path of each of its characteristic points (``Body.points``; Euler–Savary,
-  :meth:`Trajectory.curvature_centres`): a cross, joined to its point by a thin line.
+  :meth:`SecondOrder.curvature_centres`): a cross, joined to its point by a thin line.
   Not drawn, and counted in the caption: centres at infinity (straight paths: points on
   the inflection circle) and centres farther from the centre of the bodies' box than 1.5
   times its half diagonal (:func:`curvature_reach`; the circle is drawn up to there). A
@@ -84,6 +84,7 @@ from workbench.motion.scene import (
     scene_limits,
     slot_primitives,
 )
+from workbench.motion.second_order import SecondOrder
 
 __all__ = ["plot_scene", "animate", "SceneAnimation", "choose_steps", "MAX_PANELS",
            "MAX_FRAMES", "PlanarCurvature", "CurvatureStep", "curvature_reach",
@@ -389,17 +390,25 @@ class PlanarCurvature:
         return np.concatenate(parts) if parts else np.zeros((0, 3))
 
     @classmethod
-    def of(cls, scene: Scene, steps: Any, enabled: bool = True) -> PlanarCurvature:
-        """The geometry at ``steps`` (K,) of ``scene``; empty when not ``enabled``."""
+    def of(cls, scene: Scene, steps: Any, enabled: Any = True) -> PlanarCurvature:
+        """The geometry at ``steps`` (K,) of ``scene``; empty when not ``enabled``.
+
+        ``enabled``: True (the run's :class:`~workbench.motion.second_order.SecondOrder`),
+        False, or a ``SecondOrder`` of the scene's trajectory to use.
+        """
         out = cls()
-        if not enabled:
+        if enabled is False or enabled is np.False_:
             return out
         traj = scene.traj
         names = [traj.body_names[b] for b in scene.bodies]
         shown = [int(k) for k in np.atleast_1d(steps)]
 
+        geo = enabled if isinstance(enabled, SecondOrder) else None
+
         def compute() -> dict[str, Any]:
-            return {n: traj.planar_instants(n) for n in names}
+            nonlocal geo
+            geo = SecondOrder(traj) if geo is None else geo
+            return {n: geo.planar_instants(n) for n in names}
 
         inst, out.failed = second_order(compute)
         if inst is None:
@@ -429,10 +438,10 @@ class PlanarCurvature:
                         out.omitted.append(n)
                     continue
                 if n not in centres:
-                    pts = traj.mechanism.bodies[traj._index(n)].points
-                    centres[n] = traj.curvature_centres(n, pts)
+                    pts = traj.mechanism.bodies[traj.body_index(n)].points
+                    centres[n] = geo.curvature_centres(n, pts)[0]
                     out.point_counts[n] = len(pts)
-                out.steps[k][n] = _body_curvature(scene, it, k, traj._index(n), centres[n][k],
+                out.steps[k][n] = _body_curvature(scene, it, k, traj.body_index(n), centres[n][k],
                                                   q, reach, out)
                 out.diameters.setdefault(n, []).append(diam)
         out.pivots = [n for n in names if n in out.pivots and n not in out.bodies]
@@ -840,12 +849,14 @@ def plot_scene(
     view : (float, float), optional
         (elevation, azimuth) in degrees; default looks along the thinnest direction of the
         scene (for the door: at the wall from the user side, from above).
-    curvature : bool, default True
+    curvature : bool or SecondOrder, default True
         At planar steps (every drawn body that turns moves in parallel planes), draw the
         inflection circle, the pole and the inflection pole of each body whose pole moves,
         and the centres of curvature of its characteristic points' paths (purple; module
-        docstring). Nothing at spatial steps; overlaid in ``ax``: of the last step only.
-        Needs the run's accelerations (:meth:`Trajectory.solve_accelerations`); where
+        docstring). Nothing at spatial steps; overlaid in ``ax``: of the last step only. A
+        :class:`~workbench.motion.second_order.SecondOrder` of ``traj``: its geometry
+        (True: the run's).
+        Needs the run's accelerations (:class:`~workbench.motion.second_order.SecondOrder`); where
         they cannot be solved the caption says so.
 
     Returns
@@ -865,14 +876,15 @@ def plot_scene(
     k_steps = choose_steps(traj, steps, instants)
     if ax is None and len(k_steps) > MAX_PANELS:
         raise PlotError(f"steps: at most {MAX_PANELS} panels, got {len(k_steps)} steps")
-    if not isinstance(curvature, (bool, np.bool_)):
-        raise PlotError(f"curvature: expected True or False, got {curvature!r}")
+    if not isinstance(curvature, (bool, np.bool_, SecondOrder)):
+        raise PlotError(
+            f"curvature: expected True, False or a SecondOrder, got {curvature!r}")
     scene = prepare_scene(traj, k_steps, bodies, relative, axis_length, pitch_scale)
     name = title if title is not None else f"{traj.mechanism.name}: instantaneous screw axes"
     n = len(k_steps)
     if ax is not None:  # overlay in the caller's axes, earlier fainter
         fig = ax.get_figure()
-        curv = PlanarCurvature.of(scene, k_steps[-1:], bool(curvature))
+        curv = PlanarCurvature.of(scene, k_steps[-1:], curvature)
         prims = []
         for i, k in enumerate(k_steps):
             slots = slot_primitives(scene, int(k))  # once per step: off-view axes counted once
@@ -888,7 +900,7 @@ def plot_scene(
         ax.legend(handles=_legend_handles(scene, prims, False, curv), loc="upper left",
                   fontsize=7)
         return fig
-    curv = PlanarCurvature.of(scene, k_steps, bool(curvature))
+    curv = PlanarCurvature.of(scene, k_steps, curvature)
     cols, rows = _grid(n)
     pw, ph = (6.8, 5.9) if n == 1 else (4.6, 4.2)
     band = 0.0 if n == 1 else 0.6  # panel title above each panel
@@ -968,7 +980,7 @@ class SceneAnimation:
                                            pitch_scale)
         self.prims = {int(k): slot_primitives(scene, int(k)) for k in shown}
         prims = [p for slots in self.prims.values() for p in slots.values() if p is not None]
-        self.curvature = curv = PlanarCurvature.of(scene, shown, bool(curvature))
+        self.curvature = curv = PlanarCurvature.of(scene, shown, curvature)
         lo, hi = _limits(scene, prims, curv)
         self.fig = fig = Figure(figsize=(8.6, 6.0), dpi=dpi, layout="none")
         self.ax = ax = fig.add_axes((0.0, 0.0, 0.66, 0.9), projection="3d")
@@ -1036,7 +1048,7 @@ def animate(
         As in :func:`plot_scene`.
     dpi : int, default 80
         Resolution (the figure is 8.6 x 6 inches: 688 x 480 pixels at 80 dpi).
-    curvature : bool, default True
+    curvature : bool or SecondOrder, default True
         As in :func:`plot_scene`: at planar steps the inflection circle, the poles and the
         centres of curvature, frame by frame.
 

@@ -50,7 +50,6 @@ from workbench.motion.twist_constraints import (
     constraint_rows,
     jacobian_blocks,
     mode_row_indices,
-    run_residual_parts,
 )
 from workbench.screw.rates import CYLINDER_RTOL, _axis_rate, _rates
 
@@ -58,16 +57,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from workbench.motion.trajectory import Trajectory
 
 __all__ = [
+    "SecondOrder",
     "StoredAccelerations",
     "Axodes",
     "PlanarInstants",
     "stroke_acceleration",
     "solve_accelerations",
-    "axis_rates",
-    "relative_axis_rates",
-    "axode_invariants",
-    "planar_instants",
-    "curvature_centres",
     "PLANAR_RTOL",
     "DRIFT_FACTOR",
     "SLOW_RTOL",
@@ -255,7 +250,7 @@ def _applied(traj: Trajectory, gravity: Any, forces: Mapping[str, Any] | None) -
         raise WorkbenchError(f"gravity: expected 3 finite values [m/s²], got {g!r}")
     out = np.broadcast_to(g, (m, nb, 3)).copy()
     for name, force in (forces or {}).items():
-        b = traj._index(name)
+        b = traj.body_index(name)
         mass = traj.mechanism.bodies[b].mass
         if callable(force):
             f = np.array([np.asarray(force(float(t)), dtype=float) for t in traj.time])
@@ -274,11 +269,8 @@ def _chosen_rows(traj: Trajectory, drive: bool) -> np.ndarray:
 
 
 def _pattern(traj: Trajectory, bodies: np.ndarray) -> SparsePattern:
-    """The symbolic factorisation of the chosen rows (cached per run)."""
-    key = ("acceleration_pattern", bodies.tobytes())
-    if key not in traj._cache:
-        traj._cache[key] = analyse(bodies)
-    return traj._cache[key]
+    """The symbolic factorisation of the chosen rows."""
+    return analyse(bodies)
 
 
 def _loads_not_stored(traj: Trajectory, free: int) -> str:
@@ -425,7 +417,7 @@ def solve_accelerations(
         l0 = np.linalg.cholesky(np.linalg.inv(inertia0))
         root = np.sqrt(1.0 / np.array([b.mass for b in mech.bodies], dtype=float))
     rank = 6 * nb - mobility + (1 if driven else 0)
-    every = traj._blocks()  # all joint rows (shared with the first-order analysis)
+    every = traj.constraint_blocks()  # all joint rows (shared with the first-order analysis)
     table = row_table(mech, rows)
     chosen = _chosen_rows(traj, driven)
     sparse = chosen.size == rank and m > 0  # else singular at assembly: pivot at every step
@@ -476,31 +468,27 @@ def solve_accelerations(
 
 
 # --------------------------------------------------------------------------- axis rates
-def axis_rates(traj: Trajectory) -> screw.AxisRate:
+def _axis_rates(geo: SecondOrder) -> screw.AxisRate:
     """Rates of every body's ISA at every step, batch shape (M, B).
 
     :func:`workbench.screw.axis_rate` from the stored twists at the centres of mass and
-    :meth:`Trajectory.accelerations`. No rates (``defined`` False, all 0) where a body is at
+    the solved accelerations. No rates (``defined`` False, all 0) where a body is at
     rest relative to the run or translates (where :meth:`Trajectory.body_axes` has no
     rotation axis: a body that only translates has an angular velocity of round-off, whose
     "axis" would be noise), or turns slower than :data:`SLOW_RTOL` of its fastest turn in
     the run (near a reversal the stored angular velocity's round-off turns the axis more
     than the motion does).
     """
-    if "second_order_axis_rates" in traj._cache:
-        return traj._cache["second_order_axis_rates"]
-    speed = traj._point_kinematics()[2]  # (M, B) largest point speed
+    traj = geo.trajectory
+    speed = traj.point_speeds()  # (M, B) largest point speed
     rest = speed <= traj.REST_RTOL * float(speed.max(initial=0.0))
-    traj.body_axes()
-    turning = traj._cache["body_axes"].is_rotation  # (M, B): the first-order ISA's verdict
+    turning = traj.batched_axes("closed").is_rotation  # (M, B): the first-order ISA's verdict
     w = np.where((rest | ~turning)[..., None], 0.0, traj.angular_velocities)
     v = np.where(rest[..., None], 0.0, traj.velocities)
-    al, acc = traj.angular_accelerations, traj.accelerations
+    al, acc = geo.angular_accelerations, geo.accelerations
     wn = np.sqrt(np.einsum("mbi,mbi->mb", w, w))
     slow = wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :]
-    rates = _axis_rate(w, v, al, acc, traj.positions, np.where(slow, wn, 0.0))
-    traj._cache["second_order_axis_rates"] = rates
-    return rates
+    return _axis_rate(w, v, al, acc, traj.positions, np.where(slow, wn, 0.0))
 
 
 #: Rates of an axis are left undefined where the body (or the relative motion) turns
@@ -508,46 +496,18 @@ def axis_rates(traj: Trajectory) -> screw.AxisRate:
 SLOW_RTOL = 1e-3
 
 
-def relative_axis_rates(traj: Trajectory, pairs: Any = None) -> dict[tuple[str, str],
-                                                                      screw.AxisRate]:
-    """Rates of the relative ISA of body j with respect to body i, seen from body i.
-
-    Parameters
-    ----------
-    traj : Trajectory
-        The motion.
-    pairs : iterable of (str, str), optional
-        ``(body_i, body_j)``; ``"ground"`` allowed. Default: all pairs of moving bodies.
-
-    Returns
-    -------
-    dict of (str, str) to AxisRate, each of batch shape (M,)
-        :func:`workbench.screw.relative_axis_rate` per pair (all pairs in one batch);
-        undefined where the relative motion turns slower than :data:`SLOW_RTOL` of its
-        fastest turn in the run.
-    """
-    plist = traj._pairs(pairs)
-    done = traj._cache.setdefault("relative_axis_rates", {})
-    todo = list(dict.fromkeys(p for p in plist if p not in done))
-    if todo:
-        done.update(_relative_rates(traj, todo))
-    return {pair: done[pair] for pair in plist}
-
-
-def _relative_rates(traj: Trajectory, plist: list[tuple[str, str]]
-                    ) -> dict[tuple[str, str], screw.AxisRate]:
-    """:func:`relative_axis_rates` of ``plist`` in one batch (not cached)."""
-    idx = np.array([[-1 if n == GROUND else traj._index(n) for n in p] for p in plist],
+def _relative_rates(geo: SecondOrder, plist: list[tuple[str, str]]) -> screw.AxisRate:
+    """:meth:`SecondOrder.relative_axis_rates` of ``plist`` in one batch (M, P)."""
+    traj = geo.trajectory
+    idx = np.array([[-1 if n == GROUND else traj.body_index(n) for n in p] for p in plist],
                    dtype=np.int64).reshape(-1, 2)
     wr, sr, al_r, sd_r, scale, wn = _pair_state_kernel(
         *(np.ascontiguousarray(a, dtype=np.float64) for a in (
-            traj.angular_velocities, traj.velocities, traj.angular_accelerations,
-            traj.accelerations, traj.positions)), idx[:, 0], idx[:, 1])
+            traj.angular_velocities, traj.velocities, geo.angular_accelerations,
+            geo.accelerations, traj.positions)), idx[:, 0], idx[:, 1])
     # relative rest as in screw.relative_axis_rate (rtol 1e-10), or slower than SLOW_RTOL
     rest = (wn <= 1e-10 * scale) | (wn <= SLOW_RTOL * wn.max(axis=0, initial=0.0)[None, :])
-    rates = _rates(wr, sr, al_r, sd_r, rest)
-    traj._cache["relative_rates_batch"] = (tuple(plist), rates)  # (M, P), for the axodes
-    return {pair: rates[:, k] for k, pair in enumerate(plist)}
+    return _rates(wr, sr, al_r, sd_r, rest)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -630,44 +590,6 @@ class Axodes:
     moving: screw.RulingInvariants
 
 
-def axode_invariants(traj: Trajectory, pairs: Any = None) -> dict[Any, Axodes]:
-    """Striction point, central tangent and distribution parameter of the axodes per step.
-
-    Parameters
-    ----------
-    traj : Trajectory
-        The motion.
-    pairs : iterable of (str, str), optional
-        None: every body's axodes (fixed in the ground, moving in the body), keyed by body
-        name. Given: the axodes of the relative motions, fixed in body i and moving in body
-        j, keyed by pair.
-
-    Returns
-    -------
-    dict of str (or (str, str)) to Axodes
-        Each field of batch shape (M,).
-    """
-    rtol = max(CYLINDER_RTOL, DRIFT_FACTOR * drift(traj))
-    if pairs is None:  # all bodies in one batch (M, B)
-        rates = axis_rates(traj)
-        fixed, moving = rates.axode(rtol=rtol), rates.axode(moving=True, rtol=rtol)
-        return {name: Axodes(fixed[:, b], moving[:, b])
-                for b, name in enumerate(traj.body_names)}
-    items = relative_axis_rates(traj, pairs)
-    done = traj._cache.setdefault("relative_axodes", {})
-    todo = [key for key in items if (key, rtol) not in done]
-    if todo:  # the new pairs in one batch (M, P)
-        batch = traj._cache.get("relative_rates_batch")
-        if batch is not None and batch[0] == tuple(todo):  # the batch the rates came in
-            rates = batch[1]
-        else:
-            rates = _stack_rates([items[key] for key in todo])
-        fixed, moving = rates.axode(rtol=rtol), rates.axode(moving=True, rtol=rtol)
-        for k, key in enumerate(todo):
-            done[key, rtol] = Axodes(fixed[:, k], moving[:, k])
-    return {key: done[key, rtol] for key in items}
-
-
 def _stack_rates(rates: list[screw.AxisRate]) -> screw.AxisRate:
     """AxisRates of batch shape (M,) stacked into one of batch shape (M, P)."""
     axis = screw.ScrewAxis.stack([r.axis for r in rates], axis=1)
@@ -700,14 +622,12 @@ def drift(traj: Trajectory) -> float:
     float
         0 for a motion whose joints are exactly closed.
     """
-    if "drift" not in traj._cache:
-        size = traj.size()
-        worst = 0.0
-        for dx, dphi in run_residual_parts(traj).values():
-            worst = max(worst, float(np.max(dx, initial=0.0)) / size,
-                        float(np.max(dphi, initial=0.0)))
-        traj._cache["drift"] = worst
-    return traj._cache["drift"]
+    size = traj.size()
+    worst = 0.0
+    for dx, dphi in traj.joint_residuals().values():
+        worst = max(worst, float(np.max(dx, initial=0.0)) / size,
+                    float(np.max(dphi, initial=0.0)))
+    return worst
 
 
 # --------------------------------------------------------------------------- planar case
@@ -746,23 +666,11 @@ class PlanarInstants:
     defined: np.ndarray
 
 
-def planar_instants(traj: Trajectory, body: str) -> PlanarInstants:
-    """Pole, pole velocity and inflection circle of a body's motion per step.
-
-    Parameters
-    ----------
-    traj : Trajectory
-        The motion.
-    body : str
-        A moving body.
-
-    Returns
-    -------
-    PlanarInstants
-        Batch shape (M,).
-    """
-    b = traj._index(body)
-    rate = axis_rates(traj)[:, b]
+def _planar_instants(geo: SecondOrder, body: str) -> PlanarInstants:
+    """:meth:`SecondOrder.planar_instants`."""
+    traj = geo.trajectory
+    b = traj.body_index(body)
+    rate = geo.axis_rates_batch()[:, b]
     n = rate.axis.direction
     x = rate.axis.point
     com = traj.positions[:, b]
@@ -770,7 +678,7 @@ def planar_instants(traj: Trajectory, body: str) -> PlanarInstants:
     # the pole in that plane moves with Ẋ + ṅ ((pole − X)·n), its in-plane part
     u = rate.normal_velocity(pole)
     w_pole, d = screw.inflection_circle(n, pole, u, rate.omega_norm)
-    speed = traj._point_kinematics()[2][:, b]
+    speed = traj.point_speeds()[:, b]
     planar = (rate.defined
               & (np.linalg.norm(rate.direction_rate, axis=-1) <= PLANAR_RTOL * rate.omega_norm)
               & (np.abs(np.where(rate.defined, rate.axis.pitch, 0.0)) * rate.omega_norm
@@ -789,50 +697,24 @@ def _body_points(traj: Trajectory, b: int, points: Any) -> np.ndarray:
     return np.einsum("mij,pj->mpi", traj.rotations[:, b], arm)  # (M, P, 3)
 
 
-def curvature_centres(
-    traj: Trajectory, body: str, points: Any
-) -> tuple[np.ndarray, np.ndarray]:
-    """Centres of curvature of the paths of body points, per step.
-
-    Planar steps (:func:`planar_instants`): the Euler–Savary equation
-    (:func:`workbench.screw.euler_savary`) from the pole and the inflection circle; other
-    steps (spatial motion, pure translation): the osculating circle of the point path from
-    its velocity and acceleration (:func:`workbench.screw.path_curvature`).
-
-    Parameters
-    ----------
-    traj : Trajectory
-        The motion.
-    body : str
-        A moving body.
-    points : array-like, shape (P, 3)
-        Body points in the assembled configuration (global coordinates there, like
-        ``Body.points``) [m].
-
-    Returns
-    -------
-    centres : ndarray, shape (M, P, 3)
-        [m]; ``inf`` where the path is straight (on the inflection circle); Y itself where
-        the point is at rest (the pole; every point of a body at rest relative to the run,
-        as in :meth:`Trajectory.body_axes`).
-    curvature : ndarray, shape (M, P)
-        ``1/|C − Y|`` [1/m]: 0 for a straight path, ``inf`` at the pole (a cusp) and at
-        rest with an acceleration, 0 at rest without.
-    """
-    b = traj._index(body)
+def _curvature_centres(geo: SecondOrder, body: str, points: Any
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """:meth:`SecondOrder.curvature_centres`."""
+    traj = geo.trajectory
+    b = traj.body_index(body)
     arm = _body_points(traj, b, points)
     y = traj.positions[:, b, None] + arm
     w = traj.angular_velocities[:, b, None]
-    al = traj.angular_accelerations[:, b, None]
+    al = geo.angular_accelerations[:, b, None]
     v = traj.velocities[:, b, None] + np.cross(w, arm)
-    a = traj.accelerations[:, b, None] + np.cross(al, arm) + np.cross(w, np.cross(w, arm))
+    a = geo.accelerations[:, b, None] + np.cross(al, arm) + np.cross(w, np.cross(w, arm))
     # a body at rest relative to the run (as in body_axes) has round-off velocities, whose
     # osculating circles would be noise: its points are at rest (v = 0: centre Y)
-    speed = traj._point_kinematics()[2][:, b]
-    rest = speed <= traj.REST_RTOL * float(traj._point_kinematics()[2].max(initial=0.0))
+    speed = traj.point_speeds()[:, b]
+    rest = speed <= traj.REST_RTOL * float(traj.point_speeds().max(initial=0.0))
     v = np.where(rest[:, None, None], 0.0, v)
     centre, curv = screw.path_curvature(y, v, a)
-    inst = planar_instants(traj, body)
+    inst = geo.planar_instants(body)
     if inst.planar.any():
         d = inst.inflection_pole - inst.pole
         es_c, es_k = screw.euler_savary(inst.normal, inst.pole, d, y)
@@ -841,3 +723,195 @@ def curvature_centres(
         curv = np.where(use[:, None], es_k, curv)
     return centre, curv
 
+
+class SecondOrder:
+    """The second-order screw geometry of a recorded motion: a value built from it.
+
+    The accelerations at every stored state (:func:`solve_accelerations` with the run's
+    drive and, where the drive leaves freedoms, its loads) and what follows from them: the
+    rates of every body's and pair's ISA, the axodes, the planar instants and centres of
+    curvature. Immutable: its inputs are fixed when it is built (another ``gravity=`` is
+    another ``SecondOrder``); results are computed once, on first use.
+
+    Parameters
+    ----------
+    traj : Trajectory
+        The motion.
+    input_acceleration, gravity, forces
+        As :func:`solve_accelerations` takes them.
+
+    Raises
+    ------
+    WorkbenchError
+        As :func:`solve_accelerations` (unknown loads, bad values).
+    """
+
+    def __init__(self, traj: Trajectory, *, input_acceleration: Any = None,
+                 gravity: Any = None, forces: Mapping[str, Any] | None = None) -> None:
+        self._trajectory = traj
+        self._solved = solve_accelerations(traj, input_acceleration=input_acceleration,
+                                           gravity=gravity, forces=forces)
+        for arr in (self._solved.angular_accelerations, self._solved.accelerations,
+                    self._solved.residual, self._solved.conditioning):
+            arr.flags.writeable = False
+        self._axis_rates: screw.AxisRate | None = None
+        self._relative: dict[tuple[str, str], screw.AxisRate] = {}
+        self._relative_batch: tuple[tuple[tuple[str, str], ...], screw.AxisRate] | None = None
+        self._axodes: dict[Any, Axodes] = {}
+        self._drift: float | None = None
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """The motion it was built from."""
+        return self._trajectory
+
+    @property
+    def angular_accelerations(self) -> np.ndarray:
+        """Angular acceleration of every body, global frame, shape (M, B, 3) [rad/s²]."""
+        return self._solved.angular_accelerations
+
+    @property
+    def accelerations(self) -> np.ndarray:
+        """Acceleration of every body's centre of mass, global frame, shape (M, B, 3)."""
+        return self._solved.accelerations
+
+    @property
+    def residual(self) -> np.ndarray:
+        """``max |J ẋ + γ − rhs|`` over all rows per step, shape (M,)."""
+        return self._solved.residual
+
+    @property
+    def conditioning(self) -> np.ndarray:
+        """``(smallest / largest pivot)²`` of the solve per step, shape (M,)."""
+        return self._solved.conditioning
+
+    @property
+    def dynamic(self) -> bool:
+        """Whether the equations of motion were needed (the drive leaves freedoms)."""
+        return self._solved.dynamic
+
+    def axis_rates_batch(self) -> screw.AxisRate:
+        """Rates of every body's ISA, batch shape (M, B) (bodies in array order).
+
+        :func:`workbench.screw.axis_rate`; no rates (``defined`` False, all 0) where a body
+        is at rest relative to the run or translates (where the first-order ISA is no
+        rotation), or turns slower than :data:`SLOW_RTOL` of its fastest turn in the run.
+        """
+        if self._axis_rates is None:
+            self._axis_rates = _axis_rates(self)
+        return self._axis_rates
+
+    def axis_rates(self) -> dict[str, screw.AxisRate]:
+        """:meth:`axis_rates_batch` per body: ``{body: AxisRate}``, each of batch shape (M,)."""
+        rates = self.axis_rates_batch()
+        return {name: rates[:, b] for b, name in enumerate(self._trajectory.body_names)}
+
+    def relative_axis_rates(self, pairs: Any = None) -> dict[tuple[str, str], screw.AxisRate]:
+        """Rates of the relative ISA of body j with respect to body i, seen from body i.
+
+        Parameters
+        ----------
+        pairs : iterable of (str, str), optional
+            ``(body_i, body_j)``; ``"ground"`` allowed. Default: all pairs of moving bodies.
+
+        Returns
+        -------
+        dict of (str, str) to AxisRate, each of batch shape (M,)
+            :func:`workbench.screw.relative_axis_rate` per pair (new pairs in one batch);
+            undefined where the relative motion turns slower than :data:`SLOW_RTOL` of its
+            fastest turn in the run.
+        """
+        plist = self._trajectory.resolve_pairs(pairs)
+        todo = list(dict.fromkeys(p for p in plist if p not in self._relative))
+        if todo:
+            rates = _relative_rates(self, todo)
+            self._relative_batch = (tuple(todo), rates)
+            self._relative.update({pair: rates[:, k] for k, pair in enumerate(todo)})
+        return {pair: self._relative[pair] for pair in plist}
+
+    def drift(self) -> float:
+        """Largest position-level joint residual of the run, relative (``dx / size``, ``dφ``);
+        0 for a motion whose joints are exactly closed."""
+        if self._drift is None:
+            self._drift = drift(self._trajectory)
+        return self._drift
+
+    def axode_invariants(self, pairs: Any = None) -> dict[Any, Axodes]:
+        """Striction point, central tangent and distribution parameter of the axodes per step.
+
+        Parameters
+        ----------
+        pairs : iterable of (str, str), optional
+            None: every body's axodes (fixed in the ground, moving in the body), keyed by
+            body name. Given: the axodes of the relative motions, fixed in body i and moving
+            in body j, keyed by pair.
+
+        Returns
+        -------
+        dict of str (or (str, str)) to Axodes
+            Each field of batch shape (M,).
+        """
+        rtol = max(CYLINDER_RTOL, DRIFT_FACTOR * self.drift())
+        if pairs is None:  # all bodies in one batch (M, B)
+            if None not in self._axodes:
+                rates = self.axis_rates_batch()
+                self._axodes[None] = (rates.axode(rtol=rtol),
+                                      rates.axode(moving=True, rtol=rtol))
+            fixed, moving = self._axodes[None]
+            return {name: Axodes(fixed[:, b], moving[:, b])
+                    for b, name in enumerate(self._trajectory.body_names)}
+        items = self.relative_axis_rates(pairs)
+        todo = [key for key in items if key not in self._axodes]
+        if todo:  # the new pairs in one batch (M, P)
+            batch = self._relative_batch
+            if batch is not None and batch[0] == tuple(todo):  # the batch the rates came in
+                rates = batch[1]
+            else:
+                rates = _stack_rates([items[key] for key in todo])
+            fixed, moving = rates.axode(rtol=rtol), rates.axode(moving=True, rtol=rtol)
+            for k, key in enumerate(todo):
+                self._axodes[key] = Axodes(fixed[:, k], moving[:, k])
+        return {key: self._axodes[key] for key in items}
+
+    def planar_instants(self, body: str) -> PlanarInstants:
+        """Pole, pole velocity and inflection circle of a body's motion per step.
+
+        Parameters
+        ----------
+        body : str
+            A moving body.
+
+        Returns
+        -------
+        PlanarInstants
+            Batch shape (M,).
+        """
+        return _planar_instants(self, body)
+
+    def curvature_centres(self, body: str, points: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Centres of curvature of the paths of body points, per step.
+
+        Planar steps (:meth:`planar_instants`): the Euler–Savary equation
+        (:func:`workbench.screw.euler_savary`) from the pole and the inflection circle;
+        other steps (spatial motion, pure translation): the osculating circle of the point
+        path from its velocity and acceleration (:func:`workbench.screw.path_curvature`).
+
+        Parameters
+        ----------
+        body : str
+            A moving body.
+        points : array-like, shape (P, 3)
+            Body points in the assembled configuration (global coordinates there, like
+            ``Body.points``) [m].
+
+        Returns
+        -------
+        centres : ndarray, shape (M, P, 3)
+            [m]; ``inf`` where the path is straight (on the inflection circle); Y itself
+            where the point is at rest (the pole; every point of a body at rest relative to
+            the run, as in :meth:`Trajectory.body_axes`).
+        curvature : ndarray, shape (M, P)
+            ``1/|C − Y|`` [1/m]: 0 for a straight path, ``inf`` at the pole (a cusp) and at
+            rest with an acceleration, 0 at rest without.
+        """
+        return _curvature_centres(self, body, points)

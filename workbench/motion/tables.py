@@ -30,7 +30,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.model import GROUND
-from workbench.motion.second_order import unknown_loads
+from workbench.motion.second_order import SecondOrder, unknown_loads
 
 if TYPE_CHECKING:  # pragma: no cover
     from workbench import screw
@@ -38,6 +38,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "axes_csv",
+    "second_order_geometry",
     "second_order_unavailable",
     "FIRST_ORDER_COLUMNS",
     "SECOND_ORDER_COLUMNS",
@@ -65,12 +66,8 @@ AXODE_KINDS = ("ruled", "cylindrical", "undefined")
 _NUMBER = "%.12g"
 
 
-def second_order_unavailable(traj: Trajectory) -> str | None:
-    """Why the second-order columns of ``traj`` cannot be computed, or None.
-
-    Solves (and keeps, as the trajectory's second-order methods do) the accelerations at
-    every stored state unless they are kept already (:meth:`Trajectory.solve_accelerations`,
-    e.g. called with the run's ``forces=``).
+def second_order_geometry(traj: Trajectory) -> tuple[SecondOrder | None, str | None]:
+    """The second-order geometry of ``traj`` with its run's loads, or why there is none.
 
     Parameters
     ----------
@@ -79,34 +76,36 @@ def second_order_unavailable(traj: Trajectory) -> str | None:
 
     Returns
     -------
-    str or None
-        The one-line reason, or None when the accelerations are there. Reasons: the
-        :class:`~workbench.errors.WorkbenchError` of the solve (a free run whose applied
-        forces are not stored, a body without mass properties where the drive leaves
-        freedoms), or, where the drive leaves freedoms, a motion that stores no gravity
-        (not a run of :func:`~workbench.simulate.simulate`: a recorded Exudyn model, whose
-        loads are skipped on import, or arrays), whose accelerations would be those of a
-        load-free run (even if solved already: solve them with ``gravity=``, ``forces=``
-        and ask for the columns with ``second_order=True``).
+    geometry : SecondOrder or None
+        :class:`~workbench.motion.second_order.SecondOrder` of the run's drive and stored
+        loads, or None.
+    reason : str or None
+        Why not, in one line: the :class:`~workbench.errors.WorkbenchError` of the solve (a
+        free run whose applied forces are not stored, a body without mass properties where
+        the drive leaves freedoms), or, where the drive leaves freedoms, a motion that
+        stores no gravity (not a run of :func:`~workbench.simulate.simulate`: a recorded
+        Exudyn model, whose loads are skipped on import, or arrays), whose accelerations
+        would be those of a load-free run (build ``SecondOrder(traj, gravity=...,
+        forces=...)`` and give it as ``second_order=``).
     """
-    exc = _solve_error(traj)
-    return None if exc is None else _one_line(exc)
+    geo, exc = _geometry(traj)
+    return geo, None if exc is None else _one_line(exc)
 
 
-def _solve_error(traj: Trajectory, explicit: bool = False) -> WorkbenchError | None:
-    """The error of solving (and keeping) the accelerations, or None when they are kept.
-
-    ``explicit`` (``second_order=True``): accelerations kept already are used even where the
-    run's loads are unknown (solved by the caller with ``gravity=``, ``forces=``).
-    """
+def _geometry(traj: Trajectory) -> tuple[SecondOrder | None, WorkbenchError | None]:
     unknown = unknown_loads(traj)
-    if unknown is not None and not (explicit and "accelerations" in traj._cache):
-        return WorkbenchError(unknown)
+    if unknown is not None:
+        return None, WorkbenchError(unknown)
     try:
-        traj._second_order_state()
+        return SecondOrder(traj), None
     except WorkbenchError as exc:
-        return exc
-    return None
+        return None, exc
+
+
+def second_order_unavailable(traj: Trajectory) -> str | None:
+    """Why the second-order columns of ``traj`` cannot be computed, or None
+    (:func:`second_order_geometry`'s reason)."""
+    return second_order_geometry(traj)[1]
 
 
 def _one_line(exc: BaseException) -> str:
@@ -119,7 +118,7 @@ def axes_csv(
     *,
     relative: bool = True,
     layout: str = "long",
-    second_order: bool | None = None,
+    second_order: bool | SecondOrder | None = None,
 ) -> str:
     """Per-step axes of a motion as CSV; returns the text (and writes it to ``path``).
 
@@ -138,11 +137,12 @@ def axes_csv(
         one row per step, ``step, time`` and per axis ``NAME`` (a body, or ``I/J``)
         ``NAME.motion, NAME.dx ... NAME.magnitude, NAME.axode, NAME.dx_rate ...
         NAME.distribution_parameter``.
-    second_order : bool or None, default None
-        The second-order columns. None: when the accelerations can be solved
-        (:func:`second_order_unavailable`), else the first-order columns only, with a
-        ``UserWarning`` giving the reason. True: always (with the accelerations kept
-        already, e.g. solved with ``gravity=`` for a recorded Exudyn model); False: never.
+    second_order : bool, SecondOrder or None, default None
+        The second-order columns. None: when the accelerations can be solved with the run's
+        loads (:func:`second_order_geometry`), else the first-order columns only, with a
+        ``UserWarning`` giving the reason. True: always (an error when they cannot be
+        solved); False: never. A :class:`~workbench.motion.second_order.SecondOrder` of
+        ``traj``: its geometry (e.g. built with ``gravity=`` for a recorded Exudyn model).
 
     Returns
     -------
@@ -158,13 +158,16 @@ def axes_csv(
     """
     if layout not in ("long", "wide"):
         raise WorkbenchError(f"layout: expected 'long' or 'wide', got {layout!r}")
-    if second_order not in (None, True, False):
-        raise WorkbenchError(f"second_order: expected True, False or None, got "
-                             f"{second_order!r}")
+    geo = second_order if isinstance(second_order, SecondOrder) else None
+    if geo is not None and geo.trajectory is not traj:
+        raise WorkbenchError("second_order: a SecondOrder of another trajectory")
+    if geo is None and second_order not in (None, True, False):
+        raise WorkbenchError(f"second_order: expected True, False, None or a SecondOrder, "
+                             f"got {second_order!r}")
     with_rates = second_order is not False
-    if with_rates:
-        exc = _solve_error(traj, explicit=bool(second_order))
-        if exc is not None:
+    if with_rates and geo is None:
+        geo, exc = _geometry(traj)
+        if geo is None:
             reason = _one_line(exc)
             if second_order:
                 raise type(exc)(
@@ -179,10 +182,10 @@ def axes_csv(
     body_axes = traj.body_axes()
     pairs = list(traj.relative_axes()) if relative else []
     if with_rates:
-        rates = traj.axis_rates()
-        axodes = traj.axode_invariants()
-        rel_rates = traj.relative_axis_rates(pairs) if pairs else {}
-        rel_axodes = traj.axode_invariants(pairs) if pairs else {}
+        rates = geo.axis_rates()
+        axodes = geo.axode_invariants()
+        rel_rates = geo.relative_axis_rates(pairs) if pairs else {}
+        rel_axodes = geo.axode_invariants(pairs) if pairs else {}
     for name, ax in body_axes.items():
         groups.append(("body", GROUND, name, ax, rates[name] if with_rates else None,
                        axodes[name].fixed if with_rates else None))

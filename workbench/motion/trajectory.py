@@ -42,7 +42,11 @@ from workbench.motion._kernels import (
 )
 from workbench.motion.npz import ARRAYS, read_npz, write_npz
 from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
-from workbench.motion.twist_constraints import jacobian_blocks, mode_row_indices
+from workbench.motion.twist_constraints import (
+    jacobian_blocks,
+    mode_row_indices,
+    position_residual_parts,
+)
 from workbench.motion.validation import ValidationReport, validate
 
 __all__ = ["Trajectory", "ORTHONORMAL_TOL", "ASSEMBLY_TOL"]
@@ -201,7 +205,8 @@ class Trajectory:
         """M."""
         return int(self.time.shape[0])
 
-    def _index(self, body: str) -> int:
+    def body_index(self, body: str) -> int:
+        """Index of a moving body in the arrays (WorkbenchError naming it when unknown)."""
         if body not in self.body_names:
             raise WorkbenchError(f"unknown body {body!r}; bodies are {self.body_names}")
         return self.body_names.index(body)
@@ -227,6 +232,10 @@ class Trajectory:
         if twists is None:
             self._cache["points"] = out
         return out
+
+    def point_speeds(self) -> np.ndarray:
+        """Largest speed of each body's three characteristic points, shape (M, B) [m/s]."""
+        return self._point_kinematics()[2]
 
     def characteristic_points(self) -> np.ndarray:
         """Positions of each body's first three characteristic points, shape (M, B, 3, 3)."""
@@ -292,7 +301,9 @@ class Trajectory:
             return u
         return np.where(rest[..., None, None], 0.0, u)
 
-    def _pairs(self, pairs) -> list[tuple[str, str]]:
+    def resolve_pairs(self, pairs) -> list[tuple[str, str]]:
+        """Pairs ``(body_i, body_j)`` checked (``"ground"`` allowed); None: all pairs of
+        moving bodies."""
         if pairs is None:
             names = self.body_names
             return [(a, b) for i, a in enumerate(names) for b in names[i + 1 :]]
@@ -302,7 +313,7 @@ class Trajectory:
                 raise WorkbenchError(f"pairs: expected (body_i, body_j), got {pair!r}")
             for name in pair:
                 if name != GROUND:
-                    self._index(name)
+                    self.body_index(name)
             out.append((pair[0], pair[1]))
         return out
 
@@ -322,7 +333,7 @@ class Trajectory:
         -------
         axes : dict of (str, str) to ScrewAxis, each of batch shape (M,)
         """
-        plist = self._pairs(pairs)
+        plist = self.resolve_pairs(pairs)
         done = self._cache.setdefault("relative_axes", {})  # pair -> ScrewAxis (M,)
         todo = list(dict.fromkeys(p for p in plist if p not in done))
         if todo:
@@ -331,7 +342,7 @@ class Trajectory:
 
             def gather(names: list[str]) -> screw.ScrewAxis:
                 # the body axes of the pairs' sides, (M, P); the ground: at rest (zeros)
-                idx = np.array([0 if n == GROUND else self._index(n) for n in names])
+                idx = np.array([0 if n == GROUND else self.body_index(n) for n in names])
                 ground = np.array([n == GROUND for n in names])
                 # np.take: C-contiguous (a[:, idx] is not, and the kernels would copy it)
                 parts = [np.take(a, idx, axis=1) for a in (batch.direction, batch.point,
@@ -353,7 +364,7 @@ class Trajectory:
                                                   rel)
         return {pair: done[pair] for pair in plist}
 
-    def _relative_batch(self, pairs: list[tuple[str, str]]) -> screw.ScrewAxis:
+    def relative_axes_batch(self, pairs: list[tuple[str, str]]) -> screw.ScrewAxis:
         """:meth:`relative_axes` of ``pairs`` as one batch (M, P)."""
         axes = self.relative_axes(pairs)
         where, batch = self._cache["relative_axes_batch"]
@@ -439,7 +450,7 @@ class Trajectory:
         """
         if "projected" not in self._cache:
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-            every = self._blocks()
+            every = self.constraint_blocks()
             if every.coeffs.shape[1] <= DENSE_PROJECTION_ROWS:
                 # all rows, the best 6B − mobility of them at every step (pivoted Cholesky):
                 # redundancies that move between joint components along the run are fine
@@ -519,12 +530,25 @@ class Trajectory:
         """‖J(q)·twist‖∞ per step over all joint constraints, shape (M,)."""
         if "velocity_residual" not in self._cache:
             x = np.concatenate([self.angular_velocities, self.velocities], axis=-1)
-            self._cache["velocity_residual"] = np.abs(self._blocks().apply(x)).max(
+            self._cache["velocity_residual"] = np.abs(self.constraint_blocks().apply(x)).max(
                 axis=1, initial=0.0)
         return self._cache["velocity_residual"]
 
-    def _blocks(self):
-        """Twist Jacobian of all joint constraints along the run (cached)."""
+    def joint_residuals(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Position residuals of every joint along the run (computed once).
+
+        :func:`workbench.motion.twist_constraints.position_residual_parts` of every locked
+        component: per joint name, the largest translation residual [m] and the largest
+        rotation residual [rad] per step, each of shape (M,).
+        """
+        if "joint_residuals" not in self._cache:
+            self._cache["joint_residuals"] = position_residual_parts(
+                self.mechanism, self.positions, self.rotations)
+        return self._cache["joint_residuals"]
+
+    def constraint_blocks(self):
+        """The joint rows of every locked component along the run, on ``twist_com`` (the
+        :mod:`workbench.kinematics.rows` rows; computed once)."""
         if "blocks" not in self._cache:
             self._cache["blocks"] = jacobian_blocks(
                 self.mechanism, self.positions, self.rotations
@@ -696,98 +720,6 @@ class Trajectory:
         return finite_helical_axes(self, pair, step_deg)
 
     # ----------------------------------------------------------------- second order
-    def solve_accelerations(self, *, input_acceleration: Any = None, gravity: Any = None,
-                            forces: Any = None):
-        """Accelerations at every stored state, kept for :attr:`accelerations` and the rates.
-
-        The same as :func:`workbench.motion.second_order.solve_accelerations` ``(self, ...)``,
-        which documents the solve; call it with ``forces=`` (their values are not stored)
-        before the second-order methods when a free run had applied forces.
-
-        Returns
-        -------
-        result : StoredAccelerations
-            Fields of shapes (M, B, 3), (M, B, 3), (M,), (M,).
-        """
-        from workbench.motion import second_order as so
-
-        res = so.solve_accelerations(self, input_acceleration=input_acceleration,
-                                     gravity=gravity, forces=forces)
-        self._cache["accelerations"] = (res.angular_accelerations, res.accelerations,
-                                        res.residual, res.conditioning)
-        for key in ("second_order_axis_rates", "relative_axis_rates"):  # from older ones
-            self._cache.pop(key, None)
-        return res
-
-    def _second_order_state(self) -> tuple[np.ndarray, ...]:
-        if "accelerations" not in self._cache:
-            self.solve_accelerations()
-        return self._cache["accelerations"]
-
-    @property
-    def accelerations(self) -> np.ndarray:
-        """Acceleration of every body's centre of mass, global frame, shape (M, B, 3) [m/s²].
-
-        Solved from the acceleration-level constraints at each stored state
-        (:meth:`solve_accelerations` with the run's drive and gravity).
-        """
-        return self._second_order_state()[1]
-
-    @property
-    def angular_accelerations(self) -> np.ndarray:
-        """Angular acceleration of every body, global frame, shape (M, B, 3) [rad/s²]."""
-        return self._second_order_state()[0]
-
-    def axis_rates(self) -> dict[str, screw.AxisRate]:
-        """Rates of every body's ISA per step: ``{body: AxisRate}``, each of batch shape (M,).
-
-        :func:`workbench.motion.second_order.axis_rates` (direction rate, foot-point
-        velocity, pitch rate; docs/second-order.md).
-        """
-        from workbench.motion import second_order as so
-
-        rates = so.axis_rates(self)  # cached there
-        return {name: rates[:, b] for b, name in enumerate(self.body_names)}
-
-    def relative_axis_rates(self, pairs: Any = None) -> dict[tuple[str, str], screw.AxisRate]:
-        """Rates of the relative ISAs (body j w.r.t. body i, seen from i), batch shape (M,).
-
-        :func:`workbench.motion.second_order.relative_axis_rates`; ``pairs`` as in
-        :meth:`relative_axes`.
-        """
-        from workbench.motion import second_order as so
-
-        return so.relative_axis_rates(self, pairs)
-
-    def axode_invariants(self, pairs: Any = None) -> dict[Any, Any]:
-        """Striction point (M, 3), central tangent (M, 3) and distribution parameter (M,).
-
-        Per body (or per pair), of the fixed and the moving axode:
-        :func:`workbench.motion.second_order.axode_invariants`.
-        """
-        from workbench.motion import second_order as so
-
-        return so.axode_invariants(self, pairs)
-
-    def planar_instants(self, body: str):
-        """Pole, pole velocity and inflection circle of a body per step (planar case).
-
-        :func:`workbench.motion.second_order.planar_instants`; fields of shape (M, 3) or (M,).
-        """
-        from workbench.motion import second_order as so
-
-        return so.planar_instants(self, body)
-
-    def curvature_centres(self, body: str, points: Any) -> np.ndarray:
-        """Centres of curvature of the paths of body points (Euler–Savary), shape (M, P, 3).
-
-        ``points`` (P, 3) in the assembled configuration;
-        :func:`workbench.motion.second_order.curvature_centres` (which also returns the
-        curvatures); ``inf`` where a path is straight.
-        """
-        from workbench.motion import second_order as so
-
-        return so.curvature_centres(self, body, points)[0]
 
 
 # --------------------------------------------------------------------------- array checks

@@ -8,8 +8,6 @@ position residuals per joint (:func:`position_residual_parts`).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from workbench.kinematics import independent_rows
@@ -67,16 +65,6 @@ def mode_row_indices(mechanism: Mechanism, *, drive_input: bool = False) -> np.n
         idx.setflags(write=False)
         derived[key] = idx
     return derived[key]
-
-
-def run_residual_parts(traj: Any) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """:func:`position_residual_parts` of a Trajectory's run (every locked component), kept
-    in its cache: :meth:`Trajectory.validate` and the axodes' drift share them."""
-    key = "position_residual_parts"
-    if key not in traj._cache:
-        traj._cache[key] = position_residual_parts(traj.mechanism, traj.positions,
-                                                   traj.rotations)
-    return traj._cache[key]
 
 
 def position_residual_parts(

@@ -23,7 +23,6 @@ from workbench.motion._kernels import (
     pair_twists_kernel,
     twist_errors_kernel,
 )
-from workbench.motion.twist_constraints import run_residual_parts
 from workbench.screw import ScrewAxis, relative_axis_from_twists
 
 if TYPE_CHECKING:
@@ -213,7 +212,7 @@ def validate(
     if pairs:
         ii = np.array([names.index(i) for i, _ in pairs], dtype=np.int64)
         jj = np.array([names.index(j) for _, j in pairs], dtype=np.int64)
-        closed_rel = traj._relative_batch(pairs)
+        closed_rel = traj.relative_axes_batch(pairs)
         rel_refs = {}
         for label, (_, mask, (w, v)) in refs.items():
             centre, w_i, v_i, w_j, v_j = pair_twists_kernel(w, v, traj.positions, ii, jj)
@@ -229,7 +228,7 @@ def validate(
         pair_rates = {f"{i}/{j}": rate[:, k] for k, (i, j) in enumerate(pairs)}
         pair_records = {f"{i}/{j}": _records(pair_cmp, k, traj.n_steps, n_singular)
                         for k, (i, j) in enumerate(pairs)}
-    parts = run_residual_parts(traj)
+    parts = traj.joint_residuals()
     pos = max((float(dx.max(initial=0.0)) for dx, _ in parts.values()), default=0.0)
     rot = max((float(dp.max(initial=0.0)) for _, dp in parts.values()), default=0.0)
     energy: dict[str, Any] = {}
