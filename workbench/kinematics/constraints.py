@@ -34,6 +34,7 @@ __all__ = [
     "layout",
     "body_poses",
     "body_state",
+    "node1_positions",
     "marker_positions",
     "joint_matrix",
     "twist_to_nodes",
@@ -178,7 +179,7 @@ def body_state(
     """
     lay = layout(mechanism)
     rotation, _ = body_poses(mechanism, node_positions)
-    return _node1_positions(mechanism, lay, node_positions), rotation
+    return node1_positions(mechanism, lay, node_positions), rotation
 
 
 def marker_positions(
@@ -204,7 +205,7 @@ def marker_positions(
     if node_positions is None:
         return out
     node1, rotation = body_state(mechanism, node_positions)
-    ref1 = _node1_positions(mechanism, lay, None)
+    ref1 = node1_positions(mechanism, lay, None)
     for side, bodies in enumerate((lay.child, lay.parent)):
         moving = bodies >= 0
         b = bodies[moving]
@@ -271,9 +272,11 @@ def joint_matrix(
     return matrix, lay
 
 
-def _node1_positions(
+def node1_positions(
     mechanism: Mechanism, lay: Layout, node_positions: np.ndarray | None
 ) -> np.ndarray:
+    """Node 1 of every body, shape (B, 3) [m]: from ``node_positions`` (n_nodes, 3), or
+    the assembled configuration's (None)."""
     if node_positions is None:
         return np.array([b.points[0] for b in mechanism.bodies]).reshape(-1, 3)
     return np.asarray(node_positions, dtype=float)[lay.node_start[:-1]]

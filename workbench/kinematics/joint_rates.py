@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workbench.kinematics.constraints import _node1_positions, body_state, layout, marker_positions
+from workbench.kinematics.constraints import body_state, layout, marker_positions, node1_positions
 from workbench.kinematics.rows import free_rate_rows, row_blocks, row_table
 from workbench.model import Mechanism
 
@@ -68,7 +68,7 @@ def spin_candidates(
     """
     lay = layout(mechanism)
     markers = marker_positions(mechanism, node_positions)  # (J, 2, 3): child, parent
-    node1 = _node1_positions(mechanism, lay, node_positions)
+    node1 = node1_positions(mechanism, lay, node_positions)
     joints_of: dict[int, list[tuple[int, int]]] = {}
     for j in range(len(mechanism.joints)):
         for side, b in enumerate((lay.child[j], lay.parent[j])):

@@ -701,6 +701,25 @@ class Mechanism:
         except KeyError:
             raise MechanismError(f"no body named {name!r}") from None
 
+    def derived(self, key: Any, compute: Any) -> Any:
+        """A quantity derived from this (immutable) mechanism, computed once on first use.
+
+        Parameters
+        ----------
+        key : hashable
+            Names the quantity (e.g. ``("mode_row_indices", True)``).
+        compute : callable
+            ``compute() -> value``, called only the first time.
+
+        Returns
+        -------
+        object
+            The value (the same object at every later call).
+        """
+        if key not in self._derived:
+            self._derived[key] = compute()
+        return self._derived[key]
+
     def joint(self, name: str) -> Joint:
         """The joint called ``name``.
 

@@ -57,14 +57,13 @@ def mode_row_indices(mechanism: Mechanism, *, drive_input: bool = False) -> np.n
     row first (``constraint_rows(mechanism, drive_input=True)``), the rows Exudyn gets in a
     driven run. Computed once per mechanism (read-only array).
     """
-    key = ("mode_row_indices", bool(drive_input))
-    derived = mechanism._derived
-    if key not in derived:  # the mechanism is immutable: once per mechanism
+    def compute() -> np.ndarray:
         rows = constraint_rows(mechanism, drive_input=drive_input)
         idx = np.asarray(independent_rows(assembled_jacobian(mechanism, rows, sparse=True)))
         idx.setflags(write=False)
-        derived[key] = idx
-    return derived[key]
+        return idx
+
+    return mechanism.derived(("mode_row_indices", bool(drive_input)), compute)
 
 
 def position_residual_parts(
