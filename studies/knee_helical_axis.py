@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     from matplotlib.figure import Figure
 
     from workbench import draw
-    from workbench.motion import from_markers
+    from workbench.measure import from_markers
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/knee_helical_axis")

@@ -57,16 +57,17 @@ def _loaded_packages(imports: str, packages: tuple[str, ...]) -> list[str]:
 
 #: The rooms of the house, in pipeline order: a module may import only rooms of a lower rank
 #: (and its own room). ``screw`` and ``model`` are independent of each other, as are
-#: ``simulate`` and ``draw``.
+#: ``simulate`` and ``draw``; ``measure`` (measured motion) sits on ``motion``, under both.
 RANK = {
     "errors": 0,
     "checks": 1,
     "screw": 2, "model": 2,
     "kinematics": 3,
     "motion": 4,
-    "simulate": 5, "draw": 5,
-    "study": 6,
-    "cli": 7, "mainjob": 7, "sources": 7, "__main__": 7, "__init__": 7, "markerjob": 7,
+    "measure": 5,
+    "simulate": 6, "draw": 6,
+    "study": 7,
+    "cli": 8, "mainjob": 8, "sources": 8, "__main__": 8, "__init__": 8, "markerjob": 8,
 }
 APPLICATION = {"cli", "mainjob", "sources", "__main__", "__init__", "markerjob"}
 

@@ -13,6 +13,8 @@ The packages, in pipeline order: a package imports only packages above it in thi
                           (mobility, redundancy, singularities, modes of eq. 2)
 :mod:`workbench.motion`   a recorded motion: :class:`Trajectory`, numerical twists,
                           mode projection, validation
+:mod:`workbench.measure`  measured motion: marker files (C3D, CSV, NPZ), pose fits,
+                          the registry of filters; produces a :class:`Trajectory`
 :mod:`workbench.simulate` the only package that speaks Exudyn: :func:`simulate`, drives,
                           the renderer view
 :mod:`workbench.draw`     every figure (matplotlib, headless)

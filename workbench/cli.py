@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import argparse
 import sys
+import textwrap
 from collections.abc import Sequence
 from typing import Any
 
 from workbench import __version__
 from workbench.errors import SimulationError, WorkbenchError
+from workbench.measure.filters import DEFAULT_FILTER, FILTERS, filter_choices
 
 
 def _one_line(text: str) -> str:
@@ -524,9 +526,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a rigid segment and its marker labels, at least 3 (repeatable)")
     p.add_argument("--relative", action="append", metavar="I/J",
                    help="relative axes and finite helical axes of J w.r.t. I (repeatable)")
-    p.add_argument("--filter", default="gcv",
-                   help="gcv (default), butter[:CUTOFF_HZ[:ORDER]], sg[:WINDOW_S[:ORDER]] "
-                        "or none")
+    p.add_argument("--filter", default=DEFAULT_FILTER,
+                   help=f"{filter_choices(DEFAULT_FILTER)} (the filters below)")
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.epilog = "filters (workbench.measure.filters.FILTERS):\n" + "\n".join(
+        f"  {f.syntax}\n" + textwrap.fill(f"{f.description}: {f.convention}.", width=88,
+                                         initial_indent="      ", subsequent_indent="      ",
+                                         break_on_hyphens=False)
+        for f in FILTERS.values())
     p.add_argument("--step-deg", type=float, default=10.0,
                    help="relative rotation per finite-helical-axis window [deg] (default 10)")
     p.add_argument("--out", required=True, help="output folder")

@@ -1,9 +1,10 @@
 """The markers job: screw axes of measured segments from a marker file.
 
 ``workbench markers FILE --segment thigh=M1,M2,M3 --segment shank=M4,M5,M6 --relative
-thigh/shank [--filter gcv|butter:6|sg] --out DIR`` runs :func:`run`: reads the labelled
-markers (:func:`workbench.motion.read_markers`: C3D, CSV, NPZ), fits each segment's poses,
-smooths and differentiates them (:func:`workbench.motion.from_markers`), and writes into
+thigh/shank [--filter gcv|butter:6|sg] --out DIR`` runs :func:`run`: checks the filter
+against the registry (:func:`workbench.measure.filters.parse_filter`), reads the labelled
+markers (:func:`workbench.measure.read_markers`: C3D, CSV, NPZ), fits each segment's poses,
+smooths and differentiates them (:func:`workbench.measure.from_markers`), and writes into
 the output folder:
 
 * ``axes.csv`` — the instantaneous screw axes of every segment and every pair per step
@@ -32,7 +33,9 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import MarkerError
-from workbench.motion import from_markers, read_markers
+from workbench.measure.filters import DEFAULT_FILTER, parse_filter
+from workbench.measure.fitting import from_markers
+from workbench.measure.marker_files import read_markers
 
 __all__ = ["run", "parse_segments", "parse_pairs"]
 
@@ -127,7 +130,7 @@ def _axis_json(ax: Any) -> dict[str, Any]:
 
 def run(
     path: str | os.PathLike, segments: dict[str, list[str]], *,
-    relative: Sequence[tuple[str, str]] = (), filter: str | None = "gcv",
+    relative: Sequence[tuple[str, str]] = (), filter: str | None = DEFAULT_FILTER,
     step_deg: float = 10.0, out: str | os.PathLike, figures: bool = True,
 ) -> dict[str, Path]:
     """Run the markers job (module docstring) and write its results.
@@ -140,8 +143,8 @@ def run(
         ``{segment: [marker labels]}``, at least three labels each.
     relative : sequence of (str, str)
         Pairs (segment_i, segment_j): the motion of j relative to i.
-    filter : str or None, default "gcv"
-        See :func:`workbench.motion.markers.parse_filter`.
+    filter : str or None, default :data:`~workbench.measure.filters.DEFAULT_FILTER` ("gcv")
+        A filter of the registry, see :func:`workbench.measure.filters.parse_filter`.
     step_deg : float, default 10
         Relative rotation per finite-helical-axis window [deg].
     out : path-like
@@ -159,6 +162,7 @@ def run(
     MarkerError
         The file, a label, a segment, the filter or a pair is refused (one line).
     """
+    parse_filter(filter)  # a filter the registry does not know is refused before reading
     data = read_markers(path)
     markers, names = data.segments(segments)
     pairs = parse_pairs([f"{i}/{j}" for i, j in relative], list(segments))
@@ -193,7 +197,7 @@ def run(
         files["series"] = folder / "series.png"
         draw.save_figure(draw.plot_time_series(traj, report), files["series"])
     from workbench.mainjob import _json_default
-    from workbench.motion.trajectory import _versions
+    from workbench.motion.npz import software_versions
 
     summary: dict[str, Any] = {
         "file": data.source,
@@ -204,7 +208,7 @@ def run(
         "time": [float(traj.time[0]), float(traj.time[-1])],
         "validation": report.to_dict(),
         "finite_helical_axes": {},
-        "versions": _versions(),
+        "versions": software_versions(),
     }
     for fha in fhas:
         key = f"{fha.pair[0]}/{fha.pair[1]}"

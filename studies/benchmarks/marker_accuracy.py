@@ -71,9 +71,10 @@ from knee_helical_axis import (  # noqa: E402
     true_relative_isa,
 )
 
-from workbench.motion import from_markers  # noqa: E402
+from workbench.measure import FILTERS, from_markers  # noqa: E402
 
-FILTERS = ("none", "gcv", "butter:6", "sg")
+#: Every registered filter at its defaults (Butterworth: 6 Hz, order 2 per pass).
+FILTER_SPECS = tuple(FILTERS)
 NOISE_MM = (0.1, 0.5, 1.0)
 MARKERS = (3, 6)
 PAIR = ("thigh", "shank")
@@ -204,11 +205,11 @@ def run(seeds: int) -> None:
         w_start, w_stop = _windows(knee)
         for noise in NOISE_MM:
             sigma = noise * 1e-3
-            isa = {f: [] for f in FILTERS}
-            fha = {f: [] for f in FILTERS}
+            isa = {f: [] for f in FILTER_SPECS}
+            fha = {f: [] for f in FILTER_SPECS}
             for seed in range(seeds):
                 markers = knee.markers(sigma, seed=1000 * k + seed)
-                for filt in FILTERS:
+                for filt in FILTER_SPECS:
                     traj = from_markers(knee.time, markers, filter=filt)
                     ax = traj.relative_axes([PAIR])[PAIR]
                     err = axis_errors(ax.direction, ax.point, ax.pitch, true_d, true_p,
@@ -220,7 +221,7 @@ def run(seeds: int) -> None:
                     err = axis_errors(g.direction, g.point, g.pitch, td, tp, th,
                                       centre[f.middle])
                     fha[filt].append(np.stack(err))
-            for filt in FILTERS:
+            for filt in FILTER_SPECS:
                 a = np.concatenate(isa[filt], axis=1)
                 b = np.concatenate(fha[filt], axis=1)
                 cells = []

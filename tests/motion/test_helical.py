@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from workbench.errors import WorkbenchError
-from workbench.motion import from_poses, mean_helical_axis
+from workbench.measure import from_poses
+from workbench.motion import mean_helical_axis
 from workbench.screw import ScrewAxis
 
 N = np.array([1.0, 2.0, 2.0]) / 3.0

@@ -14,10 +14,6 @@ mode space at every configuration, and the validation report comparing them.
 :mod:`.projection`        :func:`mode_projection`: twists onto the mode space per step
                           (dense pivoted Cholesky; per-step block sparse Cholesky for
                           large systems and the accelerations in ``_sparse_projection``)
-:mod:`.markers`           measured motion: :func:`fit_poses` (SVD pose fits of marker
-                          clusters), :func:`from_markers`, :func:`from_poses`
-:mod:`.smoothing`         their filters: GCV spline, Butterworth, Savitzky–Golay
-:mod:`.marker_files`      :func:`read_markers`: C3D (ezc3d), CSV, NPZ marker files
 :mod:`.helical`           finite helical axes over windows of relative rotation
                           (:func:`finite_helical_axes`), :func:`mean_helical_axis`
 :mod:`.scene`             the library-free scene of a motion, shared by the figures
@@ -35,14 +31,6 @@ from workbench.motion.helical import (
     FiniteHelicalAxes,
     finite_helical_axes,
     mean_helical_axis,
-)
-from workbench.motion.markers import (
-    MarkerData,
-    PoseFit,
-    fit_poses,
-    from_markers,
-    from_poses,
-    read_markers,
 )
 from workbench.motion.projection import ModeProjection, mode_projection
 from workbench.motion.trajectory import Trajectory
@@ -64,12 +52,6 @@ __all__ = [
     "JacobianBlocks",
     "constraint_rows",
     "jacobian_blocks",
-    "fit_poses",
-    "from_markers",
-    "from_poses",
-    "read_markers",
-    "PoseFit",
-    "MarkerData",
     "finite_helical_axes",
     "mean_helical_axis",
     "FiniteHelicalAxes",

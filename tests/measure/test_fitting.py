@@ -1,8 +1,8 @@
-"""Measured motion: pose fits of marker clusters, smoothing, from_markers / from_poses, files.
+"""Measured motion: pose fits of marker clusters, smoothing, from_markers / from_poses.
 
 Reference values come from closed forms (a constant screw motion, the knee-like motion of
-issue 16 written out here) or from another algorithm (scipy's own GCV search), never from
-the code under test.
+issue 16 written out here), never from the code under test (the filters on their own:
+``test_filters.py``; the marker files: ``test_marker_files.py``).
 """
 
 from __future__ import annotations
@@ -12,9 +12,8 @@ import math
 import numpy as np
 import pytest
 
-from workbench.errors import MarkerError, MarkerFileError
-from workbench.motion import fit_poses, from_markers, from_poses, read_markers
-from workbench.motion.smoothing import _gcv_lambda, parse_filter
+from workbench.errors import MarkerError
+from workbench.measure import fit_poses, from_markers, from_poses, parse_filter
 
 
 def rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -237,22 +236,6 @@ def test_validate_reports_what_makes_sense_for_measured_data():
     assert report.pairs["thigh/shank"]["numerical"]["angle"] < 0.05  # derivative consistency
 
 
-def test_gcv_chooses_the_smoothing_scipy_chooses():
-    # one signal: scipy's own GCV search (bounded Brent on λ, the abscissa in samples so
-    # that its bounds (0, n) hold the optimum) and ours (grid on log λ) agree
-    rng = np.random.default_rng(7)
-    n = 150
-    x = np.arange(n, dtype=float)
-    y = np.sin(x / 12.0) + 0.3 * np.cos(x / 5.0) + 0.05 * rng.standard_normal(n)
-    from scipy.interpolate import make_smoothing_spline
-
-    ref = make_smoothing_spline(x, y)(x)
-    lam, cutoff = _gcv_lambda(x, y[:, None])
-    ours = make_smoothing_spline(x, y, lam=lam)(x)
-    assert np.abs(ours - ref).max() < 0.05 * 0.05
-    assert 0.0 < cutoff < 0.5
-
-
 def test_from_poses_gives_the_closed_form_screw():
     t = np.arange(0.0, 1.0, 0.01)
     r_abs = rodrigues(N, W * t) @ rodrigues(np.array([0.0, 0.0, 1.0]), np.array([0.7]))[0]
@@ -296,54 +279,3 @@ def test_a_marker_never_seen_and_a_bad_filter_are_named():
         from_markers(t, {"leg": screw_markers(t)}, filter="butter:80")
     assert parse_filter("butter:6") == {"kind": "butter", "cutoff": 6.0, "order": 2}
     assert parse_filter(None) == {"kind": "none"}
-
-
-# --------------------------------------------------------------------------- files
-def test_csv_and_npz_marker_files_round_trip(tmp_path):
-    t = np.arange(0.0, 0.3, 0.01)
-    pts = screw_markers(t)
-    pts[3, 1] = np.nan
-    labels = ["A", "B", "C", "D"]
-    path = tmp_path / "m.csv"
-    with open(path, "w") as fh:
-        fh.write("time," + ",".join(f"{lab}_{c}" for lab in labels for c in "xyz") + "\n")
-        for k in range(t.size):
-            vals = ["" if np.isnan(v) else repr(float(v)) for v in pts[k].ravel()]
-            fh.write(f"{float(t[k])!r}," + ",".join(vals) + "\n")
-    data = read_markers(path)
-    assert data.labels == tuple(labels)
-    np.testing.assert_array_equal(data.points, pts)
-    np.testing.assert_array_equal(data.time, t)
-    np.savez(tmp_path / "m.npz", time=t, labels=np.array(labels), markers=pts)
-    data = read_markers(tmp_path / "m.npz")
-    np.testing.assert_array_equal(data.points, pts)
-    markers, names = data.segments({"body": ["D", "A", "B"]})
-    np.testing.assert_array_equal(markers["body"], pts[:, [3, 0, 1]])
-    with pytest.raises(MarkerFileError, match=r"m.npz: no marker 'E' \(segment 'body'\)"):
-        data.segments({"body": ["A", "B", "E"]})
-
-
-def test_c3d_written_with_ezc3d_reads_back_in_metres(tmp_path):
-    ezc3d = pytest.importorskip("ezc3d", reason="ezc3d (the c3d extra) is not installed")
-    t = np.arange(0.0, 0.5, 0.01)
-    pts = screw_markers(t)
-    c3d = ezc3d.c3d()
-    c3d["parameters"]["POINT"]["RATE"]["value"] = [100.0]
-    c3d["parameters"]["POINT"]["LABELS"]["value"] = ["A", "B", "C", "D"]
-    c3d["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
-    data = np.ones((4, 4, t.size))
-    data[:3] = np.transpose(pts * 1e3, (2, 1, 0))
-    data[:3, 2, 10:15] = np.nan  # marker C not seen
-    c3d["data"]["points"] = data
-    path = tmp_path / "walk.c3d"
-    c3d.write(str(path))
-    back = read_markers(path)
-    assert back.labels == ("A", "B", "C", "D")
-    np.testing.assert_allclose(back.time, t, atol=1e-12)
-    seen = np.isfinite(back.points).all(axis=-1)
-    assert not seen[10:15, 2].any() and seen.sum() == 4 * t.size - 5
-    assert np.nanmax(np.abs(back.points - pts)) < 1e-6  # stored as float32 millimetres
-    not_c3d = tmp_path / "notes.c3d"
-    not_c3d.write_text("hello")
-    with pytest.raises(MarkerFileError, match="notes.c3d: not a C3D file"):
-        read_markers(not_c3d)

@@ -2,7 +2,7 @@
 
 :func:`read_markers` returns a :class:`MarkerData` (times, labels, points in metres, NaN
 where a marker is not seen) whose :meth:`MarkerData.segments` picks the marker arrays of
-segments by their labels, for :func:`workbench.motion.from_markers`. ``ezc3d`` (the optional
+segments by their labels, for :func:`workbench.measure.from_markers`. ``ezc3d`` (the optional
 ``c3d`` extra, ``pip install -e ".[c3d]"``) is imported only when a C3D file is read.
 """
 

@@ -1,4 +1,4 @@
-"""Measured motion: rigid poses from marker clusters, smoothing, differentiation, files.
+"""Measured motion: rigid poses from marker clusters, smoothed and differentiated.
 
 The path from what a motion-capture system records to a :class:`Trajectory` whose screw
 axes the rest of the workbench draws and validates:
@@ -7,25 +7,22 @@ axes the rest of the workbench draws and validates:
   least squares (the SVD solution of Arun, Huang and Blostein / Söderkvist and Wedin), with
   the per-frame fit residual; frames where fewer than three markers of a segment are seen
   (NaN) have no pose: they are reported, never invented.
-* smoothing and differentiation of the poses (:mod:`workbench.motion.smoothing`,
-  :data:`FILTERS`): a cubic smoothing spline whose smoothing is chosen by generalized
-  cross-validation (``scipy.interpolate.make_smoothing_spline``, the successor of Woltring's
-  GCVSPL; one parameter per segment for its three position and one for its nine rotation
-  signals, chosen by the summed GCV, so the result does not depend on the global frame), a
-  zero-phase Butterworth low-pass (``scipy.signal.butter`` + ``filtfilt``) or a
-  Savitzky–Golay filter (``scipy.signal.savgol_filter``), or none (raw differences). The
-  reference point's
-  position and the rotation matrix entries are smoothed; the rotation is projected back
-  onto SO(3) (SVD) and its rate is ``ω = vee(asym(Ṙ Rᵀ))``: the twist of the Trajectory
-  convention (ω global, ``v`` of the reference point), as the workbench's numerical twists
-  on SE(3). Without a filter the twists are those central differences on SE(3)
-  (``log(H(t−h)⁻¹ H(t+h)) / 2h``, :func:`workbench.motion._kernels.se3_difference_kernel`).
+* smoothing and differentiation of the poses by a filter of the registry
+  (:data:`workbench.measure.filters.FILTERS`, which lists them; by default the cubic
+  smoothing spline chosen by generalized cross-validation, one parameter per segment for its
+  three position and one for its nine rotation signals, so that the result does not depend
+  on the global frame). The reference point's position and the rotation matrix entries are
+  smoothed; the rotation is projected back onto SO(3) (SVD) and its rate is
+  ``ω = vee(asym(Ṙ Rᵀ))``: the twist of the Trajectory convention (ω global, ``v`` of the
+  reference point), as the workbench's numerical twists on SE(3). Without smoothing
+  (``none``) the twists are those central differences on SE(3) (``log(H(t−h)⁻¹ H(t+h)) /
+  2h``, :func:`workbench.motion._kernels.se3_difference_kernel`).
 * :func:`from_markers` and :func:`from_poses` — a :class:`Trajectory` of kinematic bodies
   (no mass properties) joined to nothing, one per segment, whose metadata (``measured``)
   holds what :func:`workbench.motion.validate` reports for measured data.
-* :func:`read_markers` (:mod:`workbench.motion.marker_files`) — labelled marker
-  trajectories from C3D (``ezc3d``, the optional ``c3d`` extra, imported only when a C3D
-  file is read), CSV or NPZ files.
+
+The marker arrays come from a file through :func:`workbench.measure.read_markers`
+(:mod:`workbench.measure.marker_files`).
 
 Frames: everything in the global (laboratory) frame, metres, seconds. A segment's
 *reference configuration* (its "assembled" pose) is its mean marker shape (Procrustes
@@ -42,29 +39,17 @@ from typing import Any
 import numpy as np
 
 from workbench.errors import MarkerError
+from workbench.measure.filters import DEFAULT_FILTER, FILTERS, parse_filter, project_rotations
 from workbench.model import Body, Mechanism
 from workbench.motion._kernels import se3_difference_kernel
-from workbench.motion.marker_files import MarkerData, read_markers
-from workbench.motion.smoothing import (
-    FILTERS,
-    min_frames,
-    parse_filter,
-    project_rotations,
-    smooth,
-    spline_basis,
-)
 from workbench.motion.trajectory import Trajectory
 
 __all__ = [
-    "FILTERS",
     "MIN_RATE",
     "PoseFit",
-    "MarkerData",
     "fit_poses",
     "from_markers",
     "from_poses",
-    "parse_filter",
-    "read_markers",
 ]
 
 #: Default fraction of the peak rotation rate below which :func:`validate` excludes the
@@ -316,11 +301,12 @@ def _measured(
 ) -> Trajectory:
     """The trajectory of the frames where every segment has a pose, smoothed per piece."""
     seg = [b.name for b in bodies]
+    flt = FILTERS[filt["kind"]]
     all_valid = valid.all(axis=1)
     gaps = {s: [[float(time[a]), float(time[b - 1]), b - a] for a, b in _runs(~valid[:, j])]
             for j, s in enumerate(seg)}
     dt = float(np.median(np.diff(time))) if time.size > 1 else 1.0
-    need = min_frames(filt, dt)
+    need = flt.min_frames(filt, dt)
     pieces, dropped = [], []
     for a, b in _runs(all_valid):
         (pieces if b - a >= need else dropped).append((a, b))
@@ -335,13 +321,13 @@ def _measured(
     for a, b in pieces:
         t = time[a:b]
         p, r = positions[a:b], rotations[a:b]
-        if filt["kind"] in ("butter", "sg"):
+        if flt.uniform:
             steps = np.diff(t)
             if steps.max() - steps.min() > UNIFORM_RTOL * steps.mean():
                 raise MarkerError(
                     f"filter {filt['kind']!r} needs uniform sampling; frames {a}-{b - 1} are "
                     "not evenly spaced (use gcv)")
-        if filt["kind"] == "none":
+        if flt.smooth is None:  # raw central differences on SE(3)
             k = np.arange(b - a)
             lo = np.clip(k - 1, 0, b - a - 2).astype(np.int64)
             hi = np.clip(k + 1, 1, b - a - 1).astype(np.int64)
@@ -349,12 +335,12 @@ def _measured(
                                          np.ascontiguousarray(t), lo, hi)
             ps, rs = p, r
         else:
-            basis = spline_basis(t) if filt["kind"] == "gcv" else None
+            prepared = flt.prepare(t) if flt.prepare is not None else None
             ps, rs = np.empty_like(p), np.empty_like(r)
             v, w = np.empty_like(p), np.empty_like(p)
             for j, s in enumerate(seg):
-                pv, pd, pinfo = smooth(t, p[:, j], filt, basis)
-                rv, rd, rinfo = smooth(t, r[:, j].reshape(-1, 9), filt, basis)
+                pv, pd, pinfo = flt.smooth(t, p[:, j], filt, prepared)
+                rv, rd, rinfo = flt.smooth(t, r[:, j].reshape(-1, 9), filt, prepared)
                 ps[:, j], v[:, j] = pv, pd
                 rs[:, j] = project_rotations(rv.reshape(-1, 3, 3))
                 wm = rd.reshape(-1, 3, 3) @ np.swapaxes(rs[:, j], -1, -2)
@@ -382,7 +368,7 @@ def _measured(
         "piece_starts": starts,
         "dropped_pieces": [[float(time[a]), float(time[b - 1]), int(b - a)]
                            for a, b in dropped],
-        "smoothing": smoothing if filt["kind"] != "none" else {},
+        "smoothing": smoothing if flt.smooth is not None else {},
     })
     mech = Mechanism(bodies, [], name=name, allow_free=True)
     return Trajectory(
@@ -404,7 +390,7 @@ def _check_min_rate(min_rate: Any) -> float:
 
 
 def from_markers(
-    time: Any, markers: Mapping[str, Any], filter: Any = "gcv", *,
+    time: Any, markers: Mapping[str, Any], filter: Any = DEFAULT_FILTER, *,
     marker_names: Mapping[str, Sequence[str]] | None = None, name: str = "markers",
     min_rate: float = MIN_RATE,
 ) -> Trajectory:
@@ -416,8 +402,9 @@ def from_markers(
         Frame times [s], strictly increasing.
     markers : dict of str to array-like, shape (M, K, 3)
         Per segment, its K >= 3 markers, global frame [m]; NaN where a marker is not seen.
-    filter : str or None, default "gcv"
-        See :func:`parse_filter` (``"none"``: raw SE(3) differences of the fitted poses).
+    filter : str or None, default :data:`~workbench.measure.filters.DEFAULT_FILTER` ("gcv")
+        See :func:`~workbench.measure.filters.parse_filter` (``"none"``: raw SE(3)
+        differences of the fitted poses).
     marker_names : dict of str to sequence of str, optional
         Names of each segment's markers (messages, metadata).
     name : str, default "markers"
@@ -467,7 +454,8 @@ def _fill_identity(rot: np.ndarray, valid: np.ndarray) -> np.ndarray:
 
 
 def from_poses(
-    time: Any, positions: Any, rotations: Any, names: Sequence[str], filter: Any = "gcv",
+    time: Any, positions: Any, rotations: Any, names: Sequence[str],
+    filter: Any = DEFAULT_FILTER,
     *, name: str = "poses", size: float = 0.1, min_rate: float = MIN_RATE,
 ) -> Trajectory:
     """A measured :class:`Trajectory` from segment poses: smooth and differentiate.
@@ -484,8 +472,8 @@ def from_poses(
         axes in the global frame); NaN where not known.
     names : sequence of str, length S
         Segment names.
-    filter : str or None, default "gcv"
-        See :func:`parse_filter`.
+    filter : str or None, default :data:`~workbench.measure.filters.DEFAULT_FILTER` ("gcv")
+        See :func:`~workbench.measure.filters.parse_filter`.
     name : str, default "poses"
         The mechanism's name.
     size : float, default 0.1

@@ -1,0 +1,309 @@
+"""The registry of filters: smoothing and differentiation of measured signals.
+
+Every filter of :func:`workbench.measure.from_markers` / :func:`~workbench.measure.from_poses`
+(``filter=``) and of ``workbench markers --filter`` is one :class:`Filter` record in
+:data:`FILTERS`, under its name: its parameters (:class:`Param`, parsed and checked from a
+specification ``NAME[:VALUE[:VALUE]]`` by :func:`parse_filter`), the fewest frames a piece
+needs, whether it needs uniform sampling, its smoothing function, its convention and a
+one-line description. Whatever lists, parses or runs a filter reads :data:`FILTERS` (the
+pose pipeline of :mod:`workbench.measure.fitting`, the command line's ``--filter`` help,
+the markers job): a new filter is one more record here, and nothing else.
+
+Registered: ``none`` (raw central differences on SE(3)), ``gcv`` (cubic smoothing spline,
+``scipy.interpolate.make_smoothing_spline``, its parameter chosen by generalized
+cross-validation, :mod:`workbench.measure.spline`), ``butter`` (zero-phase Butterworth
+low-pass, ``scipy.signal.butter`` + ``filtfilt``, rates by central differences) and ``sg``
+(Savitzky–Golay, ``scipy.signal.savgol_filter``, rates from its derivative).
+
+Importing this module loads nothing but the standard library (the command line reads the
+registry to build its help); numpy, scipy and numba are imported when a filter runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from workbench.errors import MarkerError
+
+if TYPE_CHECKING:
+    import numpy as np
+
+__all__ = ["FILTERS", "DEFAULT_FILTER", "Filter", "Param", "parse_filter", "filter_choices",
+           "project_rotations"]
+
+#: ``(t (n,), y (n, c), filt, prepared) -> (value (n, c), rate (n, c), info)``: a filter's
+#: smoothed signals, their time derivatives and the smoothing parameters it used.
+SmoothFunction = Callable[["np.ndarray", "np.ndarray", dict[str, Any], Any],
+                          tuple["np.ndarray", "np.ndarray", dict[str, Any]]]
+
+
+@dataclass(frozen=True)
+class Param:
+    """One positional parameter of a filter specification (``butter:6`` -> ``cutoff=6.0``).
+
+    Attributes
+    ----------
+    name : str
+        Its key in the parsed filter (``parse_filter("butter:6")["cutoff"]``).
+    metavar : str
+        Its placeholder in the syntax (``CUTOFF_HZ``).
+    type : callable
+        str -> value (``float``, ``int``); a ValueError refuses the specification.
+    default : object
+        The value when the specification stops before it.
+    valid : callable
+        value -> bool: the accepted range.
+    """
+
+    name: str
+    metavar: str
+    type: Callable[[str], Any]
+    default: Any
+    valid: Callable[[Any], bool]
+
+
+@dataclass(frozen=True)
+class Filter:
+    """A registered filter (:data:`FILTERS`).
+
+    Attributes
+    ----------
+    name : str
+        The name in a specification and in ``parse_filter(...)["kind"]``.
+    description : str
+        One line, for the command line's help and the docs.
+    convention : str
+        What its parameters mean exactly (where the cutoff sits, how a window is rounded,
+        how rates are taken).
+    min_frames : callable
+        ``(filt, dt) -> int``: the fewest frames of a contiguous piece it can smooth
+        (shorter pieces are dropped and reported).
+    params : tuple of Param
+        Its positional parameters, in specification order.
+    smooth : callable or None
+        A :data:`SmoothFunction`; None for the filter that smooths nothing (the poses are
+        differentiated on SE(3) directly, :mod:`workbench.measure.fitting`).
+    prepare : callable, optional
+        ``t -> object`` computed once per piece and passed to ``smooth`` for each of its
+        signals (the spline basis of ``gcv``).
+    uniform : bool
+        Needs uniform sampling within a piece.
+    aliases : tuple of str
+        Other names accepted in a specification.
+    """
+
+    name: str
+    description: str
+    convention: str
+    min_frames: Callable[[dict[str, Any], float], int]
+    params: tuple[Param, ...] = ()
+    smooth: SmoothFunction | None = None
+    prepare: Callable[[np.ndarray], Any] | None = None
+    uniform: bool = False
+    aliases: tuple[str, ...] = ()
+
+    @property
+    def syntax(self) -> str:
+        """The specification's form, e.g. ``butter[:CUTOFF_HZ[:ORDER]]``."""
+        return (self.name + "".join(f"[:{p.metavar}" for p in self.params)
+                + "]" * len(self.params))
+
+    def parse(self, args: list[str]) -> dict[str, Any]:
+        """The filter as a dict (``kind`` and its parameters) from the values after its name.
+
+        Raises
+        ------
+        ValueError
+            Too many values, one that does not convert, or one out of range.
+        """
+        if len(args) > len(self.params):
+            raise ValueError(f"{self.name}: at most {len(self.params)} parameter(s)")
+        out: dict[str, Any] = {"kind": self.name}
+        for k, p in enumerate(self.params):
+            value = p.type(args[k]) if k < len(args) else p.default
+            if not p.valid(value):
+                raise ValueError(f"{self.name}: {p.name} {value!r} out of range")
+            out[p.name] = value
+        return out
+
+
+# --------------------------------------------------------------------------- none
+def _raw_min_frames(filt: dict[str, Any], dt: float) -> int:
+    return 3
+
+
+# --------------------------------------------------------------------------- gcv
+def _gcv_min_frames(filt: dict[str, Any], dt: float) -> int:
+    return 5
+
+
+def _spline_basis(t: np.ndarray) -> Any:
+    from workbench.measure.spline import ReinschSpline
+
+    return ReinschSpline(t)
+
+
+def _smooth_gcv(t: np.ndarray, y: np.ndarray, filt: dict[str, Any], basis: Any
+                ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    from scipy.interpolate import make_smoothing_spline
+
+    from workbench.measure.spline import gcv_lambda
+
+    lam, cutoff = gcv_lambda(t, y, basis)
+    spl = make_smoothing_spline(t, y, lam=lam)
+    return spl(t), spl.derivative()(t), {"lambda": lam, "cutoff_hz": cutoff}
+
+
+# --------------------------------------------------------------------------- butter
+def _butter_min_frames(filt: dict[str, Any], dt: float) -> int:
+    return 3 * (2 * filt["order"] + 1) + 1  # filtfilt's default padding, plus one
+
+
+def _smooth_butter(t: np.ndarray, y: np.ndarray, filt: dict[str, Any], prepared: Any
+                   ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    import numpy as np
+    from scipy.signal import butter, filtfilt
+
+    dt = float(np.mean(np.diff(t)))
+    nyq = 0.5 / dt
+    if not filt["cutoff"] < nyq:
+        raise MarkerError(
+            f"filter butter:{filt['cutoff']:g}: cutoff above the Nyquist frequency "
+            f"{nyq:.4g} Hz of the {1.0 / dt:.4g} Hz sampling")
+    b, a = butter(filt["order"], filt["cutoff"], fs=1.0 / dt)
+    value = filtfilt(b, a, y, axis=0)
+    return value, np.gradient(value, t, axis=0), {"cutoff_hz": filt["cutoff"],
+                                                  "order": filt["order"]}
+
+
+# --------------------------------------------------------------------------- sg
+def _sg_window(filt: dict[str, Any], dt: float) -> int:
+    """Odd Savitzky–Golay window in frames (at least order + 2)."""
+    w = int(round(filt["window"] / dt))
+    w = max(w, filt["order"] + 2)
+    return w + 1 if w % 2 == 0 else w
+
+
+def _smooth_sg(t: np.ndarray, y: np.ndarray, filt: dict[str, Any], prepared: Any
+               ) -> tuple[np.ndarray, np.ndarray, dict[str, Any]]:
+    import numpy as np
+    from scipy.signal import savgol_filter
+
+    dt = float(np.mean(np.diff(t)))
+    w = _sg_window(filt, dt)
+    value = savgol_filter(y, w, filt["order"], axis=0, mode="interp")
+    rate = savgol_filter(y, w, filt["order"], deriv=1, delta=dt, axis=0, mode="interp")
+    return value, rate, {"window_frames": w, "order": filt["order"]}
+
+
+# --------------------------------------------------------------------------- the registry
+def _register(*filters: Filter) -> dict[str, Filter]:
+    return {f.name: f for f in filters}
+
+
+#: The registered filters by name, in the order they are listed (help, messages, docs).
+FILTERS: dict[str, Filter] = _register(
+    Filter(
+        "none",
+        "no smoothing: raw central differences of the fitted poses on SE(3)",
+        "twist = log(H(t−h)⁻¹ H(t+h)) / 2h at every frame, one-sided at a piece's ends",
+        min_frames=_raw_min_frames, aliases=("raw",)),
+    Filter(
+        "gcv",
+        "cubic smoothing spline, its smoothing chosen by generalized cross-validation",
+        "one λ for a segment's 3 position signals and one for its 9 rotation entries, each "
+        "minimising their summed GCV score (frame-independent); reported with the cutoff "
+        "where the spline's transfer function 1 / (1 + λ Δt (2π f)⁴) is 1/2; rates are the "
+        "spline's derivative; any sampling",
+        min_frames=_gcv_min_frames, smooth=_smooth_gcv, prepare=_spline_basis),
+    Filter(
+        "butter",
+        "zero-phase Butterworth low-pass (default 6 Hz, order 2 per pass)",
+        "two passes (filtfilt) of an order-ORDER Butterworth: zero phase, gain squared, so "
+        "−6 dB (gain 1/2) at CUTOFF_HZ itself, order 2·ORDER overall; CUTOFF_HZ below "
+        "Nyquist; rates by central differences; uniform sampling",
+        min_frames=_butter_min_frames, smooth=_smooth_butter, uniform=True,
+        params=(Param("cutoff", "CUTOFF_HZ", float, 6.0, lambda v: math.isfinite(v) and v > 0),
+                Param("order", "ORDER", int, 2, lambda v: 1 <= v <= 8))),
+    Filter(
+        "sg",
+        "Savitzky–Golay (default 0.21 s window, cubic)",
+        "WINDOW_S rounded to an odd number of frames, at least ORDER + 2; rates from the "
+        "filter's own derivative; polynomial fits at the ends; uniform sampling",
+        min_frames=_sg_window, smooth=_smooth_sg, uniform=True,
+        params=(Param("window", "WINDOW_S", float, 0.21, lambda v: math.isfinite(v) and v > 0),
+                Param("order", "ORDER", int, 3, lambda v: 2 <= v <= 7))),
+)
+
+#: The filter of :func:`~workbench.measure.from_markers` and ``workbench markers`` when none
+#: is given.
+DEFAULT_FILTER = "gcv"
+
+
+def filter_choices(default: str | None = None) -> str:
+    """The registered filters' syntaxes as a phrase: ``"none, gcv, butter[...] or sg[...]"``.
+
+    Parameters
+    ----------
+    default : str, optional
+        A filter name listed first, marked ``(default)``.
+    """
+    names = list(FILTERS)
+    if default is not None:
+        names.remove(default)
+        names.insert(0, default)
+    items = [FILTERS[n].syntax + (" (default)" if n == default else "") for n in names]
+    return items[0] if len(items) == 1 else ", ".join(items[:-1]) + " or " + items[-1]
+
+
+def parse_filter(spec: Any) -> dict[str, Any]:
+    """A filter specification as a dict (``kind`` and its parameters).
+
+    Parameters
+    ----------
+    spec : str, dict or None
+        A name of :data:`FILTERS` (or an alias) with its optional parameters, e.g.
+        ``"gcv"``, ``"butter:6"`` (cutoff [Hz]), ``"butter:6:4"`` (and order per pass),
+        ``"sg"``, ``"sg:0.25:3"`` (window [s] and polynomial order); a dict returned by
+        this function; None means ``"none"``.
+
+    Returns
+    -------
+    filter : dict
+        ``{"kind": NAME, PARAM: value, ...}`` with every parameter of the filter, e.g.
+        ``{"kind": "none"}``, ``{"kind": "gcv"}``, ``{"kind": "butter", "cutoff": float,
+        "order": int}`` or ``{"kind": "sg", "window": float, "order": int}``.
+
+    Raises
+    ------
+    MarkerError
+        Unknown kind or a bad parameter (the message quotes the specification and lists
+        the registered syntaxes).
+    """
+    if spec is None:
+        return {"kind": "none"}
+    if isinstance(spec, Mapping):
+        spec = ":".join(str(v) for v in spec.values())
+    if not isinstance(spec, str):
+        raise MarkerError(f"filter: expected one of {', '.join(FILTERS)}, got {spec!r}")
+    kind, *args = spec.strip().lower().split(":")
+    for f in FILTERS.values():
+        if kind == f.name or kind in f.aliases:
+            try:
+                return f.parse(args)
+            except ValueError:
+                break
+    raise MarkerError(f"filter {spec!r}: expected {filter_choices()}")
+
+
+def project_rotations(r: np.ndarray) -> np.ndarray:
+    """Nearest rotations (SVD, det +1) of matrices ``r`` (..., 3, 3)."""
+    import numpy as np
+
+    u, _, vt = np.linalg.svd(r)
+    d = np.sign(np.linalg.det(u @ vt))
+    u[..., :, 2] *= d[..., None]
+    return u @ vt

@@ -1,0 +1,155 @@
+"""The natural cubic smoothing spline in Reinsch's form and its choice by GCV.
+
+The numerics of the ``gcv`` filter (:data:`workbench.measure.filters.FILTERS`): the fitted
+values at the knots of ``scipy.interpolate.make_smoothing_spline(x, y, lam=λ)`` and the
+trace of its hat matrix in O(n) per λ (:class:`ReinschSpline`), and the λ minimising the
+generalized cross-validation score summed over a group of signals (:func:`gcv_lambda`,
+Craven and Wahba 1979; the criterion of Woltring's GCVSPL), so that a group of coordinates
+is smoothed independently of the frame it is given in.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["ReinschSpline", "gcv_lambda"]
+
+
+class ReinschSpline:
+    """The natural cubic smoothing spline at its knots in Reinsch's form.
+
+    With ``h = diff(x)``, Q (n, n−2) the tridiagonal second-difference matrix and R
+    (n−2, n−2) the tridiagonal Gram matrix of the second derivatives (Green and Silverman
+    1994, sec. 2.1), ``∫ f''² = fᵀ Q R⁻¹ Qᵀ f`` and the fitted values at the knots of
+    ``make_smoothing_spline(x, y, lam=λ)`` are ``f = y − λ Q (R + λ QᵀQ)⁻¹ Qᵀ y``: one banded
+    solve per λ; the trace of the hat matrix from the central bands of the inverse of the
+    banded ``R + λ QᵀQ`` (:func:`_banded_inverse_trace`), exact, O(n) per λ.
+    """
+
+    def __init__(self, x: np.ndarray) -> None:
+        h = np.diff(x)
+        self.n = n = x.shape[0]
+        self.q0, self.q1, self.q2 = 1.0 / h[:-1], -(1.0 / h[:-1] + 1.0 / h[1:]), 1.0 / h[1:]
+        q0, q1, q2 = self.q0, self.q1, self.q2
+        m = n - 2
+        qtq = np.zeros((3, m))  # upper banded storage: row 2 the diagonal
+        qtq[2] = q0**2 + q1**2 + q2**2
+        qtq[1, 1:] = q1[:-1] * q0[1:] + q2[:-1] * q1[1:]
+        qtq[0, 2:] = q2[:-2] * q0[2:]
+        r = np.zeros((3, m))
+        r[2] = (h[:-1] + h[1:]) / 3.0
+        r[1, 1:] = h[1:-1] / 6.0
+        self.qtq, self.r = qtq, r
+        self._traces: dict[float, float] = {}
+
+    def qt(self, y: np.ndarray) -> np.ndarray:
+        """Qᵀ y for y (n, c): (n − 2, c)."""
+        return (self.q0[:, None] * y[:-2] + self.q1[:, None] * y[1:-1]
+                + self.q2[:, None] * y[2:])
+
+    def q(self, s: np.ndarray) -> np.ndarray:
+        """Q s for s (n − 2, c): (n, c)."""
+        out = np.zeros((self.n, s.shape[1]))
+        out[:-2] += self.q0[:, None] * s
+        out[1:-1] += self.q1[:, None] * s
+        out[2:] += self.q2[:, None] * s
+        return out
+
+    def residual(self, y: np.ndarray, lam: float) -> np.ndarray:
+        """y − f for y (n, c): λ Q (R + λ QᵀQ)⁻¹ Qᵀ y."""
+        from scipy.linalg import solveh_banded
+
+        return lam * self.q(solveh_banded(self.r + lam * self.qtq, self.qt(y)))
+
+    def trace(self, lam: float) -> float:
+        """tr A(λ) = n − λ tr((R + λ QᵀQ)⁻¹ QᵀQ), the effective number of parameters."""
+        if lam not in self._traces:
+            from scipy.linalg import cholesky_banded
+
+            c = cholesky_banded(self.r + lam * self.qtq)  # M = Cᵀ C, C upper banded
+            self._traces[lam] = self.n - lam * _banded_inverse_trace(c, self.qtq)
+        return self._traces[lam]
+
+
+@numba.njit(cache=True, nogil=True)
+def _banded_inverse_trace(c: np.ndarray, g: np.ndarray) -> float:  # pragma: no cover
+    """tr(M⁻¹ G) for M = Cᵀ C (C upper banded (3, m)) and G symmetric banded (3, m).
+
+    Only the five central bands of M⁻¹ are needed; they follow from M = Uᵀ D U (U unit
+    upper) by the recursion of Hutchinson and de Hoog (1985): ``B_ii = 1/D_i − Σ_k U_i,i+k
+    B_i+k,i`` and ``B_i,j = −Σ_k U_i,i+k B_i+k,j`` (j = i+1, i+2), from the last row up.
+    """
+    m = c.shape[1]
+    b0 = np.zeros(m + 2)  # B[i, i]
+    b1 = np.zeros(m + 2)  # B[i, i+1]
+    b2 = np.zeros(m + 2)  # B[i, i+2]
+    for i in range(m - 1, -1, -1):
+        d = c[2, i]
+        u1 = c[1, i + 1] / d if i + 1 < m else 0.0
+        u2 = c[0, i + 2] / d if i + 2 < m else 0.0
+        # B[i, i+1] = −(u1 B[i+1, i+1] + u2 B[i+2, i+1]); B[i, i+2] likewise
+        b1[i] = -(u1 * b0[i + 1] + u2 * b1[i + 1])
+        b2[i] = -(u1 * b1[i + 1] + u2 * b0[i + 2])
+        b0[i] = 1.0 / (d * d) - (u1 * b1[i] + u2 * b2[i])
+    tr = 0.0
+    for i in range(m):
+        tr += b0[i] * g[2, i]
+        if i + 1 < m:
+            tr += 2.0 * b1[i] * g[1, i + 1]
+        if i + 2 < m:
+            tr += 2.0 * b2[i] * g[0, i + 2]
+    return tr
+
+
+def gcv_lambda(x: np.ndarray, y: np.ndarray, basis: ReinschSpline | None = None
+               ) -> tuple[float, float]:
+    """The smoothing parameter minimising the summed GCV score of the columns of ``y``.
+
+    GCV(λ) = (‖y − f‖² / n) / (1 − tr A(λ) / n)² (Craven and Wahba 1979), the residuals
+    summed over the columns, minimised over log λ (a grid over cutoffs from the Nyquist
+    frequency to 1/50 of the record's, refined by bounded Brent).
+
+    Parameters
+    ----------
+    x : ndarray, shape (n,)
+        Strictly increasing abscissae (time [s]).
+    y : ndarray, shape (n, c)
+        The signals, smoothed with one common parameter.
+    basis : ReinschSpline, optional
+        Of ``x`` (shared by every signal of a piece).
+
+    Returns
+    -------
+    lam : float
+        λ of ``make_smoothing_spline`` (penalty ``λ ∫ f''²`` against the sum of squares).
+    cutoff : float
+        Equivalent cutoff frequency [Hz]: where the spline's transfer function
+        ``1 / (1 + λ Δt (2π f)⁴)`` of uniformly spaced data is 1/2.
+    """
+    from scipy.optimize import minimize_scalar
+
+    basis = basis or ReinschSpline(x)
+    n = x.shape[0]
+    dt = float(np.mean(np.diff(x)))
+
+    def score(loglam: float) -> float:
+        lam = 10.0 ** loglam
+        rss = float(np.sum(basis.residual(y, lam) ** 2))
+        free = 1.0 - basis.trace(lam) / n
+        return rss / n / max(free, 1e-12) ** 2
+
+    def loglam(f: float) -> float:
+        return -math.log10(dt * (2.0 * math.pi * f) ** 4)
+
+    lo, hi = loglam(0.5 / dt), loglam(1.0 / (50.0 * (x[-1] - x[0])))
+    grid = np.linspace(lo, hi, 41)
+    vals = [score(g) for g in grid]
+    k = int(np.argmin(vals))
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    best = minimize_scalar(score, bounds=(a, b), method="bounded", options={"xatol": 1e-3})
+    loglam_best = float(best.x) if best.fun <= vals[k] else float(grid[k])
+    lam = 10.0 ** loglam_best
+    return lam, float((lam * dt) ** -0.25 / (2.0 * math.pi))
