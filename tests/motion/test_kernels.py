@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from workbench import screw
-from workbench.motion._kernels import (
+from workbench.motion.step_kernels import (
     axis_differences_kernel,
     body_points_kernel,
     energies_kernel,

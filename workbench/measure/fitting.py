@@ -16,7 +16,7 @@ axes the rest of the workbench draws and validates:
   ``ω = vee(asym(Ṙ Rᵀ))``: the twist of the Trajectory convention (ω global, ``v`` of the
   reference point), as the workbench's numerical twists on SE(3). Without smoothing
   (``none``) the twists are those central differences on SE(3) (``log(H(t−h)⁻¹ H(t+h)) /
-  2h``, :func:`workbench.motion._kernels.se3_difference_kernel`).
+  2h``, :func:`workbench.motion.step_kernels.se3_difference_kernel`).
 * :func:`from_markers` and :func:`from_poses` — a :class:`Trajectory` of kinematic bodies
   (no mass properties) joined to nothing, one per segment, whose metadata (``measured``)
   holds what :func:`workbench.motion.validate` reports for measured data.
@@ -41,7 +41,7 @@ import numpy as np
 from workbench.errors import MarkerError
 from workbench.measure.filters import DEFAULT_FILTER, FILTERS, parse_filter, project_rotations
 from workbench.model import Body, Mechanism
-from workbench.motion._kernels import se3_difference_kernel
+from workbench.motion.step_kernels import se3_difference_kernel
 from workbench.motion.trajectory import Trajectory
 
 __all__ = [

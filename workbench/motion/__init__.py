@@ -21,7 +21,7 @@ mode space at every configuration, and the validation report comparing them.
 :mod:`.second_order`      accelerations at the stored states, axis rates, axodes,
                           the planar instants and centres of curvature
 :mod:`.tables`            the per-step axes as CSV (``axes.csv``, first and second order)
-``_kernels``              the compiled per-step loops
+:mod:`.step_kernels`      the compiled per-step loops (numba)
 ========================  ==============================================================
 """
 

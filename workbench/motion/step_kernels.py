@@ -1,11 +1,12 @@
-"""Compiled per-step kernels behind :mod:`workbench.motion.trajectory` (numba, ``cache=True``).
+"""Compiled per-step kernels of a stored motion (numba, ``cache=True``): its trajectory's
+point kinematics, SE(3) differences, energies and comparisons, and the twists of measured
+poses (:mod:`workbench.measure.fitting`).
 
 Each kernel walks the stored motion once, step by step and body by body, instead of the
 dozens of temporary (M, B, 3) arrays the equivalent numpy expressions make. They compute the
 same quantities as the numpy forms documented in :mod:`workbench.screw.lie` and
 :mod:`workbench.motion.twist_constraints`; ``tests/motion/test_kernels.py`` compares them.
-
-Inputs are trusted (the :class:`~workbench.motion.trajectory.Trajectory` validates its arrays once).
+Inputs are trusted: callers check their arrays once.
 """
 
 from __future__ import annotations

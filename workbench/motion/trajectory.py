@@ -35,13 +35,13 @@ from workbench.kinematics import analyze
 from workbench.kinematics.rows import ConstraintRow, row_residuals, row_table
 from workbench.model import GROUND, Mechanism
 from workbench.model.joints import free_components
-from workbench.motion._kernels import (
+from workbench.motion.npz import ARRAYS, read_npz, write_npz
+from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
+from workbench.motion.step_kernels import (
     body_points_kernel,
     energies_kernel,
     se3_difference_kernel,
 )
-from workbench.motion.npz import ARRAYS, read_npz, write_npz
-from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.motion.twist_constraints import (
     jacobian_blocks,
     mode_row_indices,

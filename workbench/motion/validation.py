@@ -17,7 +17,7 @@ import numpy as np
 
 from workbench.errors import WorkbenchError
 from workbench.model import GROUND
-from workbench.motion._kernels import (
+from workbench.motion.step_kernels import (
     axis_differences_kernel,
     orthonormality_kernel,
     pair_twists_kernel,
@@ -69,7 +69,7 @@ class ValidationReport:
         to ~1e-6, not to round-off: a floor for every rotation-based comparison).
     measured : dict
         Empty for a simulated run. For measured data (``metadata["measured"]``, set by
-        :func:`workbench.motion.from_markers` / :func:`~workbench.motion.from_poses`): the
+        :func:`workbench.measure.from_markers` / :func:`~workbench.measure.from_poses`): the
         ``source``, the ``filter`` and its ``smoothing`` parameters per segment and piece,
         the ``fit_residual`` per segment (rms, median, max [m]), the ``frames`` given, used
         and ``excluded`` (no pose: fewer than three markers seen), the ``gaps`` per segment,
