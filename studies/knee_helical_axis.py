@@ -10,8 +10,8 @@ a user copies:
 1. ``from_markers(time, {"thigh": ..., "shank": ...}, filter="gcv")`` — pose fit (SVD),
    GCV smoothing spline, twists on SE(3): a :class:`workbench.motion.Trajectory`;
 2. ``traj.relative_axes([("thigh", "shank")])`` — instantaneous helical axes (ISA) of the
-   shank relative to the thigh; ``traj.validate()`` — fit residuals, smoothing, exclusions;
-3. ``traj.finite_helical_axes(("thigh", "shank"), step_deg=10)`` and its mean helical axis.
+   shank relative to the thigh; ``validate(traj)`` — fit residuals, smoothing, exclusions;
+3. ``finite_helical_axes(traj, ("thigh", "shank"), step_deg=10)`` and its mean helical axis.
 
 Run::
 
@@ -35,6 +35,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+
+from workbench.motion.helical import finite_helical_axes
+from workbench.motion.validation import validate
 
 #: Knee axis in the thigh frame (x lateral, y anterior, z up): 10° from x.
 AXIS = np.array([math.cos(math.radians(10.0)), 0.0, math.sin(math.radians(10.0))])
@@ -235,7 +238,7 @@ def main(argv: list[str] | None = None) -> int:
                           "isa_median_distance_mm": float(1e3 * np.median(dist[keep])),
                           "isa_median_pitch_mm_per_rad": float(1e3 * np.median(dh[keep]))}
         if filt == args.filter:
-            fha = traj.finite_helical_axes(pair, step_deg=10)
+            fha = finite_helical_axes(traj, pair, step_deg=10)
             td, tp, th, _ = true_fha(knee, fha.start, fha.stop, fha.middle)
             fa, fd, fh = axis_errors(fha.global_axes.direction, fha.global_axes.point,
                                      fha.global_axes.pitch, td, tp, th, centre[fha.middle])
@@ -248,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
                               "median_distance_mm": float(1e3 * np.median(fd)),
                               "mean_axis_direction_thigh": mean.direction.tolist(),
                               "true_axis_direction_thigh": AXIS.tolist()}
-            report = traj.validate()
+            report = validate(traj)
             summary["validation"] = report.to_dict().get("measured", {})
             draw.save_figure(draw.plot_scene(traj, relative=[pair]), out / "scene.png")
     axs[0].set_ylabel("ISA direction\nerror [deg]")

@@ -12,7 +12,7 @@ computed three ways from the same trajectory:
   ``Trajectory.mode_axes``; agreement at solver tolerance (plus the index-2 position drift);
 * the relative axes of every pair of moving bodies sharing a joint (eqs. 4–10 from the
   closed-form body axes) against the relative twists of the numerical and mode twists
-  (``Trajectory.validate(min_rate=MIN_RATE)``'s ``pairs``): ``relative_*`` columns;
+  (``validate(traj, min_rate=MIN_RATE)``'s ``pairs``): ``relative_*`` columns;
 * and, independently of the trajectory module, the nodal-displacement modes of
   ``workbench.kinematics.analyze_configuration`` at six simulated configurations (mobility-1
   mechanisms only; the mode's sign is arbitrary, so axis lines are compared unsigned).
@@ -52,6 +52,7 @@ import numpy as np
 import mechanisms
 from workbench import screw
 from workbench.kinematics import analyze_configuration
+from workbench.motion.validation import validate
 from workbench.simulate import FreeMotion, simulate
 
 STEPS: list[float] = [4e-3, 2e-3, 1e-3, 5e-4]
@@ -196,8 +197,8 @@ def evaluate(params: dict) -> dict:
         out[f"{label}_pitch"] = worst_pitch
     out["kinematics_axis"], out["kinematics_pitch"] = _kinematics_check(traj, closed, size)
     # relative axes (eqs. 4–10) of the joined pairs against the relative twists of the
-    # references (Trajectory.validate's own exclusions): axis error max(d, L·angle)
-    report = traj.validate(order=2, min_rate=MIN_RATE)
+    # references (validate's own exclusions): axis error max(d, L·angle)
+    report = validate(traj, order=2, min_rate=MIN_RATE)
     for label in ("numerical", "modes"):
         worst = report.worst(label, pairs=True)
         key = "relative_numerical2" if label == "numerical" else "relative_modes"

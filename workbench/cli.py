@@ -295,7 +295,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     traj.save(out / "trajectory.npz")
     columns = write_axes_csv(traj, out / "axes.csv", layout=args.csv_layout,
                              second_order=False if args.no_second_order else None)
-    report = traj.validate()
+    from workbench.motion.validation import validate
+
+    report = validate(traj)
     (out / "validation.json").write_text(json.dumps(report.to_dict(), indent=2))
     print(report)
     print(f"wrote {out / 'trajectory.npz'}, {out / 'axes.csv'}, {out / 'validation.json'}")
@@ -359,11 +361,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
     from workbench.mainjob import write_figures
     from workbench.motion.trajectory import Trajectory
+    from workbench.motion.validation import validate
 
     traj = Trajectory.load(args.result)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    files = write_figures(traj, traj.validate(), out, **_figure_kwargs(args))
+    files = write_figures(traj, validate(traj), out, **_figure_kwargs(args))
     for kind, path in files.items():
         print(f"  {kind:<11} {path}")
     return 0

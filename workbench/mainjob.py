@@ -35,6 +35,7 @@ from workbench.kinematics import analyze
 from workbench.motion.second_order import SecondOrder
 from workbench.motion.tables import axes_csv, second_order_geometry
 from workbench.motion.trajectory import Trajectory
+from workbench.motion.validation import validate
 from workbench.simulate import FreeMotion, simulate
 from workbench.simulate.budget import check_run_size
 from workbench.sources import load_mechanism, source_label
@@ -180,7 +181,7 @@ def run(
         Limit of the run's estimated memory (:mod:`workbench.simulate.budget`; default
         4 GiB or ``$WORKBENCH_MAX_MEMORY``): a larger request is refused before it starts.
     csv_layout : {"long", "wide"}, default "long"
-        Layout of ``axes.csv`` (:meth:`~workbench.motion.Trajectory.axes_csv`).
+        Layout of ``axes.csv`` (:func:`workbench.motion.tables.axes_csv`).
     instants, animation, body
         Of the figures (:func:`write_figures`).
     second_order : bool or None, default None
@@ -216,7 +217,7 @@ def run(
         traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
                         max_memory=max_memory)
         say("screw axes and validation")
-        report = traj.validate()
+        report = validate(traj)
         files: dict[str, Path] = {}
         files["npz"] = folder / "trajectory.npz"
         traj.save(files["npz"])
@@ -303,7 +304,7 @@ def write_figures(traj: Trajectory, report, folder: Path, *, frames: int = 48,
     traj : Trajectory
         Any recorded motion.
     report : ValidationReport
-        ``traj.validate()``.
+        ``validate(traj)``.
     folder : Path
         Existing output folder.
     frames : int, default 48

@@ -8,7 +8,7 @@ smooths and differentiates them (:func:`workbench.measure.from_markers`), and wr
 the output folder:
 
 * ``axes.csv`` — the instantaneous screw axes of every segment and every pair per step
-  (:meth:`Trajectory.axes_csv`, first-order columns);
+  (:func:`workbench.motion.tables.axes_csv`, first-order columns);
 * ``fha.csv`` — the finite helical axes of each ``--relative`` pair over windows of
   ``--step-deg`` relative rotation, in the first segment's reference frame and globally;
 * ``scene.png`` (the Fig.-1 scene with the relative axes), ``axodes.png`` (of the second
@@ -36,6 +36,9 @@ from workbench.errors import MarkerError
 from workbench.measure.filters import DEFAULT_FILTER, parse_filter
 from workbench.measure.fitting import from_markers
 from workbench.measure.marker_files import read_markers
+from workbench.motion.helical import finite_helical_axes
+from workbench.motion.tables import axes_csv
+from workbench.motion.validation import validate
 
 __all__ = ["run", "parse_segments", "parse_pairs"]
 
@@ -168,15 +171,15 @@ def run(
     pairs = parse_pairs([f"{i}/{j}" for i, j in relative], list(segments))
     traj = from_markers(data.time, markers, filter=filter, marker_names=names,
                         name=Path(os.fspath(path)).stem)
-    report = traj.validate()
-    fhas = [traj.finite_helical_axes(p, step_deg) for p in pairs]
+    report = validate(traj)
+    fhas = [finite_helical_axes(traj, p, step_deg) for p in pairs]
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     files: dict[str, Path] = {}
     files["csv"] = folder / "axes.csv"
     # first order only: measured segments have no joints and no masses, their accelerations
     # are not determined by equations of motion (they would come from the filter)
-    traj.axes_csv(files["csv"], second_order=False)
+    axes_csv(traj, files["csv"], second_order=False)
     files["fha"] = folder / "fha.csv"
     with open(files["fha"], "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")

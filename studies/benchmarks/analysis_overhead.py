@@ -31,6 +31,7 @@ import mechanisms
 from workbench.motion.npz import ARRAYS
 from workbench.motion.second_order import SecondOrder
 from workbench.motion.trajectory import Trajectory
+from workbench.motion.validation import validate
 from workbench.simulate import simulate
 
 
@@ -63,13 +64,13 @@ def one_round(traj: Trajectory, with_second_order: bool) -> dict[str, float]:
         t.body_axes()
         t.relative_axes(pairs)
         t.mode_axes()
-        t.validate()
+        validate(t)
 
     parts = {
         "body_axes": lambda t: t.body_axes(),
         "relative_axes (joined)": lambda t: t.relative_axes(pairs),
         "mode_axes": lambda t: t.mode_axes(),
-        "validate": lambda t: t.validate(),
+        "validate": lambda t: validate(t),
         "all (one pass)": together,
     }
     if with_second_order:
@@ -131,7 +132,7 @@ def main() -> None:
     door = mechanisms.build("evolution_door", opening=0.08)
     # warm up: load the compiled kernels once (numba caches them on disk)
     warm = fresh(simulate(door, t_end=0.01, step=1e-3, stroke=(0.0, 0.01)))
-    warm.validate()
+    validate(warm)
     SecondOrder(warm).axode_invariants(warm.joined_pairs())
     case("Evolution Door", door, t_end=10.0, step=1e-3, stroke=(0.0, 1.3),
          with_second_order=True)

@@ -72,6 +72,7 @@ from knee_helical_axis import (  # noqa: E402
 )
 
 from workbench.measure import FILTERS, from_markers  # noqa: E402
+from workbench.motion.helical import finite_helical_axes
 
 #: Every registered filter at its defaults (Butterworth: 6 Hz, order 2 per pass).
 FILTER_SPECS = tuple(FILTERS)
@@ -183,7 +184,7 @@ def propagated_fha(knee: KneeMotion, start: np.ndarray, stop: np.ndarray, sigma:
 def _windows(knee: KneeMotion) -> tuple[np.ndarray, np.ndarray]:
     """The FHA windows of the noise-free motion."""
     traj = from_markers(knee.time, knee.markers(0.0), filter="none")
-    fha = traj.finite_helical_axes(PAIR, STEP_DEG)
+    fha = finite_helical_axes(traj, PAIR, STEP_DEG)
     return fha.start, fha.stop
 
 
@@ -215,7 +216,7 @@ def run(seeds: int) -> None:
                     err = axis_errors(ax.direction, ax.point, ax.pitch, true_d, true_p,
                                       true_h, centre)
                     isa[filt].append(np.stack(err)[:, keep])
-                    f = traj.finite_helical_axes(PAIR, STEP_DEG)
+                    f = finite_helical_axes(traj, PAIR, STEP_DEG)
                     td, tp, th, _ = true_fha(knee, f.start, f.stop, f.middle)
                     g = f.global_axes
                     err = axis_errors(g.direction, g.point, g.pitch, td, tp, th,

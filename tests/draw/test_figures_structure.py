@@ -18,6 +18,7 @@ from workbench.draw import PlotError, animate, plot_scene, plot_time_series
 from workbench.draw.scene3d import MAX_PANELS, SceneAnimation, choose_steps
 from workbench.draw.series import FLOOR
 from workbench.motion.scene import prepare_scene, run_scale
+from workbench.motion.validation import validate
 from workbench.simulate import simulate
 
 
@@ -29,7 +30,7 @@ def door():
 
 @pytest.fixture(scope="module")
 def report(door):
-    return door.validate()
+    return validate(door)
 
 
 def _panels(fig) -> list:

@@ -19,6 +19,7 @@ from workbench.draw import (
     save_figure,
 )
 from workbench.errors import WorkbenchError
+from workbench.motion.validation import validate
 from workbench.simulate import simulate
 
 
@@ -146,7 +147,7 @@ def test_axodes_of_a_translating_body_say_so(slider, tmp_path):
 
 # --------------------------------------------------------------------------- time series
 def test_time_series_with_report(door, tmp_path):
-    report = door.validate()
+    report = validate(door)
     fig = plot_time_series(door, report)
     assert len(fig.axes) == 8  # 4 rows: bodies | joined pairs
     assert fig.axes[4].get_yscale() == "log"  # angle errors

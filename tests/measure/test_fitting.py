@@ -14,6 +14,7 @@ import pytest
 
 from workbench.errors import MarkerError
 from workbench.measure import fit_poses, from_markers, from_poses, parse_filter
+from workbench.motion.validation import validate
 
 
 def rodrigues(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
@@ -206,7 +207,7 @@ def test_nan_gaps_are_reported_and_left_out_never_invented():
     assert not missing & set(np.round(traj.time, 9))
     assert set(np.round(t[120:130], 9)) <= set(np.round(traj.time, 9))
     assert len(meas["pieces"]) == 3 and meas["piece_starts"] == [0, 40, 140]
-    report = traj.validate()
+    report = validate(traj)
     assert report.measured["frames"]["excluded"] == 11
     assert report.measured["fit_residual"]["shank"]["frames_without_pose"] == 10
     assert "fit residual shank" in str(report)
@@ -220,7 +221,7 @@ def test_nan_gaps_are_reported_and_left_out_never_invented():
 def test_validate_reports_what_makes_sense_for_measured_data():
     t, markers, *_ = _knee(0.5e-3, seed=6)
     traj = from_markers(t, markers, filter="gcv")
-    report = traj.validate()
+    report = validate(traj)
     m = report.measured
     assert m["source"] == "markers" and m["filter"] == {"kind": "gcv"}
     for seg in ("thigh", "shank"):

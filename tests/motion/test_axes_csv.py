@@ -9,13 +9,14 @@ import numpy as np
 
 import mechanisms
 from workbench.cli import main
+from workbench.motion.tables import axes_csv
 from workbench.simulate import simulate
 
 
 def test_long_and_wide_layouts_carry_the_same_axes(tmp_path):
     traj = simulate(mechanisms.build("slider_crank"), t_end=0.1, step=2e-3)
     axes = traj.body_axes()
-    rows = list(csv.DictReader(io.StringIO(traj.axes_csv())))
+    rows = list(csv.DictReader(io.StringIO(axes_csv(traj))))
     pairs = traj.relative_axes()
     assert len(rows) == traj.n_steps * (len(axes) + len(pairs))
     for row in rows:
@@ -31,7 +32,7 @@ def test_long_and_wide_layouts_carry_the_same_axes(tmp_path):
             assert float(row["pitch"]) == float(f"{ax.pitch[k]:.12g}")
     # the slider translates; the run starts and ends at rest
     assert {r["motion"] for r in rows if r["body_j"] == "slider"} >= {"translation", "rest"}
-    wide = list(csv.reader(io.StringIO(traj.axes_csv(layout="wide"))))
+    wide = list(csv.reader(io.StringIO(axes_csv(traj, layout="wide"))))
     head, body = wide[0], wide[1:]
     assert len(body) == traj.n_steps and head[:2] == ["step", "time"]
     col = head.index("slider.dx")

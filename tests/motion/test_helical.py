@@ -10,6 +10,7 @@ import pytest
 from workbench.errors import WorkbenchError
 from workbench.measure import from_poses
 from workbench.motion import mean_helical_axis
+from workbench.motion.helical import finite_helical_axes
 from workbench.screw import ScrewAxis
 
 N = np.array([1.0, 2.0, 2.0]) / 3.0
@@ -46,7 +47,7 @@ def test_constant_screw_gives_exact_finite_axes_every_window():
     t = np.arange(0.0, 2.0, 0.01)
     r, p = screw(t)
     traj = from_poses(t, p[:, None], r[:, None], ["body"], filter="none")
-    fha = traj.finite_helical_axes(("ground", "body"), step_deg=10)
+    fha = finite_helical_axes(traj, ("ground", "body"), step_deg=10)
     frames = math.ceil(math.radians(10) / (W * 0.01))  # 12 frames of 0.86° reach 10°
     assert len(fha) == (t.size - 1) // frames
     assert np.all(fha.stop - fha.start == frames)
@@ -57,7 +58,7 @@ def test_constant_screw_gives_exact_finite_axes_every_window():
         assert np.abs(ax.magnitude - frames * W * 0.01).max() < 1e-12
     np.testing.assert_allclose(fha.time[:, 1] - fha.time[:, 0], frames * 0.01)
     # "i/j" strings name the pair too; the mean of identical axes is that axis
-    mean = traj.finite_helical_axes("ground/body", step_deg=5).mean()
+    mean = finite_helical_axes(traj, "ground/body", step_deg=5).mean()
     assert np.abs(mean.direction - N).max() < 1e-12
     assert abs(float(mean.pitch) - H) < 1e-12
 
@@ -73,7 +74,7 @@ def test_relative_finite_axes_are_fixed_in_the_moving_parent():
     pj = pi + np.einsum("mij,mj->mi", ri, ps)
     traj = from_poses(t, np.stack([pi, pj], 1), np.stack([ri, rj], 1), ["i", "j"],
                       filter="none")
-    fha = traj.finite_helical_axes(("i", "j"), step_deg=10)
+    fha = finite_helical_axes(traj, ("i", "j"), step_deg=10)
     assert len(fha) >= 10
     # in i's reference coordinates (its pose at frame 0 is the identity): the screw itself
     assert np.abs(fha.axes.direction - N).max() < 1e-12
@@ -99,7 +100,7 @@ def test_random_displacements_match_the_rodrigues_form():
     pos = rng.uniform(-1.0, 1.0, (m, 3))
     traj = from_poses(np.arange(m, dtype=float), pos[:, None], rot[:, None], ["b"],
                       filter="none")
-    fha = traj.finite_helical_axes("ground/b", step_deg=0.001)  # every step a window
+    fha = finite_helical_axes(traj, "ground/b", step_deg=0.001)  # every step a window
     assert fha.start.tolist() == list(range(m - 1))
     # D = H_{k+1} H_k⁻¹ in the reference coordinates of b (its frame-0 pose)
     r0, p0 = rot[0], pos[0]
@@ -146,5 +147,5 @@ def test_bad_pairs_and_steps_are_refused():
                               (("ground", "body"), 0, "step_deg"),
                               (("ground", "body"), 200, "step_deg")):
         with pytest.raises(WorkbenchError, match=match):
-            traj.finite_helical_axes(pair, step_deg=step)
-    assert len(traj.finite_helical_axes(("ground", "body"), step_deg=179)) == 0
+            finite_helical_axes(traj, pair, step_deg=step)
+    assert len(finite_helical_axes(traj, ("ground", "body"), step_deg=179)) == 0

@@ -8,6 +8,7 @@ import pytest
 from workbench.errors import MechanismError
 from workbench.model import Body, Mechanism
 from workbench.motion import Trajectory
+from workbench.motion.validation import validate
 
 
 def _bare(traj: Trajectory) -> Mechanism:
@@ -24,8 +25,8 @@ def test_axes_validation_and_files_need_no_masses(stroke_run, tmp_path):
     assert not any(b.has_mass_properties for b in bare.mechanism.bodies)
     for name, axis in bare.body_axes().items():
         np.testing.assert_array_equal(axis.point, traj.body_axes()[name].point)
-    report = bare.validate()
-    full = traj.validate()
+    report = validate(bare)
+    full = validate(traj)
     assert report.energy == {} and "kinetic" in full.energy
     assert report.bodies.keys() == full.bodies.keys()
     assert report.velocity_residual == pytest.approx(full.velocity_residual, rel=1e-12)

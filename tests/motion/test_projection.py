@@ -17,6 +17,7 @@ from workbench.motion import projection, trajectory
 from workbench.motion.projection import DENSE_PROJECTION_ROWS, mode_projection
 from workbench.motion.trajectory import Trajectory
 from workbench.motion.twist_constraints import constraint_rows, jacobian_blocks, mode_row_indices
+from workbench.motion.validation import validate
 from workbench.simulate import simulate
 
 
@@ -58,7 +59,7 @@ def test_large_systems_take_the_sparse_path_and_match_the_svd(lattice_run):
 def test_lattice_report_on_the_sparse_path(lattice_run):
     """Modes and closed form agree to the integration's velocity drift; a body fixed to the
     ground is at rest in every comparison (defined zeros, not round-off ratios)."""
-    report = lattice_run.validate()
+    report = validate(lattice_run)
     worst = report.worst("modes")
     # the projection moves the integrated twists by the velocity-level drift only
     assert worst["twist"] <= 1e-6 and worst["angle"] <= 1e-5 and worst["distance"] <= 1e-5, (
@@ -75,7 +76,7 @@ def test_lattice_report_on_the_sparse_path(lattice_run):
 def test_dense_and_sparse_paths_agree(monkeypatch):
     mech = mechanisms.build("evolution_door", opening=0.08)
     traj = simulate(mech, t_end=0.3, step=1e-3, stroke=(0.0, 0.2))
-    dense = traj.validate()
+    dense = validate(traj)
     w_d, v_d = traj.projected_twists()
     monkeypatch.setattr(trajectory, "DENSE_PROJECTION_ROWS", 0)
     monkeypatch.setattr(projection, "DENSE_PROJECTION_ROWS", 0)
@@ -86,7 +87,7 @@ def test_dense_and_sparse_paths_agree(monkeypatch):
     scale = np.abs(traj.velocities).max()
     np.testing.assert_allclose(w_s, w_d, atol=1e-11 * np.abs(traj.angular_velocities).max())
     np.testing.assert_allclose(v_s, v_d, atol=1e-11 * scale)
-    sparse = fresh.validate()
+    sparse = validate(fresh)
     assert sparse.velocity_residual == pytest.approx(dense.velocity_residual, rel=1e-6,
                                                      abs=1e-14)
     for name in traj.body_names:

@@ -14,7 +14,7 @@ import pytest
 import mechanisms
 from workbench.errors import WorkbenchError
 from workbench.motion.second_order import SecondOrder
-from workbench.motion.tables import FIRST_ORDER_COLUMNS, SECOND_ORDER_COLUMNS
+from workbench.motion.tables import FIRST_ORDER_COLUMNS, SECOND_ORDER_COLUMNS, axes_csv
 from workbench.motion.trajectory import Trajectory
 from workbench.simulate import FreeMotion, simulate
 
@@ -36,7 +36,7 @@ def _fresh(traj: Trajectory) -> Trajectory:
 
 
 def _long(traj: Trajectory, **kw) -> list[dict[str, str]]:
-    return list(csv.DictReader(io.StringIO(traj.axes_csv(**kw))))
+    return list(csv.DictReader(io.StringIO(axes_csv(traj, **kw))))
 
 
 def _expected(ref: Trajectory) -> dict[tuple[str, str], tuple]:
@@ -100,8 +100,8 @@ def test_columns_read_back_equal_the_trajectory_arrays(runs, name):
 def test_first_order_columns_do_not_change(runs):
     traj = runs["bennett"]
     n = 6 + len(FIRST_ORDER_COLUMNS)
-    with_rates = [line.split(",")[:n] for line in traj.axes_csv().splitlines()]
-    without = [line.split(",") for line in traj.axes_csv(second_order=False).splitlines()]
+    with_rates = [line.split(",")[:n] for line in axes_csv(traj).splitlines()]
+    without = [line.split(",") for line in axes_csv(traj, second_order=False).splitlines()]
     assert with_rates == without
 
 
@@ -112,7 +112,7 @@ def test_wide_and_long_layouts_agree(runs, name):
              f): r[f]
             for r in _long(traj) for f in ("motion", *FIRST_ORDER_COLUMNS,
                                            *SECOND_ORDER_COLUMNS)}
-    wide = list(csv.reader(io.StringIO(traj.axes_csv(layout="wide"))))
+    wide = list(csv.reader(io.StringIO(axes_csv(traj, layout="wide"))))
     head = wide[0]
     assert head[:2] == ["step", "time"] and len(wide) == traj.n_steps + 1
     got = {}
@@ -163,13 +163,13 @@ def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(
     with pytest.raises(WorkbenchError, match="forces"):  # the reason, independently
         SecondOrder(_fresh(traj))
     with pytest.warns(UserWarning, match="second-order columns.*forces"):
-        text = traj.axes_csv(tmp_path / "axes.csv")
+        text = axes_csv(traj, tmp_path / "axes.csv")
     head = text.splitlines()[0].split(",")
     assert head == ["step", "time", "kind", "body_i", "body_j", "motion",
                     *FIRST_ORDER_COLUMNS]
-    assert text == traj.axes_csv(second_order=False)
+    assert text == axes_csv(traj, second_order=False)
     with pytest.raises(WorkbenchError, match="second-order columns: .*forces=.*second_order"):
-        traj.axes_csv(second_order=True)
+        axes_csv(traj, second_order=True)
     # with the forces given again, the columns are there: the geometry built with them
     geo = SecondOrder(traj, forces={"body": [0.0, 1.0, 0.0]})
     with warnings.catch_warnings():
@@ -183,9 +183,9 @@ def test_a_run_whose_accelerations_cannot_be_solved_writes_the_first_order_file(
 
 def test_bad_second_order_value_is_refused(runs):
     with pytest.raises(WorkbenchError, match="second_order"):
-        runs["four_bar"].axes_csv(second_order="yes")
+        axes_csv(runs["four_bar"], second_order="yes")
     with pytest.raises(WorkbenchError, match="another trajectory"):
-        runs["four_bar"].axes_csv(second_order=SecondOrder(runs["bennett"]))
+        axes_csv(runs["four_bar"], second_order=SecondOrder(runs["bennett"]))
 
 
 def test_a_second_order_value_is_immutable_and_new_loads_make_a_new_one():
@@ -206,9 +206,9 @@ def test_the_file_is_the_same_written_in_chunks_of_steps(runs, monkeypatch, layo
     from workbench.motion import tables
 
     traj = runs["bennett"]
-    whole = traj.axes_csv(layout=layout)
+    whole = axes_csv(traj, layout=layout)
     monkeypatch.setattr(tables, "_CHUNK_CELLS", 500)  # a few steps per chunk
-    assert traj.axes_csv(layout=layout) == whole
+    assert axes_csv(traj, layout=layout) == whole
 
 
 def _without_loads(traj: Trajectory, **extra) -> Trajectory:
@@ -225,15 +225,15 @@ def test_a_motion_without_its_loads_has_no_second_order_columns_by_default():
                    drive=FreeMotion(initial_twists_com=[[0.2, 3.0, 0.1, 0.0, 0.0, 0.0]]))
     traj = _without_loads(run, skipped=["load 0 (LoadMassProportional)"])
     with pytest.warns(UserWarning, match="gravity and loads are not stored.*LoadMass"):
-        head = traj.axes_csv().splitlines()[0]
+        head = axes_csv(traj).splitlines()[0]
     assert "axode" not in head
     with pytest.raises(WorkbenchError, match="second-order columns: .*gravity=.*second_order"):
-        traj.axes_csv(second_order=True)
+        axes_csv(traj, second_order=True)
     # solved with the run's gravity, on request: the run's own rates
     res = SecondOrder(traj, gravity=gravity)
     np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)
     with pytest.warns(UserWarning):  # still not by default
-        assert "axode" not in traj.axes_csv().splitlines()[0]
+        assert "axode" not in axes_csv(traj).splitlines()[0]
     rows = _long(traj, second_order=res)
     want = SecondOrder(run).axis_rates()["body"]
     np.testing.assert_allclose([float(r["px_rate"]) for r in rows], want.point_velocity[:, 0],
@@ -245,4 +245,4 @@ def test_a_driven_motion_without_its_loads_has_them(runs):
     traj = _without_loads(runs["four_bar"], drive=runs["four_bar"].metadata["drive"])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert "axode" in traj.axes_csv().splitlines()[0]
+        assert "axode" in axes_csv(traj).splitlines()[0]

@@ -13,6 +13,7 @@ import mechanisms
 from workbench.errors import TrajectoryError, WorkbenchError
 from workbench.motion import Trajectory
 from workbench.motion.trajectory import ASSEMBLY_TOL, ORTHONORMAL_TOL
+from workbench.motion.validation import validate
 
 M = 12
 
@@ -133,7 +134,7 @@ def test_integrator_drift_up_to_the_tolerance_is_accepted(parts):
     drift = parts[1]["rotations"].copy()
     drift[:, 0] *= np.sqrt(1.0 + 0.9 * ORTHONORMAL_TOL)  # |RᵀR − I| = 0.9 tol
     traj = _make(parts, rotations=drift)
-    assert traj.validate().orthonormality == pytest.approx(0.9 * ORTHONORMAL_TOL, rel=1e-9)
+    assert validate(traj).orthonormality == pytest.approx(0.9 * ORTHONORMAL_TOL, rel=1e-9)
     drift[:, 0] *= np.sqrt((1.0 + 1.1 * ORTHONORMAL_TOL) / (1.0 + 0.9 * ORTHONORMAL_TOL))
     with pytest.raises(TrajectoryError, match=r"not a rotation at step \d+ .*'crank'"):
         _make(parts, rotations=drift)
@@ -149,7 +150,7 @@ def test_coarse_simulate_runs_stay_within_the_orthonormality_tolerance():
     with pytest.raises(SimulationError, match=r"violates joint '\w+'"):
         simulate(mechanisms.build("four_bar"), t_end=1.0, step=0.2)
     traj = simulate(mechanisms.build("four_bar"), t_end=1.0, step=0.05)
-    assert 1e-4 < traj.validate().orthonormality < ORTHONORMAL_TOL / 2
+    assert 1e-4 < validate(traj).orthonormality < ORTHONORMAL_TOL / 2
 
 
 def test_a_declared_assembled_start_is_checked(parts):

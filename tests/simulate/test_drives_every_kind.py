@@ -26,6 +26,7 @@ import pytest
 from workbench.errors import SimulationError
 from workbench.model import GROUND, Body, Joint, Mechanism, Shape
 from workbench.motion.trajectory import Trajectory
+from workbench.motion.validation import validate
 from workbench.simulate import FreeMotion, SmoothStroke, build_model, reposed, simulate
 
 AXES = {
@@ -134,7 +135,7 @@ def test_a_slider_with_a_turning_parent_keeps_its_velocity_constraints():
     # index 2: the recorded velocities satisfy the joint rows of a slider whose parent turns
     mech = _mechanism("prismatic", AXES["xyz"], between_bodies=True)
     traj = simulate(mech, t_end=T_END, step=STEP, stroke=(0.0, STROKE["prismatic"]))
-    report = traj.validate()
+    report = validate(traj)
     assert report.velocity_residual < 1e-8
     assert report.position_residual < 1e-6
     # the mode projection keeps the recorded twists (before the rows' rewrite the slider's
@@ -194,7 +195,7 @@ def test_a_nut_on_a_turning_screw_advances_by_the_pitch_times_the_turn(lead, ind
         omega = traj.angular_velocities[:, mech.body_index("screw")] @ axis
         np.testing.assert_allclose(omega[5:-5], rate[5:-5], atol=1e-3)
         np.testing.assert_allclose(traj.velocities[:, b] @ axis, -pitch * omega, atol=1e-9)
-    report = traj.validate()
+    report = validate(traj)
     assert report.position_residual < 1e-6
     assert report.velocity_residual < 1e-6
 
@@ -236,7 +237,7 @@ def test_a_slider_crank_driven_by_its_slider_on_an_oblique_axis():
     phi = np.arccos((x**2 + r**2 - l**2) / (2 * r * x))  # φ stays in (0, π)
     crank, _ = _turn(mech, traj, mech.joint("crank_pivot"))
     np.testing.assert_allclose(phi0 + crank, phi, atol=1e-6)
-    report = traj.validate()
+    report = validate(traj)
     assert report.position_residual < 1e-6 and report.velocity_residual < 1e-6
 
 
@@ -338,7 +339,7 @@ def test_free_motion_of_a_helical_pair_between_moving_bodies_conserves_energy():
     mech = _mechanism("helical", AXES["xyz"], between_bodies=True)
     twist = np.random.default_rng(5).normal(size=(2, 6))
     traj = simulate(mech, t_end=0.5, step=1e-3, drive=FreeMotion(initial_twists_com=twist))
-    report = traj.validate()
+    report = validate(traj)
     assert report.energy["relative_drift"] < 1e-5
     assert report.velocity_residual < 1e-8
     joint = mech.joint("K")

@@ -21,6 +21,7 @@ from workbench.errors import ExudynImportError, ExudynImportWarning, ExudynRecor
 from workbench.kinematics import analyze_configuration
 from workbench.model import GROUND, Body, Joint, Mechanism
 from workbench.motion import Trajectory
+from workbench.motion.validation import validate
 from workbench.simulate import record, trajectory_from_solution
 
 NODE_TYPES = {
@@ -251,7 +252,7 @@ def test_recorded_trajectory_runs_every_analysis_and_saves(four_bar_run, tmp_pat
         # numerical 4e-5 m, modes 6e-7 m, the velocities' residual 2e-6 m/s from the drift)
         assert d_num.max() <= 1e-9 and d_mode.max() <= 1e-9
         assert p_num.max() <= 2e-4 and p_mode.max() <= 3e-6
-    report = traj.validate()
+    report = validate(traj)
     assert "crank" in str(report)
     path = tmp_path / "four_bar.npz"
     traj.save(path)

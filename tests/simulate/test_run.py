@@ -15,7 +15,9 @@ import pytest
 import mechanisms
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
+from workbench.motion.tables import axes_csv
 from workbench.motion.trajectory import Trajectory
+from workbench.motion.validation import validate
 from workbench.simulate import FreeMotion, SmoothStroke, build_model, simulate
 
 DOOR_OPENING = 0.08  # away from the closed dead point
@@ -84,7 +86,7 @@ def test_numerical_twists_converge_with_order_two(name, params, stroke, stroke_r
     for h in (2e-3, 1e-3, 5e-4):
         traj = stroke_run(name, params, t_end=1.0, step=h, stroke=stroke)
         errors.append(_twist_error(traj))
-        angles.append(traj.validate().worst("numerical")["angle"])
+        angles.append(validate(traj).worst("numerical")["angle"])
     ratios = [errors[i] / errors[i + 1] for i in range(2)]
     orders = [math.log2(r) for r in ratios]
     assert all(1.7 < p < 2.3 for p in orders), (errors, orders)
@@ -108,7 +110,7 @@ def test_numerical_twists_converge_with_order_two(name, params, stroke, stroke_r
 )
 def test_closed_form_matches_kinematic_modes(name, params, stroke, step, stroke_run):
     traj = stroke_run(name, params, t_end=1.0, step=step, stroke=stroke)
-    report = traj.validate()
+    report = validate(traj)
     worst = report.worst("modes")
     assert worst["angle"] <= 1e-8 and worst["distance"] <= 1e-8 and worst["pitch"] <= 1e-8, (
         worst
@@ -161,7 +163,7 @@ def test_free_door_run_conserves_energy_and_is_gravity_neutral():
     ke, pe = traj.energies(g)
     assert np.ptp(pe) < 1e-9 * mech.bodies[0].mass * 9.81  # sum of panel heights constant
     assert np.ptp(ke) / ke[0] < 1e-4
-    report = traj.validate(gravity=g)
+    report = validate(traj, gravity=g)
     assert report.energy["relative_drift"] < 1e-4
     # the input really moved, at the requested initial rate
     rate0 = np.gradient(traj.joint_coordinates()["J1"], traj.time)[0]
@@ -202,7 +204,7 @@ def test_no_files_written_and_save_load_roundtrip(tmp_path, monkeypatch):
     assert back.metadata["solver"]["step"] == pytest.approx(1e-3)
     a, b = traj.body_axes()["coupler"], back.body_axes()["coupler"]
     np.testing.assert_array_equal(a.point, b.point)
-    text = traj.axes_csv(tmp_path / "axes.csv")
+    text = axes_csv(traj, tmp_path / "axes.csv")
     lines = text.splitlines()
     assert lines[0].startswith("step,time,kind,body_i,body_j,motion")
     assert len(lines) == 1 + traj.n_steps * (3 + 3)  # 3 body axes + 3 pairs per step
@@ -250,7 +252,7 @@ def test_redundant_constraints_are_rechosen_where_the_first_choice_fails():
     assert segments[1]["released_constraints"] != segments[0]["released_constraints"]
     theta = traj.joint_coordinates()["J1"]
     assert np.all(np.diff(theta) > 0)  # a torque-free 1-DOF run keeps turning one way
-    report = traj.validate()
+    report = validate(traj)
     assert report.energy["relative_drift"] < 1e-5  # conservative: energy kept
     assert report.position_residual < 1e-4
     assert np.allclose(np.diff(traj.time), 1e-3)
@@ -266,7 +268,7 @@ def test_bennett_driven_through_theta1_pi_continues_and_stays_closed():
     assert np.ptp(q["J1"]) > 2.9  # the input turns by 3 rad, through θ1 = π
     assert np.max(np.abs(q["J3"] + q["J1"])) < 1e-4
     assert np.max(np.abs(q["J4"] + q["J2"])) < 1e-4
-    assert traj.validate().rotation_residual < 1e-4
+    assert validate(traj).rotation_residual < 1e-4
 
 
 def test_a_run_whose_loop_opens_is_refused_with_a_clear_error():
@@ -288,7 +290,7 @@ def test_an_opened_loop_is_refused_and_enforced_drift_is_not():
 
     mech = mechanisms.build("four_bar")
     traj = simulate(mech, t_end=0.1, step=1e-3)  # fast: enforced drift ~1e-4 relative
-    assert traj.validate().position_residual > 1e-5
+    assert validate(traj).position_residual > 1e-5
     rows = constraint_rows(mech)
     released = [r for r in rows if r.label in ("D.tz", "D.rx", "D.ry")]
     kept = [r for r in rows if r not in released]
@@ -347,7 +349,7 @@ def test_every_joint_kind_maps_to_exudyn(kind, extra):
         return
     twist = np.random.default_rng(3).normal(size=(1, 6))  # projected onto the joint's modes
     traj = simulate(mech, t_end=0.5, step=1e-3, drive=FreeMotion(initial_twists_com=twist))
-    report = traj.validate()
+    report = validate(traj)
     # index-2 integration: velocities exact, positions drift O(h²) (~1e-7 here)
     assert report.position_residual < 1e-6 and report.rotation_residual < 1e-6
     assert report.velocity_residual < 1e-6

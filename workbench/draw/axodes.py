@@ -184,7 +184,7 @@ def plot_axodes(
         Configuration k* at which the moving axode is shown attached to the body (it touches
         the fixed axode along the ISA at k*). Default: the last step with a usable axis.
     min_rate : float, default 1e-3
-        Relative rate threshold (as in :meth:`Trajectory.validate`).
+        Relative rate threshold (as in :func:`workbench.motion.validate`).
     ruling_length : float, optional
         Length of each ruling [m]; default the scene size (body extent plus its path).
     max_rulings : int, default 150

@@ -191,7 +191,7 @@ def plot_time_series(traj: Any, report: Any = None, *, bodies: Any = None,
     (whose pitch is 0 only by convention), pure translation, steps where the axis barely
     turns (|ω| ≤ min_rate·max|ω|; a relative axis also ≤ min_rate·(|ω_i| + |ω_j|), the
     difference of two large rates) and, for the numerical twists, the first and last step,
-    as in :meth:`Trajectory.validate`. Row 2 switches to a log scale when axes near
+    as in :func:`workbench.motion.validate`. Row 2 switches to a log scale when axes near
     infinity (near-translations) dominate it.
 
     Parameters

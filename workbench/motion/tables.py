@@ -1,6 +1,6 @@
 """Per-step tables of a recorded motion: ``axes.csv``, first- and second-order columns.
 
-:func:`axes_csv` (behind :meth:`Trajectory.axes_csv`) writes every axis of a run per step:
+:func:`axes_csv` writes every axis of a run per step:
 the body axes and the relative axes of the pairs, each with its first-order columns (the
 ISA: direction, point, pitch, magnitude) and, unless left out, its second-order columns
 (how the axis moves: direction rate, foot-point velocity, pitch rate, and the invariants of

@@ -10,7 +10,8 @@ so it can be saved, loaded and analysed anywhere. Its screw-analysis layer:
   poses (central differences on SE(3), second order; first order for comparison);
 * :meth:`Trajectory.mode_axes` — the velocity projected onto the mode space (null space of
   the constraint Jacobian) at each stored configuration, then eq. 3;
-* :meth:`Trajectory.validate` — the report comparing them.
+* :func:`workbench.motion.validate` — the report comparing them (a value built from the
+  trajectory: the trajectory itself holds data and these per-step axes).
 
 What a trajectory holds is checked where it comes in. ``Trajectory(...)`` refuses arrays that
 are not a motion (:class:`~workbench.errors.TrajectoryError`: shapes, NaN/inf, time not
@@ -47,7 +48,6 @@ from workbench.motion.twist_constraints import (
     mode_row_indices,
     position_residual_parts,
 )
-from workbench.motion.validation import ValidationReport, validate
 
 __all__ = ["Trajectory", "ORTHONORMAL_TOL", "ASSEMBLY_TOL"]
 
@@ -57,7 +57,7 @@ __all__ = ["Trajectory", "ORTHONORMAL_TOL", "ASSEMBLY_TOL"]
 #: 2.5e-2 at 0.2 s, the coarsest step that converges; up to 6e-5 in the test suite's runs;
 #: recorded user runs up to 7e-6). The check is there to refuse arrays that are not
 #: rotations (a reflection, a scaled or scrambled matrix, garbage), not integrator drift,
-#: which :meth:`Trajectory.validate` reports as ``orthonormality``.
+#: which :func:`workbench.motion.validate` reports as ``orthonormality``.
 ORTHONORMAL_TOL = 0.1
 
 #: When the metadata declares that the run starts at the assembled configuration
@@ -578,21 +578,6 @@ class Trajectory:
         """Size of the mechanism: diagonal of the box around all characteristic points [m]."""
         return _size(self.mechanism)
 
-    def validate(
-        self, *, min_rate: float = 1e-3, far: float = 10.0, order: int = 2, gravity: Any = None
-    ) -> ValidationReport:
-        """Compare closed-form axes with numerical twists and with the kinematic modes.
-
-        The same as :func:`workbench.motion.validation.validate` ``(self, ...)``, which documents
-        the parameters and the exclusions.
-
-        Returns
-        -------
-        report : ValidationReport
-        """
-        return validate(self, min_rate=min_rate, far=far, order=order, gravity=gravity)
-
-    # ----------------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike) -> None:
         """Save as NPZ (:func:`workbench.motion.npz.write_npz`, format version
         :data:`~workbench.motion.npz.FORMAT_VERSION`, with checksums).
@@ -640,87 +625,6 @@ class Trajectory:
         except TrajectoryError as exc:
             raise ResultFileError(f"{found.shown}: {exc}") from None
         return cls._trusted(found.mechanism, checked, found.metadata)
-
-    def axes_csv(
-        self,
-        path: str | os.PathLike | None = None,
-        *,
-        relative: bool = True,
-        layout: str = "long",
-        second_order: bool | None = None,
-    ) -> str:
-        """Per-step axes as CSV; returns the text (and writes it to ``path`` if given).
-
-        :func:`workbench.motion.tables.axes_csv` ``(self, ...)``; every column is
-        documented in ``docs/result-files.md``.
-
-        Parameters
-        ----------
-        path : path-like, optional
-            File to write.
-        relative : bool, default True
-            Also the relative axes of all pairs of moving bodies (:meth:`relative_axes`).
-        layout : {"long", "wide"}, default "long"
-            ``"long"``: one row per step and axis, columns ``step, time, kind, body_i,
-            body_j, motion, dx, dy, dz, px, py, pz, pitch, magnitude`` and the second-order
-            columns ``axode, dx_rate, dy_rate, dz_rate, px_rate, py_rate, pz_rate,
-            pitch_rate, sx, sy, sz, tx, ty, tz, distribution_parameter``; ``kind`` is
-            ``body`` (``body_i`` = ``ground``) or ``relative``; ``motion`` is
-            ``rotation``, ``translation`` or ``rest``, and ``pitch`` is empty (NaN for
-            pandas) unless it is a rotation (``px..pz`` too for rest). ``axode`` is
-            ``ruled``, ``cylindrical`` or ``undefined``; ``dx_rate..pz_rate`` are ṅ and the
-            velocity of the axis point ``px..pz``, ``sx..sz`` the striction point and
-            ``tx..tz`` the central tangent of the fixed axode (in the ground; for a pair
-            in body i), empty where not defined (docs/second-order.md). ``"wide"``: one
-            row per step, columns ``step, time`` and, for each axis ``NAME`` (a body, or
-            ``I/J``), ``NAME.motion, NAME.dx ... NAME.magnitude, NAME.axode,
-            NAME.dx_rate ... NAME.distribution_parameter`` (``pandas.read_csv`` reads
-            either directly).
-        second_order : bool or None, default None
-            The second-order columns. None: when the accelerations can be solved
-            (:meth:`solve_accelerations`; call it first with ``forces=`` for a free run
-            with applied forces) and the run's loads are known, else the first-order
-            columns only, with a ``UserWarning`` giving the reason
-            (:func:`workbench.motion.tables.second_order_unavailable`); True: always
-            (raises the ``WorkbenchError`` when they cannot be solved; uses accelerations
-            solved already, e.g. with ``gravity=`` for a recorded Exudyn model); False:
-            never.
-
-        Returns
-        -------
-        str
-            The CSV text.
-        """
-        from workbench.motion.tables import axes_csv
-
-        return axes_csv(self, path, relative=relative, layout=layout,
-                        second_order=second_order)
-
-    def finite_helical_axes(self, pair: Any, step_deg: float = 10.0):
-        """Finite helical axes of body j relative to body i over windows of ``step_deg``.
-
-        The same as :func:`workbench.motion.helical.finite_helical_axes` ``(self, ...)``,
-        which documents the windows and the frames.
-
-        Parameters
-        ----------
-        pair : (str, str) or str
-            (body_i, body_j) or ``"body_i/body_j"``; ``"ground"`` allowed.
-        step_deg : float, default 10
-            Relative rotation per window [deg].
-
-        Returns
-        -------
-        fha : FiniteHelicalAxes
-            Axes of batch shape (W,) in body i's reference frame and in the global frame;
-            ``fha.mean()`` is the mean helical axis.
-        """
-        from workbench.motion.helical import finite_helical_axes
-
-        return finite_helical_axes(self, pair, step_deg)
-
-    # ----------------------------------------------------------------- second order
-
 
 # --------------------------------------------------------------------------- array checks
 def _where(mechanism: Mechanism, index: tuple[int, ...], time: np.ndarray | None) -> str:

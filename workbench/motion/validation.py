@@ -1,6 +1,6 @@
 """Validation of a recorded motion: closed form vs numerical twists vs kinematic modes.
 
-:func:`validate` (also :meth:`workbench.motion.trajectory.Trajectory.validate`) compares, per body
+:func:`validate` compares, per body
 and step, the closed-form screw axes of the integrated motion (paper eq. 3 from the node
 velocities) with the axes of twists differentiated numerically from the stored poses and
 with the axes of the twists projected onto the mode space at each stored configuration. It

@@ -199,7 +199,7 @@ def _exudyn_linear_solver(choice: Any, mechanism: Mechanism) -> str:
 #: size (``Trajectory.size()``): the largest locked translation of any joint
 #: (:func:`workbench.motion.twist_constraints.position_residual_parts`, all locked
 #: components, enforced and released) at any step. It is a check for violated joints, not
-#: for accuracy (``Trajectory.validate()`` reports that): a joint driven along the wrong
+#: for accuracy (``workbench.motion.validate`` reports that): a joint driven along the wrong
 #: direction or a constraint the model lost shows as residuals of the order of the motion
 #: itself (a slider driven along z instead of its own axis: 0.2 m on a 0.2 m stroke). The
 #: enforced components drift by O(h²) times the motion in index-2 integration, measured on
