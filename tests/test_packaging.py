@@ -179,6 +179,51 @@ def test_every_exception_type_lives_in_errors():
     assert set(names) == set(errors.__all__)
 
 
+def _module_imports() -> dict[str, set[str]]:
+    """Module -> the workbench modules it imports anywhere in it (at module level, inside
+    functions, under ``TYPE_CHECKING``); packages' ``__init__`` faces left out."""
+    import ast
+
+    mods = {}
+    for path in (ROOT / "workbench").rglob("*.py"):
+        if path.name == "__init__.py":
+            continue
+        mods[".".join(path.relative_to(ROOT).with_suffix("").parts)] = path
+    graph = {m: set() for m in mods}
+    for m, path in mods.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module:
+                targets = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            else:
+                continue
+            graph[m].update(t for t in targets if t in mods and t != m)
+    return graph
+
+
+def test_no_import_circles_counting_imports_inside_functions():
+    graph = _module_imports()
+    state: dict[str, int] = {}  # 1: on the path, 2: done
+    path: list[str] = []
+
+    def visit(m: str) -> None:
+        state[m] = 1
+        path.append(m)
+        for t in sorted(graph[m]):
+            if state.get(t) == 1:
+                cycle = path[path.index(t):] + [t]
+                pytest.fail("import circle: " + " -> ".join(cycle))
+            if t not in state:
+                visit(t)
+        path.pop()
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m)
+
+
 def test_joint_kinds_are_compared_only_in_the_model():
     # the joint records of workbench/model/joints.py are the one place that knows a kind by
     # its name: elsewhere a kind name in a string literal is a second joint table
