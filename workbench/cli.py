@@ -249,7 +249,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
         "relative": per_mode[0]["relative"] if per_mode else {},
     }
     if args.json:
-        from workbench.model.files import compact_json
+        from workbench.model.description_files import compact_json
 
         print(compact_json(result))
         return 0

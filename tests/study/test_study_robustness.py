@@ -21,7 +21,7 @@ import pytest
 from workbench import cli
 from workbench.errors import StudyError, WorkbenchError
 from workbench.study import run_study
-from workbench.study.files import DEFAULT_MAX_RUNS, load_study, source_digests, source_files
+from workbench.study.study_files import DEFAULT_MAX_RUNS, load_study, source_digests, source_files
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import orphan_check  # noqa: E402

@@ -10,14 +10,14 @@ through the joint table.
 :mod:`.joints`            the joint table: locked components, driven component, helix
                           coupling, :func:`joint_frames` (the one frame convention)
 :mod:`.serialize`         the versioned description format: to and from JSON-ready dicts
-:mod:`.files`             description files: JSON, or Python defining ``build(**params)``
+:mod:`.description_files` description files: JSON, or Python defining ``build(**params)``
 :mod:`.builders`          builders and their parameter tables (the library's rule too)
 ========================  ==============================================================
 """
 
 from __future__ import annotations
 
-from workbench.model.files import (
+from workbench.model.description_files import (
     describe_file,
     is_description_file,
     load_mechanism_file,

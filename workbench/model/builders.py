@@ -1,10 +1,11 @@
 """Builders: functions ``build(**params) -> Mechanism`` and their parameter tables.
 
 One rule for the library's registered builders (``mechanisms``) and for the ``build``
-function of a user's Python description file (:mod:`workbench.model.files`): every parameter
-is a keyword with a default; the default's type is the parameter's type (a finite number, an
-integer, True/False or a string); the first line of its entry in the numpydoc ``Parameters``
-section of the docstring (which should name the unit) is its documentation.
+function of a user's Python description file (:mod:`workbench.model.description_files`):
+every parameter is a keyword with a default; the default's type is the parameter's type (a
+finite number, an integer, True/False or a string); the first line of its entry in the
+numpydoc ``Parameters`` section of the docstring (which should name the unit) is its
+documentation.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ analyses them; this package runs it over a parameter grid and keeps the resumabl
 
 ========================  ==============================================================
 :mod:`.runner`            :func:`run_study`, :func:`run_script`, the results file, resume
-:mod:`.files`             loading and checking study files, the grid, run keys
+:mod:`.study_files`       loading and checking study files, the grid, run keys
 :mod:`.engines`           the engines (serial, local processes, MPI) and a worker's run
 ========================  ==============================================================
 
@@ -21,7 +21,8 @@ Example
 
 from __future__ import annotations
 
-from workbench.study.files import (
+from workbench.study.runner import run_script, run_study
+from workbench.study.study_files import (
     DEFAULT_MAX_RUNS,
     STATUS_COLUMNS,
     Scalar,
@@ -32,7 +33,6 @@ from workbench.study.files import (
     source_digests,
     source_files,
 )
-from workbench.study.runner import run_script, run_study
 
 __all__ = [
     "Study", "Scalar", "load_study", "parameter_grid", "run_key", "run_study", "run_script",

@@ -28,7 +28,7 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from typing import Any
 
 from workbench.errors import StudyError, WorkbenchError
-from workbench.study.files import Scalar, check_results, load_study, to_scalar
+from workbench.study.study_files import Scalar, check_results, load_study, to_scalar
 
 __all__ = ["run_one", "make_executor", "resolve_workers", "run_parallel", "stop_executor",
            "max_workers"]

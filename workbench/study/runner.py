@@ -22,7 +22,7 @@ and optionally
 
 :func:`run_study` writes ``DIR/results.csv``: the parameter columns, the result columns, then
 ``MAX_RUNS``
-    the largest grid it may have (default :data:`~workbench.study.files.DEFAULT_MAX_RUNS`,
+    the largest grid it may have (default :data:`~workbench.study.study_files.DEFAULT_MAX_RUNS`,
     100,000 parameter sets: a larger grid is refused before it is built, with its size in the
     message; ``run_study(max_runs=...)`` raises the limit as well). One parameter lists at
     most 1,000,000 values.
@@ -30,8 +30,8 @@ and optionally
 ``status`` (``ok`` or ``error``), ``error`` (``ExceptionType: message`` of a failed run, cut
 to 2,000 characters), ``run`` (the run index) and ``key``: a hash of the parameter set, then
 a digest of the study file and one of the project sources it imports
-(``RUNKEY-STUDY-DEPS``, see :func:`~workbench.study.files.source_digests`). Each row is written
-and flushed as its run finishes; at the end the file is rewritten sorted by run index, so
+(``RUNKEY-STUDY-DEPS``, see :func:`~workbench.study.study_files.source_digests`). Each row is
+written and flushed as its run finishes; at the end the file is rewritten sorted by run index, so
 serial, process and MPI runs give the same file. Tracebacks of failed runs go to
 ``DIR/errors.log``.
 
@@ -72,7 +72,7 @@ mpi4py.futures ...``), collecting with ``wait(FIRST_COMPLETED)``. Each worker pr
 study file itself (by its absolute path), so the study needs no pickling.
 
 Modules: this one is the public entry point (:func:`run_study`, :func:`run_script` and the
-resumable ``results.csv``); :mod:`workbench.study.files` loads and validates study files (the
+resumable ``results.csv``); :mod:`workbench.study.study_files` loads and validates study files (the
 grid, run keys, result checks; its public names are re-exported here);
 :mod:`workbench.study.engines` holds the engines and the function a worker runs.
 
@@ -105,7 +105,7 @@ from workbench.study.engines import (
     run_parallel,
     stop_executor,
 )
-from workbench.study.files import (
+from workbench.study.study_files import (
     DEFAULT_MAX_RUNS,
     STATUS_COLUMNS,
     Study,
@@ -119,7 +119,9 @@ from workbench.study.files import (
     source_digests,
     split_key,
 )
-from workbench.study.files import Scalar as Scalar  # re-exported: the type of parameter values
+from workbench.study.study_files import (
+    Scalar as Scalar,  # re-exported: the type of parameter values
+)
 
 __all__ = [
     "Study", "load_study", "parameter_grid", "run_key", "run_study", "run_script",
