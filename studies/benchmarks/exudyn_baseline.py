@@ -3,7 +3,10 @@
 The baseline is what someone who knows Exudyn would write for each mechanism: one rigid
 body per body (Euler-parameter nodes at the centres of mass, the mechanism's masses and
 inertias), Exudyn's own joint objects (``CreateRevoluteJoint``, ``CreateSphericalJoint``;
-a generic joint only where a joint keeps a subset of its components), the input driven as
+a generic joint only where a joint keeps a subset of its components, or is driven through
+its offset; ``simulate``'s model has the same objects, ``ObjectJointRevoluteZ`` and
+``ObjectJointSpherical`` in the joint frames, see ``workbench.simulate.model``), the input
+driven as
 the workbench drives it (a ground revolute input: an Rxyz node aligned with the joint axis
 and a coordinate constraint with ``offsetUserFunction`` and ``offsetUserFunction_t``;
 otherwise a joint offset), four node sensors per body stored internally (position,
@@ -30,14 +33,15 @@ times (best of each) for information. Times are CPU times of this process
 (``time.process_time``: Exudyn and the compiled kernels run on one thread), which a loaded
 machine disturbs far less than wall times (measured: wall-time ratios of the same runs
 scattered between 0.6 and 1.5 under load, CPU-time ratios within 0.1); the wall-time ratio
-is printed too. Goal: <= 1.2 everywhere.
+is printed too. Goal: <= 1.0 everywhere (it was <= 1.2 while ``simulate`` built every
+joint as a generic joint: 1.13 to 1.18 on the chains).
 
 Run: ``python studies/benchmarks/exudyn_baseline.py`` (all cases, several minutes: the
 800-link chain and the 30 x 30 lattice take minutes per run), ``--quick`` (small cases,
 few steps: a smoke test), ``--cases chain10 door`` (a subset), ``--steps 200`` (override
 the number of steps), ``--repeat 1``, ``--generic-joints`` (the baseline with generic joints
-only, as the workbench builds them: measured, Exudyn's revolute and spherical joint objects
-cost the same).
+only, as ``build_model(..., generic_joints=True)`` builds them; ``simulate`` keeps its
+dedicated objects: the ratio then shows what the generic joint costs).
 """
 
 from __future__ import annotations
@@ -272,15 +276,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--repeat", type=int, default=3,
                         help="pairs of runs (the ratio: their median)")
     parser.add_argument("--generic-joints", action="store_true",
-                        help="baseline: every joint a generic joint (as the workbench builds)")
+                        help="baseline: every joint a generic joint")
     parser.add_argument("--linear-solver", default="auto",
                         help="simulate(linear_solver=...): auto, sparse or dense")
     args = parser.parse_args(argv)
     global ALL_GENERIC
     ALL_GENERIC = args.generic_joints
     labels = args.cases or (list(QUICK) if args.quick else list(CASES))
-    # warm up: numba's compiled kernels load once per process
-    simulate(mechanisms.build("four_bar"), t_end=0.01, step=1e-3)
+    # warm up: numba's compiled kernels load once per process (a stroke of 100 steps: in 10
+    # the four-bar drifts beyond simulate's joint check and is refused)
+    simulate(mechanisms.build("four_bar"), t_end=0.1, step=1e-3)
     print(f"{'case':<14}{'bodies':>7}{'steps':>7}{'simulate [s]':>14}{'baseline [s]':>14}"
           f"{'ratio':>8}{'best':>7}{'wall':>7}{'max |dx| [m]':>14}  solver, segments, "
           "tolerance")
@@ -294,7 +299,7 @@ def main(argv: list[str] | None = None) -> None:
               f"{r['wall_ratio']:>7.2f}"
               f"{r['position_difference']:>14.1e}"
               f"  {r['solver']}, {r['segments']}, Newton {r['tolerance']:.0e}", flush=True)
-    print(f"largest ratio {worst:.2f} (goal <= 1.2)")
+    print(f"largest ratio {worst:.2f} (goal <= 1.0)")
 
 
 if __name__ == "__main__":

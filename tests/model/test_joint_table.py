@@ -207,23 +207,49 @@ def test_nodal_redundant_rows_are_the_rows_the_exudyn_model_releases(label, mech
     assert len(model.kept_rows) == ana.rank
 
 
-def test_the_exudyn_generic_joint_gets_the_table_frame_and_components():
+#: the Exudyn object of each kind between two moving bodies (build_model, no drive), and
+#: the joint frame's columns its markers carry (x y z of the object's own frame):
+#: ObjectJointRevoluteZ turns about its z, ObjectJointPrismaticX slides along its x
+EXUDYN_OBJECT = {"revolute": ("JointRevoluteZ", [0, 1, 2]),
+                 "prismatic": ("JointPrismaticX", [2, 0, 1]),
+                 "spherical": ("JointSpherical", None)}
+
+
+def test_the_exudyn_joint_gets_the_table_frame_and_components():
+    # the dedicated object where one locks exactly the kind's components, else the generic
+    # joint with the table's components (tests/simulate/test_dedicated_joints.py compares
+    # their runs)
     pytest.importorskip("exudyn")
     from workbench.simulate import build_model
 
     for kind in JOINT_KINDS:
         mech = one_joint_of_each_kind(kind)
+        joint = mech.joint("K")
         model = build_model(mech)
         mbs = model.mbs
         (obj,) = [mbs.GetObject(i) for i in range(mbs.systemData.NumberOfObjects())
                   if mbs.GetObject(i)["name"] == "K"]
-        # parent "a" has the global axes as its reference frame: its marker's rotation (and
-        # the joint's own, which Exudyn leaves at identity then) is the joint frame itself
-        marker = mbs.GetMarker(obj["markerNumbers"][0])
-        frame = np.asarray(marker["localHT"])[:3, :3] @ np.asarray(obj["rotationMarker0"])
-        np.testing.assert_allclose(frame, mech.joint("K").frame, atol=1e-14)
-        axes = [int(a) for a in obj["constrainedAxes"]]
-        assert axes == [int(c in LOCKED_COMPONENTS[kind]) for c in range(6)], kind
+        otype, columns = EXUDYN_OBJECT.get(kind, ("JointGeneric", [0, 1, 2]))
+        assert obj["objectType"] == otype, kind
+        # marker 0 on the parent "a", marker 1 on the child "b", both at the joint point;
+        # "a" and "b" have the global axes as their reference frames: a marker's rotation
+        # (and the joint's own, which Exudyn leaves at identity then) is the joint frame
+        for side, name in enumerate(("a", "b")):
+            marker = mbs.GetMarker(obj["markerNumbers"][side])
+            body = mech.bodies[mech.body_index(name)]
+            assert int(marker["bodyNumber"]) == int(mbs.GetObjectNumber(name))
+            local = np.asarray(marker["localPosition"], dtype=float)
+            np.testing.assert_allclose(local, joint.point - body.center_of_mass, atol=1e-14)
+            if columns is None:
+                continue
+            frame = (np.asarray(marker["localHT"])[:3, :3]
+                     @ np.asarray(obj[f"rotationMarker{side}"]))
+            np.testing.assert_allclose(frame, joint.frame[:, columns], atol=1e-14)
+        if otype == "JointSpherical":
+            assert [int(a) for a in obj["constrainedAxes"]] == [1, 1, 1]
+        if otype == "JointGeneric":
+            axes = [int(a) for a in obj["constrainedAxes"]]
+            assert axes == [int(c in LOCKED_COMPONENTS[kind]) for c in range(6)], kind
 
 
 def test_table_counts_labels_and_driven_components():

@@ -1,12 +1,15 @@
 """The Exudyn model of a mechanism: build it, solve one segment, read the trajectory back.
 
 :func:`build_model` turns a mechanism into an Exudyn rigid-body model (one rigid body per
-body, each joint a generic joint in its joint frame locking the components of the joint
-table, :mod:`workbench.model.joints`), with the redundant constraints of closed loops
-released so that Exudyn's linear solvers (dense ``EXUdense`` or sparse ``EigenSparse``, both
-needing a regular system Jacobian) work. ``_run_segment`` integrates one such model with a
-fixed step and the linear solver chosen by :func:`workbench.simulate.simulate` and returns
-what the sensors stored as a
+body, each joint locking the components of the joint table, :mod:`workbench.model.joints`,
+in its joint frame), with the redundant constraints of closed loops released so that
+Exudyn's linear solvers (dense ``EXUdense`` or sparse ``EigenSparse``, both needing a
+regular system Jacobian) work. A joint whose kept components are exactly what one of
+Exudyn's dedicated joint objects locks is that object (``ObjectJointRevoluteZ``,
+``ObjectJointSpherical``, ``ObjectJointPrismaticX``; :func:`_dedicated_joint`), which Exudyn
+evaluates faster than its generic joint; every other joint is an ``ObjectJointGeneric``.
+``_run_segment`` integrates one such model with a fixed step and the linear solver chosen
+by :func:`workbench.simulate.simulate` and returns what the sensors stored as a
 :class:`~workbench.motion.Trajectory` (the segmented run around it is
 :mod:`workbench.simulate.run`).
 
@@ -106,7 +109,10 @@ def _exudyn():
 
     names = ("NodePointGround", "MarkerNodeCoordinate", "MarkerNodeCoordinates",
              "ObjectConnectorCoordinate", "VObjectConnectorCoordinate",
-             "ObjectConnectorCoordinateVector", "SensorNode")
+             "ObjectConnectorCoordinateVector", "SensorNode", "MarkerBodyRigid",
+             "MarkerBodyPosition", "ObjectJointRevoluteZ", "VObjectJointRevoluteZ",
+             "ObjectJointPrismaticX", "VObjectJointPrismaticX", "ObjectJointSpherical",
+             "VObjectJointSpherical")
     eu = SimpleNamespace(RigidBodyInertia=utilities.RigidBodyInertia,
                          **{n: getattr(items, n) for n in names})
     return exu, eu
@@ -120,6 +126,7 @@ def build_model(
     forces: Mapping[str, Any] | None = None,
     initial_twists_com: np.ndarray | None = None,
     n_kept: int | None = None,
+    generic_joints: bool = False,
 ) -> ExudynModel:
     """Build the Exudyn model of a mechanism.
 
@@ -140,6 +147,11 @@ def build_model(
         overconstrained manifold so that a rank decision by threshold is unreliable.
         Default: the rows independent at the assembled configuration, greedily in joint
         order.
+    generic_joints : bool, optional
+        Every joint an Exudyn generic joint (``ObjectJointGeneric``), also where a dedicated
+        joint object enforces exactly its kept components (:func:`_dedicated_joint`): the
+        same constraints, for comparisons (``tests/simulate/test_dedicated_joints.py``).
+        Default False: the dedicated objects, which Exudyn evaluates faster.
 
     Returns
     -------
@@ -273,7 +285,10 @@ def build_model(
                     return out
             else:  # the coordinate or joint-coordinate constraint drives it
                 axes[comp] = 0
-        if any(axes):
+        dedicated = None if generic_joints or offset_fn else _dedicated_joint(axes)
+        if dedicated is not None:
+            _add_dedicated_joint(mbs, mechanism, joint, dedicated, item_of, ref_rot, exu, eu)
+        elif any(axes):
             mbs.CreateGenericJoint(
                 name=joint.name,
                 itemNumbers=[item_of(joint.parent), item_of(joint.child)],
@@ -333,6 +348,100 @@ def build_model(
         drive_kind=drive_kind,
         sensors=sensors,
     )
+
+
+def _dedicated_joint(axes: list[int]) -> tuple[str, int] | None:
+    """The Exudyn joint object that enforces exactly the components ``axes`` (flags ``tx ty
+    tz rx ry rz`` in the joint frame), with the frame column it leaves free; None: the
+    generic joint.
+
+    Exudyn's equations (``CObjectJointSpherical``, ``CObjectJointRevoluteZ``,
+    ``CObjectJointPrismaticX`` against ``CObjectJointGeneric``), marker 0 on the parent,
+    marker 1 on the child, ``A0``, ``A1`` their frames, ``d`` = position of marker 1 − that
+    of marker 0; index 3 the functions, index 2 their time derivatives:
+
+    * ``("JointSpherical", -1)``, the three translations and no rotation:
+      ``ObjectJointSpherical`` (``constrainedAxes`` all 1) locks global ``d`` and at index 2
+      ``ḋ``, what the generic joint locks when all three translations are locked.
+    * ``("JointRevoluteZ", k)``, the three translations and the rotations but ``k``:
+      ``ObjectJointRevoluteZ`` in the joint frame turned cyclically so that column ``k`` is
+      its z (:func:`_turned_frame`): global ``d`` as above, and ``z0·x1``, ``z0·y1`` (at
+      index 2 their derivatives), the generic joint's own two products about its free axis
+      (``k = 1``: the same pair in the other order): the same equations.
+    * ``("JointPrismaticX", k)``, the three rotations and the translations but ``k``:
+      ``ObjectJointPrismaticX`` in the joint frame turned so that column ``k`` is its x: the
+      two other components of ``A0ᵀ d``, in marker 0's (the parent's) frame, as the generic
+      joint measures translations when one is free; at index 2 their exact rate ``A0ᵀ ḋ +
+      Ȧ0ᵀ d``. Its rotation products are ``z0·y1, z0·x1, x0·y1`` of the turned frame, not
+      those of the joint frame; with all three rotations locked both sets vanish exactly
+      where the relative rotation is the identity, and their rows span every relative
+      angular velocity there, so they hold the same motion (measured: a slider on a parent
+      turning 6 rad in 1 s, the same trajectory to 3e-13 m at index 2, 1e-9 m of a 75 m
+      slide at index 3).
+
+    Any other set (universal, cylindrical, planar, fixed, the helical joint's ``tx ty rx
+    ry``, a loop-closing joint reduced to a subset) stays a generic joint: Exudyn has no 3D
+    object that locks exactly it.
+    """
+    t, r = axes[:3], axes[3:]
+    if all(t) and not any(r):
+        return "JointSpherical", -1
+    if all(t) and sum(r) == 2:
+        return "JointRevoluteZ", r.index(0)
+    if all(r) and sum(t) == 2:
+        return "JointPrismaticX", t.index(0)
+    return None
+
+
+def _turned_frame(frame: np.ndarray, column: int, target: int) -> np.ndarray:
+    """The frame with its columns turned cyclically so that ``column`` becomes ``target``
+    (right-handed still)."""
+    shift = (column - target) % 3
+    return np.asarray(frame, dtype=float)[:, [(c + shift) % 3 for c in range(3)]]
+
+
+def _add_dedicated_joint(mbs, mechanism: Mechanism, joint, dedicated: tuple[str, int],
+                         item_of, ref_rot: np.ndarray, exu, eu) -> None:
+    """Add the dedicated joint object of ``joint`` (:func:`_dedicated_joint`): marker 0 on
+    the parent, marker 1 on the child, both at the joint point; a rigid marker's frame (its
+    ``localHT``) is the joint frame turned as the object needs it, in the body's node frame
+    at assembly (the node at the centre of mass, reference rotation ``ref_rot``)."""
+    kind, column = dedicated
+    point = np.asarray(joint.point, dtype=float)
+    frame = None
+    if kind == "JointRevoluteZ":
+        frame = _turned_frame(joint.frame, column, 2)
+    elif kind == "JointPrismaticX":
+        frame = _turned_frame(joint.frame, column, 0)
+    markers = []
+    for side, name in enumerate((joint.parent, joint.child)):
+        if name == GROUND:
+            origin, rot = np.zeros(3), np.eye(3)
+        else:
+            b = mechanism.body_index(name)
+            origin = np.asarray(mechanism.bodies[b].center_of_mass, dtype=float)
+            rot = ref_rot[b]
+        local = rot.T @ (point - origin)
+        marker_name = f"Marker{side}:{joint.name}"
+        if frame is None:
+            marker = eu.MarkerBodyPosition(name=marker_name, bodyNumber=item_of(name),
+                                           localPosition=local.tolist())
+        else:
+            marker = eu.MarkerBodyRigid(
+                name=marker_name, bodyNumber=item_of(name),
+                localHT=exu.HT(rotation=(rot.T @ frame).tolist(), translation=local.tolist()))
+        markers.append(mbs.AddMarker(marker))
+    if kind == "JointSpherical":
+        obj = eu.ObjectJointSpherical(name=joint.name, markerNumbers=markers,
+                                      constrainedAxes=[1, 1, 1],
+                                      visualization=eu.VObjectJointSpherical(show=False))
+    elif kind == "JointRevoluteZ":
+        obj = eu.ObjectJointRevoluteZ(name=joint.name, markerNumbers=markers,
+                                      visualization=eu.VObjectJointRevoluteZ(show=False))
+    else:
+        obj = eu.ObjectJointPrismaticX(name=joint.name, markerNumbers=markers,
+                                       visualization=eu.VObjectJointPrismaticX(show=False))
+    mbs.AddObject(obj)
 
 
 def _coordinate_drive(mbs, node: int, stroke: SmoothStroke, sign: float, eu) -> None:
