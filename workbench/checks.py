@@ -28,6 +28,7 @@ __all__ = [
     "check_unit_vector",
     "check_matrix",
     "check_index",
+    "triangle_sine",
 ]
 
 ErrorType = type[WorkbenchError]
@@ -341,3 +342,31 @@ def check_index(value: Any, name: str, size: int, *, error: ErrorType = Workbenc
     if not 0 <= int(value) < size:
         raise error(f"{name}: expected an index in [0, {size - 1}] ({size} in all), got {value!r}")
     return int(value)
+
+
+def triangle_sine(points: np.ndarray) -> np.ndarray:
+    """Sine of the smallest angle of the triangles of point triples, the one formula.
+
+    Parameters
+    ----------
+    points : ndarray, shape (..., 3, 3)
+        Three points (rows) per triangle, finite (not checked here).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        ``|a × b| / (l_mid · l_max)`` (a, b the edges from the first point; l the sorted
+        side lengths), in [0, 1]; 0 for coincident points. Scaled by a power of two of the
+        largest edge component against over- and underflow of the squares.
+    """
+    x = np.asarray(points, dtype=float)
+    a = x[..., 1, :] - x[..., 0, :]
+    b = x[..., 2, :] - x[..., 0, :]
+    big = np.maximum(np.abs(a).max(axis=-1), np.abs(b).max(axis=-1))
+    scale = np.ldexp(1.0, -np.frexp(np.where(big > 0, big, 1.0))[1])[..., None]
+    a, b = a * scale, b * scale
+    sides = np.sort(np.stack([np.linalg.norm(v, axis=-1) for v in (a, b, b - a)]), axis=0)
+    area2 = np.linalg.norm(np.cross(a, b), axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = area2 / (sides[1] * sides[2])
+    return np.where(sides[1] > 0, np.minimum(s, 1.0), 0.0)

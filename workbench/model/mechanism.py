@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.checks import check_real, check_unit_vector, check_vector
+from workbench.checks import check_real, check_unit_vector, check_vector, triangle_sine
 from workbench.errors import MechanismError
 from workbench.model.joints import (
     COMPONENTS,
@@ -63,7 +63,6 @@ from workbench.model.shape import (
     MAX_COORDINATE,
     SHAPE_KINDS,
     Shape,
-    _cross,
     _readonly,
 )
 
@@ -102,17 +101,6 @@ headroom for the rest of the house (poses, accelerations); every library mechani
 a sine of at least 0.17."""
 
 
-def _smallest_angle_sine(x: np.ndarray) -> float:
-    """Sine of the smallest angle of the triangle of the rows of ``x`` (shape (3, 3))."""
-    a, b = x[1] - x[0], x[2] - x[0]
-    big = float(max(np.abs(a).max(), np.abs(b).max()))
-    if big == 0.0:
-        return 0.0
-    a, b = a / big, b / big  # against over/underflow of the squares
-    sides = sorted(float(np.linalg.norm(v)) for v in (a, b, b - a))
-    if sides[1] == 0.0:
-        return 0.0
-    return min(float(np.linalg.norm(_cross(a, b))) / (sides[1] * sides[2]), 1.0)
 _PERPENDICULAR_ATOL = 1e-6
 
 
@@ -199,7 +187,7 @@ class Body:
             raise MechanismError(
                 f"body {name!r}: points must lie within ±{MAX_COORDINATE:g} m of the origin"
             )
-        sine = _smallest_angle_sine(pts[:3])
+        sine = float(triangle_sine(pts[:3]))
         if not sine >= MIN_POINT_SINE:
             raise MechanismError(
                 f"body {name!r}: the first three characteristic points are (nearly) "

@@ -9,7 +9,13 @@ from typing import Any
 
 import numpy as np
 
-from workbench.checks import check_finite, check_point_triples, check_tolerance, check_vectors
+from workbench.checks import (
+    check_finite,
+    check_point_triples,
+    check_tolerance,
+    check_vectors,
+    triangle_sine,
+)
 from workbench.errors import ScrewInputError
 from workbench.screw import _kernels as _k
 from workbench.screw.axis import (
@@ -157,17 +163,7 @@ def smallest_angle_sine(points: Any) -> np.ndarray:
     """
     x = check_point_triples(points, "points", error=ScrewInputError)
     check_finite(x, "points", error=ScrewInputError)
-    # scaled by the largest edge component (an exact power of two) against over/underflow
-    a = x[..., 1, :] - x[..., 0, :]
-    b = x[..., 2, :] - x[..., 0, :]
-    big = np.maximum(np.abs(a).max(axis=-1), np.abs(b).max(axis=-1))
-    scale = np.ldexp(1.0, -np.frexp(np.where(big > 0, big, 1.0))[1])[..., None]
-    a, b = a * scale, b * scale
-    sides = np.sort(np.stack([np.linalg.norm(v, axis=-1) for v in (a, b, b - a)]), axis=0)
-    area2 = np.linalg.norm(np.cross(a, b), axis=-1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s = area2 / (sides[1] * sides[2])
-    return np.where(sides[1] > 0, np.minimum(s, 1.0), 0.0)
+    return triangle_sine(x)
 
 
 def _collinear_message(s: float, where: str) -> str:
