@@ -808,9 +808,13 @@ def _read_trajectory(model: ExudynModel, settings, exu, *, index2: bool, drive) 
     positions = np.stack([d[:, 1:4] for d in data["position"]], axis=1)
     velocities = np.stack([d[:, 1:4] for d in data["velocity"]], axis=1)
     omegas = np.stack([d[:, 1:4] for d in data["angular_velocity"]], axis=1)
-    node_rot = np.stack([d[:, 1:10].reshape(-1, 3, 3) for d in data["rotation"]], axis=1)
-    # body reference frame = global axes at assembly: R = A A_ref^T
-    rotations = node_rot @ np.swapaxes(model.reference_rotations, -1, -2)[None]
+    rotations = np.stack([d[:, 1:10].reshape(-1, 3, 3) for d in data["rotation"]], axis=1)
+    # body reference frame = global axes at assembly: R = A A_ref^T, for the nodes whose
+    # reference rotation is not the identity (the aligned ones; the others' A is R)
+    ref = model.reference_rotations
+    turned = np.flatnonzero(np.any(ref != np.eye(3), axis=(1, 2)))
+    if turned.size:
+        rotations[:, turned] = rotations[:, turned] @ np.swapaxes(ref[turned], -1, -2)[None]
     meta = {
         "starts_at_assembly": True,  # step 0 is the mechanism's assembled configuration
         "solver": {
