@@ -1,8 +1,9 @@
 """Exudyn time integration of a :class:`~workbench.model.mechanism.Mechanism`.
 
 The only package that speaks Exudyn. :func:`build_model` turns a mechanism into an Exudyn
-rigid-body model (one rigid body per body, each joint a generic joint in its joint frame
-locking the components of the joint table, :mod:`workbench.model.joints`), with the redundant
+rigid-body model (one rigid body per body, each joint locking the components of the joint
+table, :mod:`workbench.model.joints`, in its joint frame: Exudyn's own joint object where one
+locks exactly those, a generic joint elsewhere), with the redundant
 constraints of closed loops released so that Exudyn's linear solvers (which need a regular
 system Jacobian) work; :func:`simulate` runs it with a fixed step, Exudyn's sparse solver
 (``EigenSparse``; its dense one for the smallest systems, ``linear_solver="auto"``), and
