@@ -462,3 +462,9 @@ def test_a_free_motion_without_its_loads_is_refused_not_solved_load_free():
         so.SecondOrder(traj)
     res = so.SecondOrder(traj, gravity=gravity)
     np.testing.assert_allclose(res.accelerations[:, 0], [gravity] * traj.n_steps, atol=1e-12)
+
+
+@pytest.mark.parametrize("bad", ["x", [1.0, "a"], object()])
+def test_a_bad_input_acceleration_is_refused_naming_it(four_bar_runs, bad):
+    with pytest.raises(WorkbenchError, match="input_acceleration"):
+        so.SecondOrder(four_bar_runs[2e-3], input_acceleration=bad)

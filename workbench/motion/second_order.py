@@ -231,7 +231,12 @@ def _input_acceleration(traj: Trajectory, value: Any) -> np.ndarray | None:
         return None
     if callable(value):
         return np.array([float(value(float(t))) for t in traj.time])
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise WorkbenchError(
+            f"input_acceleration: expected a callable, a number or {traj.n_steps} finite "
+            f"values, got {type(value).__name__}") from None
     if arr.ndim == 0:
         arr = np.full(traj.n_steps, float(arr))
     if arr.shape != (traj.n_steps,) or not np.all(np.isfinite(arr)):

@@ -39,7 +39,6 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "axes_csv",
     "second_order_geometry",
-    "second_order_unavailable",
     "FIRST_ORDER_COLUMNS",
     "SECOND_ORDER_COLUMNS",
     "AXODE_KINDS",
@@ -100,12 +99,6 @@ def _geometry(traj: Trajectory) -> tuple[SecondOrder | None, WorkbenchError | No
         return SecondOrder(traj), None
     except WorkbenchError as exc:
         return None, exc
-
-
-def second_order_unavailable(traj: Trajectory) -> str | None:
-    """Why the second-order columns of ``traj`` cannot be computed, or None
-    (:func:`second_order_geometry`'s reason)."""
-    return second_order_geometry(traj)[1]
 
 
 def _one_line(exc: BaseException) -> str:
