@@ -1,7 +1,9 @@
 """Partial import (``unsupported="skip"``): the rigid bodies and the constraints understood.
 
-A model with a mass point in a spherical joint and a rolling disc (``ObjectJointRollingDisc``)
-is refused by default, one message naming both objects; with ``unsupported="skip"`` it is
+A model with a mass point in a spherical joint and a disc rolling on a moving body (an
+``ObjectJointRollingDisc`` whose plane is the turning arm's: Exudyn keeps its rows in global
+axes, which no joint frame carried by the arm represents) is refused by default, one message
+naming both objects; with ``unsupported="skip"`` it is
 imported in part: the mechanism, the recorder and the trajectory's provenance say so, the
 mobility is the imported part's (Exudyn's, with the left-out constraints switched off, less
 the mass point's coordinates), and the body axes of every rigid body are those of the
@@ -26,8 +28,9 @@ RADIUS = 0.2
 
 def _arm_with_a_point_and_a_disc(mbs):
     """An arm on a revolute joint with a mass point in a spherical joint at its tip, and a
-    disc rolling on the ground plane z = 0. Returns the object numbers (point, its joint,
-    the rolling joint)."""
+    disc rolling on the arm's plane z = 0 (a turntable: the arm turns about z), its contact
+    point moving with the arm's point under it. Returns the object numbers (point, its
+    joint, the rolling joint)."""
     g = mbs.CreateGround()
     arm = mbs.CreateRigidBody(name="arm", referencePosition=[0.5, 0, 0], gravity=GRAVITY,
                               inertia=InertiaCuboid(1000.0, [1.0, 0.05, 0.05]),
@@ -39,9 +42,9 @@ def _arm_with_a_point_and_a_disc(mbs):
     ball = mbs.CreateSphericalJoint(itemNumbers=[arm, point], position=[1, 0, 0])
     disc = mbs.CreateRigidBody(name="wheel", referencePosition=[2, 0, RADIUS],
                                inertia=InertiaCylinder(1000.0, 0.05, RADIUS, axis=0),
-                               gravity=[0, 0, -9.81], initialVelocity=[0, -4 * RADIUS, 0],
+                               gravity=[0, 0, -9.81], initialVelocity=[0, 2.0 - 4 * RADIUS, 0],
                                initialAngularVelocity=[4.0, 0, 0.5])
-    markers = [mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b)) for b in (g, disc)]
+    markers = [mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=b)) for b in (arm, disc)]
     rolling = mbs.AddObject(eii.ObjectJointRollingDisc(
         markerNumbers=markers, constrainedAxes=[1, 1, 1], discRadius=RADIUS,
         discAxis=[1, 0, 0], planeNormal=[0, 0, 1]))
@@ -57,8 +60,8 @@ def test_without_the_option_the_model_is_refused_naming_both_objects():
     assert "\n" not in text
     assert (f"object {ball} (ObjectJointSpherical): joins object {point} (ObjectMassPoint), a "
             "mass point, which is no rigid body") in text
-    assert (f"object {rolling} (ObjectJointRollingDisc): rolling without slipping is a "
-            "nonholonomic") in text
+    assert (f"object {rolling} (ObjectJointRollingDisc): rolls on a moving body 'arm' "
+            "(marker 0)") in text
     assert 'unsupported="skip"' in text
     with pytest.raises(ExudynImportError, match="ObjectJointRollingDisc"):
         record(mbs)

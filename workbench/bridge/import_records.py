@@ -17,7 +17,7 @@ import numpy as np
 
 from workbench.bridge.import_rates import RateFunction
 from workbench.errors import ExudynImportError
-from workbench.model import GROUND, Mechanism
+from workbench.model import GROUND, Joint, Mechanism
 
 __all__ = [
     "ImportedNode", "ImportedDrive", "ImportedModel", "RECORDER_SENSOR_PREFIX", "UNSUPPORTED",
@@ -51,8 +51,6 @@ FORCE_ELEMENTS = (
 FLEXIBLE = ("ANCF", "ALEANCF", "Beam", "FFRF", "GenericODE2")
 #: Why known objects are refused (the real reason, for the message).
 REASONS: dict[str, str] = {
-    "JointRollingDisc": "rolling without slipping is a nonholonomic (velocity-level) "
-                        "constraint, which no joint of the workbench represents",
     "ConnectorDistance": "a distance constraint between two points is no joint of the "
                          "workbench (it is a massless rod with spherical joints at both ends: "
                          "model the rod as a body)",
@@ -158,7 +156,7 @@ class ImportedModel:
         ``"object 5 (ObjectConnectorSpringDamper)"``.
     left_out : tuple of str
         Items that constrain the motion but were not imported (``unsupported="skip"``), each
-        with its reason, e.g. ``"object 6 (ObjectJointRollingDisc): rolling without ..."``.
+        with its reason, e.g. ``"object 6 (ObjectConnectorDistance): a distance ..."``.
     notes : tuple of str
         Items imported with a caveat (a joint held at an offset), for the warning.
     drives : tuple of ImportedDrive
@@ -204,6 +202,7 @@ class RawJoint:
     pitch: float | None = None  # helix coupling from a coordinate-vector constraint
     label: str = ""  # the objects it comes from, for messages
     point: np.ndarray | None = None  # joint point (default: marker 1's)
+    made: Joint | None = None  # the joint itself, where its reader made it (a rolling disc)
 
     def __post_init__(self) -> None:
         self.label = self.label or item_label(self.number, self.otype)

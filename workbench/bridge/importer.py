@@ -105,6 +105,11 @@ What is read
   accuracy in :mod:`workbench.bridge.import_rates`). A generic joint with an
   ``offsetUserFunction`` that moves exactly one locked component is likewise the input, with
   that component free.
+* Rolling discs (:mod:`workbench.bridge.import_rolling`): an ``ObjectJointRollingDisc``
+  with marker 0 on the ground and marker 1 on the disc's body at the disc's centre is a
+  ``"rolling_disc"`` joint: its rows are the contact point's velocity (rolling without slip
+  at velocity level, non-holonomic; contact), so mobility and redundancy count them as
+  Exudyn does; a plane on a moving body is refused.
 * The helix constraint of the workbench's own models (:mod:`workbench.bridge.model`): an
   ``ObjectConnectorCoordinateVector`` ``a·r − p φ_z = const`` between a ground node and an
   Rxyz node whose local ``z`` is ``a`` makes that body's cylindrical joint to the ground a
@@ -118,8 +123,8 @@ connectors), mass points joined to nothing, loads, sensors (not those
 no item uses.
 
 Refused (:class:`~workbench.errors.ExudynImportError`, one line naming every refused object
-by number and type and why, e.g. ``object 4 (ObjectJointRollingDisc): rolling without
-slipping is ...``): flexible bodies, joints on a mass point, rolling, distance and sliding
+by number and type and why, e.g. ``object 4 (ObjectConnectorDistance): a distance
+constraint ...``): flexible bodies, joints on a mass point, distance and sliding
 (cable) joints, kinematic-tree joint types other than revolute and prismatic about x, y, z,
 coordinate constraints of other forms (gear ratios, Euler-parameter
 coordinates), drives without a host joint, a second drive, joints between two moving bodies
@@ -168,6 +173,7 @@ from workbench.bridge.import_records import (
     item_label,
     ranges,
 )
+from workbench.bridge.import_rolling import ROLLING_OBJECT, read_rolling_disc
 from workbench.errors import ExudynImportError, ExudynImportWarning, MechanismError
 from workbench.model import COMPONENTS, GROUND, Body, Joint, Mechanism
 
@@ -247,6 +253,8 @@ def _read_object(state: ImportState, i: int, obj: dict) -> None:
         read_coordinate(state, i, otype, obj, markers)
     elif otype == "ConnectorCoordinateVector":
         read_coordinate_vector(state, i, otype, obj, markers)
+    elif otype == ROLLING_OBJECT:
+        read_rolling_disc(state, i, otype, obj, markers)
     elif otype in REASONS:
         raise fail(i, otype, REASONS[otype])
     else:
@@ -263,7 +271,7 @@ def _make_joints(state: ImportState) -> tuple[list[Joint], str | None]:
         if raw.driven is not None:
             raw.locked.discard(raw.driven)
         try:
-            joint = make_joint(raw)
+            joint = raw.made if raw.made is not None else make_joint(raw)
         except ExudynImportError as exc:
             state.refuse(exc)
             continue
@@ -433,7 +441,7 @@ def mechanism_from_exudyn(mbs: Any, *, name: str = "exudyn", unsupported: str = 
     ------
     ExudynImportError
         With ``unsupported="error"``, items the workbench cannot represent: one line naming
-        each by object number and type and why, e.g. ``object 4 (ObjectJointRollingDisc):
+        each by object number and type and why, e.g. ``object 4 (ObjectConnectorDistance):
         ...``.
 
     Warns

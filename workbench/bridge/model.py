@@ -51,6 +51,9 @@ first; :func:`workbench.kinematics.independent_rows`, linear in the size of a ch
 joints listed last (the loop-closing ones) give up their dependent components. This removes
 exactly the physical excess (planar four-bar: 3 components of its last joint).
 
+A rolling disc (an imported ``ObjectJointRollingDisc``, kind ``"rolling_disc"``) is
+import-only: :func:`build_model` refuses it, naming the joint.
+
 Exudyn is imported lazily (in :func:`exudyn_items`), so importing this module stays cheap.
 """
 
@@ -68,6 +71,7 @@ from workbench.bridge.drive_functions import Drive, SmoothStroke, stroke_user_fu
 from workbench.errors import MechanismError, SimulationError
 from workbench.kinematics import independent_rows
 from workbench.model import GROUND, HELIX, Mechanism
+from workbench.model.joints import rolls
 from workbench.motion import Trajectory
 from workbench.motion.provenance import Loads, Provenance, Solver
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian, constraint_rows
@@ -170,10 +174,18 @@ def build_model(
     Raises
     ------
     MechanismError
-        An unknown body in ``forces``.
+        An unknown body in ``forces``; a rolling disc (kind ``"rolling_disc"``, which only
+        the importer makes: it is import-only, the message names it).
     SimulationError
         The input cannot drive the mechanism at the assembled configuration.
     """
+    for joint in mechanism.joints:
+        if rolls(joint.kind):
+            raise MechanismError(
+                f"joint {joint.name!r} ({joint.kind}): import-only; build_model makes no "
+                "Exudyn model of a rolling disc (its rows are velocity-level, which the "
+                "re-posed, position-checked runs of simulate do not hold): record your own "
+                "Exudyn model with workbench.bridge.record instead")
     for body in mechanism.bodies:
         body.require_mass_properties("the Exudyn model integrates motion")
     exu, eu = exudyn_items()

@@ -3,6 +3,11 @@
 Each joint row of :mod:`workbench.kinematics.constraints` has a position-level residual
 that vanishes on the joint's finite motion and whose first derivative is the row itself;
 central differences of these along a mode give the second-order constraint term Φ''.
+A row with no position function (rolling without slip, :data:`~workbench.kinematics.rows.
+ROLLING`) gives instead its second-order expansion along the same motion, ``s (J ξ) +
+s²/2 γ(ξ)`` with its bias ``γ`` (:func:`~workbench.kinematics.rows.row_bias`): on that motion
+(constant twist at node 1) a position function's second derivative is ``γ(ξ)`` too, so the
+test treats both kinds of rows alike.
 """
 
 from __future__ import annotations
@@ -10,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from workbench.kinematics.constraints import body_state
-from workbench.kinematics.rows import row_residuals, row_table
+from workbench.kinematics.rows import row_bias, row_blocks, row_residuals, row_table
 from workbench.model import Mechanism
 from workbench.screw.lie import so3_exp
 
@@ -53,4 +58,11 @@ def joint_residuals(
     positions = np.stack([node1, node1 + scale * twists[:, 3:]])
     rotations = np.stack([rotation, moved])
     table = row_table(mechanism, reference="node1")
-    return row_residuals(table, positions, rotations)[1]
+    g = row_residuals(table, positions, rotations)[1]
+    velocity_only = ~table.has_position
+    if velocity_only.any():
+        x = twists[None]  # (1, B, 6): [psi, u_1] at node 1
+        rate = row_blocks(table, positions[:1], rotations[:1]).apply(x)[0]
+        gamma = row_bias(table, positions[:1], rotations[:1], x[..., :3], x[..., 3:])[0]
+        g = np.where(velocity_only, scale * rate + 0.5 * scale**2 * gamma, g)
+    return g

@@ -41,6 +41,24 @@ On a body's twist ``[ω, v_X]`` at its reference point ``X`` a row puts on the c
 the parent (−) the coefficients ``[(Q − X) × e + m, e]`` (translation and helix rows,
 ``e = p_i``, ``m = −p p_z`` for the helix, else 0; ``Q = P_c`` on the child, ``P_p + d_f``
 on the parent) or ``[n, 0]`` (rotation rows, ``n`` the row's direction).
+
+Rolling contact
+---------------
+A rolling disc (:data:`~workbench.model.joints.ROLLING`: ``P`` its centre, ``a`` its axis
+``axis2``, ``r`` its radius, the frame's ``z`` the plane normal) has its translation rows at
+the **contact point** ``C = P_c + r w3`` (:func:`~workbench.model.joints.contact_point`:
+``w1 = R_c a``, ``w2 = normalize(w1 × p_z)``, ``w3 = w1 × w2``), which moves along the disc:
+row ``i`` is ``p_i · (v_c(C) − v_p(C))``, the coefficients those of a translation row with
+``Q = C`` on both sides. Along the plane (``tx ty``, form :data:`ROLLING`: rolling without
+slip) the rows are **velocity-level only**: no position function ``g`` exists (the
+constraint is non-holonomic); :func:`row_residuals` gives 0 for them
+(:attr:`RowTable.has_position` is False), their violation is their velocity error alone.
+Along the normal (``tz``, form :data:`CONTACT`) ``g = p_z · (C − C_p)``, the height of the
+contact point over the parent-carried plane through it at assembly (the rim point lowest
+along ``p_z``: its rate is the row). The bias of both is ``γ = ė · (u_c − u_p) + e · (ω_c ×
+L̇_c − ω_p × L̇_p)`` with ``u_s = v_s + ω_s × L_s``, ``L_s = C − X_s``, ``Ċ = v_c + ω_c ×
+(P_c − X_c) + r ẇ3`` and ``ė = ω_p × e``: ``d/dt (J x) = J ẋ + γ`` holds for
+non-holonomic rows too.
 """
 
 from __future__ import annotations
@@ -57,6 +75,7 @@ from workbench.model.joints import (
     component_label,
     frame_column,
     free_components,
+    rolls,
     rotation_row_axes,
 )
 
@@ -65,6 +84,8 @@ __all__ = [
     "ROTATION",
     "CROSS",
     "HELICAL",
+    "ROLLING",
+    "CONTACT",
     "REFERENCES",
     "ConstraintRow",
     "constraint_rows",
@@ -79,8 +100,8 @@ __all__ = [
     "row_dot",
 ]
 
-#: Row forms (:attr:`RowTable.form`).
-TRANSLATION, ROTATION, CROSS, HELICAL = 0, 1, 2, 3
+#: Row forms (:attr:`RowTable.form`); :data:`ROLLING` rows have no position function.
+TRANSLATION, ROTATION, CROSS, HELICAL, ROLLING, CONTACT = 0, 1, 2, 3, 4, 5
 
 #: Reference points a table's twists can be taken at.
 REFERENCES = ("com", "node1")
@@ -173,7 +194,8 @@ class RowTable:
     bodies : ndarray of int, shape (R, 2)
         (child, parent) body index of each row; −1 for the ground.
     form : ndarray of int, shape (R,)
-        :data:`TRANSLATION`, :data:`ROTATION`, :data:`CROSS` or :data:`HELICAL`.
+        :data:`TRANSLATION`, :data:`ROTATION`, :data:`CROSS`, :data:`HELICAL`,
+        :data:`ROLLING` or :data:`CONTACT` (module docstring, Rolling contact).
     column : ndarray of int, shape (R,)
         Frame column carried by the parent (the row's axis; ``k`` of a cross row).
     child_column : ndarray of int, shape (R,)
@@ -192,6 +214,11 @@ class RowTable:
         The joint's free translation columns (along which its markers may slide apart).
     same : ndarray of bool, shape (R,)
         Row r has the joint of row r − 1 (its sides' kinematics are reused).
+    disc_axis : ndarray, shape (R, 3)
+        A rolling disc's axis at assembly (``Joint.axis2``, carried by the child); 0 for
+        other rows.
+    radius : ndarray, shape (R,)
+        A rolling disc's radius [m]; 0 for other rows.
     reference : str
         ``"com"`` or ``"node1"``: where the twists' ``v`` is taken.
     n_bodies : int
@@ -209,6 +236,8 @@ class RowTable:
     arms0: np.ndarray
     free: np.ndarray
     same: np.ndarray
+    disc_axis: np.ndarray
+    radius: np.ndarray
     reference: str
     n_bodies: int
 
@@ -217,10 +246,17 @@ class RowTable:
         """R."""
         return len(self.rows)
 
+    @property
+    def has_position(self) -> np.ndarray:
+        """Whether each row has a position function ``g`` (False: a :data:`ROLLING` row,
+        velocity level only), shape (R,)."""
+        return self.form != ROLLING
+
     def kernel_args(self) -> tuple[np.ndarray, ...]:
         """The constants in the kernels' argument order."""
         return (self.bodies, self.form, self.column, self.child_column, self.sign,
-                self.pitch, self.frames, self.arms0, self.free, self.same)
+                self.pitch, self.frames, self.arms0, self.free, self.same, self.disc_axis,
+                self.radius)
 
 
 def _reference_points(mechanism: Mechanism, reference: str) -> np.ndarray:
@@ -231,11 +267,15 @@ def _reference_points(mechanism: Mechanism, reference: str) -> np.ndarray:
     raise MechanismError(f"reference: expected one of {REFERENCES}, got {reference!r}")
 
 
-def _row_rule(locked: tuple[int, ...], comp: int) -> tuple[int, int, int, float]:
+def _row_rule(locked: tuple[int, ...], comp: int, rolling: bool) -> tuple[int, int, int,
+                                                                         float]:
     """(form, column, child column, sign) of the row of component ``comp`` of a joint
-    locking ``locked`` (:class:`RowTable`): the same for every joint of that locked set."""
+    locking ``locked`` (:class:`RowTable`): the same for every joint of that locked set
+    (and kind of contact: ``rolling``, a rolling disc's)."""
     col, child_col, sgn = frame_column(comp), -1, 1.0
-    if comp == HELIX:
+    if rolling and comp < 3:  # at the contact point: tangential, or along the normal z
+        kind = CONTACT if comp == 2 else ROLLING
+    elif comp == HELIX:
         kind = HELICAL
     elif comp < 3:
         kind = TRANSLATION
@@ -296,33 +336,39 @@ def row_table(
     joint_free: list[list[bool]] = []
     joint_bodies: list[list[int]] = []
     joint_points: list[np.ndarray] = []
+    joint_discs: list[tuple[float, float, float, float]] = []
     kept = []
     previous = None
-    per_joint: dict[str, tuple[Any, tuple[int, ...], int]] = {}
-    row_rule: dict[tuple[tuple[int, ...], int], tuple[int, int, int, float]] = {}
+    per_joint: dict[str, tuple[Any, tuple[int, ...], int, bool]] = {}
+    row_rule: dict[tuple[tuple[int, ...], int, bool], tuple[int, int, int, float]] = {}
     for row in rows:
         shared = per_joint.get(row.joint)
         if shared is None:
             joint = mechanism.joint(row.joint)
             locked = joint.locked_components
-            shared = (joint, locked, len(joint_frames_))
+            rolling = rolls(joint.kind)
+            shared = (joint, locked, len(joint_frames_), rolling)
             joint_frames_.append(joint.frame)
             joint_points.append(joint.point)
-            joint_free.append([c not in locked for c in range(3)])
+            # a rolling disc's centre moves freely against the parent (its rows are at the
+            # contact point)
+            joint_free.append([rolling or c not in locked for c in range(3)])
+            joint_discs.append((*joint.axis2.tolist(), joint.radius) if rolling
+                               else (0.0, 0.0, 0.0, 0.0))
             joint_bodies.append([-1 if name == GROUND else mechanism.body_index(name)
                                  for name in (joint.child, joint.parent)])
             per_joint[joint.name] = shared
-        joint, locked, slot = shared
+        joint, locked, slot, rolling = shared
         comp = row.component
         if type(comp) is not int:
             comp = int(comp)
-        rule = row_rule.get((locked, comp))
+        rule = row_rule.get((locked, comp, rolling))
         if rule is None:
             if comp == HELIX and HELIX not in locked:
                 raise MechanismError(f"joint {joint.name!r} ({joint.kind}) has no helical row")
             if not 0 <= comp <= HELIX:
                 raise MechanismError(f"joint {joint.name!r}: no component {comp}")
-            rule = row_rule[locked, comp] = _row_rule(locked, comp)
+            rule = row_rule[locked, comp, rolling] = _row_rule(locked, comp, rolling)
         # a ConstraintRow is immutable: the given one is kept as it is
         kept.append(row if type(row) is ConstraintRow and row.component is comp
                     else ConstraintRow(joint.name, comp))
@@ -352,8 +398,10 @@ def row_table(
     sign = np.array(sign, dtype=float)
     pitch = np.array(pitch, dtype=float)
     same = np.array(same, dtype=np.bool_)
+    discs = np.array(joint_discs, dtype=float).reshape(-1, 4)[at]
     return RowTable(tuple(kept), bodies, form, column, child_column, sign, pitch, frames,
-                    arms0, free, same, reference, len(mechanism.bodies))
+                    arms0, free, same, np.ascontiguousarray(discs[:, :3]),
+                    np.ascontiguousarray(discs[:, 3]), reference, len(mechanism.bodies))
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -428,11 +476,33 @@ def _directions(
             vec[0, i] = fr[1, col, i]
 
 
+@numba.njit(inline="always", **_NJIT)
+def _contact(
+    rotations: np.ndarray, k: int, b: int, r: int, disc_axis: np.ndarray, fr: np.ndarray,
+    cw: np.ndarray,
+) -> float:  # pragma: no cover - compiled
+    """A rolling row's contact directions at step k (``b`` the disc): cw[0] ← the disc axis
+    ``w1 = R_c a``, cw[1] ← the rolling direction ``w2 = (w1 × n) / |w1 × n|``, cw[2] ←
+    ``w3 = w1 × w2`` (centre to contact point), ``n = fr[1, 2]`` the parent-carried normal;
+    returns ``|w1 × n|``."""
+    a0, a1, a2 = disc_axis[r, 0], disc_axis[r, 1], disc_axis[r, 2]
+    for i in range(3):
+        cw[0, i] = rotations[k, b, i, 0] * a0 + rotations[k, b, i, 1] * a1 + \
+            rotations[k, b, i, 2] * a2
+    u0, u1, u2 = _cross(cw[0, 0], cw[0, 1], cw[0, 2], fr[1, 2, 0], fr[1, 2, 1], fr[1, 2, 2])
+    nu = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+    cw[1, 0], cw[1, 1], cw[1, 2] = u0 / nu, u1 / nu, u2 / nu
+    cw[2, 0], cw[2, 1], cw[2, 2] = _cross(cw[0, 0], cw[0, 1], cw[0, 2], cw[1, 0], cw[1, 1],
+                                          cw[1, 2])
+    return nu
+
+
 @numba.njit(**_NJIT)
 def _blocks_kernel(
     bodies: np.ndarray, form: np.ndarray, column: np.ndarray, child_column: np.ndarray,
     sign: np.ndarray, pitch: np.ndarray, frames: np.ndarray, arms0: np.ndarray,
-    free: np.ndarray, same: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+    free: np.ndarray, same: np.ndarray, disc_axis: np.ndarray, radius: np.ndarray,
+    positions: np.ndarray, rotations: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover - compiled
     """Coefficients (M, R, 2, 6) of the rows on ``[ω, v_X]`` (module docstring)."""
     m, nr = rotations.shape[0], bodies.shape[0]
@@ -443,6 +513,7 @@ def _blocks_kernel(
     d = np.empty(3)
     df = np.empty(3)
     vec = np.empty((3, 3))
+    cw = np.empty((3, 3))
     for k in range(m):
         for r in range(nr):
             if not (r > 0 and same[r]):
@@ -451,13 +522,18 @@ def _blocks_kernel(
             f = form[r]
             _directions(f, column[r], child_column[r], sign[r], fr, vec)
             e0, e1, e2 = vec[0, 0], vec[0, 1], vec[0, 2]
+            c0 = c1 = c2 = 0.0  # from the lever's point to the contact point
+            if f >= 4:
+                _contact(rotations, k, bodies[r, 0], r, disc_axis, fr, cw)
+                c0, c1, c2 = radius[r] * cw[2, 0], radius[r] * cw[2, 1], radius[r] * cw[2, 2]
             for s in range(2):
                 sg = 1.0 if s == 0 else -1.0
                 if bodies[r, s] < 0:
                     for c in range(6):
                         out[k, r, s, c] = 0.0
-                elif f == 0 or f == 3:
-                    w0, w1, w2 = _cross(lever[s, 0], lever[s, 1], lever[s, 2], e0, e1, e2)
+                elif f == 0 or f == 3 or f >= 4:
+                    w0, w1, w2 = _cross(lever[s, 0] + c0, lever[s, 1] + c1, lever[s, 2] + c2,
+                                        e0, e1, e2)
                     if f == 3:
                         w0 -= pitch[r] * e0
                         w1 -= pitch[r] * e1
@@ -478,11 +554,61 @@ def _blocks_kernel(
     return out
 
 
+@numba.njit(inline="always", **_NJIT)
+def _rolling_bias(
+    rotations: np.ndarray, velocity: np.ndarray, k: int, bodies: np.ndarray, r: int,
+    disc_axis: np.ndarray, radius: np.ndarray, fr: np.ndarray, arm: np.ndarray,
+    lever: np.ndarray, w: np.ndarray, vec: np.ndarray, cw: np.ndarray,
+) -> float:  # pragma: no cover - compiled
+    """γ of a rolling or contact row (module docstring, Rolling contact):
+    ``ė · (u_c − u_p) + e · (ω_c × L̇_c − ω_p × L̇_p)``."""
+    bc, bp = bodies[r, 0], bodies[r, 1]
+    nu = _contact(rotations, k, bc, r, disc_axis, fr, cw)
+    rad = radius[r]
+    n0, n1, n2 = fr[1, 2, 0], fr[1, 2, 1], fr[1, 2, 2]
+    x0, x1, x2 = cw[0, 0], cw[0, 1], cw[0, 2]  # w1
+    y0, y1, y2 = cw[1, 0], cw[1, 1], cw[1, 2]  # w2
+    p0, p1, p2 = _cross(w[0, 0], w[0, 1], w[0, 2], x0, x1, x2)  # ẇ1 = ω_c × w1
+    q0, q1, q2 = _cross(w[1, 0], w[1, 1], w[1, 2], n0, n1, n2)  # ṅ = ω_p × n
+    a0, a1, a2 = _cross(p0, p1, p2, n0, n1, n2)
+    b0, b1, b2 = _cross(x0, x1, x2, q0, q1, q2)
+    du0, du1, du2 = a0 + b0, a1 + b1, a2 + b2  # u̇, u = w1 × n
+    t = y0 * du0 + y1 * du1 + y2 * du2
+    s0, s1, s2 = (du0 - y0 * t) / nu, (du1 - y1 * t) / nu, (du2 - y2 * t) / nu  # ẇ2
+    a0, a1, a2 = _cross(p0, p1, p2, y0, y1, y2)
+    b0, b1, b2 = _cross(x0, x1, x2, s0, s1, s2)
+    h0, h1, h2 = rad * (a0 + b0), rad * (a1 + b1), rad * (a2 + b2)  # r ẇ3
+    c0, c1, c2 = rad * cw[2, 0], rad * cw[2, 1], rad * cw[2, 2]  # r w3
+    vc0 = velocity[k, bc, 0]
+    vc1 = velocity[k, bc, 1]
+    vc2 = velocity[k, bc, 2]
+    vp0 = velocity[k, bp, 0] if bp >= 0 else 0.0
+    vp1 = velocity[k, bp, 1] if bp >= 0 else 0.0
+    vp2 = velocity[k, bp, 2] if bp >= 0 else 0.0
+    # u_c − u_p: the contact's relative velocity
+    a0, a1, a2 = _cross(w[0, 0], w[0, 1], w[0, 2], lever[0, 0] + c0, lever[0, 1] + c1,
+                        lever[0, 2] + c2)
+    b0, b1, b2 = _cross(w[1, 0], w[1, 1], w[1, 2], lever[1, 0] + c0, lever[1, 1] + c1,
+                        lever[1, 2] + c2)
+    rel0, rel1, rel2 = vc0 + a0 - vp0 - b0, vc1 + a1 - vp1 - b1, vc2 + a2 - vp2 - b2
+    # L̇_c = ω_c × arm_c + r ẇ3; L̇_p = ṗC − v_p = v_c + L̇_c − v_p
+    a0, a1, a2 = _cross(w[0, 0], w[0, 1], w[0, 2], arm[0, 0], arm[0, 1], arm[0, 2])
+    lc0, lc1, lc2 = a0 + h0, a1 + h1, a2 + h2
+    lp0, lp1, lp2 = vc0 + lc0 - vp0, vc1 + lc1 - vp1, vc2 + lc2 - vp2
+    a0, a1, a2 = _cross(w[0, 0], w[0, 1], w[0, 2], lc0, lc1, lc2)
+    b0, b1, b2 = _cross(w[1, 0], w[1, 1], w[1, 2], lp0, lp1, lp2)
+    e0, e1, e2 = vec[0, 0], vec[0, 1], vec[0, 2]
+    f0, f1, f2 = _cross(w[1, 0], w[1, 1], w[1, 2], e0, e1, e2)  # ė = ω_p × e
+    return (f0 * rel0 + f1 * rel1 + f2 * rel2
+            + e0 * (a0 - b0) + e1 * (a1 - b1) + e2 * (a2 - b2))
+
+
 @numba.njit(**_NJIT)
 def _bias_kernel(
     bodies: np.ndarray, form: np.ndarray, column: np.ndarray, child_column: np.ndarray,
     sign: np.ndarray, pitch: np.ndarray, frames: np.ndarray, arms0: np.ndarray,
-    free: np.ndarray, same: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+    free: np.ndarray, same: np.ndarray, disc_axis: np.ndarray, radius: np.ndarray,
+    positions: np.ndarray, rotations: np.ndarray,
     omega: np.ndarray, velocity: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover - compiled
     """γ = J̇ x per step and row, (M, R): ``d/dt (J x) = J ẋ + γ`` (module docstring)."""
@@ -498,6 +624,7 @@ def _bias_kernel(
     cen = np.empty(3)  # e · (ω_c × (ω_c × r_c) − ω_p × (ω_p × r_p)) needs this difference
     dd = np.empty(3)  # ḋ
     ddf = np.empty(3)  # ḋ_f
+    cw = np.empty((3, 3))
     for k in range(m):
         for r in range(nr):
             if not (r > 0 and same[r]):
@@ -538,6 +665,10 @@ def _bias_kernel(
             f = form[r]
             _directions(f, column[r], child_column[r], sign[r], fr, vec)
             om0, om1, om2 = w[0, 0] - w[1, 0], w[0, 1] - w[1, 1], w[0, 2] - w[1, 2]
+            if f >= 4:
+                out[k, r] = _rolling_bias(rotations, velocity, k, bodies, r, disc_axis,
+                                          radius, fr, arm, lever, w, vec, cw)
+                continue
             if f == 2:  # ε Ω · (ċ × p + c × ṗ)
                 cd0, cd1, cd2 = _cross(w[0, 0], w[0, 1], w[0, 2], vec[1, 0], vec[1, 1],
                                        vec[1, 2])
@@ -569,7 +700,8 @@ def _bias_kernel(
 def _residual_kernel(
     bodies: np.ndarray, form: np.ndarray, column: np.ndarray, child_column: np.ndarray,
     sign: np.ndarray, pitch: np.ndarray, frames: np.ndarray, arms0: np.ndarray,
-    free: np.ndarray, same: np.ndarray, positions: np.ndarray, rotations: np.ndarray,
+    free: np.ndarray, same: np.ndarray, disc_axis: np.ndarray, radius: np.ndarray,
+    positions: np.ndarray, rotations: np.ndarray,
 ) -> np.ndarray:  # pragma: no cover - compiled
     """Position functions g (M, R); turns unwrapped along the steps (module docstring)."""
     m, nr = rotations.shape[0], bodies.shape[0]
@@ -581,6 +713,7 @@ def _residual_kernel(
     df = np.empty(3)
     vec = np.empty((3, 3))
     aux = np.empty((2, 3))
+    cw = np.empty((3, 3))
     last = np.zeros(nr)
     turns = np.zeros(nr)
     for k in range(m):
@@ -590,6 +723,18 @@ def _residual_kernel(
                             df, lever)
             f = form[r]
             col = column[r]
+            if f == 4:  # rolling without slip: no position function
+                out[k, r] = 0.0
+                continue
+            if f == 5:  # the contact point's height over the plane through it at assembly
+                nu = _contact(rotations, k, bodies[r, 0], r, disc_axis, fr, cw)
+                a0, a1, a2 = disc_axis[r, 0], disc_axis[r, 1], disc_axis[r, 2]
+                u0, u1, u2 = _cross(a0, a1, a2, frames[r, 0, 2], frames[r, 1, 2],
+                                    frames[r, 2, 2])
+                nu0 = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+                out[k, r] = (fr[1, 2, 0] * d[0] + fr[1, 2, 1] * d[1] + fr[1, 2, 2] * d[2]
+                             - radius[r] * (nu - nu0))
+                continue
             _directions(f, col, child_column[r], sign[r], fr, vec)
             if f == 2:
                 out[k, r] = sign[r] * (vec[1, 0] * vec[2, 0] + vec[1, 1] * vec[2, 1]

@@ -62,6 +62,23 @@ locked components among ``tx ty tz rx ry rz`` (``Joint.locked``) and may give it
 four-bar's last revolute locking only ``tx ty``) is the typical use. Its rows are the plain
 components of the frame (no helix, no universal cross); it can be an input only when exactly
 one component is free (that one is driven).
+
+Rolling discs
+-------------
+Kind ``"rolling_disc"`` (:data:`ROLLING`, record :data:`ROLLING_DISC`) is outside the table
+too: a rigid disc (the ``child``) rolling without slip on a plane of the ``parent`` (the
+ground, or a body carrying the plane), as Exudyn's ``ObjectJointRollingDisc``. Its
+``point`` is the disc's centre (carried by the disc), ``axis`` the plane normal (the joint
+frame's ``z``, carried by the parent; :func:`joint_frames`), ``axis2`` the disc's axis
+(carried by the disc, not parallel to the normal) and ``radius`` the disc's radius. Its
+rows are the relative velocity, along the parent-carried frame columns, of the disc's
+**contact point** :func:`contact_point`, which is no material point of the disc: the rows
+along ``tx`` and ``ty`` (rolling without slip) are *velocity-level* (non-holonomic) rows
+with no position function; the row along ``tz`` (contact) is the rate of the contact
+point's height above the plane. Each such joint names its locked components among
+``tx ty tz`` (:data:`ROLLING_COMPONENTS`, default all three; Exudyn's ``constrainedAxes``),
+its free ones are its relative rotations (and a free ``tz``: lifting off). It has no
+coordinate and cannot be an input.
 """
 
 from __future__ import annotations
@@ -93,6 +110,13 @@ __all__ = [
     "joint_frames",
     "match_locked",
     "helical_kind",
+    "ROLLING",
+    "ROLLING_COMPONENTS",
+    "ROLLING_DISC",
+    "kind_record",
+    "chosen_components",
+    "rolls",
+    "contact_point",
 ]
 
 COMPONENTS: tuple[str, ...] = ("tx", "ty", "tz", "rx", "ry", "rz", "helix")
@@ -126,7 +150,8 @@ class JointKind:
         by the parent, ``y = axis2`` carried by the child.
     special_row : str or None
         ``"helix"``: the helical coupling ``z · v_r − p z · omega_r`` is one of its rows
-        (its ``tz`` and ``rz`` are then one freedom).
+        (its ``tz`` and ``rz`` are then one freedom); ``"rolling"``: its translation rows
+        are taken at the rolling disc's contact point (:data:`ROLLING_DISC`).
     """
 
     name: str
@@ -238,7 +263,115 @@ KINDS: dict[str, JointKind] = {
         JointKind("fixed", ("tx", "ty", "tz", "rx", "ry", "rz")),
     )
 }
-"""The joint kinds as records (besides them, :data:`GENERIC`)."""
+"""The joint kinds as records (besides them, :data:`GENERIC` and :data:`ROLLING`)."""
+
+ROLLING = "rolling_disc"
+"""The kind of a disc rolling without slip on a plane (module docstring, Rolling discs)."""
+
+ROLLING_COMPONENTS: tuple[str, ...] = COMPONENTS[:3]
+"""The components a rolling disc may lock: the contact point's relative velocity along the
+plane's frame columns (``tx ty``: rolling without slip, ``tz``: contact)."""
+
+ROLLING_DISC = JointKind(ROLLING, ROLLING_COMPONENTS, special_row="rolling")
+"""The rolling disc's record (outside :data:`KINDS`: it names its own locked components)."""
+
+
+def kind_record(kind: str) -> JointKind | None:
+    """The record of a kind: :data:`KINDS`' or :data:`ROLLING_DISC`; None for a generic joint
+    (or an unknown kind).
+
+    Parameters
+    ----------
+    kind : str
+        A joint kind.
+
+    Returns
+    -------
+    JointKind or None
+        The record.
+    """
+    return ROLLING_DISC if kind == ROLLING else KINDS.get(kind)
+
+
+def chosen_components(kind: str) -> tuple[str, ...] | None:
+    """The components a joint of ``kind`` chooses its locked set among, or None.
+
+    Parameters
+    ----------
+    kind : str
+        A joint kind.
+
+    Returns
+    -------
+    tuple of str or None
+        :data:`GENERIC_COMPONENTS` for a generic joint, :data:`ROLLING_COMPONENTS` for a
+        rolling disc (default: all of them); None for a kind of the table (its record's
+        locked set).
+    """
+    if kind == GENERIC:
+        return GENERIC_COMPONENTS
+    if kind == ROLLING:
+        return ROLLING_COMPONENTS
+    return None
+
+
+def rolls(kind: str) -> bool:
+    """Whether ``kind``'s translation rows are taken at a rolling contact point.
+
+    Parameters
+    ----------
+    kind : str
+        A joint kind.
+
+    Returns
+    -------
+    bool
+        True for :data:`ROLLING`.
+    """
+    record = kind_record(kind)
+    return record is not None and record.special_row == "rolling"
+
+
+def contact_point(centre: np.ndarray, disc_axis: np.ndarray, normal: np.ndarray,
+                  radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """The contact point of a disc on a plane, batched (Exudyn's ``ObjectJointRollingDisc``).
+
+    With ``w1`` the disc axis and ``n`` the plane normal, ``w2 = normalize(w1 × n)`` is the
+    rolling direction and ``w3 = w1 × w2`` the unit vector in the disc's plane pointing
+    most against ``n``: the contact point is ``centre + radius · w3``, the disc's rim point
+    lowest along ``n``.
+
+    Parameters
+    ----------
+    centre : array-like, shape (..., 3)
+        Disc centres [m].
+    disc_axis : array-like, shape (..., 3)
+        Unit disc axes, not parallel to ``normal``.
+    normal : array-like, shape (..., 3)
+        Unit plane normals.
+    radius : float or array-like, shape (...)
+        Disc radii [m].
+
+    Returns
+    -------
+    point : ndarray, shape (..., 3)
+        Contact points [m].
+    w3 : ndarray, shape (..., 3)
+        Unit vectors from the centre to the contact point.
+
+    Raises
+    ------
+    MechanismError
+        A disc axis parallel to the normal (no contact point).
+    """
+    w1 = np.asarray(disc_axis, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    u = _cross3(w1, n)
+    norm = np.linalg.norm(u, axis=-1, keepdims=True)
+    if np.any(norm <= 1e-12):
+        raise MechanismError("a disc axis parallel to its plane normal has no contact point")
+    w3 = _cross3(w1, u / norm)
+    return np.asarray(centre, dtype=float) + np.asarray(radius, dtype=float)[..., None] * w3, w3
 
 LOCKED: dict[str, tuple[str, ...]] = {name: kind.locked for name, kind in KINDS.items()}
 """Locked components of each joint kind, in index order: the rows of a joint, in order."""
@@ -252,7 +385,7 @@ CONSTRAINT_COUNT: dict[str, int] = {name: len(kind.locked) for name, kind in KIN
 """Number of scalar constraints each joint kind imposes on the relative twist."""
 
 JOINT_KINDS: tuple[str, ...] = tuple(KINDS)
-"""The joint kinds of the table (besides them, :data:`GENERIC`)."""
+"""The joint kinds of the table (besides them, :data:`GENERIC` and :data:`ROLLING`)."""
 
 DRIVEN_COMPONENT: dict[str, int] = {
     name: kind.driven_component for name, kind in KINDS.items() if kind.has_coordinate

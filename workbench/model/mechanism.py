@@ -28,6 +28,11 @@ planar        3            ``omega_r`` parallel to the normal ``a`` (2), ``v_r .
 fixed         6            ``omega_r = 0`` (3), ``v_r = 0`` (3)
 generic       1-6          the components named in ``locked`` (``tx``: ``x . v_r = 0``,
                            ``rx``: ``x . omega_r = 0``, ...) in the frame ``orientation``
+rolling_disc  1-3          the relative velocity of the disc's contact point along the
+                           plane frame's ``x y`` (no slip, velocity level) and ``z``
+                           (contact), those named in ``locked`` (default all); ``point``
+                           the disc centre, ``a`` the plane normal, ``axis2`` the disc
+                           axis, ``radius``
 ============  ===========  ==========================================================
 
 The counts come from the joint table (:mod:`workbench.model.joints`: the components each
@@ -59,9 +64,10 @@ from workbench.model.joints import (
     CONSTRAINT_COUNT,
     DRIVEN_COMPONENT,
     GENERIC,
-    GENERIC_COMPONENTS,
     JOINT_KINDS,
     LOCKED,
+    ROLLING,
+    chosen_components,
     joint_frames,
 )
 from workbench.model.shape import (
@@ -341,7 +347,8 @@ class Joint:
         Unit joint axis (normalised on construction): rotation axis, slide direction,
         planar: the plane normal; spherical and fixed: unused, default z.
     axis2 : ndarray, shape (3,), or None
-        Universal joint only: the child's axis, perpendicular to ``axis`` (unit).
+        Universal joint: the child's axis, perpendicular to ``axis`` (unit); rolling disc:
+        the disc's axis (unit, not parallel to ``axis``, the plane normal).
     lead : float or None
         Helical joint only: advance per turn [m/turn], finite and non-zero (positive:
         right-handed). The pitch per radian is ``lead / (2 pi)``.
@@ -353,6 +360,9 @@ class Joint:
         Generic joint only: its frame at assembly, global_from_joint (columns x, y, z; a
         rotation matrix), e.g. Exudyn's ``rotationMatrixAxes``. Default: the table's frame
         convention from ``axis``; given, ``axis`` is its z column.
+    radius : float or None
+        Rolling disc only: the disc's radius [m], finite and positive (its ``point`` is the
+        disc's centre, ``locked`` some of ``tx ty tz``, default all).
 
     Raises
     ------
@@ -373,15 +383,16 @@ class Joint:
     lead: float | None = None
     locked: tuple[str, ...] | None = None
     orientation: np.ndarray | None = None
+    radius: float | None = None
 
     def __post_init__(self) -> None:
         name = self.name
         if not isinstance(name, str) or not name:
             raise MechanismError(f"joint name must be a non-empty string, got {name!r}")
-        if self.kind not in CONSTRAINT_COUNT and self.kind != GENERIC:
+        if self.kind not in CONSTRAINT_COUNT and self.kind not in (GENERIC, ROLLING):
             raise MechanismError(
                 f"joint {name!r}: unknown kind {self.kind!r}; expected one of "
-                f"{JOINT_KINDS + (GENERIC,)}"
+                f"{JOINT_KINDS + (GENERIC, ROLLING)}"
             )
         self._check_locked()
         object.__setattr__(self, "_locked_components",  # asked for per row: found once
@@ -418,14 +429,20 @@ class Joint:
                     f"(cosine {float(axis2 @ self.axis):.3g})"
                 )
             object.__setattr__(self, "axis2", readonly_copy(axis2))
+        elif self.kind == ROLLING:
+            self._check_disc()
         elif self.axis2 is not None:
             raise MechanismError(
-                f"joint {name!r}: axis2 is only for universal joints, not {self.kind}"
+                f"joint {name!r}: axis2 is only for universal joints and rolling discs, not "
+                f"{self.kind}"
             )
+        if self.kind != ROLLING and self.radius is not None:
+            raise MechanismError(
+                f"joint {name!r}: radius is only for rolling discs, not {self.kind}")
         if orientation is not None:
             frame = orientation.copy()
-        else:
-            frame = joint_frames(self.axis, self.axis2)  # read-only, computed once
+        else:  # read-only, computed once
+            frame = joint_frames(self.axis, self.axis2 if self.kind == "universal" else None)
         frame.setflags(write=False)
         object.__setattr__(self, "_frame", frame)
         if self.kind == "helical":
@@ -440,9 +457,32 @@ class Joint:
             lead = check_real(self.lead, f"joint {name!r}: lead", error=MechanismError)
             object.__setattr__(self, "lead", lead)
 
+    def _check_disc(self) -> None:
+        name = self.name
+        if self.child == GROUND:
+            raise MechanismError(f"joint {name!r}: the rolling disc (child) must be a body, "
+                                 "not the ground")
+        if self.axis2 is None:
+            raise MechanismError(f"joint {name!r}: a rolling disc needs axis2, the disc's axis")
+        axis2 = check_unit_vector(self.axis2, f"joint {name!r}: axis2", error=MechanismError)
+        if abs(float(axis2 @ self.axis)) > 1 - 1e-9:
+            raise MechanismError(
+                f"joint {name!r}: the disc's axis2 is parallel to the plane normal axis (no "
+                "contact point)")
+        object.__setattr__(self, "axis2", readonly_copy(axis2))
+        if self.radius is None:
+            raise MechanismError(f"joint {name!r}: a rolling disc needs a radius")
+        radius = check_real(self.radius, f"joint {name!r}: radius", error=MechanismError)
+        if not radius > 0:
+            raise MechanismError(f"joint {name!r}: radius must be positive, got {radius!r}")
+        object.__setattr__(self, "radius", radius)
+
     def _check_locked(self) -> None:
         name = self.name
-        if self.kind != GENERIC:
+        choice = chosen_components(self.kind)
+        if self.kind == ROLLING and self.locked is None:
+            object.__setattr__(self, "locked", choice)
+        if choice is None:
             given = self.locked
             same = isinstance(given, (list, tuple)) and tuple(given) == LOCKED[self.kind]
             if given is not None and not same:
@@ -455,18 +495,18 @@ class Joint:
         labels = self.locked
         if isinstance(labels, str) or labels is None:
             raise MechanismError(
-                f"joint {name!r}: a generic joint needs locked, a list of components among "
-                f"{' '.join(GENERIC_COMPONENTS)}, got {labels!r}"
+                f"joint {name!r}: a {self.kind} joint needs locked, a list of components among "
+                f"{' '.join(choice)}, got {labels!r}"
             )
         try:
             labels = tuple(labels)
         except TypeError:
             raise MechanismError(f"joint {name!r}: locked must be a list of labels") from None
-        bad = [lab for lab in labels if lab not in GENERIC_COMPONENTS]
+        bad = [lab for lab in labels if lab not in choice]
         if bad or not labels or len(set(labels)) != len(labels):
             raise MechanismError(
                 f"joint {name!r}: locked must name distinct components among "
-                f"{' '.join(GENERIC_COMPONENTS)}, got {list(labels)!r}"
+                f"{' '.join(choice)}, got {list(labels)!r}"
             )
         object.__setattr__(self, "locked", tuple(sorted(labels, key=COMPONENTS.index)))
 

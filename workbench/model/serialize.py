@@ -30,7 +30,7 @@ import numpy as np
 
 from workbench.checks import short_repr
 from workbench.errors import DescriptionError, MechanismError
-from workbench.model.joints import GENERIC, KINDS
+from workbench.model.joints import GENERIC, KINDS, ROLLING
 from workbench.model.mechanism import MAX_BODIES, Body, Joint, Mechanism
 from workbench.model.shape import DEFAULT_DENSITY, MAX_POLYGON_VERTICES, Shape
 
@@ -62,7 +62,8 @@ _TOP = {"format": False, "version": False, "name": False, "input": False,
 _BODY = {"name": True, "points": True, "mass": False, "center_of_mass": False,
          "inertia": False, "shape": False, "density": False}
 _JOINT = {"name": True, "kind": True, "parent": True, "child": True, "point": True,
-          "axis": False, "axis2": False, "lead": False, "locked": False, "orientation": False}
+          "axis": False, "axis2": False, "lead": False, "locked": False, "orientation": False,
+          "radius": False}
 #: shape kind -> (its constructor's fields, required ones)
 _SHAPES: dict[str, dict[str, bool]] = {
     "polygon": {"vertices": True, "thickness": True},
@@ -86,13 +87,16 @@ def joint_keys(kind: str) -> frozenset[str]:
     frozenset of str
         ``name kind parent child point axis locked`` for every kind; ``axis2`` for a kind
         whose frame is a cross (``frame_rule == "cross"``), ``lead`` for one with the helical
-        row (``special_row == "helix"``), ``orientation`` for a generic joint. An unknown
+        row (``special_row == "helix"``), ``orientation`` for a generic joint, ``axis2``
+        and ``radius`` for a rolling disc. An unknown
         kind uses all the keys (the joint refuses the kind itself).
     """
     keys = {"name", "kind", "parent", "child", "point", "axis", "locked"}
     record = KINDS.get(kind)
     if kind == GENERIC:
         keys.add("orientation")
+    elif kind == ROLLING:
+        keys.update(("axis2", "radius"))
     elif record is None:
         keys.update(_JOINT)
     else:
@@ -225,6 +229,9 @@ def mechanism_to_dict(mechanism: Mechanism) -> dict[str, Any]:
             entry["axis2"] = _plain(j.axis2)
         if j.lead is not None and "lead" in uses:  # a lead given to another kind is unused
             entry["lead"] = j.lead
+        if j.kind == ROLLING:
+            entry["locked"] = list(j.locked)
+            entry["radius"] = j.radius
         if j.kind == GENERIC:
             entry["locked"] = list(j.locked)
             entry["orientation"] = _plain(j.frame)
@@ -406,6 +413,7 @@ def _joint_from_dict(data: Any, where: str) -> Joint:
         kw[key] = _array(d.get(key), f"{where}.{key}", (3,), "(3,)", optional=True,
                          bounded=False)
     kw["lead"] = _number(d.get("lead"), f"{where}.lead", optional=True)
+    kw["radius"] = _number(d.get("radius"), f"{where}.radius", optional=True)
     kw["orientation"] = _array(d.get("orientation"), f"{where}.orientation", (3, 3), "(3, 3)",
                                optional=True)
     if kw["orientation"] is not None and float(np.abs(kw["orientation"]).max()) > 1.0 + 1e-6:
