@@ -28,6 +28,7 @@ Rooms
   :mod:`~workbench.bridge.import_joints` (joint objects), :mod:`~workbench.bridge.import_planar`
   (2D bodies and joints), :mod:`~workbench.bridge.import_trees` (kinematic trees),
   :mod:`~workbench.bridge.import_constraints` (coordinate constraints, drives),
+  :mod:`~workbench.bridge.import_rolling` (rolling discs),
   :mod:`~workbench.bridge.import_rates` (drive rates along time).
 * :mod:`workbench.bridge.recorder` -- :func:`record` (sensors on a user's model, then
   :meth:`Recorder.trajectory` after the user's solve) and :func:`trajectory_from_solution`
