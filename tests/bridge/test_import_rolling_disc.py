@@ -110,6 +110,33 @@ def test_a_disc_rolling_on_the_ground_has_exudyns_dof_its_sensors_axes_and_its_c
     assert mechanism_to_dict(back.mechanism) == mechanism_to_dict(result.recorder.mechanism)
 
 
+def test_a_leaning_coin_turning_about_the_vertical():
+    """A disc leaning by 20° (an initial rotation about y: its contact point at the origin,
+    its centre at ``r (sin φ, 0, cos φ)``) turning about the vertical through the contact
+    point, under gravity: the importer reads the rotated disc axis; mobility, axes and the
+    contact point on the disc's axis as Exudyn's sensors give them."""
+    phi = np.radians(20.0)
+    rot = np.array([[np.cos(phi), 0, np.sin(phi)], [0, 1, 0], [-np.sin(phi), 0, np.cos(phi)]])
+    centre = RADIUS * np.array([np.sin(phi), 0.0, np.cos(phi)])
+    omega = np.array([0.0, 0.0, 12.0])
+    sc, mbs = system()
+    ground = mbs.CreateGround()
+    disc = mbs.CreateRigidBody(name="coin", referencePosition=list(centre), nodeType=RXYZ,
+                               referenceRotationMatrix=rot.tolist(),
+                               inertia=InertiaCylinder(800.0, 0.01, RADIUS, axis=0),
+                               gravity=[0, 0, -9.81], initialAngularVelocity=list(omega),
+                               initialVelocity=list(np.cross(omega, centre)))
+    _, contact = _roll(mbs, ground, disc)
+    result = run(mbs, t_end=0.3, step=1e-3)
+    assert int(result.dof["degreeOfFreedom"]) == 3
+    check_model(result)
+    (j,) = result.recorder.mechanism.joints
+    assert np.abs(j.axis2 - rot[:, 0]).max() <= 1e-15  # the rotated local x
+    points = np.asarray(mbs.GetSensorStoredData(contact))[:, 1:]
+    assert np.abs(points[0]).max() <= 1e-12
+    _contact_on_axis(result, "coin", points)
+
+
 def test_constrained_axes_1_1_0_roll_without_slip_but_may_lift_off():
     """``[1, 1, 0]``: Exudyn constrains the contact point's velocity along global x and y
     only; the disc may leave the plane: one freedom more, for Exudyn and the mobility."""

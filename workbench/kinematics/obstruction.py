@@ -3,11 +3,12 @@
 Each joint row of :mod:`workbench.kinematics.constraints` has a position-level residual
 that vanishes on the joint's finite motion and whose first derivative is the row itself;
 central differences of these along a mode give the second-order constraint term Φ''.
-A row with no position function (rolling without slip, :data:`~workbench.kinematics.rows.
-ROLLING`) gives instead its second-order expansion along the same motion, ``s (J ξ) +
-s²/2 γ(ξ)`` with its bias ``γ`` (:func:`~workbench.kinematics.rows.row_bias`): on that motion
-(constant twist at node 1) a position function's second derivative is ``γ(ξ)`` too, so the
-test treats both kinds of rows alike.
+A row with no position function (rolling without slip,
+:data:`~workbench.kinematics.rows.ROLLING`) gives instead its second-order expansion along
+the same motion, ``s (J ξ) + s²/2 γ(ξ)`` with its bias ``γ``
+(:func:`~workbench.kinematics.rows.row_bias`): on that motion (constant twist at node 1) a
+position function's second derivative is ``γ(ξ)`` too, so the test treats both kinds of rows
+alike.
 """
 
 from __future__ import annotations
@@ -50,7 +51,8 @@ def joint_residuals(
     Returns
     -------
     ndarray, shape (n_rows,)
-        Residuals in joint-row order (lengths for translation rows, radians for rotation).
+        Residuals in joint-row order (lengths for translation rows, radians for rotation;
+        a row without a position function: its second-order expansion, module docstring).
     """
     node1, rotation = body_state(mechanism, node_positions)
     twists = np.asarray(twists, dtype=float).reshape(-1, 6)
