@@ -269,6 +269,7 @@ def test_joint_checks_and_the_description_round_trip():
     for bad, match in (
         (dict(radius=None), "needs a radius"),
         (dict(radius=-0.1), "radius must be positive"),
+        (dict(radius=1e300), "radius must be positive and at most"),
         (dict(axis2=None), "needs axis2"),
         (dict(axis2=[0.0, 0.0, 2.0]), "parallel to the plane normal"),
         (dict(locked=("tx", "rx")), "among tx ty tz"),

@@ -473,8 +473,9 @@ class Joint:
         if self.radius is None:
             raise MechanismError(f"joint {name!r}: a rolling disc needs a radius")
         radius = check_real(self.radius, f"joint {name!r}: radius", error=MechanismError)
-        if not radius > 0:
-            raise MechanismError(f"joint {name!r}: radius must be positive, got {radius!r}")
+        if not 0 < radius <= MAX_COORDINATE:
+            raise MechanismError(f"joint {name!r}: radius must be positive and at most "
+                                 f"{MAX_COORDINATE:g} m, got {radius!r}")
         object.__setattr__(self, "radius", radius)
 
     def _check_locked(self) -> None:
