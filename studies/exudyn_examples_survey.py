@@ -367,8 +367,15 @@ def child(script: Path, out: Path, max_steps: int) -> None:
     except SystemExit:
         pass
     except BaseException as exc:  # the script's own failure
-        cap.result["status"] = "script failed"
-        cap.result["reason"] = f"{type(exc).__name__}: {str(exc)[:300]}"
+        error = f"{type(exc).__name__}: {str(exc)[:300]}"
+        built = [m for m in cap.assembled if _has_rigid_body(m)]
+        if built:  # the model was built and assembled before the script failed
+            _survey(cap, built[-1], None, None)
+            cap.result["captured"] = "last Assemble before the script failed"
+        else:
+            cap.result["status"] = "script failed"
+            cap.result["reason"] = error
+        cap.result["script_error"] = error
         cap.result["traceback"] = traceback.format_exc()[-1500:]
         cap.save()
         return
@@ -420,7 +427,10 @@ def category(row: dict[str, Any]) -> str:
     if status in ("partial", "refused") and text:
         items = [s for s in re.split(r";\s*(?=object \d+)", text) if s.strip()]
         if items and all(ROLLING in s for s in items):
-            return f"{status} (rolling disc only)"
+            status = f"{status} (rolling disc only)"
+    if status != "script failed" and (row.get("script_error") or str(
+            row.get("axes", "")).startswith("solve failed")):
+        return f"script failed; import: {status}"
     return status
 
 
@@ -444,6 +454,8 @@ def print_table(rows: list[dict[str, Any]]) -> None:
         if axes.startswith("agree"):
             axes = f"agree {max(row['axes_error'].values()):.0e}"
         reason = row.get("reason", "")
+        if row.get("script_error"):
+            reason = f"script: {row['script_error']}" + (f" | import: {reason}" if reason else "")
         if row.get("shortened"):
             reason = (reason + " " if reason else "") + f"[run shortened {row['shortened']}]"
         print(f"{row['script'][:34]:34s} {category(row)[:26]:26s} "
