@@ -36,6 +36,7 @@ from workbench.bridge.import_records import (
     ht_rotation,
     inertia_tensor,
     item_label,
+    ranges,
     rotation_3x3,
     rotation_of,
     unique_name,
@@ -45,7 +46,43 @@ from workbench.bridge.import_trees import TreeSpec, read_tree, tree_motion
 from workbench.errors import ExudynImportError
 from workbench.model import GROUND
 
-__all__ = ["SystemReader", "ImportState"]
+__all__ = ["SystemReader", "ImportState", "body_kind", "grouped", "POINT_KINDS"]
+
+#: What the bodies of :data:`~workbench.bridge.import_records.POINT_BODIES` are, for messages.
+POINT_KINDS: dict[str, str] = {
+    "MassPoint": "a mass point",
+    "MassPoint2D": "a mass point",
+    "Mass1D": "a 1D mass (one coordinate along a fixed axis)",
+    "RotationalMass1D": "a 1D rotor (one rotation coordinate about a fixed axis)",
+}
+
+
+def body_kind(otype: str) -> str | None:
+    """What an Exudyn body the importer does not read is (``"a mass point"``, ``"a flexible
+    body"``, ...), for messages; None for other object types."""
+    if otype in POINT_KINDS:
+        return POINT_KINDS[otype]
+    if otype.startswith("GenericODE2"):
+        return "a generic ODE2 object (equations of the user's, not a rigid body)"
+    if otype.startswith(FLEXIBLE):
+        return "a flexible body (it deforms)"
+    return None
+
+
+def grouped(word: str, items: list[tuple[int, str]]) -> list[str]:
+    """Item numbers with their types as message parts, a run of consecutive numbers of one
+    type as one part: ``[(0, "LoadForceVector")]`` -> ``["load 0 (LoadForceVector)"]``,
+    ``[(0, "LoadMassProportional"), (1, ...), (2, ...)]`` -> ``["loads 0-2
+    (LoadMassProportional)"]`` (``word`` = ``"load"``)."""
+    out: list[str] = []
+    start = 0
+    for k in range(1, len(items) + 1):
+        if k == len(items) or items[k][1] != items[k - 1][1] or items[k][0] != items[k - 1][0] + 1:
+            first, last, kind = items[start][0], items[k - 1][0], items[start][1]
+            out.append(f"{word} {first} ({kind})" if first == last else
+                       f"{word}s {first}-{last} ({kind})")
+            start = k
+    return out
 
 
 class SystemReader:
@@ -76,6 +113,7 @@ class SystemReader:
         self.links: dict[tuple[int, int], ImportedNode] = {}  # (tree object, link) -> link
         self.tree_nodes: dict[int, int] = {}  # a tree's NodeGenericODE2 -> its object
         self.tree_joints: list[RawJoint] = []  # the joints of the trees' links
+        self._owners: dict[int, int] | None = None  # node -> first object on it (messages)
 
     # ---------------------------------------------------------------- node states
     def node_coordinates(self, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -88,7 +126,9 @@ class SystemReader:
 
     # ---------------------------------------------------------------- bodies
     def read_bodies(self, refuse: Any) -> None:
-        """Read every body; ``refuse(exc)`` is called with the refusal of a body not read."""
+        """Read every body; ``refuse(exc)`` is called with the refusal of a body not read
+        (flexible bodies once per object type: ``objects 0-78 (ObjectANCFCable2D): ...``)."""
+        flexible: dict[str, list[int]] = {}
         for i, obj in enumerate(self.objects):
             otype = obj["objectType"]
             try:
@@ -107,10 +147,15 @@ class SystemReader:
                     self._kinematic_tree(i, obj)
                 elif otype.startswith(FLEXIBLE):
                     self.other_bodies[i] = otype
-                    raise fail(i, otype, "flexible or generic bodies cannot be represented as "
-                               "a rigid-body mechanism")
+                    flexible.setdefault(otype, []).append(i)
             except ExudynImportError as exc:
                 refuse(exc)
+        for otype, numbers in flexible.items():
+            label = (item_label(numbers[0], otype) if len(numbers) == 1 else
+                     f"objects {ranges(numbers)} (Object{otype})")
+            refuse(ExudynImportError(f"{label}: flexible or generic bodies cannot be "
+                                     f"represented as a rigid-body mechanism "
+                                     f"({body_kind(otype)})"))
 
     def _node_of(self, i: int, n: int, otype: str, accepted: Any, what: str,
                  exclusive: bool = True) -> dict:
@@ -240,10 +285,19 @@ class SystemReader:
         if b in self.bodies:
             info = self.bodies[b]
             return info.body, info.rotation, info.position
-        what = (f"Object{self.objects[b]['objectType']}"
-                if 0 <= b < len(self.objects) else "missing")
-        raise fail(number, otype, f"marker {m} is on object {b} ({what}), which is not an "
-                   "imported rigid body or the ground")
+        raise fail(number, otype, f"marker {m} is on object {b} ({self.object_what(b)}), "
+                   "which is not an imported rigid body or the ground")
+
+    def object_what(self, b: int) -> str:
+        """The type of object b and what it is (``"ObjectANCFCable2D: a flexible body
+        (it deforms)"``), for messages."""
+        if not 0 <= b < len(self.objects):
+            return "missing"
+        otype = self.objects[b]["objectType"]
+        kind = body_kind(otype)
+        if kind is None and b in self.other_bodies:
+            kind = "refused on its own"
+        return f"Object{otype}" + (f": {kind}" if kind else "")
 
     def end(self, m: int, number: int, otype: str) -> End:
         """The body, point and frame of marker m of joint ``number``."""
@@ -280,18 +334,31 @@ class SystemReader:
                 return End(info.body, info.position.copy(), frame)
             raise fail(number, otype, f"marker {m} is on node {n} ({self.node_what(n)}), "
                        "which is not the node of an imported rigid body or the ground")
-        raise fail(number, otype, f"marker {m} (Marker{mtype}) is not supported for a joint "
-                   "(a body or node marker of a rigid body or the ground)")
+        on = ""
+        if "bodyNumber" in marker:
+            b = int(marker["bodyNumber"])
+            on = f" on object {b} ({self.object_what(b)})"
+        raise fail(number, otype, f"marker {m} (Marker{mtype}){on} is not supported for a "
+                   "joint (a body or node marker of a rigid body or the ground)")
 
     def node_what(self, n: int) -> str:
-        """The type of node n (and of the mass point it carries), for messages."""
+        """The type of node n and the object it belongs to (a mass point, a flexible body,
+        ...), for messages: ``"NodePoint2DSlope1 of object 3, ObjectANCFCable2D: a flexible
+        body (it deforms)"``."""
         node = self.nodes[n] if 0 <= n < len(self.nodes) else None
         if node is None:
             return "missing"
-        if n in self.point_nodes:
-            b = self.point_nodes[n]
-            return f"Node{node['nodeType']} of object {b}, Object{self.point_bodies[b]}"
-        return f"Node{node['nodeType']}"
+        if self._owners is None:
+            self._owners = {}
+            for b, obj in enumerate(self.objects):
+                numbers = ([obj["nodeNumber"]] if "nodeNumber" in obj else []) + list(
+                    obj.get("nodeNumbers", []))
+                for k in numbers:
+                    self._owners.setdefault(int(k), b)
+        b = self.point_nodes.get(n, self._owners.get(n))
+        if b is None:
+            return f"Node{node['nodeType']}"
+        return f"Node{node['nodeType']} of object {b}, {self.object_what(b)}"
 
     def coordinate(self, m: int, number: int, otype: str) -> Coordinate:
         """What coordinate marker m of constraint ``number`` measures (module docstring)."""

@@ -118,13 +118,18 @@ What is read
 Skipped, listed in one :class:`~workbench.errors.ExudynImportWarning` per import (each item
 once, with the joints held at an offset): inactive constraints (``activeConnector`` False),
 joints that lock nothing, force elements (springs, dampers, actuators, contact, gravity
-connectors), mass points joined to nothing, loads, sensors (not those
+connectors), mass points joined to nothing, loads (a run of consecutive loads of one type
+once: ``loads 0-79 (LoadMassProportional)``), sensors (not those
 :func:`~workbench.bridge.record` added, named with :data:`RECORDER_SENSOR_PREFIX`) and markers
 no item uses.
 
 Refused (:class:`~workbench.errors.ExudynImportError`, one line naming every refused object
 by number and type and why, e.g. ``object 4 (ObjectConnectorDistance): a distance
-constraint ...``): flexible bodies, joints on a mass point, distance and sliding
+constraint ...``; a marker on a node or body the importer does not read names that object
+and what it is, e.g. ``node 79 (NodePoint2DSlope1 of object 78, ObjectANCFCable2D: a flexible
+body (it deforms))``; flexible bodies of one type once, ``objects 0-78 (ObjectANCFCable2D):
+...``): flexible bodies, joints on a mass point or a 1D body (``ObjectMass1D``,
+``ObjectRotationalMass1D``), distance and sliding
 (cable) joints, kinematic-tree joint types other than revolute and prismatic about x, y, z,
 coordinate constraints of other forms (gear ratios, Euler-parameter
 coordinates), drives without a host joint, a second drive, joints between two moving bodies
@@ -158,7 +163,7 @@ from workbench.bridge.import_constraints import (
 )
 from workbench.bridge.import_joints import make_joint, read_joint
 from workbench.bridge.import_planar import PLANAR_JOINTS, add_planes, read_joint_2d
-from workbench.bridge.import_reader import ImportState, SystemReader
+from workbench.bridge.import_reader import ImportState, SystemReader, body_kind, grouped
 from workbench.bridge.import_records import (
     FORCE_ELEMENTS,
     JOINT_OBJECTS,
@@ -199,7 +204,7 @@ def _run(state: ImportState) -> ImportedModel:
     for b, otype in r.point_bodies.items():
         if b not in state.refused_points:
             r.skipped.append(item_label(b, otype) + " not joined by constraints")
-    r.skipped += [f"load {k} (Load{load['loadType']})" for k, load in enumerate(r.loads)]
+    r.skipped += grouped("load", [(k, f"Load{load['loadType']}") for k, load in enumerate(r.loads)])
     for load in r.loads:
         if "markerNumber" in load:
             r.used_markers.add(int(load["markerNumber"]))
@@ -243,8 +248,8 @@ def _read_object(state: ImportState, i: int, obj: dict) -> None:
     for m in markers:
         pb = r.point_body_end(m)
         if pb is not None:
-            raise fail(i, otype, f"joins {item_label(pb, r.point_bodies[pb])}, a mass point, "
-                       "which is no rigid body")
+            raise fail(i, otype, f"joins {item_label(pb, r.point_bodies[pb])}, "
+                       f"{body_kind(r.point_bodies[pb])}, which is no rigid body")
     if otype in JOINT_OBJECTS:
         read_joint(state, i, otype, obj, markers)
     elif otype in PLANAR_JOINTS:
