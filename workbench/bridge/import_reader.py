@@ -114,15 +114,38 @@ class SystemReader:
         self.tree_nodes: dict[int, int] = {}  # a tree's NodeGenericODE2 -> its object
         self.tree_joints: list[RawJoint] = []  # the joints of the trees' links
         self._owners: dict[int, int] | None = None  # node -> first object on it (messages)
+        #: whether the system is assembled (its initial state is Exudyn's, node_coordinates)
+        self.assembled = bool(getattr(mbs, "systemIsConsistent", False))
+        self.moved_nodes: list[int] = []  # nodes whose initial state differs from their items
 
     # ---------------------------------------------------------------- node states
     def node_coordinates(self, n: int) -> tuple[np.ndarray, np.ndarray]:
-        """(reference, initial) coordinates of node n."""
+        """(reference, initial) coordinates of node n.
+
+        The initial coordinates are those Exudyn's solvers start from: of an assembled system
+        (``mbs.systemIsConsistent``) its initial state (``systemData``, configuration
+        ``Initial``), which a script may have set after ``Assemble()`` (a static pre-solve,
+        an inverse-kinematics solution: ``SetODE2Coordinates(..., configuration=Initial)``);
+        else the node's ``initialCoordinates``. Nodes whose two differ are listed in
+        :attr:`moved_nodes`."""
         node = self.nodes[n]
         ref = np.asarray(node["referenceCoordinates"], dtype=float).ravel()
         init = np.broadcast_to(np.asarray(node.get("initialCoordinates", 0.0), dtype=float),
-                               ref.shape)
-        return ref, init.copy()
+                               ref.shape).copy()
+        if self.assembled and ref.size:
+            import exudyn as exu
+
+            try:
+                state = np.asarray(self.mbs.GetNodeOutput(
+                    n, variableType=exu.OutputVariableType.Coordinates,
+                    configuration=exu.ConfigurationType.Initial), dtype=float).ravel()
+            except Exception:  # a node without coordinates of its own
+                state = None
+            if state is not None and state.shape == ref.shape:
+                if not np.array_equal(state, init) and n not in self.moved_nodes:
+                    self.moved_nodes.append(n)
+                init = state
+        return ref, init
 
     # ---------------------------------------------------------------- bodies
     def read_bodies(self, refuse: Any) -> None:

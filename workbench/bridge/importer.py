@@ -192,6 +192,10 @@ def _run(state: ImportState) -> ImportedModel:
     """Read every item of the system and build the mechanism (or refuse)."""
     r = state.r
     r.read_bodies(state.refuse)
+    if r.moved_nodes:
+        state.notes.append(f"nodes {ranges(r.moved_nodes)}: imported at the initial state of the "
+                           "assembled system, which differs from their initialCoordinates (set "
+                           "after Assemble: the state Exudyn's solvers start from)")
     for i, obj in enumerate(r.objects):
         try:
             _read_object(state, i, obj)
