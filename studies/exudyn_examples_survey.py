@@ -188,6 +188,8 @@ def _free_point_coordinates(mbs: Any, skipped: tuple[str, ...]) -> int:
 
 def _import(cap: _Capture, mbs: Any) -> Any:
     """Import, mobility and Exudyn's DOF; returns the imported model (or None)."""
+    import exudyn as exu
+
     from workbench import analyze
     from workbench.bridge import mechanism_from_exudyn
     from workbench.bridge.importer import import_model
@@ -195,6 +197,13 @@ def _import(cap: _Capture, mbs: Any) -> Any:
 
     res = cap.result
     try:
+        # at the configuration the importer reads (the initial one): a script may have moved
+        # the current state (a static solve, an inverse-kinematics iteration) since Assemble
+        initial = exu.ConfigurationType.Initial
+        sd = mbs.systemData
+        if mbs.systemIsConsistent and sd.GetODE2Coordinates(configuration=initial).size:
+            sd.SetODE2Coordinates(sd.GetODE2Coordinates(configuration=initial))
+            sd.SetODE2Coordinates_t(sd.GetODE2Coordinates_t(configuration=initial))
         dof = mbs.ComputeSystemDegreeOfFreedom()
         res["dof"] = int(dof["degreeOfFreedom"])
         res["exudyn_redundant"] = int(dof["redundantConstraints"])
@@ -275,7 +284,17 @@ def _axes_check(cap: _Capture, mbs: Any, run: Any, settings: Any, mode: str) -> 
                                            writeToFile=False, outputVariableType=ovt)
             row.append(int(mbs.AddSensor(item)))
         sensors.append(row)
+    # the sensors need another Assemble, which resets the initial state to the items': keep
+    # the state the script set (a static pre-solve, inverse kinematics) for its run
+    initial = exu.ConfigurationType.Initial
+    sd = mbs.systemData
+    state = ((sd.GetODE2Coordinates(configuration=initial),
+              sd.GetODE2Coordinates_t(configuration=initial))
+             if mbs.systemIsConsistent else None)
     mbs.Assemble()
+    if state is not None and state[0].size == sd.GetODE2Coordinates().size:
+        sd.SetODE2Coordinates(state[0], configuration=initial)
+        sd.SetODE2Coordinates_t(state[1], configuration=initial)
     ti = settings.timeIntegration
     steps = int(ti.numberOfSteps)
     h = (float(ti.endTime) - float(ti.startTime)) / max(steps, 1)
@@ -372,10 +391,10 @@ def child(script: Path, out: Path, max_steps: int) -> None:
         if built:  # the model was built and assembled before the script failed
             _survey(cap, built[-1], None, None)
             cap.result["captured"] = "last Assemble before the script failed"
+            cap.result["script_error"] = error
         else:
             cap.result["status"] = "script failed"
             cap.result["reason"] = error
-        cap.result["script_error"] = error
         cap.result["traceback"] = traceback.format_exc()[-1500:]
         cap.save()
         return

@@ -5,7 +5,10 @@
 :class:`~workbench.model.Mechanism` of its rigid-body kinematics in the *assembled
 configuration*: every node at its reference coordinates plus its initial coordinates
 (initial displacements and initial rotations; an Euler-parameter node's total parameters
-must have norm 1). :func:`import_model` returns the same with the node bookkeeping a recorder
+must have norm 1): of an assembled system those of its initial state, which a script may
+set after ``Assemble()`` (``systemData.SetODE2Coordinates(..., configuration=Initial)``:
+the state Exudyn's solvers start from; a note names the nodes), else the nodes'
+``initialCoordinates``. :func:`import_model` returns the same with the node bookkeeping a recorder
 needs (:mod:`workbench.bridge.recorder`).
 
 What is read
