@@ -46,8 +46,13 @@ from workbench.bridge.import_trees import TreeSpec, read_tree, tree_motion
 from workbench.errors import ExudynImportError
 from workbench.model import GROUND
 
-__all__ = ["SystemReader", "ImportState", "body_kind", "grouped", "POINT_KINDS"]
+__all__ = ["SystemReader", "ImportState", "body_kind", "grouped", "POINT_KINDS", "FORCE_ALIASES"]
 
+#: Force elements Exudyn reports under another type than their item's name (an
+#: ``ObjectConnectorHydraulicActuatorSimple`` is ``"HydraulicActuatorSimple"`` in
+#: ``mbs.GetObject``): skipped like those of
+#: :data:`~workbench.bridge.import_records.FORCE_ELEMENTS`.
+FORCE_ALIASES = ("HydraulicActuatorSimple",)
 #: What the bodies of :data:`~workbench.bridge.import_records.POINT_BODIES` are, for messages.
 POINT_KINDS: dict[str, str] = {
     "MassPoint": "a mass point",

@@ -166,7 +166,13 @@ from workbench.bridge.import_constraints import (
 )
 from workbench.bridge.import_joints import make_joint, read_joint
 from workbench.bridge.import_planar import PLANAR_JOINTS, add_planes, read_joint_2d
-from workbench.bridge.import_reader import ImportState, SystemReader, body_kind, grouped
+from workbench.bridge.import_reader import (
+    FORCE_ALIASES,
+    ImportState,
+    SystemReader,
+    body_kind,
+    grouped,
+)
 from workbench.bridge.import_records import (
     FORCE_ELEMENTS,
     JOINT_OBJECTS,
@@ -243,7 +249,7 @@ def _read_object(state: ImportState, i: int, obj: dict) -> None:
     if (otype in ("Ground", "RigidBody", "RigidBody2D", "KinematicTree") or otype in POINT_BODIES
             or i in r.other_bodies):
         return
-    if otype.startswith("Contact") or otype in FORCE_ELEMENTS:
+    if otype.startswith("Contact") or otype in FORCE_ELEMENTS or otype in FORCE_ALIASES:
         r.skipped.append(item_label(i, otype))
         r.used_markers.update(int(m) for m in obj.get("markerNumbers", []))
         return
