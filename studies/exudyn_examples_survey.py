@@ -50,6 +50,7 @@ Exudyn than the one installed may fail on their own.
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import os
 import re
@@ -167,6 +168,82 @@ def _patch_exudyn(cap: _Capture) -> None:
             if value is solve:
                 setattr(module, key, solve_and_survey)
     exu.MainSystem.SolveDynamic = solve_and_survey
+
+
+#: Legacy names of older Exudyn versions (``--legacy-names``): graphics functions renamed in
+#: ``exudyn.graphics`` (``GraphicsDataX`` is ``graphics.X`` but for these) ...
+LEGACY_GRAPHICS = {"OrthoCubePoint": "Brick", "OrthoCube": "BrickXYZ", "Line": "Lines"}
+#: ... and keyword arguments renamed in the ``mbs.CreateX`` functions.
+LEGACY_ARGUMENTS = ("bodyList", "bodyOrNodeList")
+
+
+def _legacy_names() -> None:
+    """Give the installed Exudyn the names older scripts use, without changing a script.
+
+    Older Exudyn versions exported with ``from exudyn.utilities import *`` also ``np``,
+    ``exudyn``, ``math``'s functions, the vector helpers ``VAdd``, ``VSub``, ``VMult``,
+    ``ScalarMult``, ``NormL2``, ``Vec2Tilde``, the ``color4...`` colors and the
+    ``GraphicsData...`` functions (now ``exudyn.graphics``), ``mbs.CreateX`` took
+    ``bodyList`` / ``bodyOrNodeList`` where it now takes ``bodyNumbers`` / ``itemNumbers``,
+    and ``mbs.CreateX`` of a joint returned ``[oJoint, mBody0, mBody1]``.
+    The names are added only where the installed version lacks them.
+    """
+    import importlib
+    import math
+
+    import exudyn
+    import exudyn.graphics as graphics
+    import exudyn.graphicsDataUtilities as gdu
+
+    def norm(v: Any) -> float:
+        return float(np.linalg.norm(np.asarray(v, dtype=float)))
+
+    names: dict[str, Any] = {k: getattr(math, k) for k in dir(math) if not k.startswith("_")}
+    names.update(
+        np=np, exudyn=exudyn,
+        VAdd=lambda a, b: [x + y for x, y in zip(a, b, strict=True)],
+        VSub=lambda a, b: [x - y for x, y in zip(a, b, strict=True)],
+        VMult=lambda a, b: sum(x * y for x, y in zip(a, b, strict=True)),
+        ScalarMult=lambda c, v: [c * x for x in v], NormL2=norm,
+        Vec2Tilde=lambda v: np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]),
+        MoveGraphicsData=graphics.Move, MergeGraphicsDataTriangleList=graphics.MergeTriangleLists)
+    names.update({k: getattr(gdu, k) for k in gdu.__all__})
+    for key in graphics.__all__:
+        if key[:1].isupper() and callable(getattr(graphics, key)):
+            names["GraphicsData" + key] = getattr(graphics, key)
+    for old, new in LEGACY_GRAPHICS.items():
+        names["GraphicsData" + old] = getattr(graphics, new)
+    for module_name in ("utilities", "basicUtilities", "rigidBodyUtilities",
+                        "graphicsDataUtilities", "advancedUtilities"):
+        module = importlib.import_module(f"exudyn.{module_name}")
+        missing = {k: v for k, v in names.items() if not hasattr(module, k)}
+        for key, value in missing.items():
+            setattr(module, key, value)
+        if hasattr(module, "__all__"):
+            module.__all__ = [*module.__all__, *missing]
+    for key in [k for k in vars(exudyn.MainSystem) if k.startswith("Create")]:
+        function = getattr(exudyn.MainSystem, key)
+        if not inspect.isfunction(function):
+            continue
+        accepted = inspect.signature(function).parameters
+
+        def renamed(*args: Any, _f: Any = function, _ok: Any = accepted, **kwargs: Any) -> Any:
+            for name in LEGACY_ARGUMENTS:
+                if name in kwargs:
+                    target = next((t for t in ("itemNumbers", "bodyNumbers")
+                                   if t in _ok and t not in kwargs), None)
+                    if target is not None:
+                        kwargs[target] = kwargs.pop(name)
+            out = _f(*args, **kwargs)
+            if isinstance(out, exudyn.ObjectIndex) and args:  # a joint: [joint, markers]
+                markers = args[0].GetObject(out).get("markerNumbers", [])
+                joints[int(out)] = [out, *markers]
+            return out
+
+        setattr(exudyn.MainSystem, key, renamed)
+    # older mbs.CreateX of a joint returned [oJoint, mBody0, mBody1]
+    joints: dict[int, list[Any]] = {}
+    exudyn.ObjectIndex.__getitem__ = lambda self, i: joints.get(int(self), [self])[i]
 
 
 def _has_rigid_body(mbs: Any) -> bool:
@@ -372,12 +449,14 @@ def _survey(cap: _Capture, mbs: Any, run: Any, settings: Any) -> None:
         res["traceback"] = traceback.format_exc()[-2000:]
 
 
-def child(script: Path, out: Path, max_steps: int) -> None:
+def child(script: Path, out: Path, max_steps: int, legacy: bool = False) -> None:
     """Run one script (in the current directory) and write its survey row to ``out``."""
     import runpy
 
     os.environ.setdefault("MPLBACKEND", "Agg")
     cap = _Capture(script, out, max_steps)
+    if legacy:
+        _legacy_names()
     _patch_exudyn(cap)
     sys.path[:0] = [str(script.parent), os.getcwd()]
     sys.argv = [str(script)]
@@ -411,7 +490,8 @@ def child(script: Path, out: Path, max_steps: int) -> None:
 
 
 # --------------------------------------------------------------------------- parent
-def run_one(script: Path, timeout: float, max_steps: int) -> dict[str, Any]:
+def run_one(script: Path, timeout: float, max_steps: int,
+            legacy: bool = False) -> dict[str, Any]:
     """Survey one script in a fresh process and temporary directory."""
     with tempfile.TemporaryDirectory(prefix="exudyn_survey_") as tmp:
         Path(tmp, "modelUnitTests.py").write_text(MODEL_UNIT_TESTS)
@@ -423,7 +503,8 @@ def run_one(script: Path, timeout: float, max_steps: int) -> dict[str, Any]:
         try:
             proc = subprocess.run(
                 [sys.executable, str(Path(__file__).resolve()), "--child", str(script.resolve()),
-                 str(out), "--max-steps", str(max_steps)],
+                 str(out), "--max-steps", str(max_steps)]
+                + (["--legacy-names"] if legacy else []),
                 cwd=tmp, env=env, capture_output=True, text=True, timeout=timeout)
         except subprocess.TimeoutExpired:
             return {"script": script.name, "status": "timeout",
@@ -502,10 +583,13 @@ def main(argv: list[str] | None = None) -> int:
                         help="steps of the surveyed SolveDynamic (longer runs are shortened)")
     parser.add_argument("--json", type=Path, help="write every row in full to this file")
     parser.add_argument("--only", nargs="*", help="only these script names")
+    parser.add_argument("--legacy-names", action="store_true",
+                        help="give the installed Exudyn the names of older versions the scripts "
+                             "use (VAdd, GraphicsData..., np from exudyn.utilities, bodyList=)")
     parser.add_argument("--child", nargs=2, metavar=("SCRIPT", "RESULT"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.child:
-        child(Path(args.child[0]), Path(args.child[1]), args.max_steps)
+        child(Path(args.child[0]), Path(args.child[1]), args.max_steps, args.legacy_names)
         return 0
     if args.folder is None or not args.folder.is_dir():
         parser.error(f"{args.folder}: not a folder")
@@ -513,7 +597,7 @@ def main(argv: list[str] | None = None) -> int:
                      if not args.only or p.name in args.only or p.stem in args.only)
     rows = []
     for script in scripts:
-        rows.append(run_one(script, args.timeout, args.max_steps))
+        rows.append(run_one(script, args.timeout, args.max_steps, args.legacy_names))
         print(f"[{len(rows)}/{len(scripts)}] {script.name}: {category(rows[-1])} "
               f"({rows[-1].get('seconds', 0):.1f} s)", file=sys.stderr, flush=True)
     print_table(rows)
