@@ -426,6 +426,30 @@ def _axes_check(cap: _Capture, mbs: Any, run: Any, settings: Any, mode: str) -> 
     res["axes_error"] = worst
     res["axes"] = ("agree" if compared and max(worst.values()) <= 1e-8 else
                    "no body turns" if not compared else "DIFFER")
+    drift = _euler_parameter_drift(mbs, nodes)
+    if drift > 1e-9:
+        res["ep_drift"] = drift
+
+
+def _euler_parameter_drift(mbs: Any, nodes: Any) -> float:
+    """The largest ``| |ep| - 1 |`` of the imported Euler-parameter nodes after the run.
+
+    Exudyn's index-2 solver keeps the Euler parameters' unit length only at velocity level;
+    with ``|ep| != 1`` its rotation matrix is no rotation and a body sensor's point velocity
+    is no rigid motion, so the axes differ by about this drift (the recorder's own sensors
+    are at the node).
+    """
+    import exudyn as exu
+
+    worst = 0.0
+    for node in nodes:
+        if node.link is not None or node.node_type != "RigidBodyEP":
+            continue
+        n = node.node_number
+        q = (np.asarray(mbs.GetNodeOutput(n, exu.OutputVariableType.Coordinates), dtype=float)
+             + np.asarray(mbs.GetNode(n)["referenceCoordinates"], dtype=float))
+        worst = max(worst, abs(float(np.linalg.norm(q[3:7])) - 1.0))
+    return worst
 
 
 def _survey(cap: _Capture, mbs: Any, run: Any, settings: Any) -> None:
@@ -556,6 +580,10 @@ def print_table(rows: list[dict[str, Any]]) -> None:
         reason = row.get("reason", "")
         if row.get("script_error"):
             reason = f"script: {row['script_error']}" + (f" | import: {reason}" if reason else "")
+        if row.get("ep_drift"):
+            reason = (reason + " " if reason else "") + (
+                f"[Euler parameters off unit length by {row['ep_drift']:.1e} after the run "
+                "(Exudyn's index-2 solver): Exudyn's body sensors are then no rigid motion]")
         if row.get("shortened"):
             reason = (reason + " " if reason else "") + f"[run shortened {row['shortened']}]"
         print(f"{row['script'][:34]:34s} {category(row)[:26]:26s} "
@@ -571,8 +599,12 @@ def print_table(rows: list[dict[str, Any]]) -> None:
     print(f"mobility vs Exudyn's DOF (full imports): {sum(r['dof_agrees'] for r in checked)} of "
           f"{len(checked)} agree")
     axed = [r for r in rows if str(r.get("axes", "")).startswith(("agree", "DIFFER"))]
-    print(f"body axes vs independent Exudyn sensors: {sum(r['axes'] == 'agree' for r in axed)} of "
-          f"{len(axed)} agree to 1e-8 (relative to the twist)")
+    differ = [r for r in axed if r["axes"] != "agree"]
+    drift = [r for r in differ if r.get("ep_drift", 0.0) > 0.1 * max(r["axes_error"].values())]
+    print(f"body axes vs independent Exudyn sensors: {len(axed) - len(differ)} of "
+          f"{len(axed)} agree to 1e-8 (relative to the twist)"
+          + (f"; of the {len(differ)} that differ, {len(drift)} have Euler parameters off unit "
+             "length by at least a tenth of the difference" if differ else ""))
 
 
 def main(argv: list[str] | None = None) -> int:
