@@ -17,7 +17,8 @@ the ``MainSystem`` it builds and
    (``SensorBody`` / ``SensorKinematicTree``: position, velocity and angular velocity of a
    point off the node of every imported body), and compares every body's screw axis from
    the recording with the axis of the sensors' twist (direction ``w/|w|``, pitch
-   ``w.v/|w|^2``, line through ``p + w x v/|w|^2``), at the samples where the body turns.
+   ``w.v/|w|^2``, line through ``p + w x v/|w|^2``), at the samples where the body turns;
+   where it only translates, the direction ``v/|v|`` and an infinite pitch.
 
 What runs headless: Exudyn's renderer is never started (``exu.StartRenderer``,
 ``SC.renderer.Start`` and the other renderer calls are replaced by functions that do
@@ -403,6 +404,19 @@ def _axes_check(cap: _Capture, mbs: Any, run: Any, settings: Any, mode: str) -> 
         wn = np.linalg.norm(w, axis=1)
         turning = wn > 1e-6 * max(float(wn.max(initial=0.0)), 1e-300)
         turning &= wn > 1e-9
+        vn = np.linalg.norm(v, axis=1)
+        moving = ~turning & (vn > 1e-9 * max(float(vn.max(initial=0.0)), 1e-300)) & (vn > 1e-12)
+        if np.any(moving):  # pure translations: the direction of v, pitch infinite
+            dv = v[moving] / vn[moving][:, None]
+            d_tr = np.asarray(ax.direction)[:n][moving]
+            err = (np.linalg.norm(np.cross(dv, d_tr), axis=1)
+                   + np.maximum(0.0, -np.einsum("ij,ij->i", dv, d_tr)))
+            err[~np.isinf(np.asarray(ax.pitch)[:n][moving])] = 1.0
+            worst["direction"] = max(worst["direction"], float(np.max(err)))
+            res["translation_samples"] = res.get("translation_samples", 0) + int(moving.sum())
+            if not np.any(turning):
+                compared += 1
+                continue
         if not np.any(turning):
             continue
         p, v, w, wn = p[turning], v[turning], w[turning], wn[turning]
