@@ -186,10 +186,12 @@ MARKER_FIGURES = ("scene", "axodes", "series", "finite_axes")
 
 
 def import_drawing() -> None:
-    """Import what drawing a figure needs (matplotlib with its Agg backend,
-    :mod:`workbench.draw`, Pillow's file formats): once, before the figures are shared with
-    a forked process (:func:`workbench.app.outputs.write_outputs`), so that neither
-    process imports them again."""
+    """Import what drawing a figure or the page needs (matplotlib with its Agg backend,
+    :mod:`workbench.draw`, Pillow's file formats, plotly): once, before the figures are
+    shared with a forked process (:func:`workbench.app.outputs.write_outputs`), so that
+    neither process imports them again; the main job does it while Exudyn solves."""
+    import plotly.graph_objects  # noqa: F401
+    import plotly.offline  # noqa: F401
     from matplotlib.backends import backend_agg  # noqa: F401
     from PIL import Image
 

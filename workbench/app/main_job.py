@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from workbench.app.figures import RUN_FIGURES, check_figure_body
+from workbench.app.figures import RUN_FIGURES, check_figure_body, import_drawing
 from workbench.app.outputs import check_output_folder, main_summary, write_outputs
 from workbench.app.results import JobResults
 from workbench.app.sources import load_mechanism, source_label
@@ -204,6 +204,31 @@ def singular_points_met(traj: Trajectory, samples: int = 41) -> list[dict[str, A
     return out
 
 
+#: Most stored body-steps (steps × bodies) of a run solved in a second process
+#: (:func:`workbench.app.processes.call_meanwhile`); a larger trajectory is solved here
+#: (handed over, it would be held twice for a moment).
+FORKED_SOLVE_BODY_STEPS = 500_000
+
+
+def _solve_while_importing(solve: Callable[[], Trajectory], body_steps: int) -> Trajectory:
+    """``solve()`` in a second process while this one imports the drawing modules (Exudyn
+    holds the GIL while it solves: a thread would not run beside it); here, after the
+    imports, for runs above :data:`FORKED_SOLVE_BODY_STEPS` or where nothing is forked."""
+    from workbench.app.processes import call_meanwhile
+    from workbench.errors import SimulationError
+
+    if body_steps > FORKED_SOLVE_BODY_STEPS:
+        import_drawing()
+        return solve()
+
+    def died(how: str) -> SimulationError:
+        return SimulationError(f"the process running the Exudyn solve {how} before it "
+                               f"answered (WORKBENCH_PARALLEL_FIGURES=0 solves in the job's "
+                               f"own process)")
+
+    return call_meanwhile(solve, import_drawing, died)
+
+
 def run(
     name: str = "evolution_door",
     *,
@@ -291,9 +316,16 @@ def run(
 
             note_compile()
             bar = SolveProgress(t_end)
+        def solve() -> Trajectory:
+            try:
+                return simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
+                                max_memory=max_memory, progress=bar)
+            finally:
+                if bar is not None:
+                    bar.close()
+
         try:
-            traj = simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
-                            max_memory=max_memory, progress=bar)
+            traj = _solve_while_importing(solve, n_steps * len(mech.bodies))
         finally:
             if bar is not None:
                 bar.close()

@@ -37,6 +37,12 @@ import numpy as np
 
 from workbench.app.commit import JOURNAL, commit_files, recover_folder
 from workbench.app.figures import FIGURES, RUN_FIGURES, check_figure_body, import_drawing
+from workbench.app.processes import (
+    PARALLEL_FIGURES_VARIABLE,
+    flush_streams,
+    fork_allowed,
+    how_it_ended,
+)
 from workbench.app.results import JobResults
 from workbench.errors import WorkbenchError, os_reason
 from workbench.motion.npz import software_versions
@@ -46,6 +52,7 @@ from workbench.motion.trajectory import Trajectory
 
 __all__ = [
     "ANALYSIS_UNITS", "FHA_COLUMNS", "FOLDER_LOCK", "MANIFEST", "OUTPUTS", "JobResults", "Output",
+    "PARALLEL_FIGURES_VARIABLE",
     "analysis_document", "check_against_manifest", "check_output_folder", "read_manifest",
     "axis_json", "json_default", "main_summary", "markers_summary", "write_axes_csv",
     "write_axes_parquet",
@@ -756,34 +763,16 @@ def write_outputs(names: Sequence[str], results: JobResults, folder: Path) -> di
     return files
 
 
-#: ``WORKBENCH_PARALLEL_FIGURES=0`` draws every figure in the job's own process (default: a
-#: share of them in a second, forked process on Linux with two cores; elsewhere fork
-#: without exec is not safe with every system library, e.g. macOS's Accelerate).
-PARALLEL_FIGURES_VARIABLE = "WORKBENCH_PARALLEL_FIGURES"
-
-
-def _cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return os.cpu_count() or 1
-
-
 def _figures_elsewhere(names: Sequence[str]) -> tuple[list[str], list[str]]:
     """The figures drawn by a second process and the names written here, in order.
 
     The figures are shared by their :attr:`~workbench.app.figures.Figure.cost`, the
     costliest first, each to the process with less work so far (this one starts with the
-    output files). None elsewhere with ``WORKBENCH_PARALLEL_FIGURES=0``, but on Linux, without
-    a second core, or with other threads running (fork copies only the calling thread).
+    output files). None where :func:`workbench.app.processes.fork_allowed` says no
+    (``WORKBENCH_PARALLEL_FIGURES=0``, not Linux, one core, other threads running).
     """
-    import sys
-    import threading
-
     figures = [n for n in names if n in FIGURES]
-    if (len(figures) < 2 or not sys.platform.startswith("linux") or _cores() < 2
-            or os.environ.get(PARALLEL_FIGURES_VARIABLE, "1") == "0"
-            or threading.active_count() > 1):
+    if len(figures) < 2 or not fork_allowed():
         return [], list(names)
     here_work = sum(OUTPUTS[n].cost for n in names if n in OUTPUTS)
     there_work, forked = 0.0, set()
@@ -817,13 +806,8 @@ class _FigureProcess:
     def start(cls, names: list[str], results: JobResults,
               staged: dict[str, Path]) -> _FigureProcess:
         import signal
-        import sys
 
-        for stream in (sys.stdout, sys.stderr):  # the child writes none of their buffers
-            try:
-                stream.flush()
-            except (AttributeError, OSError, ValueError):
-                pass
+        flush_streams()
         read_fd, write_fd = os.pipe()
         parent = os.getpid()
         # the objects so far out of the collector's sight until the child is joined: its
@@ -864,7 +848,6 @@ class _FigureProcess:
         """Wait for the figures (at most :data:`FIGURE_WAIT`); raise their error (a PlotError
         naming the figure)."""
         import select
-        import signal
         import time
 
         from workbench.errors import PlotError
@@ -890,16 +873,8 @@ class _FigureProcess:
         self.pid = 0
         gc.unfreeze()
         if status != 0:
-            if os.WIFSIGNALED(status):
-                number = os.WTERMSIG(status)
-                try:
-                    how = f"was killed by {signal.Signals(number).name}"
-                except ValueError:
-                    how = f"was killed by signal {number}"
-            else:
-                how = f"ended with status {os.waitstatus_to_exitcode(status)}"
             raise PlotError(message or f"figures {', '.join(self.names)}: the process drawing "
-                                       f"them {how}; nothing was written")
+                                       f"them {how_it_ended(status)}; nothing was written")
 
     def kill(self) -> None:
         """End the drawing process (the job failed)."""

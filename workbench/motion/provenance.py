@@ -31,9 +31,8 @@ any other key                :attr:`Provenance.extra`, kept as it is
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field, fields
-from types import MappingProxyType
 from typing import Any
 
 from workbench.checks import short_repr
@@ -44,6 +43,35 @@ __all__ = ["Provenance", "Loads", "Solver", "Segment", "Recording", "Measured"]
 
 
 # --------------------------------------------------------------------------- JSON values
+class _ReadOnly(Mapping):
+    """A read-only mapping (like ``MappingProxyType``, which does not pickle): what
+    :func:`frozen` makes of a mapping, so that a record, and a trajectory holding it, can
+    be handed to another process."""
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items: dict[str, Any]) -> None:
+        object.__setattr__(self, "_items", items)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"read-only mapping: cannot set {name!r}")
+
+    def __getitem__(self, key: str) -> Any:
+        return self._items[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __repr__(self) -> str:
+        return repr(self._items)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (_ReadOnly, (self._items,))
+
+
 def frozen(value: Any) -> Any:
     """A JSON-like value made read-only: mappings as read-only mappings, lists as tuples.
 
@@ -55,10 +83,10 @@ def frozen(value: Any) -> Any:
     Returns
     -------
     Any
-        The same content: ``MappingProxyType`` for every mapping, ``tuple`` for every list.
+        The same content: a read-only mapping for every mapping, ``tuple`` for every list.
     """
     if isinstance(value, Mapping):
-        return MappingProxyType({k: frozen(v) for k, v in value.items()})
+        return _ReadOnly({k: frozen(v) for k, v in value.items()})
     if isinstance(value, list | tuple):
         return tuple(frozen(v) for v in value)
     return value
@@ -137,7 +165,7 @@ def _entry(read: Callable[[Any, str], Any], *, omit_none: bool = True) -> Any:
 
 
 def _no_extra() -> Mapping[str, Any]:
-    return MappingProxyType({})
+    return _ReadOnly({})
 
 
 class _Record:
