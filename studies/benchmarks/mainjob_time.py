@@ -11,7 +11,10 @@ itself changes); time outside them is listed as "other".
 Then, unless ``--no-cli``, the whole command ``workbench run`` is timed as a fresh process
 (imports and start-up included): once cold, then ``--repeat`` (default 3) warm runs, whose
 best and median wall times are printed: the number the README's timing claim is about
-(goal: <= 5 s on two cores). The table also gives
+(goal: <= 3 s on two idle cores, issue 28). Warm means numba's kernel cache and Python's
+bytecode cache written by an earlier run, as on a user's machine: ``PYTHONDONTWRITEBYTECODE``
+is left out of the fresh processes' environment (``--keep-environment`` keeps it). The
+table also gives
 each stage's CPU time (all threads of the process): on a shared, loaded machine the wall
 times grow with the load, the CPU times much less.
 
@@ -171,11 +174,22 @@ def children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
+#: Fresh processes write and reuse Python's bytecode cache as Python does by default (a
+#: user's second run imports the workbench from ``__pycache__``): ``PYTHONDONTWRITEBYTECODE``,
+#: set on some machines (CI sandboxes), is left out of their environment unless
+#: ``--keep-environment`` (measured on a 2-core machine: about 0.3 s more per run without
+#: the cache, the ~80 workbench modules compiled from source every time).
+BYTECODE_VARIABLE = "PYTHONDONTWRITEBYTECODE"
+KEEP_ENVIRONMENT = False
+
+
 def cli_wall(name: str, folder: Path, parallel: bool | None = None) -> tuple[float, float]:
     """Wall and CPU time [s] (with its second process) of ``workbench run NAME --out
     FOLDER`` as a fresh process; ``parallel=False``: ``WORKBENCH_PARALLEL_FIGURES=0``."""
     exe = shutil.which("workbench", path=os.path.dirname(sys.executable)) or "workbench"
     env = dict(os.environ)
+    if not KEEP_ENVIRONMENT:
+        env.pop(BYTECODE_VARIABLE, None)
     if parallel is not None:
         env[outputs.PARALLEL_FIGURES_VARIABLE] = "1" if parallel else "0"
     t0, k0 = time.perf_counter(), children_cpu()
@@ -235,8 +249,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--page-cost", type=int, default=2, metavar="N",
                         help="warm runs with and without scene.html, N of each, alternating "
                              "(0: skip)")
+    parser.add_argument("--keep-environment", action="store_true",
+                        help=f"fresh processes keep {BYTECODE_VARIABLE} if it is set (default: "
+                             "left out, so that they reuse the bytecode cache as a user's do)")
     args = parser.parse_args(argv)
+    global KEEP_ENVIRONMENT
+    KEEP_ENVIRONMENT = args.keep_environment
     print(f"cores available: {len(os.sched_getaffinity(0))}")
+    if os.environ.get(BYTECODE_VARIABLE) and not args.keep_environment:
+        print(f"{BYTECODE_VARIABLE} is set here: left out of the fresh processes' environment "
+              "(they write and reuse the bytecode cache; --keep-environment keeps it)")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "out"
         cold = Run(args.name, folder)
