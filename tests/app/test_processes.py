@@ -147,3 +147,17 @@ def test_the_main_jobs_solve_elsewhere_is_the_solve_here(forking, monkeypatch):
     monkeypatch.delenv(processes.PARALLEL_FIGURES_VARIABLE)
     _, pid_big = main_job._solve_while_importing(solve, main_job.FORKED_SOLVE_BODY_STEPS + 1)
     assert pid_big == os.getpid()
+
+
+def test_an_inner_freeze_leaves_the_outer_one_in_place():
+    import gc
+
+    gc.unfreeze()
+    with processes.frozen_heap():
+        frozen = gc.get_freeze_count()
+        assert frozen > 0
+        inner = processes.freeze_heap()  # e.g. before the figures' fork, inside the job
+        assert not inner
+        processes.thaw_heap(inner)
+        assert gc.get_freeze_count() >= frozen  # the job's freeze holds
+    assert gc.get_freeze_count() == 0  # and is undone after it

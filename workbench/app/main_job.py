@@ -32,12 +32,13 @@ import numpy as np
 
 from workbench.app.figures import RUN_FIGURES, check_figure_body, import_drawing
 from workbench.app.outputs import check_output_folder, main_summary, write_outputs
+from workbench.app.processes import call_meanwhile, frozen_heap
 from workbench.app.results import JobResults
 from workbench.app.sources import load_mechanism, source_label
 from workbench.bridge import FreeMotion, simulate
 from workbench.bridge.budget import check_run_size
 from workbench.checks import check_real
-from workbench.errors import WorkbenchError
+from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze
 from workbench.model import Mechanism
 from workbench.motion.tables import axes_csv_pairs, parquet_modules, second_order_geometry
@@ -214,9 +215,6 @@ def _solve_while_importing(solve: Callable[[], Trajectory], body_steps: int) -> 
     """``solve()`` in a second process while this one imports the drawing modules (Exudyn
     holds the GIL while it solves: a thread would not run beside it); here, after the
     imports, for runs above :data:`FORKED_SOLVE_BODY_STEPS` or where nothing is forked."""
-    from workbench.app.processes import call_meanwhile
-    from workbench.errors import SimulationError
-
     if body_steps > FORKED_SOLVE_BODY_STEPS:
         import_drawing()
         return solve()
@@ -329,21 +327,22 @@ def run(
         finally:
             if bar is not None:
                 bar.close()
-        say("screw axes and validation")
-        check_figure_body(traj, body)
-        report = validate(traj)
-        geometry = None
-        if second_order is not False:  # one second-order geometry for the file and figures
-            geometry = second_order_geometry(traj)[0]
-        summary = main_summary(traj, report, analysis)
-        # computed when summary.json is written, while the figures are drawn elsewhere
-        summary["singular_points_met"] = lambda: singular_points_met(traj)
-        results = JobResults(traj, report, summary=summary, geometry=geometry,
-                             second_order=second_order, csv_layout=csv_layout, say=say,
-                             pairs=pairs,
-                             figure_options={"frames": frames, "instants": instants,
-                                             "body": body})
-        files = write_outputs(names, results, folder)
+        with frozen_heap():  # collections walk what the job makes, not the imports
+            say("screw axes and validation")
+            check_figure_body(traj, body)
+            report = validate(traj)
+            geometry = None
+            if second_order is not False:  # one second-order geometry for the file and figures
+                geometry = second_order_geometry(traj)[0]
+            summary = main_summary(traj, report, analysis)
+            # computed when summary.json is written, while the figures are drawn elsewhere
+            summary["singular_points_met"] = lambda: singular_points_met(traj)
+            results = JobResults(traj, report, summary=summary, geometry=geometry,
+                                 second_order=second_order, csv_layout=csv_layout, say=say,
+                                 pairs=pairs,
+                                 figure_options={"frames": frames, "instants": instants,
+                                                 "body": body})
+            files = write_outputs(names, results, folder)
     except BaseException:
         # a run that fails (the solver, an unassemblable parameter) leaves no empty
         # folders behind: remove those this call made, innermost first, while empty

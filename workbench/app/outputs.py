@@ -24,7 +24,6 @@ The analysis JSON of ``workbench analyze --json`` is :func:`analysis_document`.
 from __future__ import annotations
 
 import csv
-import gc
 import json
 import math
 import os
@@ -41,7 +40,9 @@ from workbench.app.processes import (
     PARALLEL_FIGURES_VARIABLE,
     flush_streams,
     fork_allowed,
+    freeze_heap,
     how_it_ended,
+    thaw_heap,
 )
 from workbench.app.results import JobResults
 from workbench.errors import WorkbenchError, os_reason
@@ -796,10 +797,11 @@ FIGURE_WAIT = (120.0, 10.0)
 class _FigureProcess:
     """Figures drawn by a forked process into their staged files, joined or killed."""
 
-    def __init__(self, pid: int, read_fd: int, names: list[str]) -> None:
+    def __init__(self, pid: int, read_fd: int, names: list[str], outermost: bool) -> None:
         import time
 
         self.pid, self.read_fd, self.names = pid, read_fd, names
+        self.outermost = outermost  # of the heap's freeze (thawed when joined or killed)
         self.started = time.monotonic()
 
     @classmethod
@@ -813,11 +815,11 @@ class _FigureProcess:
         # the objects so far out of the collector's sight until the child is joined: its
         # collections would write to every page holding one (copied page by page after the
         # fork, in the child and here)
-        gc.freeze()
+        outermost = freeze_heap()
         try:
             pid = os.fork()
         except BaseException:
-            gc.unfreeze()
+            thaw_heap(outermost)
             os.close(read_fd)
             os.close(write_fd)
             raise
@@ -842,7 +844,7 @@ class _FigureProcess:
             finally:
                 os._exit(code)
         os.close(write_fd)
-        return cls(pid, read_fd, names)
+        return cls(pid, read_fd, names, outermost)
 
     def join(self) -> None:
         """Wait for the figures (at most :data:`FIGURE_WAIT`); raise their error (a PlotError
@@ -871,7 +873,7 @@ class _FigureProcess:
         message = b"".join(chunks).decode("utf-8", "replace")
         os.close(self.read_fd)
         self.pid = 0
-        gc.unfreeze()
+        thaw_heap(self.outermost)
         if status != 0:
             raise PlotError(message or f"figures {', '.join(self.names)}: the process drawing "
                                        f"them {how_it_ended(status)}; nothing was written")
@@ -888,7 +890,7 @@ class _FigureProcess:
                 pass
             os.close(self.read_fd)
             self.pid = 0
-            gc.unfreeze()
+            thaw_heap(self.outermost)
 
 
 def write_figures(traj: Trajectory, report: Any, folder: Path, *, frames: int = 48,

@@ -11,6 +11,7 @@ thread, so nothing is forked while other threads run either.
 
 from __future__ import annotations
 
+import contextlib
 import gc
 import os
 import pickle
@@ -18,11 +19,11 @@ import signal
 import sys
 import threading
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
 __all__ = ["PARALLEL_FIGURES_VARIABLE", "call_meanwhile", "cores", "flush_streams",
-           "fork_allowed", "how_it_ended"]
+           "fork_allowed", "freeze_heap", "frozen_heap", "how_it_ended", "thaw_heap"]
 
 #: ``WORKBENCH_PARALLEL_FIGURES=0`` runs the solve and draws every figure in the job's own
 #: process (default: in a second, forked process where :func:`fork_allowed`).
@@ -52,8 +53,38 @@ def flush_streams() -> None:
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
-        except (AttributeError, OSError, ValueError):
+        except Exception:  # a closed or odd stream: nothing more to do
             pass
+
+
+def freeze_heap() -> bool:
+    """Put every object so far out of the garbage collector's sight (``gc.freeze``).
+
+    Before a fork (the child's collections would otherwise write to, and so copy, every page
+    holding an object) and for the length of a job (its collections then walk only what
+    the job makes, not the ~10⁵ objects of numba, matplotlib and the imports). Returns
+    whether this call is the outermost (nothing frozen before), for :func:`thaw_heap`.
+    """
+    outermost = gc.get_freeze_count() == 0
+    gc.freeze()
+    return outermost
+
+
+def thaw_heap(outermost: bool) -> None:
+    """Undo :func:`freeze_heap` if it was the outermost one (an inner one leaves the
+    outer freeze in place)."""
+    if outermost:
+        gc.unfreeze()
+
+
+@contextlib.contextmanager
+def frozen_heap() -> Iterator[None]:
+    """:func:`freeze_heap` for the block, :func:`thaw_heap` after it."""
+    outermost = freeze_heap()
+    try:
+        yield
+    finally:
+        thaw_heap(outermost)
 
 
 def how_it_ended(status: int) -> str:
@@ -97,11 +128,11 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
         return fn()
     flush_streams()
     read_fd, write_fd = os.pipe()
-    gc.freeze()  # the child's collections would otherwise copy every page holding an object
+    outermost = freeze_heap()
     try:
         pid = os.fork()
     except BaseException:
-        gc.unfreeze()
+        thaw_heap(outermost)
         os.close(read_fd)
         os.close(write_fd)
         raise
@@ -120,7 +151,7 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
         os.close(read_fd)
         if not done:  # meanwhile() failed, or an interrupt: the child's work is not wanted
             _end(pid)
-        gc.unfreeze()
+        thaw_heap(outermost)
     try:
         ok, value, caught = pickle.loads(b"".join(chunks))
     except Exception:  # nothing, or not the whole answer
