@@ -135,17 +135,18 @@ def test_the_main_jobs_solve_elsewhere_is_the_solve_here(forking, monkeypatch):
     def solve():
         return simulate(mech, t_end=0.1, step=step), os.getpid()
 
-    forked, pid = main_job._solve_while_importing(solve, 1000)
+    forked, pid = main_job._solve_meanwhile(solve, lambda: None, 1000)
     assert pid != os.getpid()
     monkeypatch.setenv(processes.PARALLEL_FIGURES_VARIABLE, "0")
-    here, pid_here = main_job._solve_while_importing(solve, 1000)
+    here, pid_here = main_job._solve_meanwhile(solve, lambda: None, 1000)
     assert pid_here == os.getpid()
     for name in ("time", "positions", "rotations", "velocities", "angular_velocities"):
         np.testing.assert_array_equal(getattr(forked, name), getattr(here, name))
     assert forked.provenance == here.provenance
     # a run above the hand-over bound is solved here
     monkeypatch.delenv(processes.PARALLEL_FIGURES_VARIABLE)
-    _, pid_big = main_job._solve_while_importing(solve, main_job.FORKED_SOLVE_BODY_STEPS + 1)
+    _, pid_big = main_job._solve_meanwhile(solve, lambda: None,
+                                           main_job.FORKED_SOLVE_BODY_STEPS + 1)
     assert pid_big == os.getpid()
 
 

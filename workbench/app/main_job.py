@@ -211,12 +211,14 @@ def singular_points_met(traj: Trajectory, samples: int = 41) -> list[dict[str, A
 FORKED_SOLVE_BODY_STEPS = 500_000
 
 
-def _solve_while_importing(solve: Callable[[], Trajectory], body_steps: int) -> Trajectory:
-    """``solve()`` in a second process while this one imports the drawing modules (Exudyn
-    holds the GIL while it solves: a thread would not run beside it); here, after the
-    imports, for runs above :data:`FORKED_SOLVE_BODY_STEPS` or where nothing is forked."""
+def _solve_meanwhile(solve: Callable[[], Trajectory], meanwhile: Callable[[], Any],
+                     body_steps: int) -> Trajectory:
+    """``solve()`` in a second process while this one runs ``meanwhile()`` (the kinematic
+    analysis, the drawing modules' imports; Exudyn holds the GIL while it solves: a thread
+    would not run beside it); here, after ``meanwhile()``, for runs above
+    :data:`FORKED_SOLVE_BODY_STEPS` or where nothing is forked."""
     if body_steps > FORKED_SOLVE_BODY_STEPS:
-        import_drawing()
+        meanwhile()
         return solve()
 
     def died(how: str) -> SimulationError:
@@ -224,7 +226,7 @@ def _solve_while_importing(solve: Callable[[], Trajectory], body_steps: int) -> 
                                f"answered (WORKBENCH_PARALLEL_FIGURES=0 solves in the job's "
                                f"own process)")
 
-    return call_meanwhile(solve, import_drawing, died)
+    return call_meanwhile(solve, meanwhile, died)
 
 
 def run(
@@ -304,16 +306,30 @@ def run(
     folder.mkdir(parents=True, exist_ok=True)
     try:
         say(stroke_description(name, mech, t_end))
-        say(f"{mech.name}: kinematic analysis")
-        analysis = analyze(mech)
-        say(f"mobility {analysis.mobility}, redundant {analysis.redundant}; simulating "
-            f"{n_steps} steps")
         bar = None
         if progress:  # the compile note, then the solver's bar or lines (stderr)
             from workbench.app.progress import SolveProgress, note_compile
 
             note_compile()
             bar = SolveProgress(t_end)
+        analyses = []
+
+        def analysis_step() -> None:
+            say(f"{mech.name}: kinematic analysis")
+            analyses.append(analyze(mech))
+            say(f"mobility {analyses[0].mobility}, redundant {analyses[0].redundant}; "
+                f"simulating {n_steps} steps")
+
+        # the analysis while Exudyn solves, unless a terminal's bar would be cut by its lines
+        overlap = bar is None or not bar.bar
+        if not overlap:
+            analysis_step()
+
+        def meanwhile() -> None:
+            if overlap:
+                analysis_step()
+            import_drawing()
+
         def solve() -> Trajectory:
             try:
                 return simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
@@ -323,10 +339,11 @@ def run(
                     bar.close()
 
         try:
-            traj = _solve_while_importing(solve, n_steps * len(mech.bodies))
+            traj = _solve_meanwhile(solve, meanwhile, n_steps * len(mech.bodies))
         finally:
             if bar is not None:
                 bar.close()
+        analysis = analyses[0]
         with frozen_heap():  # collections walk what the job makes, not the imports
             say("screw axes and validation")
             check_figure_body(traj, body)
