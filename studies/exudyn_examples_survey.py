@@ -18,7 +18,8 @@ the ``MainSystem`` it builds and
    point off the node of every imported body), and compares every body's screw axis from
    the recording with the axis of the sensors' twist (direction ``w/|w|``, pitch
    ``w.v/|w|^2``, line through ``p + w x v/|w|^2``), at the samples where the body turns;
-   where it only translates, the direction ``v/|v|`` and an infinite pitch.
+   where it only translates (``|w| L <= 1e-12 |v|``), the direction ``v/|v|`` and an
+   infinite pitch.
 
 What runs headless: Exudyn's renderer is never started (``exu.StartRenderer``,
 ``SC.renderer.Start`` and the other renderer calls are replaced by functions that do
@@ -406,6 +407,7 @@ def _axes_check(cap: _Capture, mbs: Any, run: Any, settings: Any, mode: str) -> 
         turning &= wn > 1e-9
         vn = np.linalg.norm(v, axis=1)
         moving = ~turning & (vn > 1e-9 * max(float(vn.max(initial=0.0)), 1e-300)) & (vn > 1e-12)
+        moving &= wn * size <= 1e-12 * vn  # clearly translating (the workbench: 1e-10)
         if np.any(moving):  # pure translations: the direction of v, pitch infinite
             dv = v[moving] / vn[moving][:, None]
             d_tr = np.asarray(ax.direction)[:n][moving]
