@@ -13,6 +13,9 @@ from exudyn.rigidBodyUtilities import RotationMatrixX
 from exudyn.utilities import InertiaCuboid
 from test_import_support import GRAVITY, check_model, link, run, system
 
+from workbench.bridge import mechanism_from_exudyn
+from workbench.errors import ExudynImportError
+
 GAP = np.array([0.0, 0.01, 0.002])
 
 
@@ -96,3 +99,57 @@ def test_a_joint_between_moving_bodies_held_along_its_one_locked_translation():
     (warning,) = result.warnings
     assert f"object {int(joint)} (ObjectJointGeneric): its markers are 0.05 m apart" in warning
     check_model(result)
+
+
+@pytest.mark.parametrize("index2", [True, False])
+def test_markers_apart_between_moving_bodies_name_what_exudyn_does(index2):
+    """A generic joint locking all translations, its markers 5 mm apart on two moving bodies
+    (Exudyn's driveTrainTest.py has two): refused, and the message says what Exudyn does,
+    checked with marker sensors. The index-2 solver holds the marker points' velocities equal:
+    the offset keeps its global directions while the arm turns (in the arm's frame it turns),
+    so it is no joint; the index-3 solver closes the gap in the first step."""
+    _, mbs = system()
+    g = mbs.CreateGround()
+    arm = link(mbs, [0, 0, 0], [0.4, 0, 0], name="arm", initialAngularVelocity=[0, 0, 3.0],
+               initialVelocity=[0, 0.6, 0])
+    mbs.CreateRevoluteJoint(itemNumbers=[g, arm], position=[0, 0, 0], axis=[0, 0, 1])
+    rod = link(mbs, [0.4, 0, 0], [0.8, 0, 0], name="rod")
+    m0 = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=arm, localPosition=[0.2, 0, 0]))
+    m1 = mbs.AddMarker(eii.MarkerBodyRigid(bodyNumber=rod, localPosition=[-0.2, 0.005, 0]))
+    joint = mbs.AddObject(eii.ObjectJointGeneric(markerNumbers=[m0, m1],
+                                                 constrainedAxes=[1, 1, 1, 1, 1, 0]))
+    with pytest.raises(ExudynImportError) as info:
+        mechanism_from_exudyn(mbs)
+    message = str(info.value)
+    assert (f"object {int(joint)} (ObjectJointGeneric): its markers are 0.005 m apart (ty "
+            "0.005 m) on two moving bodies ('arm', 'rod'): Exudyn's index-2 solver keeps "
+            "marker 1 at that offset from marker 0 in fixed global directions (it does not "
+            "turn with 'arm'") in message
+    assert "its index-3 solver closes the gap in the first step" in message
+
+    out = exu.OutputVariableType
+    sensors = [mbs.AddSensor(eii.SensorMarker(markerNumber=m, storeInternal=True,
+                                              outputVariableType=out.Position)) for m in (m0, m1)]
+    turn = mbs.AddSensor(eii.SensorBody(bodyNumber=arm, storeInternal=True,
+                                        outputVariableType=out.RotationMatrix))
+    mbs.Assemble()
+    settings = exu.SimulationSettings()
+    settings.timeIntegration.numberOfSteps = 300
+    settings.timeIntegration.endTime = 0.3
+    settings.timeIntegration.generalizedAlpha.useIndex2Constraints = index2
+    settings.timeIntegration.generalizedAlpha.useNewmark = index2
+    settings.timeIntegration.verboseMode = 0
+    settings.solution.file.write = False
+    settings.solution.sensors.writePeriod = 0.001
+    mbs.SolveDynamic(settings)
+    p0, p1 = (mbs.GetSensorStoredData(s)[:, 1:] for s in sensors)
+    rotations = mbs.GetSensorStoredData(turn)[:, 1:].reshape(-1, 3, 3)
+    gap = p1 - p0
+    in_arm = np.einsum("kji,kj->ki", rotations, gap)
+    later = slice(5, None)
+    if index2:  # constant in global directions (after the first steps), turning in the arm's
+        assert np.linalg.norm(gap[5]) > 0.004
+        assert np.max(np.abs(gap[later] - gap[5])) < 1e-5  # drifts 6e-7 (index 2)
+        assert np.max(np.abs(in_arm[later] - in_arm[5])) > 1e-3
+    else:  # closed
+        assert np.max(np.abs(gap[later])) < 1e-9

@@ -177,11 +177,16 @@ def offset_point(state: ImportState, i: int, otype: str, obj: dict, ends: tuple[
             dirs = [np.eye(3)[k] if in_global else f0[:, k] for k in sorted(locked) if k < 3]
             along = [abs(abs(float(d @ diff)) - size) <= 1e-9 * size for d in dirs]
             if len(dirs) != 1 or not all(along):
+                held = (f"Exudyn's index-2 solver keeps marker 1 at that offset from marker "
+                        f"0 in fixed global directions (it does not turn with "
+                        f"{ends[0].body!r}: the marker points' velocities are held equal), "
+                        "its index-3 solver closes the gap in the first step; neither is a "
+                        "joint at the initial configuration" if in_global else
+                        "Exudyn keeps marker 1 at that offset from marker 0, which depends "
+                        "on the parent's rotation and is no joint")
                 raise fail(i, otype, f"its markers are {size:.3g} m apart ("
                            + ", ".join(bad) + f") on two moving bodies ({ends[0].body!r}, "
-                           f"{ends[1].body!r}): Exudyn keeps marker 1 at that offset from "
-                           "marker 0, which depends on the parent's rotation and is no "
-                           "joint; let the markers meet")
+                           f"{ends[1].body!r}): {held}; let the markers meet")
         said.append(f"its markers are {size:.3g} m apart at the initial configuration ("
                     f"{', '.join(bad)}); imported as a joint at {which}")
     if turned:

@@ -79,8 +79,9 @@ What is read
   solver closes it in the first step); the joint is imported with it and named in the
   warning. The joint point is then the marker on the moving body (marker 1's, or marker 0's
   when marker 1 is on the ground); between two moving bodies a translation offset is
-  refused unless it lies along the joint's one locked translation (Exudyn keeps marker 1 at
-  a constant offset from marker 0, which depends on the parent's rotation: no joint).
+  refused unless it lies along the joint's one locked translation (Exudyn's index-2 solver
+  holds the marker points' velocities equal along the locked axes; with all three locked the
+  offset keeps its global directions instead of turning with the parent: no joint).
 * Coordinate constraints (``ObjectConnectorCoordinate``, what ``mbs.CreateCoordinateConstraint``
   makes) whose markers measure, linearised at assembly, a *row* ``rho · omega + tau · v(P)``
   of one body's twist (or of the relative twist of two bodies): ``MarkerNodeCoordinate`` on a
