@@ -72,7 +72,8 @@ def test_a_rotor_in_a_joint_is_named_a_1d_rotor():
         mechanism_from_exudyn(mbs)
     assert (f"object {joint} (ObjectJointGeneric): joins object {rotor} "
             "(ObjectRotationalMass1D), a 1D rotor (one rotation coordinate about a fixed "
-            "axis), which is no rigid body") in str(info.value)
+            "axis), which the importer does not read (it has no rigid-body node; in the "
+            "workbench it would be a body on a revolute joint to the ground)") in str(info.value)
     assert "mass point" not in str(info.value)
     # the imported part: Exudyn's count with the coupling off, less the rotor's coordinate
     _, off = system()

@@ -262,8 +262,11 @@ def _read_object(state: ImportState, i: int, obj: dict) -> None:
     for m in markers:
         pb = r.point_body_end(m)
         if pb is not None:
+            what = ("which the importer does not read (it has no rigid-body node; in the "
+                    "workbench it would be a body on a revolute joint to the ground)"
+                    if r.point_bodies[pb] == "RotationalMass1D" else "which is no rigid body")
             raise fail(i, otype, f"joins {item_label(pb, r.point_bodies[pb])}, "
-                       f"{body_kind(r.point_bodies[pb])}, which is no rigid body")
+                       f"{body_kind(r.point_bodies[pb])}, {what}")
     if otype in JOINT_OBJECTS:
         read_joint(state, i, otype, obj, markers)
     elif otype in PLANAR_JOINTS:
