@@ -43,10 +43,13 @@ https://github.com/jgerstmayr/EXUDYN that build rigid-body models (``ObjectRigid
 ``git clone --depth 1 https://github.com/jgerstmayr/EXUDYN`` and ``cp``. Then::
 
     .venv/bin/python studies/exudyn_examples_survey.py /tmp/exudyn_examples [--timeout 300]
-        [--max-steps 200] [--json survey.json]
+        [--max-steps 200] [--json survey.json] [--legacy-names]
 
-The table goes to stdout (``--json`` writes every row in full). Scripts written for a newer
-Exudyn than the one installed may fail on their own.
+The table goes to stdout (``--json`` writes every row in full). Scripts written for another
+Exudyn version than the one installed may fail on their own: many of Exudyn's older examples
+use names the installed version no longer exports (``VAdd``, ``GraphicsDataOrthoCubePoint``,
+``color4red``, ``np`` from ``exudyn.utilities``, ``bodyList=``); ``--legacy-names`` gives
+them those names (:func:`_legacy_names`), the scripts themselves unchanged.
 """
 
 from __future__ import annotations
