@@ -135,6 +135,8 @@ def test_the_main_jobs_solve_elsewhere_is_the_solve_here(forking, monkeypatch):
     def solve():
         return simulate(mech, t_end=0.1, step=step), os.getpid()
 
+    # a fresh command's process: nothing drawn yet (else the fork would buy nothing)
+    monkeypatch.delitem(sys.modules, "workbench.draw", raising=False)
     forked, pid = main_job._solve_meanwhile(solve, lambda: None, 1000)
     assert pid != os.getpid()
     monkeypatch.setenv(processes.PARALLEL_FIGURES_VARIABLE, "0")
@@ -148,6 +150,10 @@ def test_the_main_jobs_solve_elsewhere_is_the_solve_here(forking, monkeypatch):
     _, pid_big = main_job._solve_meanwhile(solve, lambda: None,
                                            main_job.FORKED_SOLVE_BODY_STEPS + 1)
     assert pid_big == os.getpid()
+    # and so is a second job's, the drawing modules imported already
+    monkeypatch.setitem(sys.modules, "workbench.draw", object())
+    _, pid_second = main_job._solve_meanwhile(solve, lambda: None, 1000)
+    assert pid_second == os.getpid()
 
 
 def test_an_inner_freeze_leaves_the_outer_one_in_place():

@@ -216,8 +216,10 @@ def _solve_meanwhile(solve: Callable[[], Trajectory], meanwhile: Callable[[], An
     """``solve()`` in a second process while this one runs ``meanwhile()`` (the kinematic
     analysis, the drawing modules' imports; Exudyn holds the GIL while it solves: a thread
     would not run beside it); here, after ``meanwhile()``, for runs above
-    :data:`FORKED_SOLVE_BODY_STEPS` or where nothing is forked."""
-    if body_steps > FORKED_SOLVE_BODY_STEPS:
+    :data:`FORKED_SOLVE_BODY_STEPS`, where nothing is forked, or where the drawing modules
+    are imported already (a second job in one process: the fork's cost, 0.3 s measured,
+    would buy nothing)."""
+    if body_steps > FORKED_SOLVE_BODY_STEPS or "workbench.draw" in sys.modules:
         meanwhile()
         return solve()
 
