@@ -86,3 +86,24 @@ def test_the_command_line_writes_the_joined_pairs(tmp_path):
                  "--out", str(tmp_path)]) == 0
     text = (tmp_path / "axes.csv").read_text(encoding="utf-8")
     assert _pairs_in(text) == [("crank", "coupler"), ("coupler", "rocker")]
+
+
+def test_the_pairs_in_the_order_of_all_whatever_is_named():
+    """Joined and named pairs come in the order of ``"all"`` (a brute-force reference over
+    every pair), the others after them in the order named."""
+    import itertools
+    import random
+
+    chain = mechanisms.build("chain", links=12)
+    names = chain.body_names
+    every = axes_csv_pairs(chain, "all")
+    assert every == list(itertools.combinations(names, 2))
+    rng = random.Random(7)
+    for _ in range(50):
+        named = [tuple(rng.sample([*names, GROUND], 2)) for _ in range(rng.randint(0, 6))]
+        got = axes_csv_pairs(chain, named)
+        joined = {tuple(sorted((j.parent, j.child), key=names.index)) for j in chain.joints
+                  if GROUND not in (j.parent, j.child)}
+        wanted = [p for p in every if p in joined or p in named]
+        tail = list(dict.fromkeys(p for p in named if p not in wanted))
+        assert got == wanted + tail

@@ -143,10 +143,9 @@ def axes_csv_pairs(mechanism: Mechanism, pairs: Any = None) -> list[tuple[str, s
         no body of the mechanism (:class:`~workbench.errors.MechanismError`).
     """
     names = mechanism.body_names
-    ordered = [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
     if isinstance(pairs, str):
         if pairs == "all":
-            return ordered
+            return [(a, b) for i, a in enumerate(names) for b in names[i + 1:]]
         if pairs != "joined":
             raise WorkbenchError(f"pairs: expected None, 'joined', 'all' or (body_i, body_j) "
                                  f"pairs, got {pairs!r}")
@@ -175,7 +174,9 @@ def axes_csv_pairs(mechanism: Mechanism, pairs: Any = None) -> list[tuple[str, s
                     raise type(exc)(f"pairs: {body_i}/{body_j}: {exc}") from None
         named.append((body_i, body_j))
     chosen.update(named)
-    first = [p for p in ordered if p in chosen]
+    # the order of "all" (i before j in array order) without its B (B - 1) / 2 pairs
+    first = sorted((p for p in chosen if index.get(p[0], -1) < index.get(p[1], -1)
+                    and p[0] in index), key=lambda p: (index[p[0]], index[p[1]]))
     written = set(first)
     return first + list(dict.fromkeys(p for p in named if p not in written))
 
