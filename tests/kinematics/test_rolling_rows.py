@@ -28,6 +28,7 @@ from workbench.kinematics.rows import (
     ROLLING,
     ConstraintRow,
     free_rate_rows,
+    jacobian_blocks,
     row_bias,
     row_blocks,
     row_residuals,
@@ -290,3 +291,86 @@ def test_joint_checks_and_the_description_round_trip():
     assert np.allclose(back["joints"][0].pop("axis2"), data["joints"][0].pop("axis2"),
                        rtol=0, atol=1e-15)
     assert back == data
+
+
+def _tilt_about_y(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+# AXIS0 = (sin β, 0, cos β): turned by −β about y it is the normal NORMAL0 (the disc flat)
+BETA = np.arctan2(AXIS0[0], AXIS0[2])
+
+
+def _lying_down(mech: Mechanism, tilts: list[float], seed: int) -> tuple[np.ndarray, ...]:
+    """A synthetic motion: the parent (if any) in random orientations, the disc turned at
+    step k so that its axis is ``tilts[k]`` off the (parent-carried) normal, about y in the
+    parent's frame."""
+    rng = np.random.default_rng(seed)
+    nb = len(mech.bodies)
+    m = len(tilts)
+    pos = np.array([[b.center_of_mass for b in mech.bodies]] * m, dtype=float)
+    pos += 0.1 * rng.normal(size=pos.shape)
+    rot = np.empty((m, nb, 3, 3))
+    for k, tilt in enumerate(tilts):
+        r_p = Rotation.random(random_state=rng).as_matrix() if nb > 1 else np.eye(3)
+        rot[k, 0] = r_p @ _tilt_about_y(tilt - BETA)
+        if nb > 1:
+            rot[k, 1] = r_p
+    x = rng.normal(size=(m, nb, 6))
+    return pos, rot, x
+
+
+@pytest.mark.parametrize("parent_moves", [False, True], ids=["ground", "plate"])
+def test_a_disc_lying_flat_along_a_motion_is_refused_naming_the_joint_and_the_step(
+        parent_moves):
+    mech = _disc_mechanism(parent_moves)
+    table = row_table(mech)
+    # step 3: the axis along the normal; step 5: against it (the disc upside down, flat)
+    pos, rot, x = _lying_down(mech, [BETA, 0.4, -0.7, 0.0, 0.3, np.pi], seed=5)
+    r_p = rot[:, 1] if parent_moves else np.broadcast_to(np.eye(3), rot[:, 0].shape)
+    axes = np.einsum("mij,j->mi", rot[:, 0], AXIS0)
+    normals = np.einsum("mij,j->mi", r_p, NORMAL0)
+    assert np.allclose(np.abs(np.sum(axes * normals, axis=-1))[[3, 5]], 1.0, atol=1e-14)
+    match = r"joint 'roll': at step 3 .*the disc lies flat on its plane: its contact point " \
+            r"is undefined"
+    with pytest.raises(MechanismError, match=match) as caught:
+        row_blocks(table, pos, rot)
+    assert isinstance(caught.value, ValueError)
+    with pytest.raises(MechanismError, match=match):
+        jacobian_blocks(mech, pos, rot)
+    with pytest.raises(MechanismError, match=match):
+        row_residuals(table, pos, rot)
+    with pytest.raises(MechanismError, match=match):
+        row_bias(table, pos, rot, x[..., :3], x[..., 3:])
+    # the contact row alone is refused as well; the steps before the flat one are not
+    contact = row_table(mech, [ConstraintRow("roll", 2)])
+    with pytest.raises(MechanismError, match=match):
+        row_residuals(contact, pos, rot)
+    assert np.isfinite(row_blocks(table, pos[:3], rot[:3]).coeffs).all()
+    # the step after the flat one, alone: the antiparallel axis is flat too
+    with pytest.raises(MechanismError, match=r"joint 'roll': at step 0 .*lies flat"):
+        row_blocks(table, pos[5:], rot[5:])
+
+
+@pytest.mark.parametrize("parent_moves", [False, True], ids=["ground", "plate"])
+def test_a_nearly_flat_disc_has_finite_rows_at_its_contact_point(parent_moves):
+    """Axes 1e-6 rad and 1e-8 rad off the normal (above the refusal's 1e-9): the rows are the
+    relative velocity at the independent contact point, bias and residuals finite."""
+    mech = _disc_mechanism(parent_moves)
+    table = row_table(mech)
+    pos, rot, x = _lying_down(mech, [1e-6, -1e-8, 0.5], seed=6)
+    values = row_blocks(table, pos, rot).apply(x)
+    frame = mech.joint("roll").frame
+    com0 = np.asarray(mech.bodies[0].center_of_mass)
+    for k in range(len(pos)):
+        r_c = rot[k, 0]
+        r_p = rot[k, 1] if parent_moves else np.eye(3)
+        centre = pos[k, 0] + r_c @ (CENTRE - com0)
+        c = _contact(centre, r_c @ AXIS0, r_p @ NORMAL0)
+        v_c = x[k, 0, 3:] + np.cross(x[k, 0, :3], c - pos[k, 0])
+        v_p = (x[k, 1, 3:] + np.cross(x[k, 1, :3], c - pos[k, 1])) if parent_moves else 0.0
+        expect = (r_p @ frame).T @ (v_c - v_p)
+        assert np.abs(values[k] - expect).max() <= 1e-6 * (1 + np.abs(expect).max()), k
+    assert np.isfinite(row_residuals(table, pos, rot)).all()
+    assert np.isfinite(row_bias(table, pos, rot, x[..., :3], x[..., 3:])).all()

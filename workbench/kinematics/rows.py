@@ -58,7 +58,10 @@ contact point over the parent-carried plane through it at assembly (the rim poin
 along ``p_z``: its rate is the row). The bias of both is ``γ = ė · (u_c − u_p) + e · (ω_c ×
 L̇_c − ω_p × L̇_p)`` with ``u_s = v_s + ω_s × L_s``, ``L_s = C − X_s``, ``Ċ = v_c + ω_c ×
 (P_c − X_c) + r ẇ3`` and ``ė = ω_p × e``: ``d/dt (J x) = J ẋ + γ`` holds for
-non-holonomic rows too.
+non-holonomic rows too. A disc lying flat on its plane (``|w1 × p_z|`` below
+:data:`FLAT_DISC`, 1e-9) has no contact point: :func:`row_blocks`, :func:`row_bias` and
+:func:`row_residuals` (so :func:`jacobian_blocks` too) refuse such a step with a
+:class:`~workbench.errors.MechanismError` naming the joint and the step, never NaN rows.
 """
 
 from __future__ import annotations
@@ -87,6 +90,7 @@ __all__ = [
     "ROLLING",
     "CONTACT",
     "REFERENCES",
+    "FLAT_DISC",
     "ConstraintRow",
     "constraint_rows",
     "free_rate_rows",
@@ -105,6 +109,10 @@ TRANSLATION, ROTATION, CROSS, HELICAL, ROLLING, CONTACT = 0, 1, 2, 3, 4, 5
 
 #: Reference points a table's twists can be taken at.
 REFERENCES = ("com", "node1")
+
+#: A rolling disc with ``|w1 × n|`` (the sine between its axis and the plane normal) below
+#: this lies flat on its plane: no contact point, refused (module docstring, Rolling contact).
+FLAT_DISC = 1e-9
 
 _NJIT = {"cache": True, "nogil": True, "error_model": "numpy", "boundscheck": False}
 
@@ -810,6 +818,44 @@ def _state(table: RowTable, positions: Any, rotations: Any) -> tuple[np.ndarray,
     return pos, rot
 
 
+def _refuse_flat_discs(table: RowTable, rot: np.ndarray) -> None:
+    """Raise where a rolling disc of ``table`` lies flat at a step of ``rot`` (M, B, 3, 3).
+
+    Checked once per joint on its first rolling row, in numpy; nothing is done for tables
+    without rolling rows.
+
+    Raises
+    ------
+    MechanismError
+        ``|w1 × n| < FLAT_DISC`` at some step: the joint, the first such step and the reason.
+    """
+    rolling = np.flatnonzero(table.form >= ROLLING)
+    if rolling.size == 0:
+        return
+    first: dict[str, int] = {}
+    for r in rolling.tolist():
+        first.setdefault(table.rows[r].joint, r)
+    at = np.fromiter(first.values(), dtype=np.int64, count=len(first))
+    child, parent = table.bodies[at, 0], table.bodies[at, 1]
+    axis = table.disc_axis[at]  # (D, 3)
+    normal0 = table.frames[at, :, 2]  # (D, 3)
+    w1 = np.einsum("mdij,dj->mdi", rot[:, child], axis)  # (M, D, 3)
+    n = np.broadcast_to(normal0, w1.shape)
+    moving = parent >= 0
+    if moving.any():
+        n = n.copy()
+        n[:, moving] = np.einsum("mdij,dj->mdi", rot[:, parent[moving]], normal0[moving])
+    sine = np.linalg.norm(np.cross(w1, n), axis=-1)  # (M, D)
+    flat = sine < FLAT_DISC
+    if flat.any():
+        k, d = np.argwhere(flat)[0]
+        name = table.rows[int(at[d])].joint
+        raise MechanismError(
+            f"joint {name!r}: at step {k} (of the {rot.shape[0]} given) the disc lies flat "
+            "on its plane: its contact point is undefined (|axis × normal| = "
+            f"{sine[k, d]:.3g} < {FLAT_DISC:g})")
+
+
 @dataclass(frozen=True)
 class JacobianBlocks:
     """Sparse rows on body twists along a motion.
@@ -894,8 +940,15 @@ def row_blocks(table: RowTable, positions: Any, rotations: Any) -> JacobianBlock
     -------
     JacobianBlocks
         ``J(q) · x`` with ``x = [ω_b, v_b]`` per body.
+
+    Raises
+    ------
+    MechanismError
+        Arrays of the wrong shapes; a rolling disc lying flat on its plane at a step
+        (module docstring, Rolling contact).
     """
     pos, rot = _state(table, positions, rotations)
+    _refuse_flat_discs(table, rot)
     coeffs = _blocks_kernel(*table.kernel_args(), pos, rot)
     return JacobianBlocks(bodies=table.bodies, coeffs=coeffs, n_bodies=table.n_bodies)
 
@@ -925,6 +978,12 @@ def row_bias(
     -------
     ndarray, shape (M, R)
         γ [m/s² for translation and helix rows, rad/s² for rotation rows].
+
+    Raises
+    ------
+    MechanismError
+        Arrays of the wrong shapes; a rolling disc lying flat on its plane at a step
+        (module docstring, Rolling contact).
     """
     pos, rot = _state(table, positions, rotations)
     w = np.ascontiguousarray(omega, dtype=np.float64)
@@ -932,6 +991,7 @@ def row_bias(
     if w.shape != pos.shape or v.shape != pos.shape:
         raise MechanismError(
             f"omega, velocity: expected shape {pos.shape}, got {w.shape} and {v.shape}")
+    _refuse_flat_discs(table, rot)
     return _bias_kernel(*table.kernel_args(), pos, rot, w, v)
 
 
@@ -956,8 +1016,15 @@ def row_residuals(table: RowTable, positions: Any, rotations: Any) -> np.ndarray
     ndarray, shape (M, R)
         Lengths [m] for translation and helix rows; the sine-like products of unit vectors
         of locked rotations (≈ the misalignment angle [rad]); turns [rad].
+
+    Raises
+    ------
+    MechanismError
+        Arrays of the wrong shapes; a rolling disc lying flat on its plane at a step
+        (module docstring, Rolling contact).
     """
     pos, rot = _state(table, positions, rotations)
+    _refuse_flat_discs(table, rot)
     return _residual_kernel(*table.kernel_args(), pos, rot)
 
 
