@@ -53,7 +53,7 @@ __all__ = ["SystemReader", "ImportState", "body_kind", "grouped", "POINT_KINDS",
 #: ``mbs.GetObject``): skipped like those of
 #: :data:`~workbench.bridge.import_records.FORCE_ELEMENTS`.
 FORCE_ALIASES = ("HydraulicActuatorSimple",)
-#: What the bodies of :data:`~workbench.bridge.import_records.POINT_BODIES` are, for messages.
+#: What the bodies of ``import_records.POINT_BODIES`` (objects on point nodes) are, for messages.
 POINT_KINDS: dict[str, str] = {
     "MassPoint": "a mass point",
     "MassPoint2D": "a mass point",
