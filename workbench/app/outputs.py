@@ -38,11 +38,12 @@ from workbench.app.commit import JOURNAL, commit_files, recover_folder
 from workbench.app.figures import FIGURES, RUN_FIGURES, check_figure_body, import_drawing
 from workbench.app.processes import (
     PARALLEL_FIGURES_VARIABLE,
-    flush_streams,
+    end_child,
     fork_allowed,
-    freeze_heap,
+    fork_with_pipe,
     how_it_ended,
     thaw_heap,
+    write_all,
 )
 from workbench.app.results import JobResults
 from workbench.errors import WorkbenchError, os_reason
@@ -807,28 +808,13 @@ class _FigureProcess:
     @classmethod
     def start(cls, names: list[str], results: JobResults,
               staged: dict[str, Path]) -> _FigureProcess:
-        import signal
-
-        flush_streams()
-        read_fd, write_fd = os.pipe()
         parent = os.getpid()
-        # the objects so far out of the collector's sight until the child is joined: its
-        # collections would write to every page holding one (copied page by page after the
-        # fork, in the child and here)
-        outermost = freeze_heap()
-        try:
-            pid = os.fork()
-        except BaseException:
-            thaw_heap(outermost)
-            os.close(read_fd)
-            os.close(write_fd)
-            raise
+        # the heap frozen until the child is joined: its collections would write to every
+        # page holding an object (copied page by page after the fork, in the child and here)
+        pid, read_fd, write_fd, outermost = fork_with_pipe()
         if pid == 0:  # pragma: no cover - the child (its figures are checked by the parent)
             code, name = 0, names[0]
             try:
-                os.close(read_fd)
-                signal.signal(signal.SIGINT, signal.SIG_DFL)
-                signal.signal(signal.SIGTERM, signal.SIG_DFL)
                 for name in names:
                     if os.getppid() != parent:  # the job is gone: nothing to draw for
                         break
@@ -839,7 +825,7 @@ class _FigureProcess:
             except BaseException as exc:  # reported to the parent, which raises it
                 from workbench.errors import one_line
 
-                os.write(write_fd, f"{name}: {one_line(exc)}".encode()[:4000])
+                write_all(write_fd, f"{name}: {one_line(exc)}".encode()[:4000])
                 code = 1
             finally:
                 os._exit(code)
@@ -880,14 +866,8 @@ class _FigureProcess:
 
     def kill(self) -> None:
         """End the drawing process (the job failed)."""
-        import signal
-
         if self.pid:
-            try:
-                os.kill(self.pid, signal.SIGKILL)
-                os.waitpid(self.pid, 0)
-            except OSError:
-                pass
+            end_child(self.pid)
             os.close(self.read_fd)
             self.pid = 0
             thaw_heap(self.outermost)

@@ -22,8 +22,9 @@ import warnings
 from collections.abc import Callable, Iterator
 from typing import Any, TypeVar
 
-__all__ = ["PARALLEL_FIGURES_VARIABLE", "call_meanwhile", "cores", "flush_streams",
-           "fork_allowed", "freeze_heap", "frozen_heap", "how_it_ended", "thaw_heap"]
+__all__ = ["PARALLEL_FIGURES_VARIABLE", "call_meanwhile", "cores", "end_child", "flush_streams",
+           "fork_allowed", "fork_with_pipe", "freeze_heap", "frozen_heap", "how_it_ended",
+           "thaw_heap", "write_all"]
 
 #: ``WORKBENCH_PARALLEL_FIGURES=0`` runs the solve and draws every figure in the job's own
 #: process (default: in a second, forked process where :func:`fork_allowed`).
@@ -98,6 +99,47 @@ def how_it_ended(status: int) -> str:
     return f"ended with status {os.waitstatus_to_exitcode(status)}"
 
 
+def fork_with_pipe() -> tuple[int, int, int, bool]:
+    """Fork, with a pipe from the child to this process and the heap frozen for both.
+
+    Streams flushed first (the child writes none of their buffers); in the child the pipe's
+    read end is closed and SIGINT / SIGTERM are back to their defaults (the parent's
+    handlers raise into its own code). Nothing is left open or frozen if the fork fails.
+
+    Returns
+    -------
+    pid : int
+        0 in the child.
+    read_fd, write_fd : int
+        The pipe (in the child, ``read_fd`` is closed already; the caller closes
+        ``write_fd`` in the parent).
+    outermost : bool
+        Of :func:`freeze_heap`, for :func:`thaw_heap` once the child is done.
+    """
+    flush_streams()
+    read_fd, write_fd = os.pipe()
+    outermost = freeze_heap()
+    try:
+        pid = os.fork()
+    except BaseException:
+        thaw_heap(outermost)
+        os.close(read_fd)
+        os.close(write_fd)
+        raise
+    if pid == 0:  # pragma: no cover - the child
+        os.close(read_fd)
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    return pid, read_fd, write_fd, outermost
+
+
+def write_all(fd: int, data: bytes) -> None:
+    """Write all of ``data`` to ``fd`` (a pipe takes it in parts)."""
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view):]
+
+
 def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
                    died: Callable[[str], BaseException]) -> T:
     """``fn()`` in a forked process while ``meanwhile()`` runs here; its value or its error.
@@ -126,18 +168,9 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
     if not fork_allowed():
         meanwhile()
         return fn()
-    flush_streams()
-    read_fd, write_fd = os.pipe()
-    outermost = freeze_heap()
-    try:
-        pid = os.fork()
-    except BaseException:
-        thaw_heap(outermost)
-        os.close(read_fd)
-        os.close(write_fd)
-        raise
+    pid, read_fd, write_fd, outermost = fork_with_pipe()
     if pid == 0:  # pragma: no cover - the child (its answer is checked by the parent)
-        _answer(fn, read_fd, write_fd)
+        _answer(fn, write_fd)
     os.close(write_fd)
     done = False
     try:
@@ -150,7 +183,7 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
     finally:
         os.close(read_fd)
         if not done:  # meanwhile() failed, or an interrupt: the child's work is not wanted
-            _end(pid)
+            end_child(pid)
         thaw_heap(outermost)
     try:
         ok, value, caught = pickle.loads(b"".join(chunks))
@@ -163,13 +196,10 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
     return value
 
 
-def _answer(fn: Callable[[], Any], read_fd: int, write_fd: int) -> None:  # pragma: no cover
+def _answer(fn: Callable[[], Any], write_fd: int) -> None:  # pragma: no cover
     """The child's part of :func:`call_meanwhile`: run, answer, exit (never returns)."""
     code = 0
     try:
-        os.close(read_fd)
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
         with warnings.catch_warnings(record=True) as caught:
             try:
                 ok, value = True, fn()
@@ -183,9 +213,7 @@ def _answer(fn: Callable[[], Any], read_fd: int, write_fd: int) -> None:  # prag
             problem = RuntimeError(f"{text} could not be handed back from the second "
                                    f"process ({type(exc).__name__}: {exc})")
             data = pickle.dumps((False, problem, []), protocol=pickle.HIGHEST_PROTOCOL)
-        view = memoryview(data)
-        while view:
-            view = view[os.write(write_fd, view):]
+        write_all(write_fd, data)
     except BaseException:
         code = 1
     finally:
@@ -193,8 +221,8 @@ def _answer(fn: Callable[[], Any], read_fd: int, write_fd: int) -> None:  # prag
         os._exit(code)
 
 
-def _end(pid: int) -> None:
-    """Kill a child and reap it."""
+def end_child(pid: int) -> None:
+    """Kill a child (SIGKILL) and reap it; one that is gone already is no error."""
     try:
         os.kill(pid, signal.SIGKILL)
         os.waitpid(pid, 0)
