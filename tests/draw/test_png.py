@@ -50,7 +50,8 @@ def test_png_bytes_round_trips_through_pillow(h, w, seed):
     with Image.open(io.BytesIO(png_bytes(rgba, 96))) as img:
         assert img.size == (w, h)
         assert np.array_equal(np.asarray(img.convert("RGBA")), rgba)
-        assert img.info["dpi"] == pytest.approx((96, 96), abs=0.01)
+        # pHYs holds whole pixels per metre: within 0.5 / m = 0.0127 dpi
+        assert img.info["dpi"] == pytest.approx((96, 96), abs=0.0128)
 
 
 @pytest.mark.parametrize("shape", [(4, 4, 3), (4, 4), (0, 4, 4), (4, 0, 4), (2, 2, 2, 4)])
