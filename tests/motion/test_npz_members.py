@@ -104,3 +104,34 @@ def test_encrypted_flag_refused(blob: bytes, tmp_path: Path) -> None:
     path.write_bytes(bytes(data))
     with pytest.raises(ResultFileError, match=r": positions: zip flags"):
         read_npz(path)
+
+
+def test_written_file_is_numpys_npz_deflated(blob, tmp_path):
+    """The file as numpy's own loader reads it (np.load, an independent reader), every
+    member deflated (the level is the writer's: workbench.motion.npz.NPZ_COMPRESS_LEVEL)."""
+    import json
+    import zipfile
+
+    path = tmp_path / "t.npz"
+    path.write_bytes(blob)
+    with zipfile.ZipFile(path) as archive:
+        assert sorted(i.filename for i in archive.infolist()) == sorted(MEMBERS)
+        assert {i.compress_type for i in archive.infolist()} == {zipfile.ZIP_DEFLATED}
+    mech = mechanisms.build("four_bar")
+    with np.load(path, allow_pickle=False) as data:
+        assert data["positions"].shape == (3, len(mech.bodies), 3)
+        assert data["time"].tolist() == pytest.approx([0.0, 0.01, 0.02])
+        doc = json.loads(str(data["metadata"]))
+    assert doc["mechanism"]["name"] == mech.name
+    assert read_npz(path).arrays["time"].tolist() == pytest.approx([0.0, 0.01, 0.02])
+
+
+def test_name_without_suffix_gets_npz_as_numpy_does(tmp_path):
+    mech = mechanisms.build("four_bar")
+    n_b = len(mech.bodies)
+    arrays = {"time": np.array([0.0, 0.1]),
+              "positions": np.zeros((2, n_b, 3)),
+              "rotations": np.broadcast_to(np.eye(3), (2, n_b, 3, 3)).copy(),
+              "velocities": np.zeros((2, n_b, 3)), "angular_velocities": np.zeros((2, n_b, 3))}
+    write_npz(tmp_path / "run", mech, arrays, Provenance(), starts_at_assembly=False)
+    assert (tmp_path / "run.npz").is_file() and not (tmp_path / "run").exists()

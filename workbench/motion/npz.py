@@ -127,7 +127,25 @@ def write_npz(path: str | os.PathLike, mechanism: Mechanism, arrays: dict[str, n
             f"{shown}: the metadata cannot be saved as JSON ({one_line(exc)})") from None
     doc["checksum"] = {"algorithm": "sha256", "arrays": _arrays_digest(arrays),
                        "content": _content_digest(doc)}
-    np.savez_compressed(os.fspath(path), **arrays, metadata=np.array(json.dumps(doc)))
+    _savez(os.fspath(path), {**arrays, "metadata": np.array(json.dumps(doc))})
+
+
+#: zlib level of the NPZ members: 1, not numpy's default 6 (``savez_compressed``): a run's
+#: file was written in 0.09 s instead of 0.14 s and 2 % larger (the Evolution Door's 8001
+#: steps, measured); float64 motion data barely compresses at any level.
+NPZ_COMPRESS_LEVEL = 1
+
+
+def _savez(path: str, arrays: dict[str, np.ndarray]) -> None:
+    """``np.savez_compressed(path, **arrays)`` at :data:`NPZ_COMPRESS_LEVEL` (``.npz``
+    added to a name without it, as numpy does)."""
+    if not path.endswith(".npz"):
+        path += ".npz"
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True,
+                         compresslevel=NPZ_COMPRESS_LEVEL) as archive:
+        for name, value in arrays.items():
+            with archive.open(name + ".npy", "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
 
 
 def read_npz(path: str | os.PathLike) -> TrajectoryFile:
