@@ -168,3 +168,86 @@ def test_an_inner_freeze_leaves_the_outer_one_in_place():
         processes.thaw_heap(inner)
         assert gc.get_freeze_count() >= frozen  # the job's freeze holds
     assert gc.get_freeze_count() == 0  # and is undone after it
+
+
+def test_waiting_runs_while_the_child_works_and_sees_its_answer(forking, tmp_path):
+    go = tmp_path / "go"
+    seen = []
+
+    def child():
+        while not go.exists():  # answers only once the parent has looked
+            pass
+        return "value"
+
+    def waiting(answered):
+        seen.append(("before", answered()))
+        go.touch()
+        for _ in range(2000):  # at most about 2 s
+            if answered():
+                break
+            os.sched_yield()
+            import time
+            time.sleep(0.001)
+        seen.append(("after", answered()))
+
+    assert processes.call_meanwhile(child, lambda: seen.append("meanwhile"), Died,
+                                    waiting) == "value"
+    assert seen == ["meanwhile", ("before", False), ("after", True)]
+
+
+def test_waiting_is_not_run_where_nothing_is_forked(monkeypatch):
+    monkeypatch.setenv(processes.PARALLEL_FIGURES_VARIABLE, "0")
+    calls = []
+    assert processes.call_meanwhile(lambda: 1, lambda: None, Died,
+                                    lambda answered: calls.append(answered)) == 1
+    assert calls == []
+
+
+def test_the_warm_up_loads_the_validations_kernels(tmp_path):
+    """In a fresh process: after _warm_kernels the run's validation loads no kernel."""
+    import subprocess
+    import textwrap
+
+    script = textwrap.dedent("""
+        import numba.core.dispatcher as d
+        from workbench.app import main_job
+        from workbench.app.sources import load_mechanism
+        from workbench.bridge import simulate
+        from workbench.motion.tables import second_order_geometry
+        from workbench.motion.validation import validate
+
+        merged, t_end, step = main_job.job_settings("evolution_door")
+        mech = load_mechanism("evolution_door", **merged)
+        traj = simulate(mech, t_end=0.05, step=step)
+        main_job._warm_kernels(mech, None, t_end, step, None, lambda: False)
+        loaded = []
+        original = d.Dispatcher._compile_for_args
+        def spy(self, *args, **kwargs):
+            loaded.append(self.py_func.__name__)
+            return original(self, *args, **kwargs)
+        d.Dispatcher._compile_for_args = spy
+        validate(traj)
+        second_order_geometry(traj)
+        print("loaded", loaded)
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "loaded []" in out.stdout, out.stdout
+
+
+def test_the_warm_up_stops_when_answered_and_drops_its_errors(monkeypatch):
+    mech, step = _door()
+    calls = []
+    monkeypatch.setattr(main_job, "validate", lambda traj: calls.append("validate"))
+    main_job._warm_kernels(mech, None, 2.0, step, None, lambda: True)
+    assert calls == []  # answered after the short run: nothing more
+
+    def fails(*args, **kwargs):
+        warnings.warn("not for the user", RuntimeWarning, stacklevel=2)
+        raise SimulationError("the short run failed")
+
+    monkeypatch.setattr(main_job, "simulate", fails)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        main_job._warm_kernels(mech, None, 2.0, step, None, lambda: False)  # no error

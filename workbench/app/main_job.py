@@ -212,10 +212,13 @@ FORKED_SOLVE_BODY_STEPS = 500_000
 
 
 def _solve_meanwhile(solve: Callable[[], Trajectory], meanwhile: Callable[[], Any],
-                     body_steps: int) -> Trajectory:
+                     body_steps: int,
+                     waiting: Callable[[Callable[[], bool]], Any] | None = None
+                     ) -> Trajectory:
     """``solve()`` in a second process while this one runs ``meanwhile()`` (the kinematic
     analysis, the drawing modules' imports; Exudyn holds the GIL while it solves: a thread
-    would not run beside it); here, after ``meanwhile()``, for runs above
+    would not run beside it), then ``waiting`` (:func:`_warm_kernels`) until the solve
+    answers; here, after ``meanwhile()`` and without ``waiting``, for runs above
     :data:`FORKED_SOLVE_BODY_STEPS`, where nothing is forked, or where the drawing modules
     are imported already (a second job in one process: the fork's cost, 0.3 s measured,
     would buy nothing)."""
@@ -228,7 +231,43 @@ def _solve_meanwhile(solve: Callable[[], Trajectory], meanwhile: Callable[[], An
                                f"answered (WORKBENCH_PARALLEL_FIGURES=0 solves in the job's "
                                f"own process)")
 
-    return call_meanwhile(solve, meanwhile, died)
+    return call_meanwhile(solve, meanwhile, died, waiting)
+
+
+#: Steps of the short run of :func:`_warm_kernels`.
+WARM_STEPS = 40
+
+
+def _warm_kernels(mech: Mechanism, drive: Any, t_end: float, step: float,
+                  second_order: bool | None, answered: Callable[[], bool]) -> None:
+    """Load the compiled kernels that the job's validation and second-order geometry run,
+    while the solve's process works: the first call of each of the ~25 kernels in a process
+    reads it from numba's cache (4-8 ms each, 0.1 s of the validation's 0.19 s measured on
+    the Evolution Door), which the run's own calls then skip.
+
+    A run of :data:`WARM_STEPS` steps of the same drive (the same code paths, so the same
+    kernels and argument types) is simulated, validated and given its geometry here, its
+    results discarded; each part only while ``answered()`` is False. Its errors and
+    warnings are dropped: whatever it could not do, the job's own run does and reports.
+    """
+    import warnings
+
+    from workbench.bridge import SmoothStroke, default_stroke
+
+    if drive is None and mech.input is not None:  # the default stroke, over the whole run
+        drive = SmoothStroke(*default_stroke(mech), t_end)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            short = simulate(mech, t_end=WARM_STEPS * step, step=step, drive=drive)
+            if answered():
+                return
+            validate(short)
+            if answered() or second_order is False:
+                return
+            second_order_geometry(short)
+        except Exception:  # noqa: BLE001 - a warm-up only: the job's run reports its errors
+            pass
 
 
 def run(
@@ -341,7 +380,10 @@ def run(
                     bar.close()
 
         try:
-            traj = _solve_meanwhile(solve, meanwhile, n_steps * len(mech.bodies))
+            traj = _solve_meanwhile(
+                solve, meanwhile, n_steps * len(mech.bodies),
+                lambda answered: _warm_kernels(mech, default_drive(name, mech), t_end, step,
+                                               second_order, answered))
         finally:
             if bar is not None:
                 bar.close()

@@ -15,6 +15,7 @@ import contextlib
 import gc
 import os
 import pickle
+import select
 import signal
 import sys
 import threading
@@ -141,7 +142,8 @@ def write_all(fd: int, data: bytes) -> None:
 
 
 def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
-                   died: Callable[[str], BaseException]) -> T:
+                   died: Callable[[str], BaseException],
+                   waiting: Callable[[Callable[[], bool]], Any] | None = None) -> T:
     """``fn()`` in a forked process while ``meanwhile()`` runs here; its value or its error.
 
     Where :func:`fork_allowed` says no, ``meanwhile()`` then ``fn()`` run here, in this
@@ -159,6 +161,11 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
     died : callable
         ``died(how)``: the exception raised when the child ends without an answer, ``how``
         saying how it ended (``"was killed by SIGKILL"``).
+    waiting : callable, optional
+        ``waiting(answered)``: work worth doing only while the child works (e.g. loading
+        caches that the work after it uses), called after ``meanwhile()`` and only where
+        ``fn`` was forked; ``answered()`` says whether the child's answer has come, for
+        ``waiting`` to stop at (its value is discarded).
 
     Returns
     -------
@@ -175,6 +182,8 @@ def call_meanwhile(fn: Callable[[], T], meanwhile: Callable[[], Any],
     done = False
     try:
         meanwhile()
+        if waiting is not None:
+            waiting(lambda: bool(select.select([read_fd], [], [], 0)[0]))
         chunks = []
         while data := os.read(read_fd, 1 << 20):
             chunks.append(data)
