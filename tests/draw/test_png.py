@@ -29,14 +29,16 @@ def _figure(width: float, height: float) -> Figure:
 
 
 @pytest.mark.parametrize(("width", "height", "dpi"),
-                         [(6.4, 4.8, 150), (8.6, 6.0, 80), (3.33, 2.71, 72.5)])
+                         [(6.4, 4.8, 150), (8.6, 6.0, 80), (3.33, 2.71, 72.5),
+                          # 17.099999999999998 in: 2565 px, one more than int(in x dpi)
+                          (3 * 4.6 + 3.3, 4.2 + 1.0 + 0.6, 150)])
 def test_save_figure_writes_matplotlibs_pixels_and_metadata(tmp_path, width, height, dpi):
     ours = save_figure(_figure(width, height), tmp_path / "ours.png", dpi=dpi)
     theirs = tmp_path / "theirs.png"
     _figure(width, height).savefig(theirs, dpi=dpi)  # matplotlib's writer (Pillow's encoder)
     with Image.open(ours) as a, Image.open(theirs) as b:
         assert a.format == "PNG" and a.mode == b.mode == "RGBA"
-        assert a.size == b.size == (int(width * dpi), int(height * dpi))
+        assert a.size == b.size
         assert np.array_equal(np.asarray(a), np.asarray(b))
         assert a.info["Software"] == b.info["Software"]
         assert a.info["Software"].startswith(f"Matplotlib version{matplotlib.__version__}")

@@ -232,8 +232,9 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 150) -> Path:
             # the pixels as matplotlib draws them for savefig, encoded here (png_bytes)
             buffer = io.BytesIO()
             fig.savefig(buffer, format="rgba", dpi=dpi)
-            # the renderer's size: int(inches x dpi)
-            width, height = int(fig.get_figwidth() * dpi), int(fig.get_figheight() * dpi)
+            # the renderer's size, by matplotlib's rule (FigureCanvasBase.get_width_height):
+            # inches x dpi truncated, but rounded up within 1e-8 px (17.1 in x 150 dpi)
+            width, height = (int(v * dpi + 1e-8) for v in fig.bbox_inches.max)
             pixels = np.frombuffer(buffer.getbuffer(), np.uint8)
             if pixels.size != 4 * width * height:  # pragma: no cover - not matplotlib's size
                 raise PlotError(f"{out.name}: matplotlib drew {pixels.size} bytes, not "
