@@ -33,7 +33,7 @@ import numpy as np
 from workbench.app.figures import RUN_FIGURES, check_figure_body, import_drawing
 from workbench.app.outputs import check_output_folder, main_summary, write_outputs
 from workbench.app.processes import call_meanwhile, frozen_heap
-from workbench.app.results import JobResults
+from workbench.app.results import Deferred, JobResults
 from workbench.app.sources import load_mechanism, source_label
 from workbench.bridge import FreeMotion, simulate
 from workbench.bridge.budget import check_run_size
@@ -391,10 +391,12 @@ def run(
         with frozen_heap():  # collections walk what the job makes, not the imports
             say("screw axes and validation")
             check_figure_body(traj, body)
-            report = validate(traj)
             geometry = None
             if second_order is not False:  # one second-order geometry for the file and figures
                 geometry = second_order_geometry(traj)[0]
+            # the validation where it is first read (validation.png, summary.json): by this
+            # process, while the second one draws the figures that do not need it
+            report = Deferred(lambda: validate(traj))
             summary = main_summary(traj, report, analysis)
             # computed when summary.json is written, while the figures are drawn elsewhere
             summary["singular_points_met"] = lambda: singular_points_met(traj)

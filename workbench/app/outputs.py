@@ -45,7 +45,7 @@ from workbench.app.processes import (
     thaw_heap,
     write_all,
 )
-from workbench.app.results import JobResults
+from workbench.app.results import Deferred, JobResults
 from workbench.errors import WorkbenchError, os_reason
 from workbench.motion.npz import software_versions
 from workbench.motion.second_order import SecondOrder
@@ -206,8 +206,9 @@ def main_summary(traj: Trajectory, report: Any, analysis: Any) -> dict[str, Any]
     ----------
     traj : Trajectory
         The run.
-    report : ValidationReport
-        ``validate(traj)``.
+    report : ValidationReport or Deferred
+        ``validate(traj)``; a :class:`~workbench.app.results.Deferred` one is computed when
+        ``summary.json`` is written (its entry is a callable, :func:`write_summary`).
     analysis : KinematicAnalysis
         The analysis at the assembled configuration.
 
@@ -241,7 +242,9 @@ def main_summary(traj: Trajectory, report: Any, analysis: Any) -> dict[str, Any]
         "steps": traj.n_steps,
         "time": [float(traj.time[0]), float(traj.time[-1])],
         "pitch_range": pitch,
-        "validation": report.to_dict(),
+        # a Deferred report: computed when summary.json is written (write_summary)
+        "validation": ((lambda: report.value().to_dict()) if isinstance(report, Deferred)
+                       else report.to_dict()),
         "solver": {} if traj.provenance.solver is None else traj.provenance.solver.to_dict(),
         # the configuration and what moved it: the input joint, its value at assembly
         # (None: as assembled) and the drive (the stroke's law, or free motion)
@@ -291,7 +294,9 @@ def markers_summary(traj: Trajectory, report: Any, *, source: str,
         "filter": dict(traj.provenance.measured.filter),
         "steps": traj.n_steps,
         "time": [float(traj.time[0]), float(traj.time[-1])],
-        "validation": report.to_dict(),
+        # a Deferred report: computed when summary.json is written (write_summary)
+        "validation": ((lambda: report.value().to_dict()) if isinstance(report, Deferred)
+                       else report.to_dict()),
         "finite_helical_axes": {},
         "versions": software_versions(),
     }

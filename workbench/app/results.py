@@ -9,7 +9,7 @@ from typing import Any
 from workbench.motion.second_order import SecondOrder
 from workbench.motion.trajectory import Trajectory
 
-__all__ = ["JobResults"]
+__all__ = ["Deferred", "JobResults"]
 
 
 @dataclass
@@ -21,7 +21,9 @@ class JobResults:
     traj : Trajectory
         The motion.
     report : ValidationReport
-        ``validate(traj)``.
+        ``validate(traj)``; given as a :class:`Deferred`, computed where it is first read
+        (the main job's: by its own process, while the second one draws the figures that do
+        not need it).
     summary : dict
         The content of ``summary.json`` so far; writers add their entries (``axes_csv``,
         ``files``).
@@ -52,3 +54,29 @@ class JobResults:
     figure_options: dict[str, Any] = field(default_factory=dict)
     pairs: Any = None
     say: Callable[[str], None] = field(default=lambda _m: None)
+
+    def __getattribute__(self, name: str) -> Any:
+        value = object.__getattribute__(self, name)
+        if name == "report" and isinstance(value, Deferred):
+            value = value.value()
+            object.__setattr__(self, name, value)
+        return value
+
+
+class Deferred:
+    """A value computed when it is first needed: ``Deferred(compute)``; :meth:`value` calls
+    ``compute()`` the first time and returns that value every time."""
+
+    def __init__(self, compute: Callable[[], Any]) -> None:
+        self._compute: Callable[[], Any] | None = compute
+        self._value: Any = None
+
+    def value(self) -> Any:
+        """The value (computed now if not yet)."""
+        if self._compute is not None:
+            self._value = self._compute()
+            self._compute = None
+        return self._value
+
+    def __repr__(self) -> str:
+        return f"Deferred({'computed' if self._compute is None else 'not computed'})"
