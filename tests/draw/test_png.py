@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from workbench.draw import save_figure
-from workbench.draw.common import png_bytes
+from workbench.draw.common import DRAWING_STYLE, drawing_style, png_bytes
 from workbench.errors import PlotError
 
 
@@ -35,7 +35,8 @@ def _figure(width: float, height: float) -> Figure:
 def test_save_figure_writes_matplotlibs_pixels_and_metadata(tmp_path, width, height, dpi):
     ours = save_figure(_figure(width, height), tmp_path / "ours.png", dpi=dpi)
     theirs = tmp_path / "theirs.png"
-    _figure(width, height).savefig(theirs, dpi=dpi)  # matplotlib's writer (Pillow's encoder)
+    with drawing_style():  # the figures' style, as save_figure draws
+        _figure(width, height).savefig(theirs, dpi=dpi)  # matplotlib's writer (Pillow's)
     with Image.open(ours) as a, Image.open(theirs) as b:
         assert a.format == "PNG" and a.mode == b.mode == "RGBA"
         assert a.size == b.size
@@ -60,3 +61,12 @@ def test_png_bytes_round_trips_through_pillow(h, w, seed):
 def test_png_bytes_refuses_what_is_not_an_rgba_image(shape):
     with pytest.raises(PlotError, match="rgba"):
         png_bytes(np.zeros(shape, np.uint8))
+
+
+def test_the_drawing_style_leaves_the_users_settings_as_they_were():
+    before = {k: matplotlib.rcParams[k] for k in DRAWING_STYLE}
+    with matplotlib.rc_context({"text.hinting": "force_autohint"}):
+        with drawing_style():
+            assert {k: matplotlib.rcParams[k] for k in DRAWING_STYLE} == DRAWING_STYLE
+        assert matplotlib.rcParams["text.hinting"] == "force_autohint"
+    assert {k: matplotlib.rcParams[k] for k in DRAWING_STYLE} == before

@@ -55,6 +55,8 @@ __all__ = [
     "default_view",
     "clip_segment",
     "nice_floor",
+    "DRAWING_STYLE",
+    "drawing_style",
     "png_bytes",
     "save_figure",
     "close_figure",
@@ -228,23 +230,39 @@ def save_figure(fig: Figure, path: str | os.PathLike, dpi: int = 150) -> Path:
         raise PlotError(f"path: needs a file suffix such as .png, got {os.fspath(path)!r}")
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        if out.suffix.lower() == ".png":
-            # the pixels as matplotlib draws them for savefig, encoded here (png_bytes)
-            buffer = io.BytesIO()
-            fig.savefig(buffer, format="rgba", dpi=dpi)
-            # the renderer's size, by matplotlib's rule (FigureCanvasBase.get_width_height):
-            # inches x dpi truncated, but rounded up within 1e-8 px (17.1 in x 150 dpi)
-            width, height = (int(v * dpi + 1e-8) for v in fig.bbox_inches.max)
-            pixels = np.frombuffer(buffer.getbuffer(), np.uint8)
-            if pixels.size != 4 * width * height:  # pragma: no cover - not matplotlib's size
-                raise PlotError(f"{out.name}: matplotlib drew {pixels.size} bytes, not "
-                                f"{width} x {height} RGBA pixels")
-            out.write_bytes(png_bytes(pixels.reshape(height, width, 4), dpi))
-        else:
-            fig.savefig(out, dpi=dpi)
+        with drawing_style():
+            if out.suffix.lower() == ".png":
+                # the pixels as matplotlib draws them for savefig, encoded here (png_bytes)
+                buffer = io.BytesIO()
+                fig.savefig(buffer, format="rgba", dpi=dpi)
+                # the renderer's size, by matplotlib's rule (get_width_height): inches x dpi
+                # truncated, but rounded up within 1e-8 px (17.1 in x 150 dpi: 2565 px)
+                width, height = (int(v * dpi + 1e-8) for v in fig.bbox_inches.max)
+                pixels = np.frombuffer(buffer.getbuffer(), np.uint8)
+                if pixels.size != 4 * width * height:  # pragma: no cover - not matplotlib's
+                    raise PlotError(f"{out.name}: matplotlib drew {pixels.size} bytes, not "
+                                    f"{width} x {height} RGBA pixels")
+                out.write_bytes(png_bytes(pixels.reshape(height, width, 4), dpi))
+            else:
+                fig.savefig(out, dpi=dpi)
     finally:
         _close(fig)
     return out
+
+
+#: The matplotlib settings every figure is drawn with (:func:`save_figure`, the
+#: animation): text without FreeType's hinting, its glyphs as the font draws them rather than
+#: snapped to the pixel grid; at the figures' 80-150 dpi no different to the eye, and 10-15 %
+#: less drawing time (the main job's four figures 0.17 s of 1.7 s, measured).
+DRAWING_STYLE = {"text.hinting": "no_hinting"}
+
+
+def drawing_style() -> Any:
+    """A context in which figures are drawn with :data:`DRAWING_STYLE`
+    (``matplotlib.rc_context``; the settings outside it are left as they were)."""
+    import matplotlib
+
+    return matplotlib.rc_context(DRAWING_STYLE)
 
 
 def png_bytes(rgba: Any, dpi: float | None = None) -> bytes:

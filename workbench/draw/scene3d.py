@@ -67,6 +67,7 @@ from workbench.draw.common import (
     check_steps,
     close_figure,
     default_view,
+    drawing_style,
     faces_3d,
     joint_positions,
     moving_steps,
@@ -195,7 +196,8 @@ class _Stamp(Artist):
         fig.patch.set_alpha(0.0)
         canvas = FigureCanvasAgg(fig)
         label = fig.text(0.0, 0.5, text, ha="left", va="baseline", **props)
-        canvas.draw()
+        with drawing_style():  # as the figure it is drawn into
+            canvas.draw()
         box = label.get_window_extent(canvas.get_renderer())
         buf = np.asarray(canvas.buffer_rgba())
         height = buf.shape[0]
@@ -1088,14 +1090,15 @@ def animate(
                           dpi=dpi, animated=suffix == ".gif", curvature=curvature)
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        if suffix == ".gif":
-            _write_gif(anim, out, int(fps))
-        else:
-            writer = animation.FFMpegWriter(fps=int(fps))
-            with writer.saving(anim.fig, os.fspath(out), dpi):
-                for i in range(len(anim.steps)):
-                    anim.update(i)
-                    writer.grab_frame()
+        with drawing_style():
+            if suffix == ".gif":
+                _write_gif(anim, out, int(fps))
+            else:
+                writer = animation.FFMpegWriter(fps=int(fps))
+                with writer.saving(anim.fig, os.fspath(out), dpi):
+                    for i in range(len(anim.steps)):
+                        anim.update(i)
+                        writer.grab_frame()
     finally:
         close_figure(anim.fig)
     return out
