@@ -59,12 +59,17 @@ class Figure:
         Its rough share of the work [CPU s, the Evolution Door's main job,
         ``studies/benchmarks/mainjob_time.py``]: only the ratios matter, by which
         :func:`workbench.app.outputs.write_outputs` shares the figures between two processes.
+    reads_report : bool
+        Draws the validation report (``results.report``): a report still
+        :class:`~workbench.app.results.Deferred` is computed before such a figure is handed
+        to a second process, so that it is computed once.
     """
 
     filename: str
     write: Callable[[JobResults, Path], None]
     slow: bool = False
     cost: float = 0.3
+    reads_report: bool = False
 
 
 def most_spatial_body(traj: Trajectory) -> str:
@@ -172,8 +177,8 @@ def _animation(results: JobResults, path: Path) -> None:
 FIGURES: dict[str, Figure] = {
     "scene": Figure("scene.png", _scene, cost=0.32),
     "axodes": Figure("axodes.png", _axodes, cost=0.34),
-    "validation": Figure("validation.png", _series, cost=0.75),
-    "series": Figure("series.png", _marker_series, cost=0.5),
+    "validation": Figure("validation.png", _series, cost=0.75, reads_report=True),
+    "series": Figure("series.png", _marker_series, cost=0.5, reads_report=True),
     "finite_axes": Figure("fha.png", _finite_axes, cost=0.3),
     "animation": Figure("animation.gif", _animation, slow=True, cost=1.06),
 }

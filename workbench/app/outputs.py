@@ -735,6 +735,8 @@ def write_outputs(names: Sequence[str], results: JobResults, folder: Path) -> di
                     if FIGURES[name].slow:
                         results.say(name)
                 import_drawing()  # here, once: both processes draw
+                if any(FIGURES[name].reads_report for name in forked):
+                    results.report  # noqa: B018 - a Deferred one computed once, here
                 child = _FigureProcess.start(forked, results, staged)
             for name in here:
                 tmp = staged[name]
