@@ -108,6 +108,70 @@ def test_the_estimate_bounds_the_peak_memory_of_simulate(tmp_path, name, params)
     assert peak <= estimate <= 3 * peak, (peak / 2**20, estimate / 2**20)
 
 
+#: Runs ``argv``; every 5 ms sums the proportional set size (PSS: shared pages counted once,
+#: split between the processes sharing them) of its process tree, the forked solve and
+#: figure processes included; prints the largest sum [KiB], then the exit code.
+_TREE_PSS = """
+import subprocess, sys, time
+
+def tree(pid):
+    try:
+        kids = open(f"/proc/{pid}/task/{pid}/children").read().split()
+    except OSError:
+        return [pid]
+    return [pid] + [p for k in kids for p in tree(int(k))]
+
+def pss(pid):
+    try:
+        for line in open(f"/proc/{pid}/smaps_rollup"):
+            if line.startswith("Pss:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+proc = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+peak = 0
+while proc.poll() is None:
+    peak = max(peak, sum(pss(p) for p in tree(proc.pid)))
+    time.sleep(0.005)
+sys.stderr.write(proc.stderr.read().decode())
+print(peak, proc.returncode)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc (Linux)")
+@pytest.mark.parametrize("argv", [
+    ["run", "--no-animation"],
+    ["simulate", "chain", "--param", "links=80", "--t-end", "0.2"],
+])
+def test_the_estimate_bounds_the_memory_of_all_the_jobs_processes(tmp_path, argv):
+    """The job's own process and the ones it forks (the solve, a share of the figures),
+    together: the summed PSS, sampled, stays below the estimate."""
+    import os
+
+    from workbench.app.main_job import job_settings
+    from workbench.app.sources import load_mechanism
+
+    if not os.path.exists(f"/proc/{os.getpid()}/smaps_rollup"):
+        pytest.skip("no /proc/PID/smaps_rollup (Linux 4.14 or later)")
+    if argv[0] == "run":
+        merged, t_end, step = job_settings("evolution_door")
+        mech = load_mechanism("evolution_door", **merged)
+    else:
+        mech, t_end, step = mechanisms.build("chain", links=80), 0.2, 1e-3
+    estimate = mechanism_memory(mech, check_run_size(len(mech.bodies), t_end, step))
+    env = {k: v for k, v in os.environ.items() if k != "WORKBENCH_PARALLEL_FIGURES"}
+    done = subprocess.run(
+        [sys.executable, "-c", _TREE_PSS, sys.executable, "-m", "workbench", *argv,
+         "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, timeout=900, env=env)
+    peak_kib, code = map(int, done.stdout.split())
+    assert code == 0, done.stderr
+    assert 0 < peak_kib * 1024 <= estimate, (peak_kib / 1024, estimate / 2**20)
+
+
 def test_simulate_refuses_before_it_starts(capsys, tmp_path):
     mech = mechanisms.build("four_bar")
     with pytest.raises(WorkbenchError, match="1000000000 steps|1e\\+09 steps"):
