@@ -216,3 +216,43 @@ def test_an_output_path_2000_folders_deep_is_refused_before_anything_runs(tmp_pa
     shallow = tmp_path.joinpath(*["d"] * (outputs.MAX_PATH_DEPTH - len(tmp_path.parts) - 1))
     assert main(["export", "four_bar", "--out", str(shallow / "x.json")]) == 0
     assert (shallow / "x.json").is_file()
+
+
+_SWALLOWED = """
+import os, signal, sys
+from workbench.app import cli
+
+def swallowing(args):  # as an Exudyn user function can: the interrupt caught and dropped
+    try:
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(10**7):
+            pass
+    except KeyboardInterrupt:
+        pass
+    print("went on to the end")
+    return 0
+
+def late(args):  # the signal comes as the command's handlers are put back
+    real = signal.signal
+    def put_back(sig, handler):
+        old = real(sig, handler)
+        if sig == signal.SIGTERM:
+            os.kill(os.getpid(), signal.SIGTERM)
+        return old
+    signal.signal = put_back
+    return 0
+
+cli._cmd_list = {"swallowing": swallowing, "late": late}[sys.argv[1]]
+sys.argv = ["workbench", "list"]
+raise SystemExit(cli.main())
+"""
+
+
+@pytest.mark.parametrize("case", ["swallowing", "late"])
+def test_a_signal_the_command_could_not_act_on_still_ends_it_with_130(case):
+    """A SIGTERM swallowed where it was raised (inside a solver's user function) or arriving
+    while the command's handlers are put back: the process exits 130, saying so once."""
+    done = subprocess.run([sys.executable, "-c", _SWALLOWED, case], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 130, (done.returncode, done.stderr)
+    assert done.stderr.strip().splitlines() == ["workbench: interrupted"], done.stderr

@@ -801,10 +801,30 @@ def main(argv: Sequence[str] | None = None) -> int:
         import gc
 
         _one_blas_thread()
-        code = main(sys.argv[1:])
+        try:
+            code = _command(sys.argv[1:], process=True)
+        except KeyboardInterrupt:  # raised while the command's handlers were put back
+            code = _interrupted()
+        if _INTERRUPTED:  # also one the solver swallowed, or one that came late
+            code = _interrupted()
         _end_past_user_threads(code)
         gc.freeze()
         return code
+    return _command(argv)
+
+
+def _interrupted() -> int:
+    """Say ``workbench: interrupted`` (once per command) and give its exit code, 130."""
+    if not _SAID:
+        _SAID.append(True)
+        sys.stderr.write("workbench: interrupted\n")
+    return 130
+
+
+def _command(argv: Sequence[str], *, process: bool = False) -> int:
+    """:func:`main` for ``argv``; ``process``: the command is the process (``workbench``,
+    ``python -m workbench``), whose signal handlers then stay in place after it, recording
+    a late signal instead of raising it (:func:`_terminate_as_interrupt`)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if getattr(args, "func", None) is None:  # no command: the usage, as for a wrong one
@@ -824,20 +844,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     except (WorkbenchError, SimulationError, OSError) as exc:
         if _INTERRUPTED:  # the interrupt, reported by the solver as its failure
-            sys.stderr.write("workbench: interrupted\n")
-            return 130
+            return _interrupted()
         message = _one_line(str(exc)) if str(exc) else type(exc).__name__
         sys.stderr.write(f"workbench: error: {message}\n")
         return 2
     except KeyboardInterrupt:
-        sys.stderr.write("workbench: interrupted\n")
-        return 130
+        return _interrupted()
     except Exception:
         # a KeyboardInterrupt raised inside compiled code (numba loading a cached kernel, an
         # Exudyn user function) comes back wrapped in another exception (SystemError)
         if _INTERRUPTED:
-            sys.stderr.write("workbench: interrupted\n")
-            return 130
+            return _interrupted()
         raise
     finally:
         sys.stdout = stdout
@@ -845,23 +862,39 @@ def main(argv: Sequence[str] | None = None) -> int:
             import signal
 
             for sig, handler in previous.items():
-                signal.signal(sig, handler)
+                signal.signal(sig, _record_signal if process else handler)
 
 
 #: Set when SIGINT or SIGTERM arrived during a command: Exudyn turns the KeyboardInterrupt
 #: raised inside one of its user functions into a solver failure, which is then reported as
 #: the interrupt it was.
 _INTERRUPTED: list[int] = []
+#: Whether ``workbench: interrupted`` was said during the command (:func:`_interrupted`).
+_SAID: list[bool] = []
+
+
+def _record_signal(signum: int, frame: Any) -> None:
+    """After the command, in its own process: a SIGINT or SIGTERM is recorded (the process
+    then exits with 130), not raised into the interpreter's exit."""
+    _INTERRUPTED.append(signum)
 
 
 def _terminate_as_interrupt() -> Any:
     """SIGINT and SIGTERM end a command alike (one line, exit 130, temporary files removed).
+
+    The handler records the signal and raises KeyboardInterrupt where the main thread runs
+    Python. Raised inside an Exudyn user function (the solver's progress, a drive), the
+    interrupt can come back as the solver's failure (reported as the interrupt it was), or be
+    swallowed by the solver, which then goes on to the end of the run; and a signal can come
+    while the command's handlers are being put back. The ``workbench`` process exits with 130
+    in every one of these cases (:func:`main`): the signal was recorded.
 
     Returns the previous handlers (None where none could be set: not the main thread).
     """
     import signal
     import threading
 
+    _SAID.clear()
     if threading.current_thread() is not threading.main_thread():
         return None
     _INTERRUPTED.clear()
