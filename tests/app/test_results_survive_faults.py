@@ -256,3 +256,50 @@ def test_a_signal_the_command_could_not_act_on_still_ends_it_with_130(case):
                           text=True, timeout=120)
     assert done.returncode == 130, (done.returncode, done.stderr)
     assert done.stderr.strip().splitlines() == ["workbench: interrupted"], done.stderr
+
+
+_EXEC_INTERRUPTED = """
+import os, runpy, signal, sys
+from workbench.app import cli
+
+def interrupted_in_exec(args):  # as numba's code built by exec(): the interrupt ends it
+    try:
+        exec("import os, signal\\nos.kill(os.getpid(), signal.SIGTERM)\\n"
+             "for _ in range(10**7):\\n    pass\\n")
+    except KeyboardInterrupt:
+        return cli._interrupted()
+    return 0
+
+cli._cmd_list = interrupted_in_exec
+sys.argv = ["workbench", "list"]
+runpy.run_module("workbench", run_name="__main__", alter_sys=True)
+"""
+
+
+def test_python_m_workbench_exits_130_after_an_interrupt_inside_exec(tmp_path):
+    """CPython's -m exits by SIGINT (-2) when a KeyboardInterrupt once ended exec'd string
+    code, even if caught; ``python -m workbench`` exits 130 all the same."""
+    runner = tmp_path / "run_interrupted.py"
+    runner.write_text(_EXEC_INTERRUPTED)
+    done = subprocess.run([sys.executable, "-m", "run_interrupted"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 130, (done.returncode, done.stderr)
+    assert done.stderr.strip().splitlines() == ["workbench: interrupted"], done.stderr
+
+
+def test_only_our_own_dropped_interrupt_goes_unprinted(monkeypatch):
+    from types import SimpleNamespace
+
+    from workbench.app import cli
+
+    printed = []
+    monkeypatch.setattr(cli._quiet_unraisable, "previous", printed.append)
+    monkeypatch.setattr(cli, "_INTERRUPTED", [signal.SIGTERM])
+    ours = SimpleNamespace(exc_value=KeyboardInterrupt())
+    other = SimpleNamespace(exc_value=ValueError("a real fault in a finalizer"))
+    cli._quiet_unraisable(ours)
+    cli._quiet_unraisable(other)
+    assert printed == [other]
+    monkeypatch.setattr(cli, "_INTERRUPTED", [])  # a KeyboardInterrupt no signal explains
+    cli._quiet_unraisable(ours)
+    assert printed == [other, ours]

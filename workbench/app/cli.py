@@ -887,7 +887,9 @@ def _terminate_as_interrupt() -> Any:
     interrupt can come back as the solver's failure (reported as the interrupt it was), or be
     swallowed by the solver, which then goes on to the end of the run; and a signal can come
     while the command's handlers are being put back. The ``workbench`` process exits with 130
-    in every one of these cases (:func:`main`): the signal was recorded.
+    in every one of these cases (:func:`main`): the signal was recorded. Where a library
+    drops the KeyboardInterrupt as "unraisable" (llvmlite's ctypes callbacks while numba
+    loads a kernel), its traceback is not printed (:func:`_quiet_unraisable`).
 
     Returns the previous handlers (None where none could be set: not the main thread).
     """
@@ -903,7 +905,22 @@ def _terminate_as_interrupt() -> Any:
         _INTERRUPTED.append(signum)
         raise KeyboardInterrupt
 
+    if sys.unraisablehook is not _quiet_unraisable:
+        _quiet_unraisable.previous = sys.unraisablehook  # type: ignore[attr-defined]
+        sys.unraisablehook = _quiet_unraisable
     return {sig: signal.signal(sig, interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+
+
+def _quiet_unraisable(unraisable: Any) -> None:
+    """``sys.unraisablehook`` during a command: our own interrupt, dropped by a library where
+    it could not be raised (the signal is recorded), is not printed; anything else is, by the
+    hook there was before."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt) and _INTERRUPTED:
+        return
+    _quiet_unraisable.previous(unraisable)  # type: ignore[attr-defined]
+
+
+_quiet_unraisable.previous = sys.__unraisablehook__  # type: ignore[attr-defined]
 
 
 if __name__ == "__main__":  # pragma: no cover
