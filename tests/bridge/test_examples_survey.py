@@ -25,12 +25,16 @@ mbs = SC.AddSystem()
 oGround = mbs.CreateGround(referencePosition=[0, 0, 0])
 """
 
-PENDULUM = HEADER + """
+#: a rigid arm on a revolute joint to the ground, as Exudyn's examples build one
+ARM = """
 inertia = InertiaCuboid(density=1000, sideLengths=[1, 0.1, 0.1])
 bArm = mbs.CreateRigidBody(inertia=inertia, referencePosition=[0.5, 0, 0],
                            gravity=[0, -9.81, 0])
 mbs.CreateRevoluteJoint(bodyNumbers=[oGround, bArm], position=[0, 0, 0],
                         axis=[0, 0, 1], axisRadius=0.02, axisLength=0.05)
+"""
+
+PENDULUM = HEADER + ARM + """
 mbs.Assemble()
 simulationSettings = exu.SimulationSettings()
 simulationSettings.timeIntegration.numberOfSteps = 500
@@ -40,12 +44,7 @@ mbs.SolveDynamic(simulationSettings)
 exu.StopRenderer()
 """
 
-POINT_IN_SPHERICAL = HEADER + """
-inertia = InertiaCuboid(density=1000, sideLengths=[1, 0.1, 0.1])
-bArm = mbs.CreateRigidBody(inertia=inertia, referencePosition=[0.5, 0, 0],
-                           gravity=[0, -9.81, 0])
-mbs.CreateRevoluteJoint(bodyNumbers=[oGround, bArm], position=[0, 0, 0],
-                        axis=[0, 0, 1], axisRadius=0.02, axisLength=0.05)
+POINT_IN_SPHERICAL = HEADER + ARM + """
 bBob = mbs.CreateMassPoint(referencePosition=[1, 0, 0], physicsMass=1, gravity=[0, -9.81, 0])
 mbs.CreateSphericalJoint(bodyNumbers=[bArm, bBob], position=[1, 0, 0])
 mbs.Assemble()

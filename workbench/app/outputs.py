@@ -242,9 +242,7 @@ def main_summary(traj: Trajectory, report: Any, analysis: Any) -> dict[str, Any]
         "steps": traj.n_steps,
         "time": [float(traj.time[0]), float(traj.time[-1])],
         "pitch_range": pitch,
-        # a Deferred report: computed when summary.json is written (write_summary)
-        "validation": ((lambda: report.value().to_dict()) if isinstance(report, Deferred)
-                       else report.to_dict()),
+        "validation": _validation_entry(report),
         "solver": {} if traj.provenance.solver is None else traj.provenance.solver.to_dict(),
         # the configuration and what moved it: the input joint, its value at assembly
         # (None: as assembled) and the drive (the stroke's law, or free motion)
@@ -256,6 +254,15 @@ def main_summary(traj: Trajectory, report: Any, analysis: Any) -> dict[str, Any]
         "released_constraints": list(traj.provenance.released_constraints or ()),
         "versions": software_versions(),
     }
+
+
+def _validation_entry(report: Any) -> Any:
+    """``summary.json``'s ``validation``: the report's dict, or for a
+    :class:`~workbench.app.results.Deferred` report a callable giving it when the file is
+    written (:func:`write_summary`)."""
+    if isinstance(report, Deferred):
+        return lambda: report.value().to_dict()
+    return report.to_dict()
 
 
 def markers_summary(traj: Trajectory, report: Any, *, source: str,
@@ -294,9 +301,7 @@ def markers_summary(traj: Trajectory, report: Any, *, source: str,
         "filter": dict(traj.provenance.measured.filter),
         "steps": traj.n_steps,
         "time": [float(traj.time[0]), float(traj.time[-1])],
-        # a Deferred report: computed when summary.json is written (write_summary)
-        "validation": ((lambda: report.value().to_dict()) if isinstance(report, Deferred)
-                       else report.to_dict()),
+        "validation": _validation_entry(report),
         "finite_helical_axes": {},
         "versions": software_versions(),
     }
