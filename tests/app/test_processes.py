@@ -251,3 +251,41 @@ def test_the_warm_up_stops_when_answered_and_drops_its_errors(monkeypatch):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         main_job._warm_kernels(mech, None, 2.0, step, None, lambda: False)  # no error
+
+
+def test_the_main_jobs_solve_does_not_start_numba(tmp_path):
+    """In a fresh command's process, the forked solve builds the door's model and integrates
+    without numba's start-up (its rows at assembly interpreted, the checks left to the job's
+    process): Exudyn starts at once. The checked trajectory is what simulate gives."""
+    import json
+    import subprocess
+    import textwrap
+
+    script = textwrap.dedent(f"""
+        import json, os
+        from workbench.app import main_job
+        from workbench.jit import numba_started
+
+        original = main_job.integrate
+        def spy(*args, **kwargs):
+            run = original(*args, **kwargs)
+            with open({str(tmp_path / "solve.json")!r}, "w") as f:
+                json.dump({{"pid": os.getpid(), "started": numba_started()}}, f)
+            return run
+        main_job.integrate = spy
+        main_job.run(out={str(tmp_path / "out")!r}, t_end=0.1, progress=False,
+                     animation=False)
+        print("job", os.getpid())
+    """)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=600)
+    assert out.returncode == 0, out.stderr
+    solve = json.loads((tmp_path / "solve.json").read_text())
+    assert f"job {solve['pid']}" not in out.stdout  # solved by the second process
+    assert solve["started"] is False
+    from workbench.motion.trajectory import Trajectory
+
+    mech, step = _door()
+    saved = Trajectory.load(tmp_path / "out" / "trajectory.npz")
+    np.testing.assert_array_equal(saved.positions,
+                                  simulate(mech, t_end=0.1, step=step).positions)

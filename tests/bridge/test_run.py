@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import mechanisms
-from workbench.bridge import FreeMotion, SmoothStroke, build_model, simulate
+from workbench.bridge import FreeMotion, SmoothStroke, build_model, integrate, simulate
 from workbench.errors import SimulationError, WorkbenchError
 from workbench.kinematics import analyze, assembled_mobility
 from workbench.motion import Loads
@@ -287,10 +287,38 @@ def test_bennett_driven_through_theta1_pi_continues_and_stays_closed():
 
 def test_a_run_whose_loop_opens_is_refused_with_a_clear_error():
     # driven through 0.6 turn in 3 s the Bennett linkage needs three segments; in one of
-    # them the released J1 components separate by ~1e-4 while the enforced ones drift 2e-6
+    # them the released J1 components separate by ~1e-4 while the enforced ones drift 2e-6;
+    # Exudyn's part (integrate) ends, the check where the run is read refuses it
+    run = integrate(mechanisms.build("bennett"), t_end=3.0, step=1e-3,
+                    stroke=(0.0, 0.6 * 2 * np.pi))
+    assert len(run.segments) == 3
     with pytest.raises(SimulationError, match="loop opened.*J1"):
-        simulate(mechanisms.build("bennett"), t_end=3.0, step=1e-3,
-                 stroke=(0.0, 0.6 * 2 * np.pi))
+        run.trajectory()
+
+
+def test_simulate_is_integrate_then_the_checked_trajectory():
+    # one segment (the door) and two (Bennett through θ1 = π): the same run either way, and
+    # the integration crosses a process boundary (pickled) unchanged
+    import pickle
+
+    for mech, kwargs in ((_door(), {"t_end": 0.1, "step": 1e-3, "stroke": DOOR_STROKE}),
+                         (mechanisms.build("bennett"),
+                          {"t_end": 3.0, "step": 1e-3, "stroke": (0.0, 3.0)})):
+        run = integrate(mech, **kwargs)
+        back = pickle.loads(pickle.dumps(run, protocol=pickle.HIGHEST_PROTOCOL))
+        direct = simulate(mech, **kwargs)
+        assert back.step == kwargs["step"] and back.mechanism.name == mech.name
+        for traj in (run.trajectory(), back.trajectory()):
+            for name in ("time", "positions", "rotations", "velocities",
+                         "angular_velocities"):
+                np.testing.assert_array_equal(getattr(traj, name), getattr(direct, name))
+            assert traj.provenance == direct.provenance
+        if len(run.segments) > 1:  # recorded in the provenance (one segment: None)
+            assert [s.released_constraints for s in direct.provenance.segments] == [
+                tuple(r.label for r in seg.released_rows) for seg in run.segments]
+        for seg in run.segments:
+            assert not set(seg.kept_rows) & set(seg.released_rows)
+    assert len(run.segments) == 2 and run.segments[1].t0 > 0.0
 
 
 def test_an_opened_loop_is_refused_and_enforced_drift_is_not():

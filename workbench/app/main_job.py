@@ -35,7 +35,7 @@ from workbench.app.outputs import check_output_folder, main_summary, write_outpu
 from workbench.app.processes import call_meanwhile, frozen_heap
 from workbench.app.results import Deferred, JobResults
 from workbench.app.sources import load_mechanism, source_label
-from workbench.bridge import FreeMotion, simulate
+from workbench.bridge import FreeMotion, Integration, integrate, simulate
 from workbench.bridge.budget import check_run_size
 from workbench.checks import check_real
 from workbench.errors import SimulationError, WorkbenchError
@@ -211,10 +211,10 @@ def singular_points_met(traj: Trajectory, samples: int = 41) -> list[dict[str, A
 FORKED_SOLVE_BODY_STEPS = 500_000
 
 
-def _solve_meanwhile(solve: Callable[[], Trajectory], meanwhile: Callable[[], Any],
+def _solve_meanwhile(solve: Callable[[], Integration], meanwhile: Callable[[], Any],
                      body_steps: int,
                      waiting: Callable[[Callable[[], bool]], Any] | None = None
-                     ) -> Trajectory:
+                     ) -> Integration:
     """``solve()`` in a second process while this one runs ``meanwhile()`` (the kinematic
     analysis, the drawing modules' imports; Exudyn holds the GIL while it solves: a thread
     would not run beside it), then ``waiting`` (:func:`_warm_kernels`) until the solve
@@ -371,22 +371,25 @@ def run(
                 analysis_step()
             import_drawing()
 
-        def solve() -> Trajectory:
+        def solve() -> Integration:
+            # Exudyn's part only: the checks (compiled kernels, which the solve's process
+            # does not start) run here, where the kernels are loaded meanwhile
             try:
-                return simulate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
-                                max_memory=max_memory, progress=bar)
+                return integrate(mech, t_end=t_end, step=step, drive=default_drive(name, mech),
+                                 max_memory=max_memory, progress=bar)
             finally:
                 if bar is not None:
                     bar.close()
 
         try:
-            traj = _solve_meanwhile(
+            integration = _solve_meanwhile(
                 solve, meanwhile, n_steps * len(mech.bodies),
                 lambda answered: _warm_kernels(mech, default_drive(name, mech), t_end, step,
                                                second_order, answered))
         finally:
             if bar is not None:
                 bar.close()
+        traj = integration.trajectory()  # checked: as simulate returns it
         analysis = analyses[0]
         with frozen_heap():  # collections walk what the job makes, not the imports
             say("screw axes and validation")

@@ -53,8 +53,8 @@ from workbench.bridge.model import ExudynModel, build_model
 from workbench.bridge.recorder import Recorder, record, trajectory_from_solution
 from workbench.bridge.run import MAX_SEGMENTS as MAX_SEGMENTS
 from workbench.bridge.run import SWITCH_RATIO as SWITCH_RATIO
+from workbench.bridge.run import IntegratedSegment, Integration, integrate, simulate
 from workbench.bridge.run import reposed as reposed
-from workbench.bridge.run import simulate
 from workbench.bridge.view import render_image, show, view_model
 
 __all__ = [
@@ -63,6 +63,9 @@ __all__ = [
     "ExudynModel",
     "build_model",
     "simulate",
+    "integrate",
+    "Integration",
+    "IntegratedSegment",
     "default_stroke",
     "view_model",
     "render_image",

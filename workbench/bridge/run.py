@@ -1,4 +1,4 @@
-"""``simulate(...)``: check the arguments, set up the drive, integrate in segments.
+"""``simulate(...)``: check the arguments, set up the drive, integrate in segments, check.
 
 The constraints released as redundant are chosen at the assembled configuration; where a
 run makes that choice ill-conditioned, ``_integrate`` re-poses the mechanism there
@@ -6,7 +6,8 @@ run makes that choice ill-conditioned, ``_integrate`` re-poses the mechanism the
 segments are joined into one trajectory and the reduced model is checked to have kept the
 loops closed; the returned trajectory is checked to hold every joint
 (:data:`JOINT_TRANSLATION_TOLERANCE`, :data:`JOINT_ROTATION_TOLERANCE`). Free motion starts
-from initial twists in the mode space.
+from initial twists in the mode space. :func:`integrate` is the Exudyn part alone, its
+result plain data to check (:meth:`Integration.trajectory`) in another process.
 
 ``MAX_SEGMENTS``, ``SWITCH_RATIO`` and the joint tolerances are read here at run time:
 patch them on this module (``workbench.bridge.run``), not on the package that re-exports
@@ -35,8 +36,9 @@ from workbench.motion.provenance import Segment
 from workbench.motion.tables import axes_csv_pairs
 from workbench.motion.twist_constraints import ConstraintRow, assembled_jacobian
 
-__all__ = ["simulate", "reposed", "MAX_SEGMENTS", "SWITCH_RATIO",
-           "JOINT_TRANSLATION_TOLERANCE", "JOINT_ROTATION_TOLERANCE"]
+__all__ = ["simulate", "integrate", "Integration", "IntegratedSegment", "reposed",
+           "MAX_SEGMENTS", "SWITCH_RATIO", "JOINT_TRANSLATION_TOLERANCE",
+           "JOINT_ROTATION_TOLERANCE"]
 
 
 def simulate(
@@ -122,6 +124,57 @@ def simulate(
         :data:`JOINT_TRANSLATION_TOLERANCE` / :data:`JOINT_ROTATION_TOLERANCE` (the message
         names the joint, the residual, the time and the tolerance).
     """
+    traj = integrate(mechanism, t_end, step, drive, stroke=stroke, gravity=gravity,
+                     forces=forces, index2=index2, spectral_radius=spectral_radius,
+                     newton_tolerance=newton_tolerance, verbose=verbose,
+                     linear_solver=linear_solver, max_memory=max_memory,
+                     progress=progress).trajectory()
+    if save_to is not None:
+        traj.save(save_to)
+    return traj
+
+
+def integrate(
+    mechanism: Mechanism,
+    t_end: float = 1.0,
+    step: float = 1e-3,
+    drive: Drive | None = None,
+    *,
+    stroke: tuple[float, float] | None = None,
+    gravity: Any = None,
+    forces: Mapping[str, Any] | None = None,
+    index2: bool = True,
+    spectral_radius: float = 0.9,
+    newton_tolerance: float = 1e-10,
+    verbose: bool = False,
+    linear_solver: str = "auto",
+    max_memory: Any = None,
+    progress: Callable[[float], None] | None = None,
+) -> Integration:
+    """Exudyn's part of :func:`simulate`: the run integrated, in segments, not yet checked.
+
+    ``simulate(...)`` is ``integrate(...).trajectory()`` (then saved with ``save_to``).
+    The result is plain data (picklable): a run solved in another process
+    (:func:`workbench.app.main_job.run`) is handed over as it is, and checked where it is
+    read; the checks need compiled kernels that the integration itself does not.
+
+    Parameters
+    ----------
+    mechanism, t_end, step, drive, stroke, gravity, forces, index2, spectral_radius, \
+newton_tolerance, verbose, linear_solver, max_memory, progress
+        As :func:`simulate`.
+
+    Returns
+    -------
+    Integration
+
+    Raises
+    ------
+    WorkbenchError
+        Bad arguments (as :func:`simulate`).
+    SimulationError
+        The solver failed (the message says when and why).
+    """
     exu, _ = exudyn_items()
     if not isinstance(mechanism, Mechanism):
         raise WorkbenchError(f"mechanism: expected a Mechanism, got {type(mechanism).__name__}")
@@ -171,10 +224,7 @@ def simulate(
                    newton_tolerance=newton_tolerance, verbose=verbose,
                    linear_solver=_exudyn_linear_solver(linear_solver, mechanism),
                    progress=progress)
-    traj = _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options)
-    if save_to is not None:
-        traj.save(save_to)
-    return traj
+    return _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options)
 
 
 #: Exudyn's linear solvers by the names ``simulate(linear_solver=...)`` accepts.
@@ -256,15 +306,84 @@ def _integrate(mechanism, drive, gravity, forces, twists, step, n_steps, options
             drv = dataclasses.replace(drv, shift=t0)
         rot_acc = new_rot
         remaining -= k
-    # each segment against its own model, in its own (re-posed) mechanism's joint frames;
-    # one run in one segment: the residuals of every locked row computed once for both
-    # checks (the joined trajectory is the segment's)
-    residuals = (_LockedResiduals(segments[0][1]) if len(segments) == 1 else None)
-    for seg_t0, seg_traj, _, seg_model in segments:
-        _check_reduced_model(seg_traj, seg_model, step, t0=seg_t0, residuals=residuals)
-    traj = _join(mechanism, segments)
-    _check_joints(traj, residuals=residuals)
-    return traj
+    return Integration(mechanism, float(step), tuple(
+        IntegratedSegment(float(seg_t0), seg_traj, rot0, tuple(seg_model.kept_rows),
+                          tuple(seg_model.released_rows))
+        for seg_t0, seg_traj, rot0, seg_model in segments))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class IntegratedSegment:
+    """One segment of an :class:`Integration`: a model's run from ``t0`` on.
+
+    Attributes
+    ----------
+    t0 : float
+        Where the segment starts in the whole run [s] (its trajectory's clock starts at 0).
+    trajectory : Trajectory
+        The segment's run, of its own (re-posed) mechanism.
+    rotation : ndarray, shape (B, 3, 3)
+        Each body's rotation from the original assembly to the segment's mechanism.
+    kept_rows, released_rows : tuple of ConstraintRow
+        The rows Exudyn enforced and those released as redundant.
+    """
+
+    t0: float
+    trajectory: Trajectory
+    rotation: np.ndarray
+    kept_rows: tuple[ConstraintRow, ...]
+    released_rows: tuple[ConstraintRow, ...]
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Integration:
+    """A run as Exudyn integrated it (:func:`integrate`): segments, not yet checked.
+
+    Attributes
+    ----------
+    mechanism : Mechanism
+        The mechanism as given (the first segment's).
+    step : float
+        The fixed step [s].
+    segments : tuple of IntegratedSegment
+        In time order; more than one where the released rows were chosen anew
+        (:data:`MAX_SEGMENTS`).
+    """
+
+    mechanism: Mechanism
+    step: float
+    segments: tuple[IntegratedSegment, ...]
+
+    def trajectory(self) -> Trajectory:
+        """The run as one trajectory, checked: what :func:`simulate` returns.
+
+        Each segment is checked against its own model, in its own (re-posed) mechanism's
+        joint frames (the reduced loops stayed closed); the joined trajectory is checked to
+        hold every joint (:data:`JOINT_TRANSLATION_TOLERANCE`,
+        :data:`JOINT_ROTATION_TOLERANCE`).
+
+        Returns
+        -------
+        Trajectory
+
+        Raises
+        ------
+        SimulationError
+            A loop reduced to its independent constraints opened, or the run violates one
+            of its joints beyond the tolerances (the message names the joint, the residual,
+            the time and the tolerance).
+        """
+        segments = self.segments
+        # one segment: the residuals of every locked row computed once for both checks
+        # (the joined trajectory is the segment's)
+        residuals = (_LockedResiduals(segments[0].trajectory) if len(segments) == 1
+                     else None)
+        for seg in segments:
+            _check_reduced_model(seg.trajectory, seg, self.step, t0=seg.t0,
+                                 residuals=residuals)
+        traj = _join(self.mechanism, segments)
+        _check_joints(traj, residuals=residuals)
+        return traj
 
 
 class _LockedResiduals:
@@ -397,22 +516,23 @@ def _orthonormal(rot: np.ndarray) -> np.ndarray:
     return u @ vt
 
 
-def _join(mechanism: Mechanism, segments) -> Trajectory:
-    """One trajectory from segments (t0, traj, rotation at segment start, model)."""
+def _join(mechanism: Mechanism, segments: tuple[IntegratedSegment, ...]) -> Trajectory:
+    """One trajectory from the segments of an :class:`Integration`."""
     if len(segments) == 1:
-        return segments[0][1]
+        return segments[0].trajectory
     parts = {k: [] for k in ("time", "positions", "rotations", "velocities",
                              "angular_velocities")}
-    for i, (t0, traj, rot0, _) in enumerate(segments):
+    for i, seg in enumerate(segments):
+        t0, traj, rot0 = seg.t0, seg.trajectory, seg.rotation
         sl = slice(0 if i == 0 else 1, None)  # the first step repeats the previous last
         parts["time"].append(traj.time[sl] + t0)
         parts["positions"].append(traj.positions[sl])
         parts["rotations"].append(traj.rotations[sl] @ rot0[None])
         parts["velocities"].append(traj.velocities[sl])
         parts["angular_velocities"].append(traj.angular_velocities[sl])
-    provenance = dataclasses.replace(segments[0][1].provenance, segments=tuple(
-        Segment(t0=float(t0), released_constraints=tuple(r.label for r in model.released_rows))
-        for t0, _, _, model in segments))
+    provenance = dataclasses.replace(segments[0].trajectory.provenance, segments=tuple(
+        Segment(t0=float(seg.t0), released_constraints=tuple(r.label for r in seg.released_rows))
+        for seg in segments))
     return Trajectory(mechanism, provenance=provenance,
                       **{k: np.concatenate(v) for k, v in parts.items()})
 
@@ -426,7 +546,7 @@ def _numeric(value: Any) -> bool:
 
 
 def _check_reduced_model(
-    traj: Trajectory, model: ExudynModel, step: float, *, t0: float = 0.0,
+    traj: Trajectory, model: Any, step: float, *, t0: float = 0.0,
     residuals: _LockedResiduals | None = None,
 ) -> None:
     """Raise when the reduced loops did not stay closed along the run.
@@ -437,7 +557,9 @@ def _check_reduced_model(
     enforces drift by O(h²) in index-2 integration (more for a fast motion), and released
     components that are truly redundant follow them; a loop that opens shows as released
     components far above that drift. The run is refused with a clear message then.
-    ``residuals``: those of the trajectory's rows, already computed (:class:`_LockedResiduals`).
+    ``model``: its ``kept_rows`` and ``released_rows`` (an :class:`IntegratedSegment`, an
+    :class:`~workbench.bridge.model.ExudynModel`). ``residuals``: those of the trajectory's
+    rows, already computed (:class:`_LockedResiduals`).
     """
     if not model.released_rows:
         return

@@ -38,6 +38,7 @@ from scipy.linalg import lapack
 
 from workbench.checks import check_matrix
 from workbench.errors import WorkbenchError
+from workbench.jit import one_off
 
 __all__ = [
     "NullSpace",
@@ -289,7 +290,10 @@ def independent_rows(
       rows skipped (``_frontal_rows``). Only the rows of a moving front are stored
       (those touching coordinates already reached); the front is compressed to at most
       as many rows as it has pending columns. Work ~ R × (front size)²: linear in the
-      length of a chain, ~ N^1.5 for a lattice listed row by row.
+      length of a chain, ~ N^1.5 for a lattice listed row by row. Up to
+      :data:`workbench.jit.ONE_OFF_WORK` rows in a process where numba has not started, it
+      is run by the interpreter (:func:`workbench.jit.one_off`): the same rows, without
+      numba's start-up.
 
     With ``count`` (a configuration that has drifted off the overconstrained manifold, where
     a threshold cannot tell redundant from independent), exactly ``count`` rows are kept:
@@ -339,7 +343,8 @@ def independent_rows(
         csc = csr.tocsc()
         csc.sort_indices()
         norms = np.sqrt(np.asarray(csr.multiply(csr).sum(axis=1)).ravel())
-        return _frontal_rows(
+        # one evaluation: interpreted in a process where numba has not started (few rows)
+        return one_off(_frontal_rows, csr.shape[0])(
             csr.indptr.astype(np.int64), csr.indices.astype(np.int64), csr.data,
             csc.indptr.astype(np.int64), csc.indices.astype(np.int64), csc.data,
             norms, float(rtol),

@@ -73,6 +73,7 @@ import numba
 import numpy as np
 
 from workbench.errors import MechanismError
+from workbench.jit import one_off
 from workbench.model import GROUND, HELIX, Mechanism
 from workbench.model.joints import (
     component_label,
@@ -923,7 +924,8 @@ class JacobianBlocks:
         return sp.csr_matrix((data, cols, indptr), shape=(m * nr, m * ncol))
 
 
-def row_blocks(table: RowTable, positions: Any, rotations: Any) -> JacobianBlocks:
+def row_blocks(table: RowTable, positions: Any, rotations: Any, *,
+               once: bool = False) -> JacobianBlocks:
     """The rows on the twists at the table's reference points, along a motion.
 
     Parameters
@@ -935,6 +937,11 @@ def row_blocks(table: RowTable, positions: Any, rotations: Any) -> JacobianBlock
         table's ``reference``) [m].
     rotations : array-like, shape (M, B, 3, 3)
         Body rotations since the assembled configuration.
+    once : bool, default False
+        A single evaluation in this process (a model's rows at assembly): computed by the
+        interpreter where numba has not started and the rows are few
+        (:func:`workbench.jit.one_off`), the same values without numba's start-up. Not for
+        repeated calls (a solver's user function).
 
     Returns
     -------
@@ -949,7 +956,8 @@ def row_blocks(table: RowTable, positions: Any, rotations: Any) -> JacobianBlock
     """
     pos, rot = _state(table, positions, rotations)
     _refuse_flat_discs(table, rot)
-    coeffs = _blocks_kernel(*table.kernel_args(), pos, rot)
+    kernel = one_off(_blocks_kernel, len(table.rows) * pos.shape[0]) if once else _blocks_kernel
+    coeffs = kernel(*table.kernel_args(), pos, rot)
     return JacobianBlocks(bodies=table.bodies, coeffs=coeffs, n_bodies=table.n_bodies)
 
 
@@ -1030,11 +1038,11 @@ def row_residuals(table: RowTable, positions: Any, rotations: Any) -> np.ndarray
 
 def jacobian_blocks(
     mechanism: Mechanism, positions: Any, rotations: Any,
-    rows: list[ConstraintRow] | None = None,
+    rows: list[ConstraintRow] | None = None, *, once: bool = False,
 ) -> JacobianBlocks:
     """The rows (default :func:`constraint_rows`) on ``twist_com`` along a motion.
 
-    ``row_blocks(row_table(mechanism, rows), positions, rotations)`` with the centres of mass
-    as ``positions``; see :func:`row_blocks`.
+    ``row_blocks(row_table(mechanism, rows), positions, rotations, once=once)`` with the
+    centres of mass as ``positions``; see :func:`row_blocks`.
     """
-    return row_blocks(row_table(mechanism, rows), positions, rotations)
+    return row_blocks(row_table(mechanism, rows), positions, rotations, once=once)

@@ -40,12 +40,14 @@ def assembled_jacobian(mechanism: Mechanism, rows: list[ConstraintRow] | None = 
     """Twist Jacobian at the assembled configuration, shape (len(rows), 6 B).
 
     Dense by default; ``sparse=True``: a scipy CSR matrix (12 stored entries per row at
-    most), what :func:`workbench.kinematics.independent_rows` takes at scale.
+    most), what :func:`workbench.kinematics.independent_rows` takes at scale. One
+    evaluation (``once``, :func:`workbench.kinematics.rows.row_blocks`): a model built in a
+    process where numba has not started does not start it here.
     """
     nb = len(mechanism.bodies)
     eye = np.broadcast_to(np.eye(3), (1, nb, 3, 3))
     com = np.array([b.center_of_mass for b in mechanism.bodies]).reshape(1, nb, 3)
-    blocks = jacobian_blocks(mechanism, com, eye, rows)
+    blocks = jacobian_blocks(mechanism, com, eye, rows, once=True)
     return blocks.sparse() if sparse else blocks.dense()[0]
 
 
