@@ -61,7 +61,7 @@ def _loaded_packages(imports: str, packages: tuple[str, ...]) -> list[str]:
 #: ``bridge`` and ``draw``; ``measure`` (measured motion) sits on ``motion``, under both.
 RANK = {
     "errors": 0,
-    "checks": 1,
+    "checks": 1, "jit": 1,
     "screw": 2, "model": 2,
     "kinematics": 3,
     "motion": 4,

@@ -21,13 +21,14 @@ Like :mod:`workbench.checks`, this module depends on nothing else of the house b
 
 from __future__ import annotations
 
+import sys
 import types
 from collections.abc import Callable
 from typing import Any
 
 from workbench.errors import WorkbenchError
 
-__all__ = ["ONE_OFF_WORK", "interpreted", "numba_started", "one_off"]
+__all__ = ["ONE_OFF_WORK", "STARTED_MODULE", "interpreted", "numba_started", "one_off"]
 
 #: Largest work (the caller's measure: rows of a Jacobian) that :func:`one_off` interprets
 #: in a process where numba has not started. The interpreted rows' Jacobian and independent
@@ -35,22 +36,21 @@ __all__ = ["ONE_OFF_WORK", "interpreted", "numba_started", "one_off"]
 #: 200 rows stay well below numba's start-up.
 ONE_OFF_WORK = 200
 
+#: The module numba imports when its CPU target starts (:func:`numba_started`).
+STARTED_MODULE = "numba.np.arrayobj"
+
 _INTERPRETED: dict[Any, Callable[..., Any]] = {}
 
 
 def numba_started() -> bool:
     """Whether numba's CPU target has started in this process (a compiled call was made).
 
-    Read from numba's own state; where it cannot be read (another numba version), True:
-    callers then take the compiled kernels, as without this module.
+    Read from the modules loaded: numba imports its array implementations
+    (:data:`STARTED_MODULE`) when its CPU target starts, not before (numba 0.6x; the tests
+    check it against a compiled call). Should a numba version import it earlier, this says
+    True and the compiled kernels are called, as without this module.
     """
-    try:
-        from numba.core.registry import cpu_target
-
-        context = cpu_target._toplevel_target_context  # noqa: SLF001 - no public flag
-        return bool(context._registries)  # noqa: SLF001 - filled when the target starts
-    except Exception:  # noqa: BLE001 - any layout numba may have: assume started
-        return True
+    return STARTED_MODULE in sys.modules
 
 
 def interpreted(kernel: Any) -> Callable[..., Any]:
