@@ -23,8 +23,10 @@ def test_a_deferred_value_is_computed_once_at_its_first_read():
     value = Deferred(lambda: calls.append(1) or "report")
     results = JobResults(traj=None, report=value)
     assert calls == [] and "not computed" in repr(value)
+    assert "report=Deferred(not computed)" in repr(results) and calls == []  # shown as is
     assert results.report == "report" and results.report == "report"
     assert calls == [1] and value.value() == "report" and "computed" in repr(value)
+    assert "report='report'" in repr(results)
 
 
 @pytest.fixture(scope="module")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from workbench.motion.second_order import SecondOrder
@@ -12,7 +12,7 @@ from workbench.motion.trajectory import Trajectory
 __all__ = ["Deferred", "JobResults"]
 
 
-@dataclass
+@dataclass(repr=False)
 class JobResults:
     """What a job computed, as the writers read it.
 
@@ -61,6 +61,12 @@ class JobResults:
             value = value.value()
             object.__setattr__(self, name, value)
         return value
+
+    def __repr__(self) -> str:
+        # the fields as they are: a Deferred report is shown, not computed
+        shown = ", ".join(f"{f.name}={object.__getattribute__(self, f.name)!r}"
+                          for f in fields(self))
+        return f"JobResults({shown})"
 
 
 class Deferred:
