@@ -20,7 +20,9 @@ Rooms
   docstring).
 * :mod:`workbench.bridge.run` -- :func:`simulate`: argument checks, initial twists from
   the modes, the segmented integration (re-posed where the released rows stop being
-  redundant, :func:`reposed`) and the check that the reduced loops stayed closed.
+  redundant, :func:`reposed`) and the check that the reduced loops stayed closed;
+  :func:`integrate`, Exudyn's part alone: an :class:`Integration` (plain data, for a solve
+  in another process) whose :meth:`Integration.trajectory` checks and joins it.
 * :mod:`workbench.bridge.importer` -- :func:`mechanism_from_exudyn`: a user's own Exudyn
   model (rigid bodies, ground, joints) read back as a mechanism; its rooms:
   :mod:`~workbench.bridge.import_records` (the records and messages),
