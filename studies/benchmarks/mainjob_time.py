@@ -60,7 +60,7 @@ from workbench.motion.trajectory import Trajectory
 #: (owner, attribute, stage): the functions the main job calls, by stage.
 STAGES = [
     (mainjob, "analyze", "analysis"),
-    (mainjob, "simulate", "simulate"),
+    (mainjob, "integrate", "simulate"),  # Exudyn's part; its checks count as "other"
     (mainjob, "validate", "validate"),
     (Trajectory, "save", "save npz"),
     (outputs, "axes_csv", "csv"),
