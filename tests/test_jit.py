@@ -165,4 +165,4 @@ def test_a_fresh_process_builds_every_model_without_starting_numba(tmp_path):
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          cwd=tmp_path, timeout=600)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "ok"
+    assert out.stdout.splitlines()[-1] == "ok", out.stdout  # after any note of Exudyn
