@@ -12,8 +12,8 @@ call of each kernel, then integrates without them.
 numba has started (or the work is large), otherwise the same Python function run by the
 interpreter (:func:`interpreted`), with the compiled kernels it calls replaced by theirs.
 Both run the same statements in IEEE double arithmetic; kernels compiled with ``fastmath``
-may round differently and are not for this (the tests compare both, bit for bit, on the
-kernels that use it).
+may round differently and are not for this (the tests compare both, bit for bit, for each
+kernel given to :func:`one_off`).
 
 Like :mod:`workbench.checks`, this module depends on nothing else of the house but
 :mod:`workbench.errors`.
@@ -46,9 +46,10 @@ def numba_started() -> bool:
     """Whether numba's CPU target has started in this process (a compiled call was made).
 
     Read from the modules loaded: numba imports its array implementations
-    (:data:`STARTED_MODULE`) when its CPU target starts, not before (numba 0.6x; the tests
-    check it against a compiled call). Should a numba version import it earlier, this says
-    True and the compiled kernels are called, as without this module.
+    (:data:`STARTED_MODULE`) when its CPU target starts, not before (numba 0.68, the
+    version installed; the tests check it against a compiled call). Should a numba
+    version import it earlier, this says True and the compiled kernels are called, as
+    without this module.
     """
     return STARTED_MODULE in sys.modules
 
