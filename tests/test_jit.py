@@ -136,6 +136,12 @@ def test_interpreted_kernels_are_made_once_with_their_callees_interpreted():
     assert rank._frontal_rows.py_func.__globals__["_compress_front"] is rank._compress_front
 
 
+@pytest.mark.parametrize("work", [-1, 2.5, "10", None, True, np.nan])
+def test_one_off_refuses_a_work_that_is_not_a_count(work):
+    with pytest.raises(WorkbenchError, match="work: expected a non-negative integer"):
+        jit.one_off(rank._frontal_rows, work)
+
+
 @pytest.mark.parametrize("bad", [len, lambda x: x, None, "rows._blocks_kernel"])
 def test_interpreted_refuses_what_is_not_a_kernel(bad):
     with pytest.raises(WorkbenchError, match="kernel: expected a numba-compiled function"):

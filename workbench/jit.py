@@ -21,6 +21,7 @@ Like :mod:`workbench.checks`, this module depends on nothing else of the house b
 
 from __future__ import annotations
 
+import numbers
 import sys
 import types
 from collections.abc import Callable
@@ -108,7 +109,15 @@ def one_off(kernel: Any, work: int) -> Callable[..., Any]:
         ``kernel`` itself where numba has started in this process or ``work`` is above
         :data:`ONE_OFF_WORK`; otherwise :func:`interpreted` (``kernel``), which does not
         start numba.
+
+    Raises
+    ------
+    WorkbenchError
+        ``work`` not a non-negative integer, or (interpreted) ``kernel`` not a numba
+        dispatcher (a ``ValueError``).
     """
+    if isinstance(work, bool) or not isinstance(work, numbers.Integral) or work < 0:
+        raise WorkbenchError(f"work: expected a non-negative integer, got {work!r}")
     if work > ONE_OFF_WORK or numba_started():
         return kernel
     return interpreted(kernel)
